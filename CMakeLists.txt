@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.25)
+project(neuropose VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(NEUROPOSE_NATIVE "Tune code for the building CPU (-march=native); off for portable binaries" ON)
+option(NEUROPOSE_WERROR "Treat compiler warnings as errors" OFF)
+option(NEUROPOSE_BUILD_BENCHMARKS "Build the Google Benchmark targets in bench/" ON)
+set(NEUROPOSE_SANITIZE "" CACHE STRING "Sanitizers to build with: 'address,undefined' or 'thread'")
+
+# Every dependency is a Debian 12 package (tools/setup.sh installs them).
+find_package(Eigen3 3.4 REQUIRED CONFIG)
+find_package(OpenCV 4 REQUIRED COMPONENTS core calib3d imgproc imgcodecs)
+find_package(absl REQUIRED CONFIG)
+find_package(nlohmann_json 3 REQUIRED CONFIG)
+find_package(GTest REQUIRED)
+
+# Warnings and tuning, shared by every target of the project through one interface library.
+add_library(neuropose_build_flags INTERFACE)
+target_compile_options(neuropose_build_flags INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align -Wformat=2
+  -Wimplicit-fallthrough -Wmisleading-indentation -Wnull-dereference
+  # GCC 12 reports false positives inside Eigen's fixed-size JacobiSVD at -O3.
+  -Wno-maybe-uninitialized)
+if(NEUROPOSE_WERROR)
+  target_compile_options(neuropose_build_flags INTERFACE -Werror)
+endif()
+if(NEUROPOSE_NATIVE)
+  target_compile_options(neuropose_build_flags INTERFACE -march=native)
+endif()
+if(NEUROPOSE_SANITIZE)
+  target_compile_options(neuropose_build_flags INTERFACE
+    -fsanitize=${NEUROPOSE_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  target_link_options(neuropose_build_flags INTERFACE -fsanitize=${NEUROPOSE_SANITIZE})
+endif()
+target_include_directories(neuropose_build_flags INTERFACE ${PROJECT_SOURCE_DIR})
+
+enable_testing()
+
+add_subdirectory(geometry)
+add_subdirectory(neuropnp)
+add_subdirectory(backends)
+add_subdirectory(eval)
+add_subdirectory(client)
+add_subdirectory(tests)
+if(NEUROPOSE_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED CONFIG)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,9 @@
+add_library(neuropose_backends
+  registry.cc
+  cpu/cpu_backend.cc
+  cpu/cpu_executor.cc
+  cpu/gradient_lanes.cc
+  opencv/opencv_ransac_backend.cc)
+target_link_libraries(neuropose_backends
+  PUBLIC neuropose_neuropnp absl::statusor
+  PRIVATE absl::strings opencv_core opencv_calib3d)

@@ -1,0 +1,62 @@
+// The one interface through which callers (the CLI, the evaluation, later the daemon) reach a
+// pose backend. Backends are stateless between calls and safe to call from several threads.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "geometry/types.h"
+#include "neuropnp/work_counts.h"
+
+namespace neuropose::backends {
+
+// Figures of a backend that runs a neuromorphic network.
+struct NetworkFigures {
+  int neurons = 0;
+  int64_t inverse_iterations = 0;
+  int64_t gradient_steps = 0;
+  int local_optimization_rounds = 0;
+  neuropnp::WorkCounts work;
+};
+
+struct SolveResult {
+  std::string backend;
+  geometry::Pose pose;
+  // Inliers of the winning hypothesis, ascending indices into the problem's points.
+  std::vector<int> inliers;
+  // Hypothesize-and-verify rounds run; 0 when the backend does not report it (OpenCV).
+  int hypotheses = 0;
+  // True when the final pose came from the EPnP refinement on the inliers.
+  bool refined = false;
+  // Wall time of Solve, milliseconds.
+  double compute_ms = 0;
+  std::optional<NetworkFigures> network;
+};
+
+class PoseBackend {
+ public:
+  virtual ~PoseBackend() = default;
+  virtual std::string_view name() const = 0;
+  // INVALID_ARGUMENT for a malformed problem; NOT_FOUND when no pose explains any point.
+  virtual absl::StatusOr<SolveResult> Solve(const geometry::PnPProblem& problem,
+                                            uint64_t seed) const = 0;
+};
+
+class Stopwatch {
+ public:
+  Stopwatch() : start_(std::chrono::steady_clock::now()) {}
+  double ElapsedMs() const {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_)
+        .count();
+  }
+
+ private:
+  std::chrono::steady_clock::time_point start_;
+};
+
+}  // namespace neuropose::backends

@@ -1,0 +1,243 @@
+#include "backends/cpu/cpu_executor.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+
+#include "backends/cpu/gradient_lanes.h"
+#include "geometry/pose_recovery.h"
+
+namespace neuropose::backends::cpu {
+namespace {
+
+using geometry::Matrix12d;
+using geometry::Vector12d;
+
+// Halting is checked at block boundaries only, to keep the stepping loop branch-free.
+constexpr int kHaltCheckInterval = 16;
+
+// A uniform double in [0, 1) from the generator's 53 high bits: unlike
+// std::uniform_real_distribution, the same on every standard library.
+double Uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
+
+int CountOpen(const std::vector<uint8_t>& gates) {
+  return static_cast<int>(std::count_if(gates.begin(), gates.end(), [](uint8_t g) { return g; }));
+}
+
+Matrix12d GatedSum(const neuropnp::NeuroPnPNetwork& network, const std::vector<uint8_t>& gates) {
+  Matrix12d Q = Matrix12d::Zero();
+  for (size_t i = 0; i < gates.size(); ++i) {
+    if (gates[i]) Q += network.gated_blocks[i];
+  }
+  return Q;
+}
+
+bool InnerConverged(const neuropnp::NeuroPnPOptions& o, double max_change, double norm_error) {
+  return o.halt_on_convergence && max_change < o.inner_tolerance * o.norm &&
+         std::fabs(norm_error) < o.inner_tolerance * o.norm * o.norm;
+}
+
+bool OuterConverged(const neuropnp::NeuroPnPOptions& o, const Vector12d& previous,
+                    const Vector12d& next) {
+  return o.halt_on_convergence &&
+         1.0 - std::fabs(previous.dot(next)) / (o.norm * o.norm) < o.outer_tolerance;
+}
+
+// Bookkeeping of one hypothesis occupying one SIMD lane.
+struct Lane {
+  int request = -1;  // -1: idle
+  int outer = 0;
+  int inner = 0;
+  Vector12d p_k;
+  neuropnp::PoseHypothesis result;
+};
+
+}  // namespace
+
+CpuExecutor::CpuExecutor(const neuropnp::NeuroPnPNetwork& network, Stepping stepping)
+    : network_(network), stepping_(stepping), rng_(network.options.seed) {}
+
+Vector12d CpuExecutor::DefaultStart() const {
+  return Vector12d::Constant(network_.options.norm / std::sqrt(12.0));
+}
+
+std::vector<uint8_t> CpuExecutor::Sample() {
+  std::vector<uint8_t> gates(static_cast<size_t>(network_.correspondences));
+  for (auto& gate : gates) gate = Uniform01(rng_) < network_.sampling_probability ? 1 : 0;
+  return gates;
+}
+
+int CpuExecutor::preferred_batch() const { return stepping_ == Stepping::kFused ? kLanes : 1; }
+
+std::vector<neuropnp::PoseHypothesis> CpuExecutor::GeneratePoses(
+    std::span<const neuropnp::PoseRequest> requests) {
+  if (stepping_ == Stepping::kFused) return GenerateFused(requests);
+  std::vector<neuropnp::PoseHypothesis> out;
+  out.reserve(requests.size());
+  for (const auto& request : requests) out.push_back(GenerateNeuronByNeuron(request));
+  return out;
+}
+
+std::vector<neuropnp::PoseHypothesis> CpuExecutor::GenerateFused(
+    std::span<const neuropnp::PoseRequest> requests) {
+  const neuropnp::NeuroPnPOptions& o = network_.options;
+  const neuropnp::NeuronCounts neurons = network_.neurons();
+  const StepConstants constants{2 * o.alpha, o.beta, o.norm * o.norm};
+  auto state = std::make_unique<GradientLanes>();
+  *state = GradientLanes{};
+  std::vector<neuropnp::PoseHypothesis> out(requests.size());
+  Lane lanes[kLanes];
+  size_t next_request = 0;
+
+  auto load = [&](int l) {
+    Lane& lane = lanes[l];
+    lane = Lane{};
+    if (next_request == requests.size()) {
+      for (auto& row : state->synapse) row[l] = 0;
+      for (int d = 0; d < kParams; ++d) state->theta[d][l] = state->bias[d][l] = 0;
+      state->lambda[l] = 0;
+      return;
+    }
+    const neuropnp::PoseRequest& request = requests[next_request];
+    lane.request = static_cast<int>(next_request++);
+    lane.result.gated = CountOpen(request.gates);
+    const Matrix12d S =
+        o.alpha * (GatedSum(network_, request.gates) - o.shift * Matrix12d::Identity());
+    for (int d = 0; d < kParams; ++d) {
+      for (int e = 0; e < kParams; ++e) state->synapse[d * kParams + e][l] = S(d, e);
+    }
+    lane.p_k = request.warm_start.value_or(DefaultStart());
+    for (int d = 0; d < kParams; ++d) {
+      state->theta[d][l] = lane.p_k(d);
+      state->bias[d][l] = o.alpha * lane.p_k(d);
+    }
+    state->lambda[l] = 0;
+  };
+  for (int l = 0; l < kLanes; ++l) load(l);
+
+  BlockChange change;
+  while (std::any_of(std::begin(lanes), std::end(lanes),
+                     [](const Lane& x) { return x.request >= 0; })) {
+    int block = kHaltCheckInterval;
+    for (const Lane& lane : lanes) {
+      // Stop the block at every lane's next check point, so that where a lane halts does not
+      // depend on which other hypotheses share the lane group.
+      if (lane.request >= 0) {
+        block = std::min({block, kHaltCheckInterval - lane.inner % kHaltCheckInterval,
+                          o.gradient_steps - lane.inner});
+      }
+    }
+    StepGradientLanes(*state, block, constants, change);
+    for (int l = 0; l < kLanes; ++l) {
+      Lane& lane = lanes[l];
+      if (lane.request < 0) continue;
+      lane.inner += block;
+      lane.result.gradient_steps += block;
+      neuropnp::WorkCounts step = neuropnp::GradientStepWork(neurons, lane.result.gated);
+      for (int b = 0; b < block; ++b) lane.result.work += step;
+      const bool at_check = lane.inner % kHaltCheckInterval == 0;
+      if (lane.inner < o.gradient_steps &&
+          !(at_check && InnerConverged(o, change.max_theta_change[l], change.norm_error[l]))) {
+        continue;
+      }
+      // Install theta as the next bias, renormalized to ||p|| = M.
+      Vector12d theta;
+      for (int d = 0; d < kParams; ++d) theta(d) = state->theta[d][l];
+      const double norm = theta.norm();
+      const Vector12d p_next = norm > 0 ? Vector12d(o.norm * theta / norm) : lane.p_k;
+      lane.result.work += neuropnp::InstallBiasWork(neurons);
+      ++lane.result.inverse_iterations;
+      const bool outer_done = lane.result.inverse_iterations >= o.inverse_iterations ||
+                              OuterConverged(o, lane.p_k, p_next) || !(norm > 0);
+      lane.p_k = p_next;
+      lane.inner = 0;
+      if (outer_done) {
+        lane.result.p = p_next;
+        out[static_cast<size_t>(lane.request)] = lane.result;
+        load(l);
+        continue;
+      }
+      for (int d = 0; d < kParams; ++d) {
+        state->theta[d][l] = p_next(d);
+        state->bias[d][l] = o.alpha * p_next(d);
+      }
+    }
+  }
+  return out;
+}
+
+neuropnp::PoseHypothesis CpuExecutor::GenerateNeuronByNeuron(const neuropnp::PoseRequest& request) {
+  const neuropnp::NeuroPnPOptions& o = network_.options;
+  const neuropnp::NeuronCounts neurons = network_.neurons();
+  const int n = network_.correspondences;
+  const size_t gated_size = static_cast<size_t>(kParams) * static_cast<size_t>(n);
+  // sigma' = alpha [Q'_1 ... Q'_N]: 12 x 12N, one column per theta' neuron.
+  Eigen::MatrixXd sigma(kParams, static_cast<Eigen::Index>(gated_size));
+  for (int i = 0; i < n; ++i) {
+    sigma.block<kParams, kParams>(0, kParams * i) =
+        o.alpha * network_.gated_blocks[static_cast<size_t>(i)];
+  }
+  neuropnp::PoseHypothesis result;
+  result.gated = CountOpen(request.gates);
+  Vector12d p_k = request.warm_start.value_or(DefaultStart());
+  Vector12d theta = p_k;
+  Eigen::VectorXd theta_gated(static_cast<Eigen::Index>(gated_size));
+  double lambda = 0;
+  for (int k = 0; k < o.inverse_iterations; ++k) {
+    for (int g = 0; g < o.gradient_steps; ++g) {
+      // theta'_{i,d} <- z_i theta_d
+      for (int i = 0; i < n; ++i) {
+        theta_gated.segment<kParams>(kParams * i) =
+            request.gates[static_cast<size_t>(i)] ? theta : Vector12d::Zero();
+      }
+      const Vector12d next = theta - sigma * theta_gated + o.alpha * o.shift * theta -
+                             2 * o.alpha * lambda * theta + o.alpha * p_k;
+      const double max_change = (next - theta).cwiseAbs().maxCoeff();
+      lambda += o.beta * (theta.squaredNorm() - o.norm * o.norm);
+      theta = next;
+      ++result.gradient_steps;
+      result.work += neuropnp::GradientStepWork(neurons, result.gated);
+      if ((g + 1) % kHaltCheckInterval == 0 &&
+          InnerConverged(o, max_change, theta.squaredNorm() - o.norm * o.norm)) {
+        break;
+      }
+    }
+    const double norm = theta.norm();
+    const Vector12d p_next = norm > 0 ? Vector12d(o.norm * theta / norm) : p_k;
+    result.work += neuropnp::InstallBiasWork(neurons);
+    ++result.inverse_iterations;
+    const bool converged = OuterConverged(o, p_k, p_next);
+    p_k = theta = p_next;
+    if (converged || !(norm > 0)) break;
+  }
+  result.p = p_k;
+  return result;
+}
+
+neuropnp::Verdict CpuExecutor::Verify(const Vector12d& p) {
+  const bool reprojection = network_.options.verification == neuropnp::Verification::kReprojection;
+  const double threshold_sq =
+      reprojection ? network_.reprojection_threshold_sq : network_.algebraic_threshold_sq;
+  // Depth-weighted verification needs the cheiral sign of p; the algebraic rule is sign-free.
+  const double sign = reprojection ? geometry::CheiralSign(p, network_.data.object) : 1.0;
+  neuropnp::Verdict verdict;
+  for (int i = 0; i < network_.correspondences; ++i) {
+    const auto index = static_cast<size_t>(i);
+    const double residual = (network_.verification_rows[index] * p).squaredNorm();
+    double bound = threshold_sq;
+    if (reprojection) {
+      const double depth = sign * p.segment<4>(8).dot(network_.data.object[index].homogeneous());
+      bound = depth > 0 ? threshold_sq * depth * depth : -1;
+    }
+    const bool inlier = residual <= bound;
+    if (inlier) verdict.inliers.push_back(i);
+    verdict.truncated_cost +=
+        inlier ? residual / std::max(bound, std::numeric_limits<double>::min()) : 1.0;
+  }
+  verdict.work =
+      neuropnp::VerificationWork(network_.neurons(), static_cast<int>(verdict.inliers.size()));
+  return verdict;
+}
+
+}  // namespace neuropose::backends::cpu

@@ -1,0 +1,39 @@
+// The inner loop of NeuroPnP's pose-generation layer for kLanes independent hypotheses at
+// once, laid out lane-minor so that each synaptic accumulation is one SIMD FMA across
+// hypotheses. This is the hot path of the float64 emulation.
+#pragma once
+
+namespace neuropose::backends::cpu {
+
+inline constexpr int kLanes = 8;
+inline constexpr int kParams = 12;
+
+struct alignas(64) GradientLanes {
+  // sigma' summed over the open gates: alpha (Q_z - mu I), row-major [d * 12 + e].
+  double synapse[kParams * kParams][kLanes];
+  double theta[kParams][kLanes];
+  // alpha p_k.
+  double bias[kParams][kLanes];
+  double lambda[kLanes];
+};
+
+struct StepConstants {
+  double two_alpha;  // 2 alpha: the lambda-theta synapse
+  double beta;
+  double norm_sq;  // M^2
+};
+
+// After the last step of a block: how far each lane still moves.
+struct BlockChange {
+  double max_theta_change[kLanes];
+  double norm_error[kLanes];  // ||theta||^2 - M^2
+};
+
+// Runs `steps` >= 1 synchronous steps of
+//   theta <- theta - synapse theta - 2 alpha lambda theta + bias
+//   lambda <- lambda + beta (||theta||^2 - M^2)
+// on every lane, and reports the last step's change.
+void StepGradientLanes(GradientLanes& lanes, int steps, const StepConstants& constants,
+                       BlockChange& change);
+
+}  // namespace neuropose::backends::cpu

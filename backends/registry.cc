@@ -1,0 +1,33 @@
+#include "backends/registry.h"
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "backends/cpu/cpu_backend.h"
+#include "backends/opencv/opencv_ransac_backend.h"
+
+namespace neuropose::backends {
+
+std::vector<std::string> BackendNames() { return {"cpu", "opencv-epnp", "opencv-lm"}; }
+
+absl::StatusOr<std::unique_ptr<PoseBackend>> MakeBackend(std::string_view name,
+                                                         const BackendConfig& config) {
+  if (name == "cpu") {
+    neuropnp::NeuroPnPOptions options = config.neuropnp;
+    options.refine_with_epnp = config.refine_with_epnp;
+    return std::make_unique<cpu::CpuBackend>(options);
+  }
+  const opencv::RansacSettings settings{.iterations = config.ransac_iterations,
+                                        .confidence = config.ransac_confidence,
+                                        .refine_with_epnp = config.refine_with_epnp};
+  if (name == "opencv-epnp") {
+    return std::make_unique<opencv::OpencvRansacBackend>(opencv::MinimalSolver::kEpnp, settings);
+  }
+  if (name == "opencv-lm") {
+    return std::make_unique<opencv::OpencvRansacBackend>(opencv::MinimalSolver::kIterativeLm,
+                                                         settings);
+  }
+  return absl::InvalidArgumentError(absl::StrCat(
+      "unknown backend '", std::string(name), "'; known: ", absl::StrJoin(BackendNames(), ", ")));
+}
+
+}  // namespace neuropose::backends

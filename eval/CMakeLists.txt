@@ -1,0 +1,2 @@
+add_library(neuropose_eval instances.cc)
+target_link_libraries(neuropose_eval PUBLIC neuropose_geometry)

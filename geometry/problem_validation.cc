@@ -1,0 +1,85 @@
+#include "geometry/problem_validation.h"
+
+#include <cmath>
+
+#include <Eigen/SVD>
+
+#include "absl/strings/str_cat.h"
+
+namespace neuropose::geometry {
+namespace {
+
+// Singular-value ratio (relative to the largest spread) below which the centred points are
+// treated as lacking a dimension. Noise-free planar data gives ~1e-16; real objects >1e-2.
+constexpr double kDegenerateSpreadRatio = 1e-6;
+
+Eigen::Vector3d CentredSingularValues(const std::vector<Eigen::Vector3d>& points3d) {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& X : points3d) centroid += X;
+  centroid /= static_cast<double>(points3d.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const auto& X : points3d) scatter += (X - centroid) * (X - centroid).transpose();
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(scatter);
+  return svd.singularValues().cwiseSqrt();  // descending
+}
+
+bool IsValidDistortionLength(size_t n) {
+  return n == 0 || n == 4 || n == 5 || n == 8 || n == 12 || n == 14;
+}
+
+}  // namespace
+
+absl::Status ValidateProblem(const PnPProblem& problem) {
+  const size_t n = problem.points2d.size();
+  if (n != problem.points3d.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("points2d has ", n, " entries but points3d has ", problem.points3d.size()));
+  }
+  if (n < static_cast<size_t>(kMinCorrespondences)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("need at least ", kMinCorrespondences, " correspondences, got ", n));
+  }
+  for (size_t i = 0; i < n; ++i) {
+    if (!problem.points2d[i].allFinite()) {
+      return absl::InvalidArgumentError(absl::StrCat("points2d[", i, "] is not finite"));
+    }
+    if (!problem.points3d[i].allFinite()) {
+      return absl::InvalidArgumentError(absl::StrCat("points3d[", i, "] is not finite"));
+    }
+  }
+  if (!std::isfinite(problem.threshold_px) || problem.threshold_px <= 0) {
+    return absl::InvalidArgumentError("threshold must be a positive finite number of pixels");
+  }
+  const Eigen::Matrix3d& K = problem.camera.K;
+  if (!K.allFinite()) return absl::InvalidArgumentError("K is not finite");
+  if (K(1, 0) != 0 || K(2, 0) != 0 || K(2, 1) != 0 || K(2, 2) != 1) {
+    return absl::InvalidArgumentError("K must be upper triangular with K[2][2] = 1");
+  }
+  if (!(K(0, 0) > 0) || !(K(1, 1) > 0)) {
+    return absl::InvalidArgumentError("K is singular: focal lengths fx and fy must be positive");
+  }
+  const auto& dist = problem.camera.distortion;
+  if (!IsValidDistortionLength(dist.size())) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("distortion must have 0, 4, 5, 8, 12 or 14 coefficients, got ", dist.size()));
+  }
+  for (double d : dist) {
+    if (!std::isfinite(d)) return absl::InvalidArgumentError("distortion is not finite");
+  }
+  const Eigen::Vector3d spread = CentredSingularValues(problem.points3d);
+  if (!(spread(0) > 0) || spread(1) < kDegenerateSpreadRatio * spread(0)) {
+    return absl::InvalidArgumentError("3D points are collinear or coincident");
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ValidateNonCoplanar(const std::vector<Eigen::Vector3d>& points3d) {
+  const Eigen::Vector3d spread = CentredSingularValues(points3d);
+  if (!(spread(0) > 0) || spread(2) < kDegenerateSpreadRatio * spread(0)) {
+    return absl::InvalidArgumentError(
+        "3D points are coplanar: the DLT needs points that span three dimensions");
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace neuropose::geometry

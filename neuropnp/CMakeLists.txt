@@ -1,0 +1,2 @@
+add_library(neuropose_neuropnp network.cc solver.cc)
+target_link_libraries(neuropose_neuropnp PUBLIC neuropose_geometry absl::status absl::statusor)

@@ -1,0 +1,85 @@
+// NeuroPnP described as a network (the "Process" in Lava's terms): its layers, their neuron
+// counts, the synapse weights frozen when it is built for one problem, its biases, and the
+// schedule the orchestration neuron chi runs. Executors (backends/cpu, later backends/loihi2)
+// step this description; nothing here computes dynamics.
+//
+// Layers, for N correspondences (paper eq. "scaling", 16N + 15 neurons):
+//   sampling          N      z_i: Bernoulli neurons, on with probability 6/N per hypothesis
+//   pose generation   12N+13 theta (12), gated theta'_{i,d} = z_i theta_d (12N), lambda (1)
+//   verification      3N+1   2N row residuals a_r.p, N per-point residual/threshold neurons,
+//                            1 inlier counter
+//   orchestration     1      chi: invokes and suppresses the layers in turn
+//
+// Dynamics the executors implement, one time step (paper eq. "updatesteps" with gating):
+//   theta'  <- z (x) theta
+//   theta   <- theta - alpha (Q' theta' - mu theta - p_k + 2 lambda theta)
+//   lambda  <- lambda + beta (||theta||^2 - M^2)
+// The paper writes these as synapses sigma' = alpha [Q' - mu I | 0], Sigma'_d (the lambda-theta
+// product) and Pi (the squared norm) with biases alpha p_k and -beta M^2; its printed Sigma_d
+// and Pi omit the factors alpha and beta that its update rule carries, which we include.
+//
+// Schedule of one hypothesis (each line is one time step unless marked):
+//   sample z; then K times { G gradient steps; install p_k+1 = M theta / ||theta|| as bias };
+//   verify: rows a_r.p, then residuals, threshold and count; the host polls theta and the count.
+#pragma once
+
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "geometry/dlt.h"
+#include "geometry/normalization.h"
+#include "geometry/types.h"
+#include "neuropnp/options.h"
+#include "neuropnp/work_counts.h"
+
+namespace neuropose::neuropnp {
+
+// Neurons per layer, paper eq. "scaling".
+struct NeuronCounts {
+  int sampling = 0;
+  int pose_generation = 0;
+  int verification = 0;
+  int orchestration = 0;
+  int total() const { return sampling + pose_generation + verification + orchestration; }
+};
+NeuronCounts CountNeurons(int correspondences);
+
+// Converting a pixel threshold into the paper's constant algebraic threshold needs the depth
+// weight w = (P3 . X) / ||P|| of a typical point. Under isotropic preconditioning of both point
+// sets an object far from the camera has w^2 -> 3/7 whatever its size and distance, since the
+// image scale factor approaches sqrt(2/3) times the normalized centroid depth.
+inline constexpr double kTypicalDepthWeightSq = 3.0 / 7.0;
+
+// One problem's instance of the network.
+struct NeuroPnPNetwork {
+  int correspondences = 0;
+  NeuroPnPOptions options;
+  // Preconditioned data, kept for the host-side steps (pose recovery and EPnP refinement).
+  geometry::NormalizedCorrespondences data;
+  // Synapse group sigma' before the factor alpha: Q'_i for each correspondence.
+  std::vector<geometry::Matrix12d> gated_blocks;
+  // Synapses from theta to the 2N row-residual neurons: A_i for each correspondence.
+  std::vector<geometry::DltRowPair> verification_rows;
+  // Firing probability of each sampling neuron.
+  double sampling_probability = 0;
+  // eps_in^2 of the paper's algebraic rule, in preconditioned units.
+  double algebraic_threshold_sq = 0;
+  // eps^2 of the depth-weighted (reprojection) rule, in preconditioned image units.
+  double reprojection_threshold_sq = 0;
+
+  NeuronCounts neurons() const { return CountNeurons(correspondences); }
+};
+
+// Builds the network for a problem: validates it (geometry::ValidateProblem and the DLT's
+// non-coplanarity), preconditions it, and fixes the synapses. INVALID_ARGUMENT on bad input.
+absl::StatusOr<NeuroPnPNetwork> BuildNetwork(const geometry::PnPProblem& problem,
+                                             const NeuroPnPOptions& options);
+
+// The work model: what each phase of the schedule costs in network terms. `gated` is the
+// number of sampling neurons on (|z|) for the hypothesis.
+WorkCounts SamplingWork(const NeuronCounts& neurons, int gated);
+WorkCounts GradientStepWork(const NeuronCounts& neurons, int gated);
+WorkCounts InstallBiasWork(const NeuronCounts& neurons);
+WorkCounts VerificationWork(const NeuronCounts& neurons, int inliers);
+
+}  // namespace neuropose::neuropnp

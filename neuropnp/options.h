@@ -1,0 +1,70 @@
+// NeuroPnP hyper-parameters. Defaults are the source paper's CPU (Lava, float64) settings,
+// Sec. "Hyperparameter settings"; everything marked "beyond the paper" is off by default.
+#pragma once
+
+#include <cstdint>
+
+namespace neuropose::neuropnp {
+
+enum class Verification {
+  // The paper's rule: r_i = ||A_i p||^2 <= eps_in^2, with a constant eps_in converted from the
+  // pixel threshold (see NeuroPnPNetwork::algebraic_threshold_sq).
+  kAlgebraic,
+  // Beyond the paper: ||A_i p||^2 <= eps^2 (P3 . X_i)^2, which is exactly "reprojection error
+  // <= threshold" and still needs no division (a product of two neuron states).
+  kReprojection,
+};
+
+struct NeuroPnPOptions {
+  // Step size of the theta neurons (alpha).
+  double alpha = 0.005;
+  // Step size of the Lagrange-multiplier neuron lambda (beta).
+  double beta = 0.1;
+  // Norm constraint ||theta|| = M.
+  double norm = 1.0;
+  // Inverse-iteration shift mu; the paper uses 0.
+  double shift = 0.0;
+  // K: outer (inverse) iterations per hypothesis; each re-installs theta as the bias p_k.
+  int inverse_iterations = 50;
+  // G: gradient steps of (theta, lambda) per inverse iteration.
+  int gradient_steps = 1000;
+  // L: hypothesize-and-verify rounds (the cap when adaptive_hypotheses is on).
+  int hypotheses = 100;
+  // Each sampling neuron z_i fires with probability min(1, expected_sample_size / N).
+  double expected_sample_size = 6.0;
+  Verification verification = Verification::kAlgebraic;
+  // The paper's last step: EPnP (OpenCV) on the best hypothesis' inliers.
+  bool refine_with_epnp = true;
+  // Seeds the sampling layer; the same seed gives the same result.
+  uint64_t seed = 0;
+
+  // Beyond the paper: end an inner loop when max|theta(t+1) - theta(t)| < inner_tolerance * M
+  // and |(||theta||^2 - M^2)| < inner_tolerance * M^2 (checked every 16 steps), and end the
+  // outer loop when 1 - |p_k . p_k+1| / M^2 < outer_tolerance.
+  bool halt_on_convergence = false;
+  double inner_tolerance = 1e-7;
+  double outer_tolerance = 1e-10;
+
+  // Beyond the paper: stop once the chance of having drawn an all-inlier sample of at least
+  // 6 points, given the best inlier ratio so far, reaches `confidence` (at most `hypotheses`).
+  bool adaptive_hypotheses = false;
+  double confidence = 0.99;
+
+  // Beyond the paper: re-run pose generation gated by the best inlier set (warm-started from
+  // the best hypothesis), while that grows the inlier set, at most local_optimization_rounds.
+  bool local_optimization = false;
+  int local_optimization_rounds = 3;
+};
+
+// The paper's settings with every beyond-paper option on (halting, adaptive L, LO, and
+// reprojection verification): the fast configuration.
+inline NeuroPnPOptions FastOptions() {
+  NeuroPnPOptions options;
+  options.halt_on_convergence = true;
+  options.adaptive_hypotheses = true;
+  options.local_optimization = true;
+  options.verification = Verification::kReprojection;
+  return options;
+}
+
+}  // namespace neuropose::neuropnp

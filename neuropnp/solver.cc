@@ -1,0 +1,133 @@
+#include "neuropnp/solver.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "geometry/epnp_refinement.h"
+#include "geometry/pose_recovery.h"
+#include "geometry/problem_validation.h"
+
+namespace neuropose::neuropnp {
+namespace {
+
+struct Candidate {
+  geometry::Vector12d p = geometry::Vector12d::Zero();
+  std::vector<int> inliers;
+  double cost = std::numeric_limits<double>::infinity();
+  bool valid = false;
+};
+
+bool Better(const Verdict& verdict, const Candidate& best) {
+  if (!best.valid) return true;
+  if (verdict.inliers.size() != best.inliers.size()) {
+    return verdict.inliers.size() > best.inliers.size();
+  }
+  return verdict.truncated_cost < best.cost;
+}
+
+void Accumulate(NeuroPnPResult& result, const PoseHypothesis& hypothesis) {
+  result.inverse_iterations += hypothesis.inverse_iterations;
+  result.gradient_steps += hypothesis.gradient_steps;
+  result.work += hypothesis.work;
+}
+
+}  // namespace
+
+int RequiredHypotheses(int correspondences, int inliers, double q, double confidence) {
+  const int outliers = correspondences - inliers;
+  // P[Binomial(inliers, q) >= 6] = 1 - sum_{k<6} C(inliers, k) q^k (1-q)^(inliers-k).
+  double below = 0;
+  double term = std::pow(1 - q, inliers);  // k = 0
+  for (int k = 0; k < geometry::kMinCorrespondences && k <= inliers; ++k) {
+    below += term;
+    if (q >= 1) break;
+    term *= static_cast<double>(inliers - k) / (k + 1) * q / (1 - q);
+  }
+  if (q >= 1) below = inliers >= geometry::kMinCorrespondences ? 0 : 1;
+  const double good = std::pow(1 - q, outliers) * std::max(0.0, 1 - below);
+  if (good >= 1) return 1;
+  if (good <= 0) return std::numeric_limits<int>::max();
+  const double needed = std::log(1 - confidence) / std::log(1 - good);
+  return needed >= std::numeric_limits<int>::max()
+             ? std::numeric_limits<int>::max()
+             : std::max(1, static_cast<int>(std::ceil(needed)));
+}
+
+absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
+                                             const geometry::PnPProblem& problem,
+                                             Executor& executor) {
+  const NeuroPnPOptions& options = network.options;
+  const NeuronCounts neurons = network.neurons();
+  NeuroPnPResult result;
+  Candidate best;
+  int hypothesis_budget = options.hypotheses;
+  const int batch = std::max(1, executor.preferred_batch());
+
+  while (result.hypotheses < hypothesis_budget) {
+    const int count = std::min(batch, hypothesis_budget - result.hypotheses);
+    std::vector<PoseRequest> requests(static_cast<size_t>(count));
+    for (auto& request : requests) request.gates = executor.Sample();
+    const std::vector<PoseHypothesis> hypotheses = executor.GeneratePoses(requests);
+    // Verify in draw order and stop at the first hypothesis that meets the adaptive bound,
+    // so the result does not depend on the batch size.
+    for (const PoseHypothesis& hypothesis : hypotheses) {
+      if (result.hypotheses >= hypothesis_budget) break;
+      ++result.hypotheses;
+      result.work += SamplingWork(neurons, hypothesis.gated);
+      Accumulate(result, hypothesis);
+      Verdict verdict = executor.Verify(hypothesis.p);
+      result.work += verdict.work;
+      if (Better(verdict, best)) {
+        best = {hypothesis.p, std::move(verdict.inliers), verdict.truncated_cost, true};
+        if (options.adaptive_hypotheses) {
+          hypothesis_budget = std::min(
+              options.hypotheses,
+              std::max(
+                  result.hypotheses,
+                  RequiredHypotheses(network.correspondences, static_cast<int>(best.inliers.size()),
+                                     network.sampling_probability, options.confidence)));
+        }
+      }
+    }
+  }
+
+  if (options.local_optimization) {
+    for (int round = 0; round < options.local_optimization_rounds; ++round) {
+      if (static_cast<int>(best.inliers.size()) < geometry::kMinCorrespondences) break;
+      PoseRequest request;
+      request.gates.assign(static_cast<size_t>(network.correspondences), 0);
+      for (int i : best.inliers) request.gates[static_cast<size_t>(i)] = 1;
+      request.warm_start = best.p;
+      const PoseHypothesis hypothesis = executor.GeneratePoses({&request, 1}).front();
+      ++result.local_optimization_rounds;
+      result.work += SamplingWork(neurons, hypothesis.gated);
+      Accumulate(result, hypothesis);
+      Verdict verdict = executor.Verify(hypothesis.p);
+      result.work += verdict.work;
+      const bool grew = verdict.inliers.size() > best.inliers.size();
+      if (!Better(verdict, best)) break;
+      best = {hypothesis.p, std::move(verdict.inliers), verdict.truncated_cost, true};
+      if (!grew) break;
+    }
+  }
+
+  if (!best.valid || best.inliers.empty()) {
+    return absl::NotFoundError("no hypothesis explained any correspondence within the threshold");
+  }
+  absl::StatusOr<geometry::Pose> pose = geometry::RecoverPose(best.p, network.data);
+  if (!pose.ok()) return pose.status();
+  result.pose = *pose;
+  result.p = best.p;
+  result.inliers = std::move(best.inliers);
+  if (options.refine_with_epnp) {
+    if (absl::StatusOr<geometry::Pose> refined = geometry::RefineWithEpnp(problem, result.inliers);
+        refined.ok()) {
+      result.pose = *refined;
+      result.refined = true;
+    }
+  }
+  return result;
+}
+
+}  // namespace neuropose::neuropnp

@@ -1,0 +1,39 @@
+// The orchestration neuron's schedule: hypothesize-and-verify over an Executor, then the
+// host-side pose recovery and EPnP refinement.
+#pragma once
+
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "geometry/types.h"
+#include "neuropnp/executor.h"
+#include "neuropnp/network.h"
+
+namespace neuropose::neuropnp {
+
+struct NeuroPnPResult {
+  geometry::Pose pose;
+  // Inliers of the best hypothesis (before refinement), ascending.
+  std::vector<int> inliers;
+  geometry::Vector12d p = geometry::Vector12d::Zero();
+  // Hypothesize-and-verify rounds run (L, or fewer when adaptive).
+  int hypotheses = 0;
+  int local_optimization_rounds = 0;
+  int64_t inverse_iterations = 0;
+  int64_t gradient_steps = 0;
+  // True when the final pose came from EPnP on the inliers.
+  bool refined = false;
+  WorkCounts work;
+};
+
+// Hypotheses needed so that, with probability `confidence`, one sample held no outlier and
+// at least 6 inliers, when each of N neurons fires with probability q and `inliers` of the N
+// are inliers: log(1 - confidence) / log(1 - (1-q)^(N-inliers) P[Binomial(inliers, q) >= 6]).
+int RequiredHypotheses(int correspondences, int inliers, double q, double confidence);
+
+// Runs the network's schedule on the executor. NOT_FOUND when no hypothesis had an inlier.
+absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
+                                             const geometry::PnPProblem& problem,
+                                             Executor& executor);
+
+}  // namespace neuropose::neuropnp

@@ -1,0 +1,13 @@
+include(GoogleTest)
+
+# One executable per part of the architecture; CTest runs each test case separately.
+function(neuropose_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE ${NEUROPOSE_TEST_LIBS} GTest::gtest GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "NEUROPOSE_SHARED_DATA=${PROJECT_SOURCE_DIR}/../shared/data")
+endfunction()
+
+set(NEUROPOSE_TEST_LIBS neuropose_backends neuropose_eval)
+neuropose_test(geometry_test geometry_test.cc)
+neuropose_test(neuropnp_test neuropnp_test.cc)
