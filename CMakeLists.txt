@@ -26,8 +26,9 @@ add_library(neuropose_build_flags INTERFACE)
 target_compile_options(neuropose_build_flags INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align -Wformat=2
   -Wimplicit-fallthrough -Wmisleading-indentation -Wnull-dereference
-  # GCC 12 reports false positives inside Eigen's fixed-size JacobiSVD at -O3.
-  -Wno-maybe-uninitialized)
+  # GCC 12 false positives at -O3: inside Eigen's fixed-size JacobiSVD (maybe-uninitialized)
+  # and in std::string assignment (restrict, GCC bug 105329).
+  -Wno-maybe-uninitialized -Wno-restrict)
 if(NEUROPOSE_WERROR)
   target_compile_options(neuropose_build_flags INTERFACE -Werror)
 endif()

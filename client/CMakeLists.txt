@@ -1,1 +1,8 @@
+add_library(neuropose_client_lib problem_json.cc backend_flags.cc)
+target_link_libraries(neuropose_client_lib
+  PUBLIC neuropose_backends nlohmann_json::nlohmann_json absl::flags absl::statusor
+  PRIVATE absl::strings)
 
+add_executable(neuropose main.cc solve_command.cc demo_command.cc eval_command.cc)
+target_link_libraries(neuropose PRIVATE neuropose_client_lib neuropose_eval absl::flags_parse
+  absl::flags_usage)

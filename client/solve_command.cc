@@ -1,0 +1,65 @@
+// neuropose solve: JSON Lines problems in, one JSON line per problem out, in order.
+#include <fstream>
+#include <iostream>
+#include <string>
+
+#include "absl/flags/flag.h"
+#include "client/backend_flags.h"
+#include "client/commands.h"
+#include "client/problem_json.h"
+
+ABSL_FLAG(std::string, backend, "cpu", "Backend: cpu, opencv-epnp or opencv-lm");
+ABSL_FLAG(uint64_t, seed, 0, "Seed of the hypothesis sampling; same seed, same result");
+ABSL_FLAG(double, threshold, 8.0, "Inlier threshold in pixels for lines without \"threshold\"");
+ABSL_FLAG(std::string, input, "", "Read problems from this file instead of stdin");
+
+namespace neuropose::client {
+
+int RunSolve(const std::vector<std::string>& args) {
+  if (!args.empty()) {
+    std::cerr << "neuropose solve: unexpected argument '" << args.front() << "'\n";
+    return kExitUsage;
+  }
+  absl::StatusOr<backends::BackendConfig> config = BackendConfigFromFlags();
+  if (!config.ok()) {
+    std::cerr << "neuropose solve: " << config.status().message() << "\n";
+    return kExitUsage;
+  }
+  absl::StatusOr<std::unique_ptr<backends::PoseBackend>> backend =
+      backends::MakeBackend(absl::GetFlag(FLAGS_backend), *config);
+  if (!backend.ok()) {
+    std::cerr << "neuropose solve: " << backend.status().message() << "\n";
+    return kExitUsage;
+  }
+  const std::string input_path = absl::GetFlag(FLAGS_input);
+  std::ifstream file;
+  if (!input_path.empty()) {
+    file.open(input_path);
+    if (!file) {
+      std::cerr << "neuropose solve: cannot read " << input_path << "\n";
+      return kExitUsage;
+    }
+  }
+  std::istream& in = input_path.empty() ? std::cin : file;
+  const double threshold = absl::GetFlag(FLAGS_threshold);
+  const uint64_t seed = absl::GetFlag(FLAGS_seed);
+  int failures = 0;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const nlohmann::json id = ExtractId(line);
+    absl::StatusOr<geometry::PnPProblem> problem = ParseProblem(line, threshold);
+    absl::StatusOr<backends::SolveResult> result =
+        problem.ok() ? (*backend)->Solve(*problem, seed) : problem.status();
+    if (result.ok()) {
+      std::cout << ResultToJson(id, *result).dump() << "\n";
+    } else {
+      ++failures;
+      std::cout << ErrorToJson(id, result.status()).dump() << "\n";
+    }
+    std::cout.flush();
+  }
+  return failures == 0 ? kExitOk : kExitSomeFailed;
+}
+
+}  // namespace neuropose::client
