@@ -9,7 +9,13 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-option(NEUROPOSE_NATIVE "Tune code for the building CPU (-march=native); off for portable binaries" ON)
+# x86-64-v3 (AVX2 + FMA) rather than -march=native: the same arithmetic, hence the same results,
+# on every machine of the kind, with or without AVX-512. Empty for the compiler's default.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  set(NEUROPOSE_ARCH "x86-64-v3" CACHE STRING "Target for -march")
+else()
+  set(NEUROPOSE_ARCH "" CACHE STRING "Target for -march")
+endif()
 option(NEUROPOSE_WERROR "Treat compiler warnings as errors" OFF)
 option(NEUROPOSE_BUILD_BENCHMARKS "Build the Google Benchmark targets in bench/" ON)
 set(NEUROPOSE_SANITIZE "" CACHE STRING "Sanitizers to build with: 'address,undefined' or 'thread'")
@@ -32,8 +38,8 @@ target_compile_options(neuropose_build_flags INTERFACE
 if(NEUROPOSE_WERROR)
   target_compile_options(neuropose_build_flags INTERFACE -Werror)
 endif()
-if(NEUROPOSE_NATIVE)
-  target_compile_options(neuropose_build_flags INTERFACE -march=native)
+if(NEUROPOSE_ARCH)
+  target_compile_options(neuropose_build_flags INTERFACE -march=${NEUROPOSE_ARCH})
 endif()
 if(NEUROPOSE_SANITIZE)
   target_compile_options(neuropose_build_flags INTERFACE

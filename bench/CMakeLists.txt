@@ -1,1 +1,2 @@
-
+add_executable(neuropnp_bench neuropnp_bench.cc)
+target_link_libraries(neuropnp_bench PRIVATE neuropose_backends neuropose_eval benchmark::benchmark)

@@ -10,8 +10,12 @@
 namespace neuropose::geometry {
 
 double RotationErrorDeg(const Eigen::Matrix3d& R_a, const Eigen::Matrix3d& R_b) {
-  const double cos_angle = std::clamp(((R_a.transpose() * R_b).trace() - 1.0) / 2.0, -1.0, 1.0);
-  return std::acos(cos_angle) * 180.0 / M_PI;
+  // atan2 of sine and cosine stays accurate near 0, where acos of the trace loses half the digits.
+  const Eigen::Matrix3d M = R_a.transpose() * R_b;
+  const double sin_angle =
+      0.5 * Eigen::Vector3d(M(2, 1) - M(1, 2), M(0, 2) - M(2, 0), M(1, 0) - M(0, 1)).norm();
+  const double cos_angle = 0.5 * (M.trace() - 1.0);
+  return std::atan2(sin_angle, cos_angle) * 180.0 / M_PI;
 }
 
 double TranslationError(const Eigen::Vector3d& t_a, const Eigen::Vector3d& t_b) {

@@ -18,6 +18,12 @@
 // product) and Pi (the squared norm) with biases alpha p_k and -beta M^2; its printed Sigma_d
 // and Pi omit the factors alpha and beta that its update rule carries, which we include.
 //
+// Stability of the explicit step (measured in tests/neuropnp_test.cc): linearizing the step along
+// theta* gives det [[1 - alpha h, -2 alpha M], [2 beta M, 1]] = 1 - alpha h + 4 alpha beta M^2,
+// so the discrete primal-dual loop spirals outward unless the curvature h = theta*^T (Q + 2
+// lambda I) theta* / M^2 exceeds 4 beta M^2. Inverse iteration keeps p_k near the DLT direction,
+// where h ~ 1 > 0.4 at the paper's CPU settings; an arbitrary bias p can break the bound.
+//
 // Schedule of one hypothesis (each line is one time step unless marked):
 //   sample z; then K times { G gradient steps; install p_k+1 = M theta / ||theta|| as bias };
 //   verify: rows a_r.p, then residuals, threshold and count; the host polls theta and the count.

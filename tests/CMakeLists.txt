@@ -11,3 +11,8 @@ endfunction()
 set(NEUROPOSE_TEST_LIBS neuropose_backends neuropose_eval)
 neuropose_test(geometry_test geometry_test.cc)
 neuropose_test(neuropnp_test neuropnp_test.cc)
+
+neuropose_test(cli_test cli_test.cc)
+target_compile_definitions(cli_test PRIVATE NEUROPOSE_CLI="$<TARGET_FILE:neuropose>")
+target_link_libraries(cli_test PRIVATE nlohmann_json::nlohmann_json)
+add_dependencies(cli_test neuropose)

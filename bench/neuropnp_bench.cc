@@ -1,0 +1,143 @@
+// Time per solve for every backend on the same instances, and the emulation's arithmetic
+// throughput against this machine's fp64 peak. Run: tools/setup.sh bench
+#include <memory>
+#include <random>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+#include "backends/cpu/gradient_lanes.h"
+#include "backends/registry.h"
+#include "eval/instances.h"
+#include "geometry/camera.h"
+
+namespace neuropose {
+namespace {
+
+// FLOPs of one gradient step of a 12x12 system, the normalizer DESIGN.md Sec. 2 uses.
+constexpr double kFlopsPerStep = 312;
+
+// N random landmarks in a 1 m cube, seen by a 640x480 camera, 30% outliers of 10-50 px,
+// 1 px noise, 3 px threshold.
+std::vector<eval::PnPInstance> MakeInstances(int n, int count) {
+  std::mt19937_64 rng(1000 + n);
+  std::uniform_real_distribution<double> coordinate(-0.5, 0.5);
+  geometry::CameraIntrinsics camera;
+  camera.K << 800, 0, 320, 0, 800, 240, 0, 0, 1;
+  std::vector<eval::PnPInstance> instances;
+  const eval::NoiseSetting setting{"bench", 1.0, 10.0, 50.0, 3.0};
+  for (int k = 0; k < count; ++k) {
+    std::vector<Eigen::Vector3d> landmarks;
+    for (int i = 0; i < n; ++i) {
+      landmarks.emplace_back(coordinate(rng), coordinate(rng), coordinate(rng));
+    }
+    const geometry::Pose pose = eval::RandomViewingPose(camera, 640, 480, 0.87, rng);
+    instances.push_back(eval::PerturbInstance(camera, landmarks,
+                                              geometry::ProjectToPixels(camera, pose, landmarks),
+                                              pose, setting, 0.3, rng));
+  }
+  return instances;
+}
+
+enum Config { kCpuPaper, kCpuHalting, kCpuFast, kOpencvEpnp, kOpencvLm };
+
+std::unique_ptr<backends::PoseBackend> MakeConfigured(Config config) {
+  backends::BackendConfig settings;
+  switch (config) {
+    case kCpuHalting:
+      settings.neuropnp.halt_on_convergence = true;
+      break;
+    case kCpuFast:
+      settings.neuropnp = neuropnp::FastOptions();
+      break;
+    default:
+      break;
+  }
+  const char* name = config == kOpencvEpnp ? "opencv-epnp"
+                     : config == kOpencvLm ? "opencv-lm"
+                                           : "cpu";
+  return *backends::MakeBackend(name, settings);
+}
+
+void BM_Solve(benchmark::State& state) {
+  const auto config = static_cast<Config>(state.range(0));
+  const int n = static_cast<int>(state.range(1));
+  const std::vector<eval::PnPInstance> instances = MakeInstances(n, 8);
+  const std::unique_ptr<backends::PoseBackend> backend = MakeConfigured(config);
+  size_t k = 0;
+  int64_t steps = 0;
+  for (auto _ : state) {
+    auto result = backend->Solve(instances[k % instances.size()].problem, k);
+    if (result.ok() && result->network) steps += result->network->gradient_steps;
+    benchmark::DoNotOptimize(result);
+    ++k;
+  }
+  state.counters["grad_steps_per_solve"] =
+      benchmark::Counter(static_cast<double>(steps) / static_cast<double>(k));
+}
+
+void SolveArguments(benchmark::internal::Benchmark* b) {
+  for (int config : {kCpuPaper, kCpuHalting, kCpuFast, kOpencvEpnp, kOpencvLm}) {
+    for (int n : {15, 25, 100}) b->Args({config, n});
+  }
+  b->ArgNames({"config(0=cpu,1=cpu-halting,2=cpu-fast,3=opencv-epnp,4=opencv-lm)", "N"});
+  b->Unit(benchmark::kMillisecond);
+}
+BENCHMARK(BM_Solve)->Apply(SolveArguments);
+
+// Gradient steps of 8 independent hypotheses per call, the fused executor's hot loop.
+void BM_GradientSteps(benchmark::State& state) {
+  auto lanes = std::make_unique<backends::cpu::GradientLanes>();
+  *lanes = backends::cpu::GradientLanes{};
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int l = 0; l < backends::cpu::kLanes; ++l) {
+    for (int d = 0; d < 12; ++d) {
+      for (int e = 0; e <= d; ++e) {
+        const double value = 0.005 * (d == e ? 5 + u(rng) : 0.3 * u(rng));
+        lanes->synapse[d * 12 + e][l] = lanes->synapse[e * 12 + d][l] = value;
+      }
+      lanes->theta[d][l] = 1 / std::sqrt(12.0);
+      lanes->bias[d][l] = 0.005 / std::sqrt(12.0);
+    }
+  }
+  const int steps = 1000;
+  backends::cpu::BlockChange change;
+  for (auto _ : state) {
+    backends::cpu::StepGradientLanes(*lanes, steps, {0.01, 0.1, 1.0}, change);
+    benchmark::DoNotOptimize(lanes->theta[0][0]);
+  }
+  const double hypothesis_steps =
+      static_cast<double>(state.iterations()) * steps * backends::cpu::kLanes;
+  state.counters["steps_per_s"] = benchmark::Counter(hypothesis_steps, benchmark::Counter::kIsRate);
+  state.counters["GFLOPs"] =
+      benchmark::Counter(hypothesis_steps * kFlopsPerStep * 1e-9, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_GradientSteps);
+
+// This core's fp64 FMA peak: 16 independent chains of 4-wide FMAs hide the FMA latency.
+void BM_PeakFma(benchmark::State& state) {
+  alignas(64) double acc[16][4];
+  for (auto& chain : acc) {
+    for (double& x : chain) x = 1.0;
+  }
+  const double m = 0.999999, c = 1e-7;
+  const int iterations = 100000;
+  for (auto _ : state) {
+    for (int it = 0; it < iterations; ++it) {
+      for (auto& chain : acc) {
+        for (double& x : chain) x = x * m + c;
+      }
+    }
+    benchmark::DoNotOptimize(acc);
+  }
+  state.counters["GFLOPs"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * iterations * 16 * 4 * 2 * 1e-9,
+                         benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_PeakFma);
+
+}  // namespace
+}  // namespace neuropose
+
+BENCHMARK_MAIN();

@@ -1,0 +1,141 @@
+// The neuropose binary as a user runs it: a real process, JSON Lines on stdin.
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
+
+namespace {
+
+struct CliRun {
+  int exit_code = -1;
+  std::string out;
+};
+
+// Runs the CLI with `args`, feeding `input` on stdin (through a file, so no pipe can block).
+CliRun RunCli(const std::string& args, const std::string& input) {
+  const std::string input_path = ::testing::TempDir() + "/cli_input.jsonl";
+  std::ofstream(input_path) << input;
+  const std::string command =
+      std::string(NEUROPOSE_CLI) + " " + args + " < " + input_path + " 2>&1";
+  CliRun run;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) return run;
+  char buffer[4096];
+  size_t n;
+  while ((n = fread(buffer, 1, sizeof buffer, pipe)) > 0) run.out.append(buffer, n);
+  const int status = pclose(pipe);
+  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return run;
+}
+
+std::vector<nlohmann::json> Lines(const std::string& out) {
+  std::vector<nlohmann::json> lines;
+  size_t start = 0;
+  while (start < out.size()) {
+    const size_t end = out.find('\n', start);
+    lines.push_back(nlohmann::json::parse(out.substr(start, end - start)));
+    start = end == std::string::npos ? out.size() : end + 1;
+  }
+  return lines;
+}
+
+// A noise-free cube-with-extras problem: f = 800, the object 5 m in front of the camera.
+std::string GoodLine(const std::string& id) {
+  nlohmann::json points2d = nlohmann::json::array(), points3d = nlohmann::json::array();
+  const double X[][3] = {{-1, -1, -1}, {1, -1, -1}, {1, 1, -1}, {-1, 1, -1}, {-1, -1, 1},
+                         {1, -1, 1},   {1, 1, 1},   {-1, 1, 1}, {0, 0, 1.5}, {0.5, -0.3, 0.2}};
+  for (const auto& p : X) {
+    const double z = p[2] + 5;
+    points3d.push_back({p[0], p[1], p[2]});
+    points2d.push_back({800 * p[0] / z + 320, 800 * p[1] / z + 240});
+  }
+  return nlohmann::json{{"id", id},
+                        {"K", {{800, 0, 320}, {0, 800, 240}, {0, 0, 1}}},
+                        {"points2d", points2d},
+                        {"points3d", points3d},
+                        {"threshold", 2.0}}
+      .dump();
+}
+
+class CliBackendTest : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(CliBackendTest, SolvesEveryLineInOrder) {
+  const CliRun run = RunCli("solve --backend " + GetParam() +
+                                " --hypotheses 20 --inverse_iterations 10 "
+                                "--gradient_steps 200 --seed 4",
+                            GoodLine("a") + "\n" + GoodLine("b") + "\n");
+  ASSERT_EQ(run.exit_code, 0) << run.out;
+  const auto lines = Lines(run.out);
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_EQ(lines[0]["id"], "a");
+  EXPECT_EQ(lines[1]["id"], "b");
+  for (const auto& line : lines) {
+    EXPECT_TRUE(line["ok"]);
+    EXPECT_EQ(line["backend"], GetParam());
+    EXPECT_EQ(line["inliers"].size(), 10u);
+    EXPECT_NEAR(line["t"][2].get<double>(), 5.0, 1e-6);
+    EXPECT_NEAR(line["R"][0][0].get<double>(), 1.0, 1e-6);
+    EXPECT_GE(line["time_ms"].get<double>(), 0.0);
+  }
+  if (GetParam() == "cpu") {
+    EXPECT_EQ(lines[0]["network"]["neurons"], 16 * 10 + 15);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, CliBackendTest,
+                         ::testing::Values("cpu", "opencv-epnp", "opencv-lm"),
+                         [](const ::testing::TestParamInfo<std::string>& param) {
+                           std::string name = param.param;
+                           std::erase(name, '-');
+                           return name;
+                         });
+
+TEST(Cli, BadLinesGetInBandErrorsAndTheRestIsSolved) {
+  const std::string input =
+      "{not json\n" + std::string("{\"id\": \"noK\", \"points2d\": [], \"points3d\": []}\n") +
+      GoodLine("good") + "\n" +
+      R"({"id": "nan", "K": [[800,0,320],[0,800,240],[0,0,1]], "points2d": [["NaN", 1]], "points3d": [[1,2,3]]})" +
+      "\n" +
+      R"({"id": "few", "K": [[800,0,320],[0,800,240],[0,0,1]], "points2d": [[1,1],[2,2]], "points3d": [[1,2,3],[1,2,4]]})" +
+      "\n" +
+      R"({"id": "singular", "K": [[0,0,320],[0,800,240],[0,0,1]], "points2d": [[1,1],[2,1],[3,1],[4,1],[5,2],[6,3]], "points3d": [[1,2,3],[2,2,4],[3,1,2],[0,4,3],[1,1,1],[2,5,2]]})" +
+      "\n";
+  const CliRun run = RunCli("solve --backend opencv-epnp", input);
+  EXPECT_EQ(run.exit_code, 3) << run.out;
+  const auto lines = Lines(run.out);
+  ASSERT_EQ(lines.size(), 6u) << run.out;
+  EXPECT_FALSE(lines[0]["ok"]);
+  EXPECT_TRUE(lines[0]["id"].is_null());
+  EXPECT_EQ(lines[1]["error"], "missing \"K\"");
+  EXPECT_TRUE(lines[2]["ok"]);
+  EXPECT_NE(lines[3]["error"].get<std::string>().find("must hold numbers"), std::string::npos);
+  EXPECT_NE(lines[4]["error"].get<std::string>().find("at least 6"), std::string::npos);
+  EXPECT_NE(lines[5]["error"].get<std::string>().find("singular"), std::string::npos);
+}
+
+TEST(Cli, UsageErrorsAreOneLineAndExitOne) {
+  CliRun run = RunCli("solve --backend loihi9", "");
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.out.find("unknown backend 'loihi9'"), std::string::npos) << run.out;
+  run = RunCli("solve --input /nonexistent/problems.jsonl", "");
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.out.find("cannot read"), std::string::npos);
+  run = RunCli("frobnicate", "");
+  EXPECT_EQ(run.exit_code, 1);
+  run = RunCli("solve --verification=fuzzy", "");
+  EXPECT_EQ(run.exit_code, 1);
+}
+
+TEST(Cli, DemoPrintsEveryBackend) {
+  const CliRun run =
+      RunCli("demo --hypotheses 20 --inverse_iterations 10 --gradient_steps 200", "");
+  ASSERT_EQ(run.exit_code, 0) << run.out;
+  for (const char* name : {"cpu (paper)", "cpu (fast)", "opencv-epnp", "opencv-lm"}) {
+    EXPECT_NE(run.out.find(name), std::string::npos) << name;
+  }
+}
+
+}  // namespace

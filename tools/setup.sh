@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# One entry point for a fresh Debian 12 machine: installs what is missing (apt), configures,
+# builds, then runs what was asked.
+#   tools/setup.sh demo       build, then solve the built-in scenario with every backend
+#   tools/setup.sh test       build, then run every test (CTest)
+#   tools/setup.sh sanitize   build with ASan+UBSan in build-asan/, then run every test
+#   tools/setup.sh bench      build, then run the benchmarks
+#   tools/setup.sh build      build only
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+readonly PACKAGES=(
+  build-essential cmake ninja-build pkg-config clang-format
+  libeigen3-dev libopencv-dev libabsl-dev nlohmann-json3-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+)
+
+install_missing_packages() {
+  local missing=()
+  for package in "${PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" ||
+      missing+=("$package")
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  echo "setup: installing ${missing[*]}" >&2
+  local sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+}
+
+# Two cores and 24 GiB is the reference machine; more jobs only thrash there.
+readonly JOBS="${NEUROPOSE_JOBS:-$(nproc)}"
+
+build() {  # build DIR [extra cmake args...]
+  local dir="$1"
+  shift
+  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DNEUROPOSE_WERROR=ON "$@" >/dev/null
+  cmake --build "$dir" -j "$JOBS"
+}
+
+command="${1:-demo}"
+install_missing_packages
+case "$command" in
+  demo)
+    build build
+    ./build/client/neuropose demo
+    ;;
+  test)
+    build build
+    ctest --test-dir build --output-on-failure -j "$JOBS"
+    ;;
+  sanitize)
+    build build-asan -DNEUROPOSE_SANITIZE=address,undefined -DNEUROPOSE_BUILD_BENCHMARKS=OFF
+    ASAN_OPTIONS=detect_leaks=1 ctest --test-dir build-asan --output-on-failure -j "$JOBS"
+    ;;
+  bench)
+    build build
+    ./build/bench/neuropnp_bench
+    ;;
+  build)
+    build build
+    ;;
+  *)
+    echo "usage: tools/setup.sh demo|test|sanitize|bench|build" >&2
+    exit 1
+    ;;
+esac
