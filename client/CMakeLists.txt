@@ -4,5 +4,5 @@ target_link_libraries(neuropose_client_lib
   PRIVATE absl::strings)
 
 add_executable(neuropose main.cc solve_command.cc demo_command.cc eval_command.cc)
-target_link_libraries(neuropose PRIVATE neuropose_client_lib neuropose_eval absl::flags_parse
+target_link_libraries(neuropose PRIVATE neuropose_client_lib neuropose_eval absl::strings absl::flags_parse
   absl::flags_usage)

@@ -1,11 +1,110 @@
-// neuropose eval pnp: placeholder until eval/ lands.
+// neuropose eval pnp: the paper's validation experiment (its Figs. 3-4).
 #include <cstdio>
+#include <fstream>
+#include <string>
+#include <thread>
 
+#include "absl/flags/declare.h"
+#include "absl/flags/flag.h"
+#include "absl/strings/str_split.h"
+#include "backends/registry.h"
+#include "client/backend_flags.h"
 #include "client/commands.h"
+#include "eval/fresh_dataset.h"
+#include "eval/pnp_experiment.h"
+#include "eval/report.h"
+
+ABSL_FLAG(
+    std::string, dataset, "",
+    "FRESH ground truth JSON (e.g. ../shared/data/fresh/satty-4-far.json) to add as an object");
+ABSL_FLAG(std::string, json, "", "Write the table as JSON to this file");
+ABSL_FLAG(std::string, plot, "",
+          "Draw AUC, rotation and translation error vs outliers to this PNG");
+ABSL_FLAG(int, runs, 10, "Runs per outlier ratio (the paper: 10)");
+ABSL_FLAG(int, instances, 20, "PnP instances per object (the paper: 20)");
+ABSL_FLAG(int, threads, 0, "Worker threads; 0 = one per core");
+ABSL_FLAG(std::string, methods, "cpu,cpu-fast,opencv-epnp,opencv-lm",
+          "Comma-separated methods: cpu (paper settings), cpu-fast (every beyond-paper option), "
+          "opencv-epnp, opencv-lm");
+ABSL_FLAG(std::string, objects, "epose-bottle,fresh-satellite",
+          "Built-in objects (epose-bottle uses the E-POSE setting, fresh-satellite the FRESH one)");
+ABSL_DECLARE_FLAG(uint64_t, seed);
 
 namespace neuropose::client {
-int RunEval(const std::vector<std::string>&) {
-  std::fprintf(stderr, "neuropose eval: not built yet\n");
+namespace {
+
+int Fail(const std::string& message) {
+  std::fprintf(stderr, "neuropose eval: %s\n", message.c_str());
   return kExitUsage;
 }
+
+}  // namespace
+
+int RunEval(const std::vector<std::string>& args) {
+  if (args.size() != 1 || args.front() != "pnp") return Fail("usage: neuropose eval pnp [flags]");
+  absl::StatusOr<backends::BackendConfig> config = BackendConfigFromFlags();
+  if (!config.ok()) return Fail(std::string(config.status().message()));
+
+  std::vector<std::unique_ptr<backends::PoseBackend>> backends_owned;
+  std::vector<eval::Method> methods;
+  for (const std::string& label :
+       std::vector<std::string>(absl::StrSplit(absl::GetFlag(FLAGS_methods), ','))) {
+    backends::BackendConfig method_config = *config;
+    std::string backend = label;
+    if (label == "cpu-fast") {
+      method_config.neuropnp = neuropnp::FastOptions();
+      backend = "cpu";
+    }
+    auto made = backends::MakeBackend(backend, method_config);
+    if (!made.ok()) return Fail(std::string(made.status().message()));
+    backends_owned.push_back(*std::move(made));
+    methods.push_back({label, backends_owned.back().get()});
+  }
+
+  std::vector<eval::ExperimentObject> objects;
+  const int instances = absl::GetFlag(FLAGS_instances);
+  if (instances < 1) return Fail("--instances must be >= 1");
+  for (const std::string& name :
+       std::vector<std::string>(absl::StrSplit(absl::GetFlag(FLAGS_objects), ','))) {
+    if (name.empty()) continue;
+    if (name != "epose-bottle" && name != "fresh-satellite") {
+      return Fail("unknown object '" + name + "'; known: epose-bottle, fresh-satellite");
+    }
+    objects.push_back({eval::BuiltinScene(name, instances, 7),
+                       name == "epose-bottle" ? eval::EposeSetting() : eval::FreshSetting()});
+  }
+  if (const std::string dataset = absl::GetFlag(FLAGS_dataset); !dataset.empty()) {
+    absl::StatusOr<eval::ObjectScene> fresh = eval::LoadFreshScene(dataset, instances);
+    if (!fresh.ok()) return Fail(std::string(fresh.status().message()));
+    objects.push_back({*std::move(fresh), eval::FreshSetting()});
+  }
+
+  eval::ExperimentConfig experiment;
+  experiment.instances_per_object = instances;
+  experiment.runs = absl::GetFlag(FLAGS_runs);
+  experiment.seed = absl::GetFlag(FLAGS_seed) + 1;
+  const int threads = absl::GetFlag(FLAGS_threads);
+  experiment.threads =
+      threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency());
+  experiment.progress = [last = -1](int64_t done, int64_t total) mutable {
+    const int percent = static_cast<int>(100 * done / total);
+    if (percent / 10 != last / 10) std::fprintf(stderr, "neuropose eval: %d%%\n", percent);
+    last = percent;
+  };
+  absl::StatusOr<eval::ExperimentReport> report = eval::RunExperiment(objects, methods, experiment);
+  if (!report.ok()) return Fail(std::string(report.status().message()));
+  std::fputs(eval::FormatTable(*report).c_str(), stdout);
+  if (const std::string path = absl::GetFlag(FLAGS_json); !path.empty()) {
+    std::ofstream out(path);
+    out << eval::ReportToJson(*report, experiment).dump(2) << "\n";
+    if (!out) return Fail("cannot write " + path);
+  }
+  if (const std::string path = absl::GetFlag(FLAGS_plot); !path.empty()) {
+    if (absl::Status status = eval::WritePlotPng(*report, path); !status.ok()) {
+      return Fail(std::string(status.message()));
+    }
+  }
+  return kExitOk;
+}
+
 }  // namespace neuropose::client

@@ -1,2 +1,12 @@
-add_library(neuropose_eval instances.cc)
-target_link_libraries(neuropose_eval PUBLIC neuropose_geometry)
+find_package(Threads REQUIRED)
+
+add_library(neuropose_eval
+  instances.cc
+  fresh_dataset.cc
+  pnp_experiment.cc
+  report.cc)
+target_link_libraries(neuropose_eval
+  PUBLIC neuropose_geometry neuropose_backends nlohmann_json::nlohmann_json absl::status
+         absl::statusor
+  PRIVATE absl::strings absl::str_format opencv_core opencv_imgproc opencv_imgcodecs
+          Threads::Threads)

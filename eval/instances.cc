@@ -126,11 +126,13 @@ ObjectScene BuiltinScene(const std::string& name, int poses, uint64_t seed) {
     scene.image_width = 346;
     scene.image_height = 260;
     scene.landmarks = BottleLandmarks();
+    scene.length_unit = "m";
   } else if (name == "fresh-satellite") {
     scene.camera = Camera(1289.07, 1289.07, 400, 360);
     scene.image_width = 800;
     scene.image_height = 720;
     scene.landmarks = SatelliteLandmarks();
+    scene.length_unit = "mm";
   } else {
     throw std::invalid_argument("unknown built-in scene " + name);
   }

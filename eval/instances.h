@@ -23,6 +23,8 @@ struct ObjectScene {
   std::vector<geometry::Pose> poses;
   // Exact projections of the landmarks for each pose, when the source gives them.
   std::vector<std::vector<Eigen::Vector2d>> keypoints;
+  // Unit of the landmarks and translations ("m", "mm"); labels translation errors in reports.
+  std::string length_unit;
 };
 
 // The paper's two perturbation settings.

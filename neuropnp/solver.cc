@@ -47,11 +47,12 @@ int RequiredHypotheses(int correspondences, int inliers, double q, double confid
   if (q >= 1) below = inliers >= geometry::kMinCorrespondences ? 0 : 1;
   const double good = std::pow(1 - q, outliers) * std::max(0.0, 1 - below);
   if (good >= 1) return 1;
-  if (good <= 0) return std::numeric_limits<int>::max();
-  const double needed = std::log(1 - confidence) / std::log(1 - good);
-  return needed >= std::numeric_limits<int>::max()
-             ? std::numeric_limits<int>::max()
-             : std::max(1, static_cast<int>(std::ceil(needed)));
+  // log1p keeps tiny probabilities from rounding to log(1) = 0.
+  const double needed = std::log(1 - confidence) / std::log1p(-good);
+  if (!(good > 0) || !std::isfinite(needed) || needed >= std::numeric_limits<int>::max()) {
+    return std::numeric_limits<int>::max();
+  }
+  return std::max(1, static_cast<int>(std::ceil(needed)));
 }
 
 absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,

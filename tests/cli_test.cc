@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <sys/wait.h>
+#include <unistd.h>
 
 namespace {
 
@@ -16,7 +17,9 @@ struct CliRun {
 
 // Runs the CLI with `args`, feeding `input` on stdin (through a file, so no pipe can block).
 CliRun RunCli(const std::string& args, const std::string& input) {
-  const std::string input_path = ::testing::TempDir() + "/cli_input.jsonl";
+  // CTest runs test cases as parallel processes: one input file per process.
+  const std::string input_path =
+      ::testing::TempDir() + "/cli_input_" + std::to_string(getpid()) + ".jsonl";
   std::ofstream(input_path) << input;
   const std::string command =
       std::string(NEUROPOSE_CLI) + " " + args + " < " + input_path + " 2>&1";

@@ -205,6 +205,10 @@ TEST(BeyondPaper, RequiredHypotheses) {
   EXPECT_LE(RequiredHypotheses(25, 20, 0.24, 0.9), RequiredHypotheses(25, 20, 0.24, 0.99));
   // Too few inliers to ever draw 6 of them.
   EXPECT_EQ(RequiredHypotheses(25, 5, 0.24, 0.99), std::numeric_limits<int>::max());
+  // A hypothesis with 4 inliers of 25 must not end the search (it once did, through
+  // log(1 - 1e-20) = 0).
+  EXPECT_EQ(RequiredHypotheses(25, 4, 0.24, 0.99), std::numeric_limits<int>::max());
+  EXPECT_GT(RequiredHypotheses(25, 10, 0.24, 0.99), 1000);
 }
 
 TEST(BeyondPaper, ReprojectionVerificationIsAPixelThresholdOnTheCameraMatrix) {
