@@ -42,7 +42,7 @@ struct NeuroPnPOptions {
   // and |(||theta||^2 - M^2)| < inner_tolerance * M^2 (checked every 16 steps), and end the
   // outer loop when 1 - |p_k . p_k+1| / M^2 < outer_tolerance.
   bool halt_on_convergence = false;
-  double inner_tolerance = 1e-7;
+  double inner_tolerance = 1e-4;
   double outer_tolerance = 1e-10;
 
   // Beyond the paper: stop once the chance of having drawn an all-inlier sample of at least

@@ -68,7 +68,9 @@ std::vector<uint8_t> CpuExecutor::Sample() {
   return gates;
 }
 
-int CpuExecutor::preferred_batch() const { return stepping_ == Stepping::kFused ? kLanes : 1; }
+// Twice the lanes: with halting, hypotheses end at different times and a lane that finishes
+// early takes the next request instead of idling until the slowest one is done.
+int CpuExecutor::preferred_batch() const { return stepping_ == Stepping::kFused ? 2 * kLanes : 1; }
 
 std::vector<neuropnp::PoseHypothesis> CpuExecutor::GeneratePoses(
     std::span<const neuropnp::PoseRequest> requests) {
