@@ -1,6 +1,6 @@
 add_library(neuropose_client_lib problem_json.cc backend_flags.cc)
 target_link_libraries(neuropose_client_lib
-  PUBLIC neuropose_backends nlohmann_json::nlohmann_json absl::flags absl::statusor
+  PUBLIC neuropose_backends neuropose_io nlohmann_json::nlohmann_json absl::flags absl::statusor
   PRIVATE absl::strings)
 
 add_executable(neuropose main.cc solve_command.cc demo_command.cc eval_command.cc)

@@ -59,4 +59,12 @@ absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags() {
   return config;
 }
 
+absl::StatusOr<std::unique_ptr<backends::PoseBackend>> MakeMethod(
+    const std::string& label, const backends::BackendConfig& config) {
+  if (label != "cpu-fast") return backends::MakeBackend(label, config);
+  backends::BackendConfig fast = config;
+  fast.neuropnp = neuropnp::FastOptions();
+  return backends::MakeBackend("cpu", fast);
+}
+
 }  // namespace neuropose::client

@@ -1,6 +1,9 @@
 // Command-line flags that configure the backends, shared by every subcommand.
 #pragma once
 
+#include <memory>
+#include <string>
+
 #include "absl/status/statusor.h"
 #include "backends/registry.h"
 
@@ -8,5 +11,10 @@ namespace neuropose::client {
 
 // The BackendConfig the flags describe; INVALID_ARGUMENT for a bad flag value.
 absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags();
+
+// A backend by method label: a registry name, or "cpu-fast" (cpu with every beyond-paper
+// option, neuropnp::FastOptions()). INVALID_ARGUMENT for an unknown label.
+absl::StatusOr<std::unique_ptr<backends::PoseBackend>> MakeMethod(
+    const std::string& label, const backends::BackendConfig& config);
 
 }  // namespace neuropose::client

@@ -55,20 +55,17 @@ int RunDemo(const std::vector<std::string>& args) {
 
   struct Entry {
     std::string label;
-    std::string backend;
-    backends::BackendConfig config;
+    std::string method;
   };
-  backends::BackendConfig fast = *config;
-  fast.neuropnp = neuropnp::FastOptions();
-  const Entry entries[] = {{"cpu (paper)", "cpu", *config},
-                           {"cpu (fast)", "cpu", fast},
-                           {"opencv-epnp", "opencv-epnp", *config},
-                           {"opencv-lm", "opencv-lm", *config}};
+  const Entry entries[] = {{"cpu (paper)", "cpu"},
+                           {"cpu (fast)", "cpu-fast"},
+                           {"opencv-epnp", "opencv-epnp"},
+                           {"opencv-lm", "opencv-lm"}};
   std::printf("%-14s %9s %10s %9s %9s %10s %12s  %s\n", "backend", "rot[deg]", "trans[mm]", "rel.t",
               "inliers", "time[ms]", "grad.steps", "pose");
   for (const Entry& entry : entries) {
     absl::StatusOr<std::unique_ptr<backends::PoseBackend>> backend =
-        backends::MakeBackend(entry.backend, entry.config);
+        MakeMethod(entry.method, *config);
     if (!backend.ok()) {
       std::fprintf(stderr, "neuropose demo: %s\n", std::string(backend.status().message()).c_str());
       return kExitUsage;

@@ -49,13 +49,7 @@ int RunEval(const std::vector<std::string>& args) {
   std::vector<eval::Method> methods;
   for (const std::string& label :
        std::vector<std::string>(absl::StrSplit(absl::GetFlag(FLAGS_methods), ','))) {
-    backends::BackendConfig method_config = *config;
-    std::string backend = label;
-    if (label == "cpu-fast") {
-      method_config.neuropnp = neuropnp::FastOptions();
-      backend = "cpu";
-    }
-    auto made = backends::MakeBackend(backend, method_config);
+    auto made = MakeMethod(label, *config);
     if (!made.ok()) return Fail(std::string(made.status().message()));
     backends_owned.push_back(*std::move(made));
     methods.push_back({label, backends_owned.back().get()});

@@ -1,6 +1,7 @@
 #include "client/problem_json.h"
 
 #include "absl/strings/str_cat.h"
+#include "io/json_numbers.h"
 
 namespace neuropose::client {
 namespace {
@@ -8,29 +9,6 @@ namespace {
 using nlohmann::json;
 
 absl::Status Invalid(const std::string& message) { return absl::InvalidArgumentError(message); }
-
-// Reads a list of fixed-length numeric rows.
-template <int Dim>
-absl::Status ReadRows(const json& value, const std::string& field,
-                      std::vector<Eigen::Matrix<double, Dim, 1>>& out) {
-  if (!value.is_array()) return Invalid(absl::StrCat("\"", field, "\" must be an array"));
-  for (size_t i = 0; i < value.size(); ++i) {
-    const json& row = value[i];
-    if (!row.is_array() || row.size() != Dim) {
-      return Invalid(
-          absl::StrCat("\"", field, "\"[", i, "] must be an array of ", Dim, " numbers"));
-    }
-    Eigen::Matrix<double, Dim, 1> v;
-    for (int d = 0; d < Dim; ++d) {
-      if (!row[static_cast<size_t>(d)].is_number()) {
-        return Invalid(absl::StrCat("\"", field, "\"[", i, "] must hold numbers"));
-      }
-      v(d) = row[static_cast<size_t>(d)].get<double>();
-    }
-    out.push_back(v);
-  }
-  return absl::OkStatus();
-}
 
 json MatrixToJson(const Eigen::Matrix3d& M) {
   json rows = json::array();
@@ -40,11 +18,13 @@ json MatrixToJson(const Eigen::Matrix3d& M) {
 
 }  // namespace
 
-absl::StatusOr<geometry::PnPProblem> ParseProblem(const std::string& line,
-                                                  double default_threshold_px) {
+json ParseLine(const std::string& line) {
+  return json::parse(line, nullptr, /*allow_exceptions=*/false);
+}
+
+absl::StatusOr<geometry::PnPProblem> ParseProblem(const json& doc, double default_threshold_px) {
   // Non-finite numbers cannot be written in JSON; NaN/Inf arrive as nulls or strings and are
   // rejected as non-numbers.
-  const json doc = json::parse(line, nullptr, /*allow_exceptions=*/false);
   if (doc.is_discarded()) return Invalid("line is not valid JSON");
   if (!doc.is_object()) return Invalid("line must be a JSON object");
   geometry::PnPProblem problem;
@@ -54,10 +34,9 @@ absl::StatusOr<geometry::PnPProblem> ParseProblem(const std::string& line,
   }
   auto K = doc.find("K");
   if (K == doc.end()) return Invalid("missing \"K\"");
-  std::vector<Eigen::Vector3d> K_rows;
-  if (absl::Status s = ReadRows<3>(*K, "K", K_rows); !s.ok()) return s;
-  if (K_rows.size() != 3) return Invalid("\"K\" must be 3x3");
-  for (int r = 0; r < 3; ++r) problem.camera.K.row(r) = K_rows[static_cast<size_t>(r)].transpose();
+  absl::StatusOr<Eigen::MatrixXd> K_rows = io::ReadNumberRows(*K, "K", 3, 3);
+  if (!K_rows.ok()) return K_rows.status();
+  problem.camera.K = *K_rows;
   if (auto dist = doc.find("dist"); dist != doc.end()) {
     if (!dist->is_array()) return Invalid("\"dist\" must be an array of numbers");
     for (const json& d : *dist) {
@@ -69,8 +48,16 @@ absl::StatusOr<geometry::PnPProblem> ParseProblem(const std::string& line,
   auto points3d = doc.find("points3d");
   if (points2d == doc.end()) return Invalid("missing \"points2d\"");
   if (points3d == doc.end()) return Invalid("missing \"points3d\"");
-  if (absl::Status s = ReadRows<2>(*points2d, "points2d", problem.points2d); !s.ok()) return s;
-  if (absl::Status s = ReadRows<3>(*points3d, "points3d", problem.points3d); !s.ok()) return s;
+  absl::StatusOr<Eigen::MatrixXd> image = io::ReadNumberRows(*points2d, "points2d", -1, 2);
+  if (!image.ok()) return image.status();
+  absl::StatusOr<Eigen::MatrixXd> object = io::ReadNumberRows(*points3d, "points3d", -1, 3);
+  if (!object.ok()) return object.status();
+  for (Eigen::Index i = 0; i < image->rows(); ++i) {
+    problem.points2d.emplace_back(image->row(i).transpose());
+  }
+  for (Eigen::Index i = 0; i < object->rows(); ++i) {
+    problem.points3d.emplace_back(object->row(i).transpose());
+  }
   problem.threshold_px = default_threshold_px;
   if (auto threshold = doc.find("threshold"); threshold != doc.end()) {
     if (!threshold->is_number()) return Invalid("\"threshold\" must be a number of pixels");
@@ -79,8 +66,7 @@ absl::StatusOr<geometry::PnPProblem> ParseProblem(const std::string& line,
   return problem;
 }
 
-json ExtractId(const std::string& line) {
-  const json doc = json::parse(line, nullptr, /*allow_exceptions=*/false);
+json IdOf(const json& doc) {
   if (doc.is_object()) {
     if (auto it = doc.find("id"); it != doc.end() && it->is_string()) return *it;
   }

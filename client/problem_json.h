@@ -16,13 +16,17 @@
 
 namespace neuropose::client {
 
-// Parses one input line. INVALID_ARGUMENT with the offending field for malformed input.
-// `default_threshold_px` applies when the line has no "threshold".
-absl::StatusOr<geometry::PnPProblem> ParseProblem(const std::string& line,
+// Parses one input line into a document; a line that is not JSON is discarded
+// (is_discarded()), never an exception.
+nlohmann::json ParseLine(const std::string& line);
+
+// The problem a parsed line describes. INVALID_ARGUMENT with the offending field for malformed
+// input. `default_threshold_px` applies when the line has no "threshold".
+absl::StatusOr<geometry::PnPProblem> ParseProblem(const nlohmann::json& doc,
                                                   double default_threshold_px);
 
-// The id of a line if it has a string id, else null; never fails.
-nlohmann::json ExtractId(const std::string& line);
+// The id of a parsed line if it has a string id, else null; never fails.
+nlohmann::json IdOf(const nlohmann::json& doc);
 
 nlohmann::json ResultToJson(const nlohmann::json& id, const backends::SolveResult& result);
 nlohmann::json ErrorToJson(const nlohmann::json& id, const absl::Status& status);

@@ -47,8 +47,9 @@ int RunSolve(const std::vector<std::string>& args) {
   std::string line;
   while (std::getline(in, line)) {
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    const nlohmann::json id = ExtractId(line);
-    absl::StatusOr<geometry::PnPProblem> problem = ParseProblem(line, threshold);
+    const nlohmann::json doc = ParseLine(line);
+    const nlohmann::json id = IdOf(doc);
+    absl::StatusOr<geometry::PnPProblem> problem = ParseProblem(doc, threshold);
     absl::StatusOr<backends::SolveResult> result =
         problem.ok() ? (*backend)->Solve(*problem, seed) : problem.status();
     if (result.ok()) {

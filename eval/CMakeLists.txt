@@ -6,7 +6,7 @@ add_library(neuropose_eval
   pnp_experiment.cc
   report.cc)
 target_link_libraries(neuropose_eval
-  PUBLIC neuropose_geometry neuropose_backends nlohmann_json::nlohmann_json absl::status
+  PUBLIC neuropose_geometry neuropose_backends neuropose_io nlohmann_json::nlohmann_json absl::status
          absl::statusor
   PRIVATE absl::strings absl::str_format opencv_core opencv_imgproc opencv_imgcodecs
           Threads::Threads)

@@ -9,43 +9,12 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "io/json_numbers.h"
 
 namespace neuropose::eval {
 namespace {
 
 using Json = nlohmann::json;
-using Rows = std::vector<std::vector<double>>;
-
-// A matrix of finite numbers with `cols` columns and, when rows >= 0, exactly `rows` rows.
-absl::StatusOr<Rows> ReadMatrix(const Json& value, const std::string& field, int rows, int cols) {
-  if (!value.is_array()) return absl::InvalidArgumentError(absl::StrCat(field, " is not an array"));
-  if (rows >= 0 && value.size() != static_cast<size_t>(rows)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(field, " has ", value.size(), " rows, expected ", rows));
-  }
-  Rows matrix;
-  matrix.reserve(value.size());
-  for (size_t r = 0; r < value.size(); ++r) {
-    const Json& row = value[r];
-    const std::string row_field = absl::StrCat(field, "[", r, "]");
-    if (!row.is_array() || row.size() != static_cast<size_t>(cols)) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(row_field, " is not an array of ", cols, " numbers"));
-    }
-    std::vector<double> numbers(static_cast<size_t>(cols));
-    for (int c = 0; c < cols; ++c) {
-      const Json& entry = row[static_cast<size_t>(c)];
-      if (!entry.is_number() || !std::isfinite(entry.get<double>())) {
-        return absl::InvalidArgumentError(
-            absl::StrCat(row_field, "[", c, "] is not a finite number"));
-      }
-      numbers[static_cast<size_t>(c)] = entry.get<double>();
-    }
-    matrix.push_back(std::move(numbers));
-  }
-  return matrix;
-}
-
 const Json* Member(const Json& object, const char* key) {
   if (!object.is_object()) return nullptr;
   const auto it = object.find(key);
@@ -57,14 +26,12 @@ absl::Status MissingField(const std::string& field) {
 }
 
 absl::StatusOr<geometry::Pose> ReadPose(const Json& value, const std::string& field) {
-  absl::StatusOr<Rows> m = ReadMatrix(value, field, 4, 4);
+  absl::StatusOr<Eigen::MatrixXd> m = io::ReadNumberRows(value, field, 4, 4);
   if (!m.ok()) return m.status();
   geometry::Pose pose;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) pose.R(r, c) = (*m)[r][c];
-    pose.t(r) = (*m)[r][3];
-  }
-  const Eigen::Vector4d last((*m)[3][0], (*m)[3][1], (*m)[3][2], (*m)[3][3]);
+  pose.R = m->topLeftCorner<3, 3>();
+  pose.t = m->topRightCorner<3, 1>();
+  const Eigen::Vector4d last = m->row(3).transpose();
   // The file stores float32 rotations, orthonormal to ~1e-7; 1e-4 only rejects non-rotations.
   const double orthonormality =
       (pose.R.transpose() * pose.R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
@@ -85,18 +52,18 @@ absl::StatusOr<ObjectScene> ParseScene(const Json& root, const std::string& name
 
   const Json* landmarks = Member(root, "landmarks_3d");
   if (landmarks == nullptr) return MissingField("landmarks_3d");
-  absl::StatusOr<Rows> points = ReadMatrix(*landmarks, "landmarks_3d", -1, 3);
+  absl::StatusOr<Eigen::MatrixXd> points = io::ReadNumberRows(*landmarks, "landmarks_3d", -1, 3);
   if (!points.ok()) return points.status();
-  if (points->empty()) return absl::InvalidArgumentError("landmarks_3d is empty");
-  for (const auto& p : *points) scene.landmarks.emplace_back(p[0], p[1], p[2]);
+  if (points->rows() == 0) return absl::InvalidArgumentError("landmarks_3d is empty");
+  for (Eigen::Index i = 0; i < points->rows(); ++i) {
+    scene.landmarks.emplace_back(points->row(i).transpose());
+  }
 
   const Json* intrinsics = Member(root, "intrinsics");
   if (intrinsics == nullptr) return MissingField("intrinsics");
-  absl::StatusOr<Rows> k_rows = ReadMatrix(*intrinsics, "intrinsics", 3, 3);
-  if (!k_rows.ok()) return k_rows.status();
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) scene.camera.K(r, c) = (*k_rows)[r][c];
-  }
+  absl::StatusOr<Eigen::MatrixXd> K = io::ReadNumberRows(*intrinsics, "intrinsics", 3, 3);
+  if (!K.ok()) return K.status();
+  scene.camera.K = *K;
   if (scene.camera.K(0, 0) <= 0 || scene.camera.K(1, 1) <= 0 || scene.camera.K(2, 2) != 1 ||
       scene.camera.K(1, 0) != 0 || scene.camera.K(2, 0) != 0 || scene.camera.K(2, 1) != 0) {
     return absl::InvalidArgumentError(
@@ -120,12 +87,13 @@ absl::StatusOr<ObjectScene> ParseScene(const Json& root, const std::string& name
     if (!parsed.ok()) return parsed.status();
     const Json* keypoints = Member(annotation, "keypoints");
     if (keypoints == nullptr) return MissingField(absl::StrCat(field, ".keypoints"));
-    absl::StatusOr<Rows> pixels =
-        ReadMatrix(*keypoints, absl::StrCat(field, ".keypoints"), landmark_count, 2);
+    absl::StatusOr<Eigen::MatrixXd> pixels =
+        io::ReadNumberRows(*keypoints, absl::StrCat(field, ".keypoints"), landmark_count, 2);
     if (!pixels.ok()) return pixels.status();
     all_poses.push_back(*parsed);
     auto& frame = all_keypoints.emplace_back();
-    for (const auto& p : *pixels) frame.emplace_back(p[0], p[1]);
+    for (Eigen::Index i = 0; i < pixels->rows(); ++i)
+      frame.emplace_back(pixels->row(i).transpose());
   }
 
   const size_t total = all_poses.size();

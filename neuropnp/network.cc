@@ -65,6 +65,15 @@ absl::StatusOr<NeuroPnPNetwork> BuildNetwork(const geometry::PnPProblem& problem
   return network;
 }
 
+geometry::Matrix12d SumGatedBlocks(const NeuroPnPNetwork& network,
+                                   const std::vector<uint8_t>& gates) {
+  geometry::Matrix12d Q = geometry::Matrix12d::Zero();
+  for (size_t i = 0; i < gates.size(); ++i) {
+    if (gates[i]) Q += network.gated_blocks[i];
+  }
+  return Q;
+}
+
 WorkCounts SamplingWork(const NeuronCounts& neurons, int gated) {
   WorkCounts work = OneStep(neurons, neurons.sampling + neurons.orchestration);
   // chi invokes the layer; each z_i that fires opens the gates of its 12 theta' neurons.

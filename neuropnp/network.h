@@ -81,6 +81,11 @@ struct NeuroPnPNetwork {
 absl::StatusOr<NeuroPnPNetwork> BuildNetwork(const geometry::PnPProblem& problem,
                                              const NeuroPnPOptions& options);
 
+// The sigma' synapse summed over the open gates, before the factor alpha: Q_z = sum of the Q'_i
+// with gates[i] != 0. Under a fixed gating mask this is all the theta' layer contributes.
+geometry::Matrix12d SumGatedBlocks(const NeuroPnPNetwork& network,
+                                   const std::vector<uint8_t>& gates);
+
 // The work model: what each phase of the schedule costs in network terms. `gated` is the
 // number of sampling neurons on (|z|) for the hypothesis.
 WorkCounts SamplingWork(const NeuronCounts& neurons, int gated);

@@ -26,10 +26,17 @@ bool Better(const Verdict& verdict, const Candidate& best) {
   return verdict.truncated_cost < best.cost;
 }
 
-void Accumulate(NeuroPnPResult& result, const PoseHypothesis& hypothesis) {
+// Verifies a generated hypothesis and books the work of its sampling, pose generation and
+// verification phases.
+Verdict VerifyAndAccount(Executor& executor, const NeuronCounts& neurons,
+                         const PoseHypothesis& hypothesis, NeuroPnPResult& result) {
   result.inverse_iterations += hypothesis.inverse_iterations;
   result.gradient_steps += hypothesis.gradient_steps;
+  result.work += SamplingWork(neurons, hypothesis.gated);
   result.work += hypothesis.work;
+  Verdict verdict = executor.Verify(hypothesis.p);
+  result.work += verdict.work;
+  return verdict;
 }
 
 }  // namespace
@@ -75,10 +82,7 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
     for (const PoseHypothesis& hypothesis : hypotheses) {
       if (result.hypotheses >= hypothesis_budget) break;
       ++result.hypotheses;
-      result.work += SamplingWork(neurons, hypothesis.gated);
-      Accumulate(result, hypothesis);
-      Verdict verdict = executor.Verify(hypothesis.p);
-      result.work += verdict.work;
+      Verdict verdict = VerifyAndAccount(executor, neurons, hypothesis, result);
       if (Better(verdict, best)) {
         best = {hypothesis.p, std::move(verdict.inliers), verdict.truncated_cost, true};
         if (options.adaptive_hypotheses) {
@@ -102,10 +106,7 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
       request.warm_start = best.p;
       const PoseHypothesis hypothesis = executor.GeneratePoses({&request, 1}).front();
       ++result.local_optimization_rounds;
-      result.work += SamplingWork(neurons, hypothesis.gated);
-      Accumulate(result, hypothesis);
-      Verdict verdict = executor.Verify(hypothesis.p);
-      result.work += verdict.work;
+      Verdict verdict = VerifyAndAccount(executor, neurons, hypothesis, result);
       const bool grew = verdict.inliers.size() > best.inliers.size();
       if (!Better(verdict, best)) break;
       best = {hypothesis.p, std::move(verdict.inliers), verdict.truncated_cost, true};

@@ -26,6 +26,11 @@ struct WorkCounts {
     spikes += other.spikes;
     return *this;
   }
+  // The work of `times` repetitions of this work.
+  WorkCounts Repeated(int64_t times) const {
+    return {time_steps * times, neuron_updates_active * times, neuron_updates_inactive * times,
+            synaptic_ops * times, spikes * times};
+  }
   friend bool operator==(const WorkCounts&, const WorkCounts&) = default;
 };
 

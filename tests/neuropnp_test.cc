@@ -23,14 +23,6 @@ using geometry::Matrix12d;
 using geometry::Vector12d;
 using testing::SatelliteInstance;
 
-Matrix12d GatedSum(const NeuroPnPNetwork& network, const std::vector<uint8_t>& gates) {
-  Matrix12d Q = Matrix12d::Zero();
-  for (size_t i = 0; i < gates.size(); ++i) {
-    if (gates[i]) Q += network.gated_blocks[i];
-  }
-  return Q;
-}
-
 std::vector<uint8_t> AllInliers(const eval::PnPInstance& instance) {
   std::vector<uint8_t> gates;
   for (bool outlier : instance.is_outlier) gates.push_back(outlier ? 0 : 1);
@@ -71,7 +63,7 @@ TEST(GradientDynamics, EquilibriumMatchesTheClosedForm) {
   const NeuroPnPOptions& o = network.options;
   std::vector<uint8_t> gates(instance.problem.points2d.size(), 0);
   for (size_t i = 0; i < gates.size(); i += 2) gates[i] = 1;
-  const Matrix12d Q = GatedSum(network, gates);
+  const Matrix12d Q = SumGatedBlocks(network, gates);
   // A bias near the DLT direction, as inverse iteration installs it. (Far from it, the paper's
   // explicit step can be unstable: see network.h on the curvature bound h > 4 beta M^2.)
   Eigen::SelfAdjointEigenSolver<Matrix12d> eigen(Q);
@@ -103,7 +95,7 @@ TEST(GradientDynamics, InverseIterationConvergesToTheDltSolution) {
   CpuExecutor executor(network);
   const PoseRequest request{AllInliers(instance), std::nullopt};
   const PoseHypothesis hypothesis = executor.GeneratePoses({&request, 1}).front();
-  Eigen::SelfAdjointEigenSolver<Matrix12d> eigen(GatedSum(network, request.gates));
+  Eigen::SelfAdjointEigenSolver<Matrix12d> eigen(SumGatedBlocks(network, request.gates));
   EXPECT_GT(std::abs(hypothesis.p.dot(eigen.eigenvectors().col(0))), 1 - 1e-9);
   EXPECT_NEAR(hypothesis.p.norm(), 1.0, 1e-12);
   EXPECT_EQ(hypothesis.inverse_iterations, 50);

@@ -25,14 +25,6 @@ int CountOpen(const std::vector<uint8_t>& gates) {
   return static_cast<int>(std::count_if(gates.begin(), gates.end(), [](uint8_t g) { return g; }));
 }
 
-Matrix12d GatedSum(const neuropnp::NeuroPnPNetwork& network, const std::vector<uint8_t>& gates) {
-  Matrix12d Q = Matrix12d::Zero();
-  for (size_t i = 0; i < gates.size(); ++i) {
-    if (gates[i]) Q += network.gated_blocks[i];
-  }
-  return Q;
-}
-
 bool InnerConverged(const neuropnp::NeuroPnPOptions& o, double max_change, double norm_error) {
   return o.halt_on_convergence && max_change < o.inner_tolerance * o.norm &&
          std::fabs(norm_error) < o.inner_tolerance * o.norm * o.norm;
@@ -104,8 +96,8 @@ std::vector<neuropnp::PoseHypothesis> CpuExecutor::GenerateFused(
     const neuropnp::PoseRequest& request = requests[next_request];
     lane.request = static_cast<int>(next_request++);
     lane.result.gated = CountOpen(request.gates);
-    const Matrix12d S =
-        o.alpha * (GatedSum(network_, request.gates) - o.shift * Matrix12d::Identity());
+    const Matrix12d S = o.alpha * (neuropnp::SumGatedBlocks(network_, request.gates) -
+                                   o.shift * Matrix12d::Identity());
     for (int d = 0; d < kParams; ++d) {
       for (int e = 0; e < kParams; ++e) state->synapse[d * kParams + e][l] = S(d, e);
     }
@@ -136,8 +128,7 @@ std::vector<neuropnp::PoseHypothesis> CpuExecutor::GenerateFused(
       if (lane.request < 0) continue;
       lane.inner += block;
       lane.result.gradient_steps += block;
-      neuropnp::WorkCounts step = neuropnp::GradientStepWork(neurons, lane.result.gated);
-      for (int b = 0; b < block; ++b) lane.result.work += step;
+      lane.result.work += neuropnp::GradientStepWork(neurons, lane.result.gated).Repeated(block);
       const bool at_check = lane.inner % kHaltCheckInterval == 0;
       if (lane.inner < o.gradient_steps &&
           !(at_check && InnerConverged(o, change.max_theta_change[l], change.norm_error[l]))) {

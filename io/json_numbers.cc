@@ -1,0 +1,35 @@
+#include "io/json_numbers.h"
+
+#include "absl/strings/str_cat.h"
+
+namespace neuropose::io {
+
+absl::StatusOr<Eigen::MatrixXd> ReadNumberRows(const nlohmann::json& value,
+                                               const std::string& field, int rows, int cols) {
+  if (!value.is_array()) {
+    return absl::InvalidArgumentError(absl::StrCat("\"", field, "\" must be an array"));
+  }
+  if (rows >= 0 && value.size() != static_cast<size_t>(rows)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("\"", field, "\" has ", value.size(), " rows, expected ", rows));
+  }
+  Eigen::MatrixXd matrix(static_cast<Eigen::Index>(value.size()), cols);
+  for (size_t r = 0; r < value.size(); ++r) {
+    const nlohmann::json& row = value[r];
+    if (!row.is_array() || row.size() != static_cast<size_t>(cols)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("\"", field, "\"[", r, "] must be an array of ", cols, " numbers"));
+    }
+    for (int c = 0; c < cols; ++c) {
+      const nlohmann::json& entry = row[static_cast<size_t>(c)];
+      if (!entry.is_number()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("\"", field, "\"[", r, "] must hold numbers"));
+      }
+      matrix(static_cast<Eigen::Index>(r), c) = entry.get<double>();
+    }
+  }
+  return matrix;
+}
+
+}  // namespace neuropose::io
