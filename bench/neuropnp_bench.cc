@@ -100,11 +100,12 @@ void BM_GradientSteps(benchmark::State& state) {
       lanes->theta[d][l] = 1 / std::sqrt(12.0);
       lanes->bias[d][l] = 0.005 / std::sqrt(12.0);
     }
+    lanes->two_alpha[l] = 0.01;
   }
   const int steps = 1000;
   backends::cpu::BlockChange change;
   for (auto _ : state) {
-    backends::cpu::StepGradientLanes(*lanes, steps, {0.01, 0.1, 1.0}, change);
+    backends::cpu::StepGradientLanes(*lanes, steps, {0.1, 1.0}, change);
     benchmark::DoNotOptimize(lanes->theta[0][0]);
   }
   const double hypothesis_steps =

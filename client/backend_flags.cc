@@ -14,6 +14,8 @@ ABSL_FLAG(bool, halting, false, "NeuroPnP: end inner/outer loops once the dynami
 ABSL_FLAG(bool, adaptive, false, "NeuroPnP: stop hypothesizing at --confidence");
 ABSL_FLAG(double, confidence, 0.99, "Confidence of adaptive stopping (NeuroPnP and OpenCV)");
 ABSL_FLAG(bool, local_optimization, false, "NeuroPnP: refit on the inliers by the network");
+ABSL_FLAG(bool, spectral_step, false,
+          "NeuroPnP: per-hypothesis step size 1 / (||Q_z||_inf + 1) instead of --alpha");
 ABSL_FLAG(std::string, verification, "algebraic",
           "NeuroPnP verification: algebraic (paper) or reprojection");
 ABSL_FLAG(bool, fast, false,
@@ -37,6 +39,7 @@ absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags() {
   o.halt_on_convergence |= absl::GetFlag(FLAGS_halting);
   o.adaptive_hypotheses |= absl::GetFlag(FLAGS_adaptive);
   o.local_optimization |= absl::GetFlag(FLAGS_local_optimization);
+  o.scale_step_to_spectrum |= absl::GetFlag(FLAGS_spectral_step);
   const std::string verification = absl::GetFlag(FLAGS_verification);
   if (verification == "reprojection") {
     o.verification = neuropnp::Verification::kReprojection;

@@ -74,6 +74,11 @@ geometry::Matrix12d SumGatedBlocks(const NeuroPnPNetwork& network,
   return Q;
 }
 
+double StepSize(const NeuroPnPOptions& options, const geometry::Matrix12d& gated_sum) {
+  if (!options.scale_step_to_spectrum) return options.alpha;
+  return 1.0 / (gated_sum.cwiseAbs().rowwise().sum().maxCoeff() + 1.0);
+}
+
 WorkCounts SamplingWork(const NeuronCounts& neurons, int gated) {
   WorkCounts work = OneStep(neurons, neurons.sampling + neurons.orchestration);
   // chi invokes the layer; each z_i that fires opens the gates of its 12 theta' neurons.

@@ -86,6 +86,10 @@ absl::StatusOr<NeuroPnPNetwork> BuildNetwork(const geometry::PnPProblem& problem
 geometry::Matrix12d SumGatedBlocks(const NeuroPnPNetwork& network,
                                    const std::vector<uint8_t>& gates);
 
+// The theta step size for a hypothesis whose open gates sum to Q_z: options.alpha, or
+// 1 / (||Q_z||_inf + 1) with options.scale_step_to_spectrum.
+double StepSize(const NeuroPnPOptions& options, const geometry::Matrix12d& gated_sum);
+
 // The work model: what each phase of the schedule costs in network terms. `gated` is the
 // number of sampling neurons on (|z|) for the hypothesis.
 WorkCounts SamplingWork(const NeuronCounts& neurons, int gated);

@@ -38,12 +38,20 @@ struct NeuroPnPOptions {
   // Seeds the sampling layer; the same seed gives the same result.
   uint64_t seed = 0;
 
-  // Beyond the paper: end an inner loop when max|theta(t+1) - theta(t)| < inner_tolerance * M
-  // and |(||theta||^2 - M^2)| < inner_tolerance * M^2 (checked every 16 steps), and end the
-  // outer loop when 1 - |p_k . p_k+1| / M^2 < outer_tolerance.
+  // Beyond the paper: end an inner loop when the gradient has settled, max|theta(t+1) -
+  // theta(t)| / alpha < inner_tolerance * M, and the norm constraint holds, |(||theta||^2 -
+  // M^2)| < norm_tolerance * M^2 (checked every 16 or fewer steps, a divisor of G); end the outer
+  // loop when 1 - |p_k . p_k+1| / M^2 < outer_tolerance.
   bool halt_on_convergence = false;
-  double inner_tolerance = 1e-4;
-  double outer_tolerance = 1e-10;
+  double inner_tolerance = 2e-2;
+  double norm_tolerance = 1e-4;
+  double outer_tolerance = 1e-6;
+
+  // Beyond the paper: per hypothesis, alpha_z = 1 / (||Q_z||_inf + 1) instead of `alpha`. The
+  // row-sum bound keeps alpha_z (q_max + 2 lambda) < 2 (2 lambda ~ 1 at equilibrium), the
+  // stability limit of the explicit step; the lambda-theta bound h > 4 beta M^2 does not depend
+  // on alpha. On hardware this is a gain on the gated theta' payloads, not new weights.
+  bool scale_step_to_spectrum = false;
 
   // Beyond the paper: stop once the chance of having drawn an all-inlier sample of at least
   // 6 points, given the best inlier ratio so far, reaches `confidence` (at most `hypotheses`).
@@ -56,14 +64,15 @@ struct NeuroPnPOptions {
   int local_optimization_rounds = 3;
 };
 
-// The paper's settings with every beyond-paper option on (halting, adaptive L, LO, and
-// reprojection verification): the fast configuration.
+// The paper's settings with every beyond-paper option on (halting, adaptive L, LO, reprojection
+// verification, spectrum-scaled step size): the fast configuration.
 inline NeuroPnPOptions FastOptions() {
   NeuroPnPOptions options;
   options.halt_on_convergence = true;
   options.adaptive_hypotheses = true;
   options.local_optimization = true;
   options.verification = Verification::kReprojection;
+  options.scale_step_to_spectrum = true;
   return options;
 }
 

@@ -79,8 +79,9 @@ TEST(GradientDynamics, EquilibriumMatchesTheClosedForm) {
     lanes->theta[d][0] = p(d);
     lanes->bias[d][0] = o.alpha * p(d);
   }
+  lanes->two_alpha[0] = 2 * o.alpha;
   backends::cpu::BlockChange change;
-  backends::cpu::StepGradientLanes(*lanes, 40000, {2 * o.alpha, o.beta, o.norm * o.norm}, change);
+  backends::cpu::StepGradientLanes(*lanes, 40000, {o.beta, o.norm * o.norm}, change);
   Vector12d theta;
   for (int d = 0; d < 12; ++d) theta(d) = lanes->theta[d][0];
   const auto [expected_theta, expected_lambda] = ClosedFormEquilibrium(Q, p, o.norm);
@@ -104,12 +105,13 @@ TEST(GradientDynamics, InverseIterationConvergesToTheDltSolution) {
 
 TEST(CpuExecutor, FusedLanesStepTheSameNetworkAsNeuronByNeuron) {
   const auto instance = SatelliteInstance(0.3, 1.0, 13);
-  for (bool halting : {false, true}) {
+  for (int variant = 0; variant < 3; ++variant) {
     NeuroPnPOptions options;
     options.inverse_iterations = 4;
     options.gradient_steps = 300;
-    options.halt_on_convergence = halting;
-    options.inner_tolerance = 1e-4;
+    options.halt_on_convergence = variant >= 1;
+    options.scale_step_to_spectrum = variant == 2;
+    options.inner_tolerance = 2e-2;
     const NeuroPnPNetwork network = BuildNetwork(instance.problem, options).value();
     CpuExecutor fused(network, Stepping::kFused);
     CpuExecutor reference(network, Stepping::kNeuronByNeuron);
@@ -119,7 +121,7 @@ TEST(CpuExecutor, FusedLanesStepTheSameNetworkAsNeuronByNeuron) {
     const auto b = reference.GeneratePoses(requests);
     ASSERT_EQ(a.size(), b.size());
     for (size_t k = 0; k < a.size(); ++k) {
-      EXPECT_LT((a[k].p - b[k].p).norm(), 1e-9) << k;
+      EXPECT_LT((a[k].p - b[k].p).norm(), 1e-9) << variant << " " << k;
       EXPECT_EQ(a[k].gradient_steps, b[k].gradient_steps) << k;
       EXPECT_EQ(a[k].inverse_iterations, b[k].inverse_iterations) << k;
       EXPECT_EQ(a[k].work, b[k].work) << k;
@@ -178,6 +180,43 @@ TEST(BeyondPaper, HaltingSavesStepsAndKeepsTheAnswer) {
   EXPECT_LT(fast.network->gradient_steps, paper.network->gradient_steps / 2);
   EXPECT_EQ(fast.inliers, paper.inliers);
   EXPECT_LT(geometry::RotationErrorDeg(fast.pose.R, instance.truth.R), 1e-5);
+}
+
+TEST(BeyondPaper, SpectralStepSizeStaysInsideTheStabilityBound) {
+  const auto instance = SatelliteInstance(0.3, 1.0, 30);
+  NeuroPnPOptions options;
+  options.scale_step_to_spectrum = true;
+  const NeuroPnPNetwork network = BuildNetwork(instance.problem, options).value();
+  CpuExecutor executor(network);
+  for (int k = 0; k < 50; ++k) {
+    const Matrix12d Q = SumGatedBlocks(network, executor.Sample());
+    Eigen::SelfAdjointEigenSolver<Matrix12d> eigen(Q);
+    const double alpha = StepSize(options, Q);
+    // alpha (q_max + 2 lambda) < 2 with 2 lambda ~ 1 at equilibrium.
+    EXPECT_LT(alpha * (eigen.eigenvalues()(11) + 1.0), 1.0 + 1e-12) << k;
+    EXPECT_GT(alpha, 0.0);
+  }
+  options.scale_step_to_spectrum = false;
+  EXPECT_EQ(StepSize(options, Matrix12d::Identity()), options.alpha);
+}
+
+// Used alone with the algebraic rule at a tight threshold, the scaled step's hypotheses halt
+// less precisely (measured: 11 of 13 noise-free inliers at 2 px); inside the fast configuration,
+// local optimization refits them, which is how it is meant to be used.
+TEST(BeyondPaper, SpectralStepSizeInTheFastConfigurationIsExactWithFewerSteps) {
+  const auto instance = SatelliteInstance(0.3, 0.0, 25);
+  NeuroPnPOptions fixed_step = FastOptions();
+  fixed_step.scale_step_to_spectrum = false;
+  const auto a = CpuBackend(fixed_step).Solve(instance.problem, 2).value();
+  const auto b = CpuBackend(FastOptions()).Solve(instance.problem, 2).value();
+  std::vector<int> truth;
+  for (size_t i = 0; i < instance.is_outlier.size(); ++i) {
+    if (!instance.is_outlier[i]) truth.push_back(static_cast<int>(i));
+  }
+  EXPECT_EQ(a.inliers, truth);
+  EXPECT_EQ(b.inliers, truth);
+  EXPECT_LT(b.network->gradient_steps, a.network->gradient_steps);
+  EXPECT_LT(geometry::RotationErrorDeg(b.pose.R, instance.truth.R), 1e-5);
 }
 
 TEST(BeyondPaper, AdaptiveStoppingEndsEarlyWithoutOutliers) {

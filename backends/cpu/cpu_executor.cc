@@ -14,8 +14,15 @@ namespace {
 using geometry::Matrix12d;
 using geometry::Vector12d;
 
-// Halting is checked at block boundaries only, to keep the stepping loop branch-free.
-constexpr int kHaltCheckInterval = 16;
+// Halting is checked at block boundaries only, to keep the stepping loop branch-free: every
+// interval steps, the largest interval <= 16 that divides G. Dividing G keeps every lane's inner
+// loops starting on one shared grid, so lane groups always step whole blocks.
+int HaltCheckInterval(int gradient_steps) {
+  for (int interval = 16; interval > 1; --interval) {
+    if (gradient_steps % interval == 0) return interval;
+  }
+  return 1;
+}
 
 // A uniform double in [0, 1) from the generator's 53 high bits: unlike
 // std::uniform_real_distribution, the same on every standard library.
@@ -25,9 +32,10 @@ int CountOpen(const std::vector<uint8_t>& gates) {
   return static_cast<int>(std::count_if(gates.begin(), gates.end(), [](uint8_t g) { return g; }));
 }
 
-bool InnerConverged(const neuropnp::NeuroPnPOptions& o, double max_change, double norm_error) {
-  return o.halt_on_convergence && max_change < o.inner_tolerance * o.norm &&
-         std::fabs(norm_error) < o.inner_tolerance * o.norm * o.norm;
+bool InnerConverged(const neuropnp::NeuroPnPOptions& o, double alpha, double max_change,
+                    double norm_error) {
+  return o.halt_on_convergence && max_change < o.inner_tolerance * alpha * o.norm &&
+         std::fabs(norm_error) < o.norm_tolerance * o.norm * o.norm;
 }
 
 bool OuterConverged(const neuropnp::NeuroPnPOptions& o, const Vector12d& previous,
@@ -41,6 +49,7 @@ struct Lane {
   int request = -1;  // -1: idle
   int outer = 0;
   int inner = 0;
+  double alpha = 0;
   Vector12d p_k;
   neuropnp::PoseHypothesis result;
 };
@@ -77,7 +86,8 @@ std::vector<neuropnp::PoseHypothesis> CpuExecutor::GenerateFused(
     std::span<const neuropnp::PoseRequest> requests) {
   const neuropnp::NeuroPnPOptions& o = network_.options;
   const neuropnp::NeuronCounts neurons = network_.neurons();
-  const StepConstants constants{2 * o.alpha, o.beta, o.norm * o.norm};
+  const StepConstants constants{o.beta, o.norm * o.norm};
+  const int check_interval = HaltCheckInterval(o.gradient_steps);
   auto state = std::make_unique<GradientLanes>();
   *state = GradientLanes{};
   std::vector<neuropnp::PoseHypothesis> out(requests.size());
@@ -90,21 +100,23 @@ std::vector<neuropnp::PoseHypothesis> CpuExecutor::GenerateFused(
     if (next_request == requests.size()) {
       for (auto& row : state->synapse) row[l] = 0;
       for (int d = 0; d < kParams; ++d) state->theta[d][l] = state->bias[d][l] = 0;
-      state->lambda[l] = 0;
+      state->lambda[l] = state->two_alpha[l] = 0;
       return;
     }
     const neuropnp::PoseRequest& request = requests[next_request];
     lane.request = static_cast<int>(next_request++);
     lane.result.gated = CountOpen(request.gates);
-    const Matrix12d S = o.alpha * (neuropnp::SumGatedBlocks(network_, request.gates) -
-                                   o.shift * Matrix12d::Identity());
+    const Matrix12d Q = neuropnp::SumGatedBlocks(network_, request.gates);
+    lane.alpha = neuropnp::StepSize(o, Q);
+    state->two_alpha[l] = 2 * lane.alpha;
+    const Matrix12d S = lane.alpha * (Q - o.shift * Matrix12d::Identity());
     for (int d = 0; d < kParams; ++d) {
       for (int e = 0; e < kParams; ++e) state->synapse[d * kParams + e][l] = S(d, e);
     }
     lane.p_k = request.warm_start.value_or(DefaultStart());
     for (int d = 0; d < kParams; ++d) {
       state->theta[d][l] = lane.p_k(d);
-      state->bias[d][l] = o.alpha * lane.p_k(d);
+      state->bias[d][l] = lane.alpha * lane.p_k(d);
     }
     state->lambda[l] = 0;
   };
@@ -113,13 +125,13 @@ std::vector<neuropnp::PoseHypothesis> CpuExecutor::GenerateFused(
   BlockChange change;
   while (std::any_of(std::begin(lanes), std::end(lanes),
                      [](const Lane& x) { return x.request >= 0; })) {
-    int block = kHaltCheckInterval;
+    int block = check_interval;
     for (const Lane& lane : lanes) {
       // Stop the block at every lane's next check point, so that where a lane halts does not
       // depend on which other hypotheses share the lane group.
       if (lane.request >= 0) {
-        block = std::min({block, kHaltCheckInterval - lane.inner % kHaltCheckInterval,
-                          o.gradient_steps - lane.inner});
+        block = std::min(
+            {block, check_interval - lane.inner % check_interval, o.gradient_steps - lane.inner});
       }
     }
     StepGradientLanes(*state, block, constants, change);
@@ -129,9 +141,10 @@ std::vector<neuropnp::PoseHypothesis> CpuExecutor::GenerateFused(
       lane.inner += block;
       lane.result.gradient_steps += block;
       lane.result.work += neuropnp::GradientStepWork(neurons, lane.result.gated).Repeated(block);
-      const bool at_check = lane.inner % kHaltCheckInterval == 0;
+      const bool at_check = lane.inner % check_interval == 0;
       if (lane.inner < o.gradient_steps &&
-          !(at_check && InnerConverged(o, change.max_theta_change[l], change.norm_error[l]))) {
+          !(at_check &&
+            InnerConverged(o, lane.alpha, change.max_theta_change[l], change.norm_error[l]))) {
         continue;
       }
       // Install theta as the next bias, renormalized to ||p|| = M.
@@ -153,7 +166,7 @@ std::vector<neuropnp::PoseHypothesis> CpuExecutor::GenerateFused(
       }
       for (int d = 0; d < kParams; ++d) {
         state->theta[d][l] = p_next(d);
-        state->bias[d][l] = o.alpha * p_next(d);
+        state->bias[d][l] = lane.alpha * p_next(d);
       }
     }
   }
@@ -164,12 +177,14 @@ neuropnp::PoseHypothesis CpuExecutor::GenerateNeuronByNeuron(const neuropnp::Pos
   const neuropnp::NeuroPnPOptions& o = network_.options;
   const neuropnp::NeuronCounts neurons = network_.neurons();
   const int n = network_.correspondences;
+  const int check_interval = HaltCheckInterval(o.gradient_steps);
   const size_t gated_size = static_cast<size_t>(kParams) * static_cast<size_t>(n);
+  const double alpha = neuropnp::StepSize(o, neuropnp::SumGatedBlocks(network_, request.gates));
   // sigma' = alpha [Q'_1 ... Q'_N]: 12 x 12N, one column per theta' neuron.
   Eigen::MatrixXd sigma(kParams, static_cast<Eigen::Index>(gated_size));
   for (int i = 0; i < n; ++i) {
     sigma.block<kParams, kParams>(0, kParams * i) =
-        o.alpha * network_.gated_blocks[static_cast<size_t>(i)];
+        alpha * network_.gated_blocks[static_cast<size_t>(i)];
   }
   neuropnp::PoseHypothesis result;
   result.gated = CountOpen(request.gates);
@@ -184,15 +199,15 @@ neuropnp::PoseHypothesis CpuExecutor::GenerateNeuronByNeuron(const neuropnp::Pos
         theta_gated.segment<kParams>(kParams * i) =
             request.gates[static_cast<size_t>(i)] ? theta : Vector12d::Zero();
       }
-      const Vector12d next = theta - sigma * theta_gated + o.alpha * o.shift * theta -
-                             2 * o.alpha * lambda * theta + o.alpha * p_k;
+      const Vector12d next = theta - sigma * theta_gated + alpha * o.shift * theta -
+                             2 * alpha * lambda * theta + alpha * p_k;
       const double max_change = (next - theta).cwiseAbs().maxCoeff();
       lambda += o.beta * (theta.squaredNorm() - o.norm * o.norm);
       theta = next;
       ++result.gradient_steps;
       result.work += neuropnp::GradientStepWork(neurons, result.gated);
-      if ((g + 1) % kHaltCheckInterval == 0 &&
-          InnerConverged(o, max_change, theta.squaredNorm() - o.norm * o.norm)) {
+      if ((g + 1) % check_interval == 0 &&
+          InnerConverged(o, alpha, max_change, theta.squaredNorm() - o.norm * o.norm)) {
         break;
       }
     }

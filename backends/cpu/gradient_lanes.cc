@@ -13,7 +13,7 @@ inline void Step(GradientLanes& lanes, const StepConstants& c,
     for (int l = 0; l < kLanes; ++l) norm_sq[l] += lanes.theta[e][l] * lanes.theta[e][l];
   }
   double decay[kLanes];
-  for (int l = 0; l < kLanes; ++l) decay[l] = 1.0 - c.two_alpha * lanes.lambda[l];
+  for (int l = 0; l < kLanes; ++l) decay[l] = 1.0 - lanes.two_alpha[l] * lanes.lambda[l];
   for (int d = 0; d < kParams; ++d) {
     double acc[kLanes];
     for (int l = 0; l < kLanes; ++l) acc[l] = lanes.bias[d][l] + decay[l] * lanes.theta[d][l];

@@ -15,10 +15,11 @@ struct alignas(64) GradientLanes {
   // alpha p_k.
   double bias[kParams][kLanes];
   double lambda[kLanes];
+  // 2 alpha_z: the lambda-theta synapse, per hypothesis.
+  double two_alpha[kLanes];
 };
 
 struct StepConstants {
-  double two_alpha;  // 2 alpha: the lambda-theta synapse
   double beta;
   double norm_sq;  // M^2
 };
