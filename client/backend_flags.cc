@@ -4,7 +4,9 @@
 
 #include "absl/flags/flag.h"
 
-ABSL_FLAG(int, hypotheses, 100, "L: hypothesize-and-verify rounds (RANSAC iterations for OpenCV)");
+ABSL_FLAG(int, hypotheses, 0,
+          "L: hypothesize-and-verify rounds (RANSAC iterations for OpenCV); 0 means the "
+          "configuration's own: 100 (the paper's), 300 as the cap of --fast");
 ABSL_FLAG(int, inverse_iterations, 50, "K: NeuroPnP inverse iterations per hypothesis");
 ABSL_FLAG(int, gradient_steps, 1000, "G: NeuroPnP gradient steps per inverse iteration");
 ABSL_FLAG(double, alpha, 0.005, "NeuroPnP theta step size");
@@ -29,7 +31,9 @@ absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags() {
   backends::BackendConfig config;
   neuropnp::NeuroPnPOptions& o = config.neuropnp;
   if (absl::GetFlag(FLAGS_fast)) o = neuropnp::FastOptions();
-  o.hypotheses = absl::GetFlag(FLAGS_hypotheses);
+  const int hypotheses = absl::GetFlag(FLAGS_hypotheses);
+  if (hypotheses < 0) return absl::InvalidArgumentError("--hypotheses must be >= 0");
+  if (hypotheses > 0) o.hypotheses = hypotheses;
   o.inverse_iterations = absl::GetFlag(FLAGS_inverse_iterations);
   o.gradient_steps = absl::GetFlag(FLAGS_gradient_steps);
   o.alpha = absl::GetFlag(FLAGS_alpha);
@@ -46,9 +50,8 @@ absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags() {
   } else if (verification != "algebraic") {
     return absl::InvalidArgumentError("--verification must be algebraic or reprojection");
   }
-  if (o.hypotheses < 1 || o.inverse_iterations < 1 || o.gradient_steps < 1) {
-    return absl::InvalidArgumentError(
-        "--hypotheses, --inverse_iterations and --gradient_steps must be >= 1");
+  if (o.inverse_iterations < 1 || o.gradient_steps < 1) {
+    return absl::InvalidArgumentError("--inverse_iterations and --gradient_steps must be >= 1");
   }
   if (!(o.confidence > 0 && o.confidence < 1)) {
     return absl::InvalidArgumentError("--confidence must be in (0, 1)");
@@ -56,7 +59,7 @@ absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags() {
   if (!(o.alpha > 0) || !(o.beta > 0) || !(o.norm > 0)) {
     return absl::InvalidArgumentError("--alpha, --beta and --norm must be positive");
   }
-  config.ransac_iterations = o.hypotheses;
+  if (hypotheses > 0) config.ransac_iterations = hypotheses;
   config.ransac_confidence = o.confidence;
   config.refine_with_epnp = absl::GetFlag(FLAGS_refine);
   return config;

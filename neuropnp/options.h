@@ -64,8 +64,8 @@ struct NeuroPnPOptions {
   int local_optimization_rounds = 3;
 };
 
-// The paper's settings with every beyond-paper option on (halting, adaptive L, LO, reprojection
-// verification, spectrum-scaled step size): the fast configuration.
+// The paper's settings with every beyond-paper option on (halting, adaptive L capped at 300, LO,
+// reprojection verification, spectrum-scaled step size): the fast configuration.
 inline NeuroPnPOptions FastOptions() {
   NeuroPnPOptions options;
   options.halt_on_convergence = true;
@@ -73,6 +73,9 @@ inline NeuroPnPOptions FastOptions() {
   options.local_optimization = true;
   options.verification = Verification::kReprojection;
   options.scale_step_to_spectrum = true;
+  // Adaptive stopping decides; the paper's L = 100 draws too few clean Bernoulli samples at
+  // 20-30% outliers (docs/results.md), 300 brings the rotation error to EPnP-RANSAC's.
+  options.hypotheses = 300;
   return options;
 }
 
