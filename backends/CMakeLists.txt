@@ -5,5 +5,6 @@ add_library(neuropose_backends
   cpu/gradient_lanes.cc
   opencv/opencv_ransac_backend.cc)
 target_link_libraries(neuropose_backends
-  PUBLIC neuropose_neuropnp absl::statusor
+  PUBLIC neuropose_neuropnp neuropose_loihi2 absl::statusor
   PRIVATE absl::strings opencv_core opencv_calib3d)
+add_subdirectory(loihi2)

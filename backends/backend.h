@@ -24,6 +24,24 @@ struct NetworkFigures {
   neuropnp::WorkCounts work;
 };
 
+// Figures of a backend that models a neuromorphic chip. Every time and energy here is modeled
+// (see `source`) from the work counts and the named hardware profile's constants.
+struct ChipFigures {
+  std::string profile;
+  std::string source = "modeled";
+  int cores = 0;
+  int64_t time_steps = 0;
+  double chip_time_s = 0;
+  double dynamic_energy_j = 0;
+  double static_energy_j = 0;
+  double dynamic_power_w = 0;
+  // Times the integer datapath clipped or wrapped (state saturations, accumulator wraps,
+  // weight clips).
+  int64_t saturations = 0;
+  int64_t wraps = 0;
+  int64_t weight_clips = 0;
+};
+
 struct SolveResult {
   std::string backend;
   geometry::Pose pose;
@@ -36,6 +54,7 @@ struct SolveResult {
   // Wall time of Solve, milliseconds.
   double compute_ms = 0;
   std::optional<NetworkFigures> network;
+  std::optional<ChipFigures> chip;
 };
 
 class PoseBackend {

@@ -3,11 +3,12 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "backends/cpu/cpu_backend.h"
+#include "backends/loihi2/loihi2_backend.h"
 #include "backends/opencv/opencv_ransac_backend.h"
 
 namespace neuropose::backends {
 
-std::vector<std::string> BackendNames() { return {"cpu", "opencv-epnp", "opencv-lm"}; }
+std::vector<std::string> BackendNames() { return {"cpu", "loihi2", "opencv-epnp", "opencv-lm"}; }
 
 absl::StatusOr<std::unique_ptr<PoseBackend>> MakeBackend(std::string_view name,
                                                          const BackendConfig& config) {
@@ -15,6 +16,12 @@ absl::StatusOr<std::unique_ptr<PoseBackend>> MakeBackend(std::string_view name,
     neuropnp::NeuroPnPOptions options = config.neuropnp;
     options.refine_with_epnp = config.refine_with_epnp;
     return std::make_unique<cpu::CpuBackend>(options);
+  }
+  if (name == "loihi2") {
+    neuropnp::NeuroPnPOptions options = config.loihi2;
+    options.refine_with_epnp = config.refine_with_epnp;
+    return std::make_unique<loihi2::Loihi2Backend>(options, loihi2::DefaultLoihi2Profile(),
+                                                   config.loihi2_layout);
   }
   const opencv::RansacSettings settings{.iterations = config.ransac_iterations,
                                         .confidence = config.ransac_confidence,

@@ -1,4 +1,4 @@
-// Backends by name: cpu, opencv-epnp, opencv-lm.
+// Backends by name: cpu, loihi2, opencv-epnp, opencv-lm.
 #pragma once
 
 #include <memory>
@@ -8,13 +8,18 @@
 
 #include "absl/status/statusor.h"
 #include "backends/backend.h"
+#include "backends/loihi2/loihi2_options.h"
+#include "backends/loihi2/synapse_layout.h"
 #include "neuropnp/options.h"
 
 namespace neuropose::backends {
 
 struct BackendConfig {
-  // For `cpu`.
+  // For `cpu`: the paper's CPU settings by default.
   neuropnp::NeuroPnPOptions neuropnp;
+  // For `loihi2`: the paper's Loihi settings (M 10, K 10, G 50) and the built-in profile.
+  neuropnp::NeuroPnPOptions loihi2 = loihi2::Loihi2PaperOptions();
+  loihi2::SynapseLayout loihi2_layout = loihi2::SynapseLayout::kFactored;
   // For the OpenCV baselines: RANSAC iterations (L) and confidence of adaptive stopping.
   int ransac_iterations = 100;
   double ransac_confidence = 0.99;

@@ -7,11 +7,17 @@
 ABSL_FLAG(int, hypotheses, 0,
           "L: hypothesize-and-verify rounds (RANSAC iterations for OpenCV); 0 means the "
           "configuration's own: 100 (the paper's), 300 as the cap of --fast");
-ABSL_FLAG(int, inverse_iterations, 50, "K: NeuroPnP inverse iterations per hypothesis");
-ABSL_FLAG(int, gradient_steps, 1000, "G: NeuroPnP gradient steps per inverse iteration");
+ABSL_FLAG(
+    int, inverse_iterations, 0,
+    "K: NeuroPnP inverse iterations per hypothesis; 0 = the backend's own (cpu 50, loihi2 10)");
+ABSL_FLAG(int, gradient_steps, 0,
+          "G: NeuroPnP gradient steps per inverse iteration; 0 = the backend's own (cpu 1000, "
+          "loihi2 50)");
 ABSL_FLAG(double, alpha, 0.005, "NeuroPnP theta step size");
 ABSL_FLAG(double, beta, 0.1, "NeuroPnP lambda step size");
-ABSL_FLAG(double, norm, 1.0, "NeuroPnP norm constraint M");
+ABSL_FLAG(double, norm, 0, "NeuroPnP norm constraint M; 0 = the backend's own (cpu 1, loihi2 10)");
+ABSL_FLAG(std::string, loihi2_layout, "factored",
+          "loihi2 pose-generation synapse: factored (beyond the paper) or paper (dense sigma')");
 ABSL_FLAG(bool, halting, false, "NeuroPnP: end inner/outer loops once the dynamics converge");
 ABSL_FLAG(bool, adaptive, false, "NeuroPnP: stop hypothesizing at --confidence");
 ABSL_FLAG(double, confidence, 0.99, "Confidence of adaptive stopping (NeuroPnP and OpenCV)");
@@ -27,18 +33,33 @@ ABSL_FLAG(bool, refine, true, "Final EPnP refit on the inliers (the paper's, for
 
 namespace neuropose::client {
 
-absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags() {
-  backends::BackendConfig config;
-  neuropnp::NeuroPnPOptions& o = config.neuropnp;
-  if (absl::GetFlag(FLAGS_fast)) o = neuropnp::FastOptions();
+namespace {
+
+// Applies the flags to one backend's options; values of 0 keep the backend's own.
+absl::Status ApplyFlags(neuropnp::NeuroPnPOptions& o) {
+  if (absl::GetFlag(FLAGS_fast)) {
+    const neuropnp::NeuroPnPOptions fast = neuropnp::FastOptions();
+    o.halt_on_convergence = fast.halt_on_convergence;
+    o.adaptive_hypotheses = fast.adaptive_hypotheses;
+    o.local_optimization = fast.local_optimization;
+    o.verification = fast.verification;
+    o.scale_step_to_spectrum = fast.scale_step_to_spectrum;
+    o.hypotheses = fast.hypotheses;
+  }
   const int hypotheses = absl::GetFlag(FLAGS_hypotheses);
-  if (hypotheses < 0) return absl::InvalidArgumentError("--hypotheses must be >= 0");
+  const int inverse_iterations = absl::GetFlag(FLAGS_inverse_iterations);
+  const int gradient_steps = absl::GetFlag(FLAGS_gradient_steps);
+  const double norm = absl::GetFlag(FLAGS_norm);
+  if (hypotheses < 0 || inverse_iterations < 0 || gradient_steps < 0 || norm < 0) {
+    return absl::InvalidArgumentError(
+        "--hypotheses, --inverse_iterations, --gradient_steps and --norm must be >= 0");
+  }
   if (hypotheses > 0) o.hypotheses = hypotheses;
-  o.inverse_iterations = absl::GetFlag(FLAGS_inverse_iterations);
-  o.gradient_steps = absl::GetFlag(FLAGS_gradient_steps);
+  if (inverse_iterations > 0) o.inverse_iterations = inverse_iterations;
+  if (gradient_steps > 0) o.gradient_steps = gradient_steps;
+  if (norm > 0) o.norm = norm;
   o.alpha = absl::GetFlag(FLAGS_alpha);
   o.beta = absl::GetFlag(FLAGS_beta);
-  o.norm = absl::GetFlag(FLAGS_norm);
   o.confidence = absl::GetFlag(FLAGS_confidence);
   o.halt_on_convergence |= absl::GetFlag(FLAGS_halting);
   o.adaptive_hypotheses |= absl::GetFlag(FLAGS_adaptive);
@@ -50,17 +71,31 @@ absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags() {
   } else if (verification != "algebraic") {
     return absl::InvalidArgumentError("--verification must be algebraic or reprojection");
   }
-  if (o.inverse_iterations < 1 || o.gradient_steps < 1) {
-    return absl::InvalidArgumentError("--inverse_iterations and --gradient_steps must be >= 1");
-  }
   if (!(o.confidence > 0 && o.confidence < 1)) {
     return absl::InvalidArgumentError("--confidence must be in (0, 1)");
   }
-  if (!(o.alpha > 0) || !(o.beta > 0) || !(o.norm > 0)) {
-    return absl::InvalidArgumentError("--alpha, --beta and --norm must be positive");
+  if (!(o.alpha > 0) || !(o.beta > 0)) {
+    return absl::InvalidArgumentError("--alpha and --beta must be positive");
   }
-  if (hypotheses > 0) config.ransac_iterations = hypotheses;
-  config.ransac_confidence = o.confidence;
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags() {
+  backends::BackendConfig config;
+  if (absl::Status s = ApplyFlags(config.neuropnp); !s.ok()) return s;
+  if (absl::Status s = ApplyFlags(config.loihi2); !s.ok()) return s;
+  const std::string layout = absl::GetFlag(FLAGS_loihi2_layout);
+  if (layout == "paper") {
+    config.loihi2_layout = backends::loihi2::SynapseLayout::kPaperDense;
+  } else if (layout != "factored") {
+    return absl::InvalidArgumentError("--loihi2_layout must be factored or paper");
+  }
+  if (const int hypotheses = absl::GetFlag(FLAGS_hypotheses); hypotheses > 0) {
+    config.ransac_iterations = hypotheses;
+  }
+  config.ransac_confidence = absl::GetFlag(FLAGS_confidence);
   config.refine_with_epnp = absl::GetFlag(FLAGS_refine);
   return config;
 }

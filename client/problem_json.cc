@@ -97,6 +97,20 @@ json ResultToJson(const json& id, const backends::SolveResult& result) {
                       {"synaptic_ops", n.work.synaptic_ops},
                       {"spikes", n.work.spikes}};
   }
+  if (result.chip) {
+    const auto& c = *result.chip;
+    out["chip"] = {{"profile", c.profile},
+                   {"source", c.source},
+                   {"cores", c.cores},
+                   {"time_steps", c.time_steps},
+                   {"chip_time_s", c.chip_time_s},
+                   {"dynamic_energy_j", c.dynamic_energy_j},
+                   {"static_energy_j", c.static_energy_j},
+                   {"dynamic_power_w", c.dynamic_power_w},
+                   {"saturations", c.saturations},
+                   {"wraps", c.wraps},
+                   {"weight_clips", c.weight_clips}};
+  }
   return out;
 }
 

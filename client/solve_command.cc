@@ -8,7 +8,7 @@
 #include "client/commands.h"
 #include "client/problem_json.h"
 
-ABSL_FLAG(std::string, backend, "cpu", "Backend: cpu, opencv-epnp or opencv-lm");
+ABSL_FLAG(std::string, backend, "cpu", "Backend: cpu, loihi2, opencv-epnp or opencv-lm");
 ABSL_FLAG(uint64_t, seed, 0, "Seed of the hypothesis sampling; same seed, same result");
 ABSL_FLAG(double, threshold, 8.0, "Inlier threshold in pixels for lines without \"threshold\"");
 ABSL_FLAG(std::string, input, "", "Read problems from this file instead of stdin");

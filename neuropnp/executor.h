@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "geometry/dlt.h"
+#include "neuropnp/network.h"
 #include "neuropnp/work_counts.h"
 
 namespace neuropose::neuropnp {
@@ -42,6 +43,8 @@ class Executor {
  public:
   virtual ~Executor() = default;
   virtual std::string_view name() const = 0;
+  // The neurons of the network as this executor lays it out; work is booked against them.
+  virtual NeuronCounts neuron_counts() const = 0;
   // Fires the sampling layer once: the next z.
   virtual std::vector<uint8_t> Sample() = 0;
   // How many independent requests GeneratePoses handles best at once.

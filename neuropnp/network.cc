@@ -99,6 +99,27 @@ WorkCounts GradientStepWork(const NeuronCounts& neurons, int gated) {
   return work;
 }
 
+NeuronCounts CountNeuronsFactored(int correspondences) {
+  NeuronCounts counts = CountNeurons(correspondences);
+  counts.pose_generation = kFactoredRelayNeurons * correspondences + kPoseParameters + 1;
+  return counts;
+}
+
+WorkCounts FactoredGradientStepWork(const NeuronCounts& neurons, int gated) {
+  const int n = neurons.sampling;
+  WorkCounts work;
+  // Four hops, each a barrier-synchronized time step with the pose-generation layer active.
+  for (int hop = 0; hop < kFactoredHopsPerStep; ++hop) {
+    work += OneStep(neurons, neurons.pose_generation + neurons.orchestration);
+  }
+  // Spikes: theta (12), the open relays (9 |z|), lambda (1).
+  work.spikes = kPoseParameters + kFactoredRelayNeurons * gated + 1;
+  // theta -> s of every correspondence (12N, the gates act on s), s -> c (6 |z|), c -> t
+  // (6 |z|), t -> theta (12 |z|), lambda -> theta (12), theta -> lambda (12).
+  work.synaptic_ops = int64_t{kPoseParameters} * n + 24 * int64_t{gated} + 2 * kPoseParameters;
+  return work;
+}
+
 WorkCounts InstallBiasWork(const NeuronCounts& neurons) {
   WorkCounts work = OneStep(neurons, kPoseParameters + 1 + neurons.orchestration);
   work.spikes = kPoseParameters + 1;

@@ -13,16 +13,18 @@
 // Dynamics the executors implement, one time step (paper eq. "updatesteps" with gating):
 //   theta'  <- z (x) theta
 //   theta   <- theta - alpha (Q' theta' - mu theta - p_k + 2 lambda theta)
-//   lambda  <- lambda + beta (||theta||^2 - M^2)
+//   lambda  <- lambda + beta (||theta||^2 - M^2) / M^2
+// (the paper writes beta (||theta||^2 - M^2); the two agree at its CPU setting M = 1, and at its
+// Loihi setting M = 10 the literal rule is unstable by the bound below, 4 beta M^2 = 40 > h).
 // The paper writes these as synapses sigma' = alpha [Q' - mu I | 0], Sigma'_d (the lambda-theta
 // product) and Pi (the squared norm) with biases alpha p_k and -beta M^2; its printed Sigma_d
 // and Pi omit the factors alpha and beta that its update rule carries, which we include.
 //
 // Stability of the explicit step (measured in tests/neuropnp_test.cc): linearizing the step along
-// theta* gives det [[1 - alpha h, -2 alpha M], [2 beta M, 1]] = 1 - alpha h + 4 alpha beta M^2,
-// so the discrete primal-dual loop spirals outward unless the curvature h = theta*^T (Q + 2
-// lambda I) theta* / M^2 exceeds 4 beta M^2. Inverse iteration keeps p_k near the DLT direction,
-// where h ~ 1 > 0.4 at the paper's CPU settings; an arbitrary bias p can break the bound.
+// theta* gives det [[1 - alpha h, -2 alpha M], [2 beta' M, 1]] = 1 - alpha h + 4 alpha beta' M^2
+// with beta' = beta / M^2, so the discrete primal-dual loop spirals outward unless the curvature
+// h = theta*^T (Q + 2 lambda I) theta* / M^2 exceeds 4 beta. Inverse iteration keeps p_k near the
+// DLT direction, where h ~ 1 > 0.4; an arbitrary bias p can break the bound.
 //
 // Schedule of one hypothesis (each line is one time step unless marked):
 //   sample z; then K times { G gradient steps; install p_k+1 = M theta / ||theta|| as bias };
@@ -89,6 +91,17 @@ geometry::Matrix12d SumGatedBlocks(const NeuroPnPNetwork& network,
 // The theta step size for a hypothesis whose open gates sum to Q_z: options.alpha, or
 // 1 / (||Q_z||_inf + 1) with options.scale_step_to_spectrum.
 double StepSize(const NeuroPnPOptions& options, const geometry::Matrix12d& gated_sum);
+
+// Beyond the paper: the sigma' synapse factored as Q'_i theta = vec([x]_x^T [x]_x (Theta X_i)
+// X_i^T) (Theta = theta as the 3x4 camera matrix). Per correspondence it relays through 9 neurons
+// (s = Theta X~, c = [x]_x s, t = [x]_x^T c) instead of 12 theta' neurons, and its weights are
+// the data themselves (u, v, X~), so quantizing them keeps Q_z the exact normal matrix of
+// slightly perturbed data, where rounding the 144 products of Q'_i breaks its null space.
+// A gradient step then takes four synaptic hops: kFactoredHopsPerStep time steps.
+inline constexpr int kFactoredRelayNeurons = 9;
+inline constexpr int kFactoredHopsPerStep = 4;
+NeuronCounts CountNeuronsFactored(int correspondences);
+WorkCounts FactoredGradientStepWork(const NeuronCounts& neurons, int gated);
 
 // The work model: what each phase of the schedule costs in network terms. `gated` is the
 // number of sampling neurons on (|z|) for the hypothesis.

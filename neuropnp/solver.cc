@@ -66,7 +66,7 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
                                              const geometry::PnPProblem& problem,
                                              Executor& executor) {
   const NeuroPnPOptions& options = network.options;
-  const NeuronCounts neurons = network.neurons();
+  const NeuronCounts neurons = executor.neuron_counts();
   NeuroPnPResult result;
   Candidate best;
   int hypothesis_budget = options.hypotheses;

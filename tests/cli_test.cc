@@ -86,10 +86,18 @@ TEST_P(CliBackendTest, SolvesEveryLineInOrder) {
   if (GetParam() == "cpu") {
     EXPECT_EQ(lines[0]["network"]["neurons"], 16 * 10 + 15);
   }
+  if (GetParam() == "loihi2") {
+    const auto& chip = lines[0]["chip"];
+    EXPECT_EQ(chip["source"], "modeled");
+    EXPECT_GT(chip["chip_time_s"].get<double>(), 0.0);
+    EXPECT_GT(chip["dynamic_energy_j"].get<double>(), 0.0);
+    EXPECT_GE(chip["cores"].get<int>(), 1);
+    EXPECT_EQ(lines[0]["network"]["neurons"], 13 * 10 + 15);  // the factored layout
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, CliBackendTest,
-                         ::testing::Values("cpu", "opencv-epnp", "opencv-lm"),
+                         ::testing::Values("cpu", "loihi2", "opencv-epnp", "opencv-lm"),
                          [](const ::testing::TestParamInfo<std::string>& param) {
                            std::string name = param.param;
                            std::erase(name, '-');

@@ -1,5 +1,6 @@
 #include "backends/cpu/cpu_backend.h"
 
+#include "backends/neuropnp_result.h"
 #include "neuropnp/network.h"
 #include "neuropnp/solver.h"
 
@@ -16,17 +17,8 @@ absl::StatusOr<SolveResult> CpuBackend::Solve(const geometry::PnPProblem& proble
   absl::StatusOr<neuropnp::NeuroPnPResult> solved =
       neuropnp::SolveNeuroPnP(*network, problem, executor);
   if (!solved.ok()) return solved.status();
-  SolveResult result;
-  result.backend = std::string(name());
-  result.pose = solved->pose;
-  result.inliers = std::move(solved->inliers);
-  result.hypotheses = solved->hypotheses;
-  result.refined = solved->refined;
-  result.network = NetworkFigures{.neurons = network->neurons().total(),
-                                  .inverse_iterations = solved->inverse_iterations,
-                                  .gradient_steps = solved->gradient_steps,
-                                  .local_optimization_rounds = solved->local_optimization_rounds,
-                                  .work = solved->work};
+  SolveResult result =
+      FromNeuroPnP(std::string(name()), *std::move(solved), executor.neuron_counts().total());
   result.compute_ms = stopwatch.ElapsedMs();
   return result;
 }

@@ -86,7 +86,7 @@ std::vector<neuropnp::PoseHypothesis> CpuExecutor::GenerateFused(
     std::span<const neuropnp::PoseRequest> requests) {
   const neuropnp::NeuroPnPOptions& o = network_.options;
   const neuropnp::NeuronCounts neurons = network_.neurons();
-  const StepConstants constants{o.beta, o.norm * o.norm};
+  const StepConstants constants{o.beta / (o.norm * o.norm), o.norm * o.norm};
   const int check_interval = HaltCheckInterval(o.gradient_steps);
   auto state = std::make_unique<GradientLanes>();
   *state = GradientLanes{};
@@ -202,7 +202,7 @@ neuropnp::PoseHypothesis CpuExecutor::GenerateNeuronByNeuron(const neuropnp::Pos
       const Vector12d next = theta - sigma * theta_gated + alpha * o.shift * theta -
                              2 * alpha * lambda * theta + alpha * p_k;
       const double max_change = (next - theta).cwiseAbs().maxCoeff();
-      lambda += o.beta * (theta.squaredNorm() - o.norm * o.norm);
+      lambda += o.beta * (theta.squaredNorm() - o.norm * o.norm) / (o.norm * o.norm);
       theta = next;
       ++result.gradient_steps;
       result.work += neuropnp::GradientStepWork(neurons, result.gated);

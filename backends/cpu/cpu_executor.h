@@ -26,6 +26,7 @@ class CpuExecutor final : public neuropnp::Executor {
                        Stepping stepping = Stepping::kFused);
 
   std::string_view name() const override { return "cpu"; }
+  neuropnp::NeuronCounts neuron_counts() const override { return network_.neurons(); }
   std::vector<uint8_t> Sample() override;
   int preferred_batch() const override;
   std::vector<neuropnp::PoseHypothesis> GeneratePoses(

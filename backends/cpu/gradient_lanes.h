@@ -20,7 +20,7 @@ struct alignas(64) GradientLanes {
 };
 
 struct StepConstants {
-  double beta;
+  double beta;     // beta / M^2: the constraint violation is measured relative to M^2
   double norm_sq;  // M^2
 };
 
@@ -32,7 +32,7 @@ struct BlockChange {
 
 // Runs `steps` >= 1 synchronous steps of
 //   theta <- theta - synapse theta - 2 alpha lambda theta + bias
-//   lambda <- lambda + beta (||theta||^2 - M^2)
+//   lambda <- lambda + beta (||theta||^2 - M^2)   (beta as given: already divided by M^2)
 // on every lane, and reports the last step's change.
 void StepGradientLanes(GradientLanes& lanes, int steps, const StepConstants& constants,
                        BlockChange& change);

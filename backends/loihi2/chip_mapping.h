@@ -1,0 +1,97 @@
+// Placing a NeuroPnP network onto the neuro-cores of one chip.
+//
+// The network's neurons (neuropnp::CountNeurons: 16N + 15) form eight groups, each a Lava
+// Process of its own, placed in this order:
+//   sampling z (N), theta (12), theta' (12N), lambda (1), verification rows (2N),
+//   residuals (N), inlier counter (1), chi (1).
+// Its synapses, for N correspondences (211N + 38 in all):
+//   theta -> theta'       12N   (theta'_{i,d} gates theta_d)
+//   theta' -> theta      144N   (sigma': a dense 12 x 12 block per correspondence)
+//   lambda <-> theta       24   (Sigma' and Pi)
+//   sampling -> theta'    12N   (z_i opens the 12 gates of correspondence i)
+//   theta -> rows         24N   (A_i: two rows of 12 per correspondence)
+//   rows -> residuals      2N
+//   residuals -> counter    N
+//   chi -> every neuron   16N + 14
+// so a neuron's fan-in is 12N + 2 for theta, N + 1 for the inlier counter, 13 for lambda and the
+// rows, 3 for theta' and the residuals, 1 for z; chi's fan-out is every other neuron.
+//
+// Placement policy (greedy, first fit in the order above):
+//   - Groups do not share cores: Lava's Loihi compiler partitions each Process (net object) onto
+//     cores of its own and splits it until the core constraints hold (OzU-CAST
+//     LoihiScalingEfficiency notes on the Lava compiler); one NeuroPnP therefore takes at least
+//     eight cores.
+//   - Within a group, neurons fill a core until the next one would exceed neurons_per_core or
+//     synapses_per_core; synapses are stored at the receiving neuron's core, so a core's synapse
+//     load is the sum of its neurons' fan-ins.
+//   - A neuron whose fan-in exceeds fan_in_per_neuron, or whose synapses alone exceed a core's
+//     memory, cannot be placed at all.
+// Fitting is monotone in N: every fan-in, group size and core count grows with N.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "backends/loihi2/hardware_profile.h"
+#include "backends/loihi2/synapse_layout.h"
+
+namespace neuropose::backends::loihi2 {
+
+// What one neuro-core holds.
+struct CoreLoad {
+  int core = 0;       // index in placement order, 0-based
+  std::string layer;  // the neuron group it holds (one group per core)
+  int neurons = 0;
+  int64_t synapses = 0;  // synapses stored here: the sum of its neurons' fan-ins
+  int max_fan_in = 0;    // the largest fan-in among its neurons
+  int tile = 0;          // core / cores_per_tile
+  int tile_x = 0;        // mesh column (east-west)
+  int tile_y = 0;        // mesh row (north-south)
+};
+
+struct ChipMapping {
+  std::string profile;  // HardwareProfile::name the mapping was made for
+  int correspondences = 0;
+  int cores = 0;         // cores used, = per_core.size()
+  int neurons = 0;       // 16N + 15 (kPaperDense) or 13N + 15 (kFactored)
+  int64_t synapses = 0;  // 211N + 38 (kPaperDense) or 79N + 38 (kFactored)
+  std::vector<CoreLoad> per_core;
+  // Tiles used, and the bounding box of the mesh they span (row-major from tile 0).
+  int tiles = 0;
+  int mesh_columns = 0;
+  int mesh_rows = 0;
+  // The largest fan-in and fan-out, and a neuron that has it (e.g. "theta[0]", "chi").
+  int max_fan_in = 0;
+  std::string max_fan_in_neuron;
+  int max_fan_out = 0;
+  std::string max_fan_out_neuron;
+  // Shares of the busiest core, for the latency model: max over cores of the core's neurons /
+  // all neurons, and of the core's synapses / all synapses. In (0, 1].
+  double busiest_neuron_share = 0;
+  double busiest_synapse_share = 0;
+  // Routing of an average spike, over every neuron that has outgoing synapses: messages sent
+  // (one per destination core, the own core included when it holds targets) and tile hops
+  // travelled east-west and north-south (Manhattan routing between tiles).
+  double messages_per_spike = 0;
+  double hops_east_west_per_spike = 0;
+  double hops_north_south_per_spike = 0;
+};
+
+// Places the network for `correspondences` (>= 1, else INVALID_ARGUMENT) under profile.chip.
+// RESOURCE_EXHAUSTED naming the limit broken, e.g. "fan-in of theta[0] is 4106 > limit 4096",
+// "needs 131 cores, the chip has 120".
+absl::StatusOr<ChipMapping> MapNeuroPnP(int correspondences, const HardwareProfile& profile,
+                                        SynapseLayout layout = SynapseLayout::kPaperDense);
+
+// The largest N whose network fits one chip (0 when not even N = 1 does).
+int LargestFittingCorrespondences(const HardwareProfile& profile,
+                                  SynapseLayout layout = SynapseLayout::kPaperDense);
+
+// How many independent networks of size N fit on one chip together, each on cores of its own
+// (cores are not shared between networks, as between groups); 0 when one does not fit.
+int ProblemsPerChip(int correspondences, const HardwareProfile& profile,
+                    SynapseLayout layout = SynapseLayout::kPaperDense);
+
+}  // namespace neuropose::backends::loihi2

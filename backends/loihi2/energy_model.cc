@@ -1,0 +1,169 @@
+#include "backends/loihi2/energy_model.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+
+#include <time.h>
+
+#include "absl/strings/str_cat.h"
+
+namespace neuropose::backends::loihi2 {
+namespace {
+
+constexpr double kPicoToUnit = 1e-12;
+constexpr double kNanoToUnit = 1e-9;
+
+// The mesh diameter (in tile hops) of `tiles` tiles laid row-major on a mesh `width` wide.
+int MeshDiameter(int tiles, int width) {
+  if (tiles <= 1 || width < 1) return 0;
+  const int columns = std::min(tiles, width);
+  const int rows = (tiles + width - 1) / width;
+  return (columns - 1) + (rows - 1);
+}
+
+double ProcessCpuSeconds() {
+  timespec now{};
+  if (clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &now) != 0) return 0;
+  return static_cast<double>(now.tv_sec) + static_cast<double>(now.tv_nsec) * 1e-9;
+}
+
+// Reads a powercap counter (one decimal integer, in uJ).
+bool ReadMicrojoules(const std::string& path, double* out) {
+  std::ifstream file(path);
+  long long value = 0;
+  if (!(file >> value) || value < 0) return false;
+  *out = static_cast<double>(value);
+  return true;
+}
+
+}  // namespace
+
+double BarrierNs(const ChipMapping& mapping, const HardwareProfile& profile) {
+  const EventCosts& costs = profile.costs;
+  const int width = profile.chip.mesh_width_tiles;
+  const int max_diameter = MeshDiameter(costs.barrier_max_tiles, width);
+  if (max_diameter == 0) return costs.barrier_ns;
+  const int diameter = (mapping.mesh_columns > 0 ? mapping.mesh_columns - 1 : 0) +
+                       (mapping.mesh_rows > 0 ? mapping.mesh_rows - 1 : 0);
+  return costs.barrier_ns +
+         (costs.barrier_max_ns - costs.barrier_ns) * static_cast<double>(diameter) / max_diameter;
+}
+
+double SpikeEnergyPj(const ChipMapping& mapping, const HardwareProfile& profile) {
+  const EventCosts& costs = profile.costs;
+  return mapping.messages_per_spike * costs.spike_within_tile_pj +
+         mapping.hops_east_west_per_spike * costs.hop_east_west_pj +
+         mapping.hops_north_south_per_spike * costs.hop_north_south_pj;
+}
+
+ChipCost ModelCost(const neuropnp::WorkCounts& work, const ChipMapping& mapping,
+                   const HardwareProfile& profile) {
+  const EventCosts& costs = profile.costs;
+  const auto active = static_cast<double>(work.neuron_updates_active);
+  const auto inactive = static_cast<double>(work.neuron_updates_inactive);
+  const auto synops = static_cast<double>(work.synaptic_ops);
+  const auto spikes = static_cast<double>(work.spikes);
+  const auto steps = static_cast<double>(work.time_steps);
+
+  const double neuron_ns =
+      (active * costs.neuron_update_active_ns + inactive * costs.neuron_update_inactive_ns) *
+      mapping.busiest_neuron_share;
+  const double synapse_ns = synops * costs.synaptic_op_ns * mapping.busiest_synapse_share;
+  const double barrier_ns = steps * BarrierNs(mapping, profile);
+
+  ChipCost cost;
+  cost.profile = profile.name;
+  cost.time_steps = work.time_steps;
+  cost.cores = mapping.cores;
+  cost.barrier_time_s = barrier_ns * kNanoToUnit;
+  cost.time_s = (std::max(neuron_ns, synapse_ns) + barrier_ns) * kNanoToUnit;
+  cost.dynamic_energy_j =
+      (active * costs.neuron_update_active_pj + inactive * costs.neuron_update_inactive_pj +
+       synops * costs.synaptic_op_pj + spikes * SpikeEnergyPj(mapping, profile)) *
+      kPicoToUnit;
+  cost.static_energy_j = costs.static_power_w * cost.time_s;
+  cost.dynamic_power_w = cost.time_s > 0 ? cost.dynamic_energy_j / cost.time_s : 0;
+  cost.tile_hops = spikes * (mapping.hops_east_west_per_spike + mapping.hops_north_south_per_spike);
+  return cost;
+}
+
+ChipCost ModelCost(std::span<const neuropnp::WorkCounts> phases, const ChipMapping& mapping,
+                   const HardwareProfile& profile) {
+  ChipCost total;
+  total.profile = profile.name;
+  total.cores = mapping.cores;
+  for (const neuropnp::WorkCounts& phase : phases) {
+    const ChipCost cost = ModelCost(phase, mapping, profile);
+    total.time_s += cost.time_s;
+    total.dynamic_energy_j += cost.dynamic_energy_j;
+    total.static_energy_j += cost.static_energy_j;
+    total.time_steps += cost.time_steps;
+    total.barrier_time_s += cost.barrier_time_s;
+    total.tile_hops += cost.tile_hops;
+  }
+  total.dynamic_power_w = total.time_s > 0 ? total.dynamic_energy_j / total.time_s : 0;
+  return total;
+}
+
+CpuEnergyMeter::CpuEnergyMeter(const HardwareProfile& profile, std::string powercap_root)
+    : power_per_core_w_(profile.host_cpu.power_per_core_w),
+      powercap_root_(std::move(powercap_root)) {
+  Restart();
+}
+
+void CpuEnergyMeter::Restart() {
+  zones_.clear();
+  std::error_code error;
+  std::filesystem::directory_iterator it(powercap_root_, error);
+  std::vector<Zone> zones;
+  bool all_readable = true;
+  for (; !error && it != std::filesystem::directory_iterator(); it.increment(error)) {
+    const std::string name = it->path().filename().string();
+    // Package zones only: "intel-rapl:0", not its sub-zones "intel-rapl:0:0".
+    if (name.rfind("intel-rapl:", 0) != 0 || std::count(name.begin(), name.end(), ':') != 1) {
+      continue;
+    }
+    Zone zone;
+    zone.energy_path = (it->path() / "energy_uj").string();
+    if (!ReadMicrojoules(zone.energy_path, &zone.start_uj) ||
+        !ReadMicrojoules((it->path() / "max_energy_range_uj").string(), &zone.max_range_uj)) {
+      all_readable = false;  // e.g. root-only energy_uj: a partial sum would mislead
+      break;
+    }
+    zones.push_back(std::move(zone));
+  }
+  if (all_readable) zones_ = std::move(zones);
+  start_cpu_s_ = ProcessCpuSeconds();
+}
+
+CpuEnergy CpuEnergyMeter::Read() const {
+  CpuEnergy energy;
+  energy.cpu_seconds = std::max(0.0, ProcessCpuSeconds() - start_cpu_s_);
+  if (!zones_.empty()) {
+    double microjoules = 0;
+    bool ok = true;
+    for (const Zone& zone : zones_) {
+      double now = 0;
+      if (!ReadMicrojoules(zone.energy_path, &now)) {
+        ok = false;
+        break;
+      }
+      // The counter wraps at max_energy_range_uj; one wrap per interval at most is assumed.
+      microjoules +=
+          now >= zone.start_uj ? now - zone.start_uj : now + zone.max_range_uj - zone.start_uj;
+    }
+    if (ok) {
+      energy.joules = microjoules * 1e-6;
+      energy.source = absl::StrCat("measured: RAPL package energy (", zones_.size(),
+                                   " powercap intel-rapl zone(s), every process on the package)");
+      return energy;
+    }
+  }
+  energy.joules = energy.cpu_seconds * power_per_core_w_;
+  energy.source = absl::StrCat("modeled: process CPU time x ", power_per_core_w_,
+                               " W per core (host_cpu.power_per_core_w; RAPL not readable)");
+  return energy;
+}
+
+}  // namespace neuropose::backends::loihi2

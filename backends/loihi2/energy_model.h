@@ -1,0 +1,110 @@
+// Time and energy of NeuroPnP's work on a Loihi 2 chip (modeled), and of the host CPU
+// (measured with RAPL where readable, else modeled).
+//
+// Chip model, from the work counts (neuropnp::WorkCounts), the mapping and the profile's per-event
+// costs (all constants in profiles/loihi2.json, each with its source):
+//   per step    t = max(t_neurons, t_synapses) + t_barrier
+//     t_neurons  = (active * neuron_update_active_ns + inactive * neuron_update_inactive_ns)
+//                  * busiest_neuron_share          -- the busiest core's share of the updates
+//     t_synapses = synaptic_ops * synaptic_op_ns * busiest_synapse_share
+//     t_barrier  = barrier_ns + (barrier_max_ns - barrier_ns) * D / D_max, D the mesh diameter
+//                  (columns - 1 + rows - 1) of the tiles used and D_max that of barrier_max_tiles
+//   energy      E = active * neuron_update_active_pj + inactive * neuron_update_inactive_pj
+//                 + synaptic_ops * synaptic_op_pj
+//                 + spikes * (messages_per_spike * spike_within_tile_pj
+//                             + hops_east_west_per_spike * hop_east_west_pj
+//                             + hops_north_south_per_spike * hop_north_south_pj)
+//   static      E_static = static_power_w * time;  dynamic power = E / time.
+// Approximations, stated:
+//   - The counts do not say which core did the work, so each core is assumed to do a share of it
+//     proportional to what it holds (neurons for updates, synapses for synaptic ops), and the
+//     busiest core sets the pace. Every core services all its neurons each step, so this is
+//     exact for updates when activity is uniform. Synaptic ops concentrate on theta's core in
+//     pose generation: at N = 15 with 6 gates open it receives 82% of a gradient step's ops but
+//     holds 68% of the synapses, so the model underestimates such steps by up to ~17%.
+//   - For counts that aggregate several steps, the max is taken over the totals, which equals the
+//     sum over steps of the per-step max when the same term dominates every step (a lower bound
+//     otherwise). Price phases of different character separately (the span overload) to keep it
+//     exact per phase.
+//   - A spike is priced as the mapping's average sending neuron: the counts do not say who fired.
+//     Hop latency is not modeled (it overlaps the cores' work within the step).
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "backends/loihi2/chip_mapping.h"
+#include "backends/loihi2/hardware_profile.h"
+#include "neuropnp/work_counts.h"
+
+namespace neuropose::backends::loihi2 {
+
+struct ChipCost {
+  double time_s = 0;            // modeled chip time of the work
+  double dynamic_energy_j = 0;  // event energy
+  double static_energy_j = 0;   // static_power_w * time_s
+  double dynamic_power_w = 0;   // dynamic_energy_j / time_s (0 when time_s is 0)
+  std::string source = "modeled";
+  std::string profile;  // HardwareProfile::name
+  int64_t time_steps = 0;
+  int cores = 0;  // cores the mapping uses
+  // Breakdown, for reports.
+  double barrier_time_s = 0;  // the time_steps barriers, included in time_s
+  double tile_hops = 0;       // estimated tile hops travelled by all spikes
+};
+
+// The barrier of one time step for a mapping, in ns.
+double BarrierNs(const ChipMapping& mapping, const HardwareProfile& profile);
+
+// The dynamic energy of one average spike of a mapping (messages and hops), in pJ.
+double SpikeEnergyPj(const ChipMapping& mapping, const HardwareProfile& profile);
+
+ChipCost ModelCost(const neuropnp::WorkCounts& work, const ChipMapping& mapping,
+                   const HardwareProfile& profile);
+
+// The sum of the phases' costs, each priced on its own (see the approximations above).
+ChipCost ModelCost(std::span<const neuropnp::WorkCounts> phases, const ChipMapping& mapping,
+                   const HardwareProfile& profile);
+
+// Energy drawn by the host CPU over an interval.
+struct CpuEnergy {
+  double joules = 0;
+  // "measured: ..." (RAPL package counters) or "modeled: ..." (CPU time x power per core).
+  std::string source;
+  double cpu_seconds = 0;  // this process's CPU time over the interval (user + system)
+};
+
+// Meters the host CPU's energy from construction (or Restart) to Read.
+//   - Measured when Linux powercap RAPL counters are readable: the sum over the package zones
+//     <powercap_root>/intel-rapl:<n>/energy_uj (read-only; sub-zones intel-rapl:<n>:<m> are parts
+//     of their package and skipped), each unwrapped with its max_energy_range_uj. RAPL counts the
+//     whole package, every process included.
+//   - Otherwise modeled: this process's CPU time x profile.host_cpu.power_per_core_w.
+// Kernels since 5.10 make energy_uj readable by root only, so non-root runs are modeled.
+// Not thread-safe; Read is const and may be called repeatedly.
+class CpuEnergyMeter {
+ public:
+  explicit CpuEnergyMeter(const HardwareProfile& profile = DefaultLoihi2Profile(),
+                          std::string powercap_root = "/sys/class/powercap");
+
+  void Restart();
+  CpuEnergy Read() const;
+  // True when the RAPL counters were readable at the last (re)start.
+  bool measuring() const { return !zones_.empty(); }
+
+ private:
+  struct Zone {
+    std::string energy_path;
+    double max_range_uj = 0;
+    double start_uj = 0;
+  };
+
+  double power_per_core_w_;
+  std::string powercap_root_;
+  std::vector<Zone> zones_;
+  double start_cpu_s_ = 0;
+};
+
+}  // namespace neuropose::backends::loihi2

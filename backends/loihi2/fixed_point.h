@@ -1,0 +1,68 @@
+// Integer arithmetic of a Loihi-style datapath: shared-exponent weight quantization, state
+// saturation, accumulator wrap-around, and an inverse square root without division. Every
+// operation that clips or wraps counts it, so a solve can report how often it happened.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+namespace neuropose::backends::loihi2 {
+
+// How often the datapath clipped or wrapped during a solve.
+struct OverflowCounts {
+  int64_t state_saturations = 0;  // a neuron state clipped to +-(2^(bits-1) - 1)
+  int64_t accumulator_wraps = 0;  // a dendritic sum wrapped at the accumulator width
+  int64_t weight_clips = 0;       // a weight rounded outside the mantissa range (quantization)
+  OverflowCounts& operator+=(const OverflowCounts& o) {
+    state_saturations += o.state_saturations;
+    accumulator_wraps += o.accumulator_wraps;
+    weight_clips += o.weight_clips;
+    return *this;
+  }
+  int64_t total() const { return state_saturations + accumulator_wraps + weight_clips; }
+};
+
+// Real weights as integer mantissas sharing one exponent: value ~ mantissa * 2^exponent, with
+// mantissas in [-2^(bits-1), 2^(bits-1) - 1]. The exponent is the smallest that represents the
+// largest |value| (Lava-optimization's rule, exp = ceil(log2 max|W|) - bits + 1).
+struct QuantizedWeights {
+  std::vector<int32_t> mantissas;
+  int exponent = 0;
+};
+QuantizedWeights QuantizeWeights(const std::vector<double>& values, int bits,
+                                 OverflowCounts& counts);
+
+// The largest magnitude a signed `bits`-bit state holds.
+inline int64_t MaxMagnitude(int bits) { return (int64_t{1} << (bits - 1)) - 1; }
+
+// Clips to +-MaxMagnitude(bits), counting a clip.
+int64_t Saturate(int64_t value, int bits, OverflowCounts& counts);
+
+// Two's-complement wrap to `bits`, counting a wrap.
+int64_t Wrap(int64_t value, int bits, OverflowCounts& counts);
+
+// value * 2^shift: a left shift for shift >= 0, otherwise an arithmetic right shift after
+// adding half an LSB, i.e. rounding to nearest. The hardware shifter floors; the extra add
+// (one instruction of the neuron program) removes the -1/2 LSB bias that a floor adds on every
+// step, which the gradient dynamics would otherwise integrate into an offset of ~1/alpha LSB
+// along the DLT direction.
+inline int64_t ShiftBy(int64_t value, int shift) {
+  if (shift >= 0) return value * (int64_t{1} << shift);
+  return (value + (int64_t{1} << (-shift - 1))) >> -shift;
+}
+
+// 2^result_bits / sqrt(x) for x > 0 (result_bits <= 46), without division: the leading-zero count
+// normalizes x to [2^30, 2^32), a host-built table of `table_entries` gives a first guess, and
+// Newton steps y <- y (3 - x y^2) / 2 (multiplies and shifts only) refine it.
+class InverseSqrt {
+ public:
+  InverseSqrt(int table_entries, int newton_steps);
+  int64_t operator()(uint64_t x, int result_bits) const;
+
+ private:
+  std::vector<uint32_t> table_;  // 2^31 / sqrt(m) for m at the centre of each table bucket
+  int table_bits_;
+  int newton_steps_;
+};
+
+}  // namespace neuropose::backends::loihi2

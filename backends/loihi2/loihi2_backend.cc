@@ -1,0 +1,48 @@
+#include "backends/loihi2/loihi2_backend.h"
+
+#include "backends/loihi2/chip_mapping.h"
+#include "backends/loihi2/energy_model.h"
+#include "backends/loihi2/loihi2_executor.h"
+#include "backends/neuropnp_result.h"
+#include "neuropnp/network.h"
+#include "neuropnp/solver.h"
+
+namespace neuropose::backends::loihi2 {
+
+absl::StatusOr<SolveResult> Loihi2Backend::Solve(const geometry::PnPProblem& problem,
+                                                 uint64_t seed) const {
+  const Stopwatch stopwatch;
+  if (options_.shift != 0) {
+    return absl::InvalidArgumentError("the loihi2 backend models the shift mu = 0 only");
+  }
+  neuropnp::NeuroPnPOptions options = options_;
+  options.seed = seed;
+  absl::StatusOr<neuropnp::NeuroPnPNetwork> network = neuropnp::BuildNetwork(problem, options);
+  if (!network.ok()) return network.status();
+  absl::StatusOr<ChipMapping> mapping = MapNeuroPnP(network->correspondences, profile_, layout_);
+  if (!mapping.ok()) return mapping.status();
+  Loihi2Executor executor(*network, profile_, layout_);
+  absl::StatusOr<neuropnp::NeuroPnPResult> solved =
+      neuropnp::SolveNeuroPnP(*network, problem, executor);
+  if (!solved.ok()) return solved.status();
+
+  SolveResult result =
+      FromNeuroPnP(std::string(name()), *std::move(solved), executor.neuron_counts().total());
+  const ChipCost cost = ModelCost(solved->work, *mapping, profile_);
+  const OverflowCounts& overflow = executor.overflow();
+  result.chip = ChipFigures{.profile = profile_.name,
+                            .source = cost.source,
+                            .cores = cost.cores,
+                            .time_steps = cost.time_steps,
+                            .chip_time_s = cost.time_s,
+                            .dynamic_energy_j = cost.dynamic_energy_j,
+                            .static_energy_j = cost.static_energy_j,
+                            .dynamic_power_w = cost.dynamic_power_w,
+                            .saturations = overflow.state_saturations,
+                            .wraps = overflow.accumulator_wraps,
+                            .weight_clips = overflow.weight_clips};
+  result.compute_ms = stopwatch.ElapsedMs();
+  return result;
+}
+
+}  // namespace neuropose::backends::loihi2

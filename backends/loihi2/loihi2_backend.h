@@ -1,0 +1,31 @@
+// The `loihi2` pose backend: NeuroPnP mapped onto an emulated Loihi 2 chip, stepped by the
+// bit-accurate executor, priced by the energy and latency model.
+#pragma once
+
+#include "backends/backend.h"
+#include "backends/loihi2/hardware_profile.h"
+#include "backends/loihi2/synapse_layout.h"
+#include "neuropnp/options.h"
+
+namespace neuropose::backends::loihi2 {
+
+class Loihi2Backend final : public PoseBackend {
+ public:
+  // `profile` must outlive the backend.
+  Loihi2Backend(neuropnp::NeuroPnPOptions options, const HardwareProfile& profile,
+                SynapseLayout layout = SynapseLayout::kFactored)
+      : options_(options), profile_(profile), layout_(layout) {}
+
+  std::string_view name() const override { return "loihi2"; }
+  // INVALID_ARGUMENT for bad input or a shift mu != 0 (not modeled); RESOURCE_EXHAUSTED,
+  // naming the limit, when the network does not fit one chip.
+  absl::StatusOr<SolveResult> Solve(const geometry::PnPProblem& problem,
+                                    uint64_t seed) const override;
+
+ private:
+  neuropnp::NeuroPnPOptions options_;
+  const HardwareProfile& profile_;
+  SynapseLayout layout_;
+};
+
+}  // namespace neuropose::backends::loihi2

@@ -1,0 +1,300 @@
+#include "backends/loihi2/loihi2_executor.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace neuropose::backends::loihi2 {
+namespace {
+
+using geometry::Vector12d;
+
+// Bits of the inverse square root's result: 2^40 / ||theta||.
+constexpr int kInverseSqrtBits = 40;
+// Fraction bits of M in the install.
+constexpr int kNormFractionBits = 8;
+// The sampling neurons compare 24 random bits against q 2^24.
+constexpr int kRandomBits = 24;
+// Extra fraction bits of beta / M^2 beyond beta_exp, since M^2 shrinks it.
+constexpr int kBetaExtraBits = 8;
+// The factored relays (s, c, t) grow to ~ 8 |X~| |theta|: they hold 3 fraction bits fewer than
+// theta (measured: without it t saturates at M = 10).
+constexpr int kRelayHeadroomBits = 3;
+
+uint64_t SplitMix64(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ULL;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
+  return x ^ (x >> 31);
+}
+
+uint32_t XorShift32(uint32_t& x) {
+  x ^= x << 13;
+  x ^= x >> 17;
+  x ^= x << 5;
+  return x;
+}
+
+std::vector<double> RowMajor(const geometry::Matrix12d& M, double scale) {
+  std::vector<double> values(144);
+  for (int d = 0; d < 12; ++d) {
+    for (int e = 0; e < 12; ++e) values[static_cast<size_t>(d * 12 + e)] = scale * M(d, e);
+  }
+  return values;
+}
+
+}  // namespace
+
+Loihi2Executor::Loihi2Executor(const neuropnp::NeuroPnPNetwork& network,
+                               const HardwareProfile& profile, SynapseLayout layout)
+    : network_(network),
+      datapath_(profile.datapath),
+      layout_(layout),
+      fraction_bits_(profile.datapath.state_bits - 1 -
+                     static_cast<int>(std::ceil(std::log2(std::max(network.options.norm, 1.0)))) -
+                     profile.datapath.state_headroom_bits),
+      inverse_sqrt_(profile.datapath.rsqrt_table_entries, profile.datapath.rsqrt_newton_steps) {
+  const neuropnp::NeuroPnPOptions& o = network.options;
+  const int F = fraction_bits_;
+  alpha_bar_ = static_cast<int64_t>(std::ceil(std::ldexp(o.alpha, datapath_.alpha_exp)));
+  // The paper's beta_bar = ceil(beta 2^beta_exp), then divided by M^2 on the host.
+  const double beta =
+      std::ldexp(std::ceil(std::ldexp(o.beta, datapath_.beta_exp)), -datapath_.beta_exp);
+  beta_bar_ =
+      std::llround(std::ldexp(beta / (o.norm * o.norm), datapath_.beta_exp + kBetaExtraBits));
+  const double alpha = std::ldexp(static_cast<double>(alpha_bar_), -datapath_.alpha_exp);
+  // ||theta||^2 reaches M^2 (and 4 M^2 with the state headroom): it gets its own fraction bits.
+  norm_fraction_bits_ = datapath_.state_bits - 1 -
+                        static_cast<int>(std::ceil(std::log2(std::max(o.norm * o.norm, 1.0)))) -
+                        2 * datapath_.state_headroom_bits;
+  norm_sq_ = std::llround(std::ldexp(o.norm * o.norm, norm_fraction_bits_));
+  norm_q8_ = std::llround(std::ldexp(o.norm, kNormFractionBits));
+  std::vector<double> object, image;
+  for (int i = 0; i < network.correspondences; ++i) {
+    const auto index = static_cast<size_t>(i);
+    if (layout_ == SynapseLayout::kPaperDense) {
+      gated_synapses_.push_back(QuantizeWeights(RowMajor(network.gated_blocks[index], alpha),
+                                                datapath_.weight_bits, overflow_));
+    }
+    const Eigen::Vector4d Xh = network.data.object[index].homogeneous();
+    object.insert(object.end(), Xh.data(), Xh.data() + 4);
+    image.push_back(network.data.image[index].x());
+    image.push_back(network.data.image[index].y());
+    const geometry::DltRowPair& A = network.verification_rows[index];
+    std::vector<double> rows(24);
+    for (int r = 0; r < 2; ++r) {
+      for (int e = 0; e < 12; ++e) rows[static_cast<size_t>(r * 12 + e)] = A(r, e);
+    }
+    verification_rows_.push_back(QuantizeWeights(rows, datapath_.weight_bits, overflow_));
+    const Eigen::Vector4d X = network.data.object[index].homogeneous();
+    depth_rows_.push_back(
+        QuantizeWeights({X(0), X(1), X(2), X(3)}, datapath_.weight_bits, overflow_));
+  }
+  if (layout_ == SynapseLayout::kFactored) {
+    object_weights_ = QuantizeWeights(object, datapath_.weight_bits, overflow_);
+    image_weights_ = QuantizeWeights(image, datapath_.weight_bits, overflow_);
+  }
+  algebraic_threshold_ = std::llround(std::ldexp(network.algebraic_threshold_sq, F));
+  // eps^2 as a 24-bit constant with as many fraction bits as fit.
+  reprojection_threshold_exp_ =
+      datapath_.state_bits - 2 -
+      static_cast<int>(std::ceil(std::log2(std::max(network.reprojection_threshold_sq, 1e-30))));
+  reprojection_threshold_ =
+      std::llround(std::ldexp(network.reprojection_threshold_sq, reprojection_threshold_exp_));
+  generators_.resize(static_cast<size_t>(network.correspondences));
+  for (size_t i = 0; i < generators_.size(); ++i) {
+    const auto seed = static_cast<uint32_t>(SplitMix64(o.seed ^ SplitMix64(i)));
+    generators_[i] = seed != 0 ? seed : 1;  // xorshift's only fixed point is 0
+  }
+  firing_threshold_ =
+      static_cast<uint32_t>(std::llround(std::ldexp(network.sampling_probability, kRandomBits)));
+}
+
+neuropnp::NeuronCounts Loihi2Executor::neuron_counts() const {
+  return layout_ == SynapseLayout::kFactored
+             ? neuropnp::CountNeuronsFactored(network_.correspondences)
+             : network_.neurons();
+}
+
+std::array<int64_t, 12> Loihi2Executor::SynapticInput(const std::vector<uint8_t>& gates,
+                                                      const State& theta) {
+  std::array<int64_t, 12> input{};
+  for (size_t i = 0; i < gates.size(); ++i) {
+    if (!gates[i]) continue;
+    if (layout_ == SynapseLayout::kPaperDense) {
+      const QuantizedWeights& W = gated_synapses_[i];
+      for (size_t d = 0; d < 12; ++d) {
+        int64_t sum = 0;
+        for (size_t e = 0; e < 12; ++e) sum += W.mantissas[d * 12 + e] * theta[e];
+        input[d] += ShiftBy(sum, W.exponent);
+      }
+      continue;
+    }
+    // Factored: s = Theta X~, c = [x]_x s, t = [x]_x^T c, input = alpha t X~^T; each relay is a
+    // neuron state, saturating at the state width.
+    const int32_t* X = &object_weights_.mantissas[i * 4];
+    const int xe = object_weights_.exponent;
+    const int64_t u = image_weights_.mantissas[i * 2], v = image_weights_.mantissas[i * 2 + 1];
+    const int ue = image_weights_.exponent;
+    const int bits = datapath_.state_bits;
+    int64_t s[3];
+    for (size_t a = 0; a < 3; ++a) {
+      int64_t sum = 0;
+      for (size_t c = 0; c < 4; ++c) sum += X[c] * theta[a * 4 + c];
+      s[a] = Saturate(ShiftBy(sum, xe - kRelayHeadroomBits), bits, overflow_);
+    }
+    const int64_t c1 = Saturate(-s[1] + ShiftBy(v * s[2], ue), bits, overflow_);
+    const int64_t c2 = Saturate(s[0] - ShiftBy(u * s[2], ue), bits, overflow_);
+    const int64_t c3 = Saturate(ShiftBy(-v * s[0] + u * s[1], ue), bits, overflow_);
+    const int64_t t[3] = {Saturate(c2 - ShiftBy(v * c3, ue), bits, overflow_),
+                          Saturate(-c1 + ShiftBy(u * c3, ue), bits, overflow_),
+                          Saturate(ShiftBy(v * c1 - u * c2, ue), bits, overflow_)};
+    for (size_t a = 0; a < 3; ++a) {
+      for (size_t c = 0; c < 4; ++c) {
+        input[a * 4 + c] +=
+            ShiftBy(alpha_bar_ * X[c] * t[a], xe - datapath_.alpha_exp + kRelayHeadroomBits);
+      }
+    }
+  }
+  return input;
+}
+
+std::vector<uint8_t> Loihi2Executor::Sample() {
+  std::vector<uint8_t> gates(generators_.size());
+  for (size_t i = 0; i < gates.size(); ++i) {
+    gates[i] = (XorShift32(generators_[i]) >> (32 - kRandomBits)) < firing_threshold_ ? 1 : 0;
+  }
+  return gates;
+}
+
+Loihi2Executor::State Loihi2Executor::ToState(const Vector12d& p) const {
+  State s;
+  for (int d = 0; d < 12; ++d)
+    s[static_cast<size_t>(d)] = std::llround(std::ldexp(p(d), fraction_bits_));
+  return s;
+}
+
+Vector12d Loihi2Executor::FromState(const State& s) const {
+  Vector12d p;
+  for (int d = 0; d < 12; ++d)
+    p(d) = std::ldexp(static_cast<double>(s[static_cast<size_t>(d)]), -fraction_bits_);
+  return p;
+}
+
+std::vector<neuropnp::PoseHypothesis> Loihi2Executor::GeneratePoses(
+    std::span<const neuropnp::PoseRequest> requests) {
+  std::vector<neuropnp::PoseHypothesis> out;
+  out.reserve(requests.size());
+  for (const auto& request : requests) out.push_back(Generate(request));
+  return out;
+}
+
+Loihi2Executor::State Loihi2Executor::Install(const State& theta) {
+  uint64_t norm_sq = 0;
+  for (int64_t t : theta) norm_sq += static_cast<uint64_t>(t * t);
+  const int64_t inverse_norm = inverse_sqrt_(norm_sq, kInverseSqrtBits);
+  State p;
+  for (size_t d = 0; d < 12; ++d) {
+    p[d] = Saturate(ShiftBy(theta[d] * norm_q8_ * inverse_norm,
+                            fraction_bits_ - kInverseSqrtBits - kNormFractionBits),
+                    datapath_.state_bits, overflow_);
+  }
+  return p;
+}
+
+neuropnp::PoseHypothesis Loihi2Executor::Generate(const neuropnp::PoseRequest& request) {
+  const neuropnp::NeuroPnPOptions& o = network_.options;
+  const neuropnp::NeuronCounts neurons = neuron_counts();
+  const int F = fraction_bits_;
+  const int bits = datapath_.state_bits;
+  neuropnp::PoseHypothesis result;
+  result.gated = static_cast<int>(std::count(request.gates.begin(), request.gates.end(), 1));
+  const neuropnp::WorkCounts step_work =
+      layout_ == SynapseLayout::kFactored
+          ? neuropnp::FactoredGradientStepWork(neurons, result.gated)
+          : neuropnp::GradientStepWork(neurons, result.gated);
+
+  State p = ToState(request.warm_start.value_or(Vector12d::Constant(o.norm / std::sqrt(12.0))));
+  // Every input of a step is computed from the states the step starts with.
+  State theta = p;
+  int64_t lambda = 0;
+  for (int k = 0; k < o.inverse_iterations; ++k) {
+    for (int g = 0; g < o.gradient_steps; ++g) {
+      // The gated synapse into theta and the squares into lambda.
+      const std::array<int64_t, 12> synaptic = SynapticInput(request.gates, theta);
+      int64_t norm_sq = 0;
+      for (int64_t t : theta) {
+        norm_sq += Saturate(ShiftBy(t * t, norm_fraction_bits_ - 2 * F),
+                            datapath_.spike_payload_bits, overflow_);
+      }
+      norm_sq = Wrap(norm_sq, datapath_.accumulator_bits, overflow_);
+      for (size_t d = 0; d < 12; ++d) {
+        const int64_t input = Wrap(synaptic[d], datapath_.accumulator_bits, overflow_);
+        const int64_t coupling =
+            ShiftBy(2 * alpha_bar_ * lambda * theta[d], -(datapath_.alpha_exp + F));
+        const int64_t bias = ShiftBy(alpha_bar_ * p[d], -datapath_.alpha_exp);
+        theta[d] = Saturate(theta[d] - input - coupling + bias, bits, overflow_);
+      }
+      lambda =
+          Saturate(lambda + ShiftBy(beta_bar_ * (norm_sq - norm_sq_),
+                                    F - norm_fraction_bits_ - datapath_.beta_exp - kBetaExtraBits),
+                   bits, overflow_);
+    }
+    result.gradient_steps += o.gradient_steps;
+    result.work += step_work.Repeated(o.gradient_steps);
+    const State next = Install(theta);
+    if (std::all_of(next.begin(), next.end(), [](int64_t v) { return v == 0; })) break;
+    p = theta = next;
+    ++result.inverse_iterations;
+    result.work += neuropnp::InstallBiasWork(neurons);
+  }
+  result.p = FromState(p);
+  return result;
+}
+
+neuropnp::Verdict Loihi2Executor::Verify(const Vector12d& p_real) {
+  const bool reprojection = network_.options.verification == neuropnp::Verification::kReprojection;
+  const State p = ToState(p_real);
+  const int F = fraction_bits_;
+  const int n = network_.correspondences;
+  std::vector<int64_t> residual(static_cast<size_t>(n)), depth(static_cast<size_t>(n));
+  int in_front = 0;
+  for (size_t i = 0; i < residual.size(); ++i) {
+    const QuantizedWeights& A = verification_rows_[i];
+    int64_t squares = 0;
+    for (size_t r = 0; r < 2; ++r) {
+      int64_t sum = 0;
+      for (size_t e = 0; e < 12; ++e) sum += A.mantissas[r * 12 + e] * p[e];
+      const int64_t row = Wrap(ShiftBy(sum, A.exponent), datapath_.accumulator_bits, overflow_);
+      squares += ShiftBy(row * row, -F);
+    }
+    residual[i] = Saturate(squares, datapath_.state_bits, overflow_);
+    const QuantizedWeights& X = depth_rows_[i];
+    int64_t w = 0;
+    for (size_t e = 0; e < 4; ++e) w += X.mantissas[e] * p[8 + e];
+    depth[i] = Wrap(ShiftBy(w, X.exponent), datapath_.accumulator_bits, overflow_);
+    in_front += depth[i] > 0 ? 1 : -1;
+  }
+  // The depth-weighted rule needs the cheiral sign, a majority vote of the depth neurons.
+  const int64_t sign = in_front >= 0 ? 1 : -1;
+  neuropnp::Verdict verdict;
+  for (int i = 0; i < n; ++i) {
+    const auto index = static_cast<size_t>(i);
+    int64_t bound = algebraic_threshold_;
+    if (reprojection) {
+      const int64_t w = sign * depth[index];
+      const int64_t w_sq = Saturate(ShiftBy(w * w, -F), datapath_.state_bits, overflow_);
+      bound = w > 0 ? ShiftBy(w_sq * reprojection_threshold_, -reprojection_threshold_exp_) : -1;
+    }
+    const bool inlier = residual[index] <= bound;
+    if (inlier) verdict.inliers.push_back(i);
+    verdict.truncated_cost += inlier ? static_cast<double>(residual[index]) /
+                                           static_cast<double>(std::max<int64_t>(bound, 1))
+                                     : 1.0;
+  }
+  verdict.work =
+      neuropnp::VerificationWork(neuron_counts(), static_cast<int>(verdict.inliers.size()));
+  return verdict;
+}
+
+}  // namespace neuropose::backends::loihi2

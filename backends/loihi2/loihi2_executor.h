@@ -1,0 +1,82 @@
+// The `loihi2` executor: the NeuroPnP network stepped under Loihi 2's integer datapath
+// (HardwareProfile::datapath):
+//   - weights as 8-bit mantissas with one exponent per synapse group (block floating point,
+//     chosen per problem), accumulated as (W s) << exp into a dendrite that wraps at the
+//     accumulator width. SynapseLayout picks the pose-generation synapse: the paper's dense
+//     sigma' (alpha Q'_i, one group per correspondence) or the factored one of network.h
+//     (u, v and X~ as weights);
+//   - theta and lambda as 24-bit saturating states whose fraction bits are chosen from M
+//     (DatapathProfile::state_headroom_bits);
+//   - alpha and beta as mantissas alpha_bar = ceil(alpha 2^alpha_exp), applied by shifts;
+//   - each step reads the states of the step before (graded spikes of time t drive t + 1);
+//   - the install p = M theta / ||theta|| by a division-free inverse square root;
+//   - the sampling layer from per-neuron xorshift32 generators, compared against q 2^24.
+// Halting is not modeled (the paper's Loihi schedule is fixed); the shift mu must be 0.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "backends/loihi2/fixed_point.h"
+#include "backends/loihi2/hardware_profile.h"
+#include "backends/loihi2/synapse_layout.h"
+#include "neuropnp/executor.h"
+#include "neuropnp/network.h"
+
+namespace neuropose::backends::loihi2 {
+
+class Loihi2Executor final : public neuropnp::Executor {
+ public:
+  // `network` and `profile` must outlive the executor. Precondition: network.options.shift == 0.
+  Loihi2Executor(const neuropnp::NeuroPnPNetwork& network, const HardwareProfile& profile,
+                 SynapseLayout layout = SynapseLayout::kFactored);
+
+  std::string_view name() const override { return "loihi2"; }
+  neuropnp::NeuronCounts neuron_counts() const override;
+  std::vector<uint8_t> Sample() override;
+  std::vector<neuropnp::PoseHypothesis> GeneratePoses(
+      std::span<const neuropnp::PoseRequest> requests) override;
+  neuropnp::Verdict Verify(const geometry::Vector12d& p) override;
+
+  // Clips and wraps so far, quantization included.
+  const OverflowCounts& overflow() const { return overflow_; }
+
+ private:
+  using State = std::array<int64_t, 12>;
+
+  neuropnp::PoseHypothesis Generate(const neuropnp::PoseRequest& request);
+  // The pose-generation synapse's input to theta from the open gates, in state units.
+  std::array<int64_t, 12> SynapticInput(const std::vector<uint8_t>& gates, const State& theta);
+  State Install(const State& theta);
+  State ToState(const geometry::Vector12d& p) const;
+  geometry::Vector12d FromState(const State& s) const;
+
+  const neuropnp::NeuroPnPNetwork& network_;
+  const DatapathProfile& datapath_;
+  SynapseLayout layout_;
+  int fraction_bits_;
+  int64_t alpha_bar_;
+  // beta / M^2 as a mantissa with beta_exp + kBetaExtraBits fraction bits.
+  int64_t beta_bar_;
+  int norm_fraction_bits_;  // of ||theta||^2
+  int64_t norm_sq_;         // M^2 with norm_fraction_bits_
+  int64_t norm_q8_;         // M with 8 fraction bits
+  // kPaperDense, per correspondence: sigma' block (144 mantissas) and its exponent.
+  std::vector<QuantizedWeights> gated_synapses_;
+  // kFactored: X~ of every correspondence (4N mantissas) and (u, v) (2N), one exponent each.
+  QuantizedWeights object_weights_;
+  QuantizedWeights image_weights_;
+  // Per correspondence: the two verification rows (24 mantissas) and the depth row X~ (4).
+  std::vector<QuantizedWeights> verification_rows_;
+  std::vector<QuantizedWeights> depth_rows_;
+  int64_t algebraic_threshold_;     // eps^2 in state units
+  int64_t reprojection_threshold_;  // eps^2 with reprojection_threshold_exp_ fraction bits
+  int reprojection_threshold_exp_;
+  std::vector<uint32_t> generators_;
+  uint32_t firing_threshold_;  // q 2^24
+  InverseSqrt inverse_sqrt_;
+  OverflowCounts overflow_;
+};
+
+}  // namespace neuropose::backends::loihi2

@@ -1,0 +1,160 @@
+#include "backends/loihi2/loihi2_executor.h"
+
+#include <cmath>
+#include <limits>
+
+#include <gtest/gtest.h>
+
+#include "backends/cpu/cpu_executor.h"
+#include "backends/loihi2/chip_mapping.h"
+#include "backends/loihi2/fixed_point.h"
+#include "geometry/metrics.h"
+#include "neuropnp/solver.h"
+#include "tests/test_scenes.h"
+
+namespace neuropose::backends::loihi2 {
+namespace {
+
+using testing::SatelliteInstance;
+
+TEST(FixedPoint, QuantizeSharesOneExponentAndKeepsTheLargestValue) {
+  OverflowCounts counts;
+  const QuantizedWeights q = QuantizeWeights({0.18, -0.05, 0.001, 0.0}, 8, counts);
+  EXPECT_EQ(q.exponent, -9);  // 0.18 / 2^-9 = 92.2 <= 127
+  EXPECT_EQ(q.mantissas, (std::vector<int32_t>{92, -26, 1, 0}));
+  EXPECT_EQ(counts.total(), 0);
+  for (size_t i = 0; i < q.mantissas.size(); ++i) {
+    EXPECT_LE(std::abs(q.mantissas[i]), 127);
+  }
+}
+
+TEST(FixedPoint, SaturateAndWrapCountWhatTheyClip) {
+  OverflowCounts counts;
+  EXPECT_EQ(Saturate(5, 24, counts), 5);
+  EXPECT_EQ(Saturate(int64_t{1} << 30, 24, counts), (int64_t{1} << 23) - 1);
+  EXPECT_EQ(Saturate(-(int64_t{1} << 30), 24, counts), -((int64_t{1} << 23) - 1));
+  EXPECT_EQ(counts.state_saturations, 2);
+  EXPECT_EQ(Wrap((int64_t{1} << 23) + 5, 24, counts), -(int64_t{1} << 23) + 5);
+  EXPECT_EQ(Wrap(-7, 24, counts), -7);
+  EXPECT_EQ(counts.accumulator_wraps, 1);
+}
+
+TEST(FixedPoint, ShiftRoundsToNearest) {
+  EXPECT_EQ(ShiftBy(5, 2), 20);
+  EXPECT_EQ(ShiftBy(5, -1), 3);    // 2.5 -> 3
+  EXPECT_EQ(ShiftBy(-5, -1), -2);  // -2.5 -> -2 (half up)
+  EXPECT_EQ(ShiftBy(6, -2), 2);    // 1.5 -> 2
+  EXPECT_EQ(ShiftBy(-6, -2), -1);
+}
+
+TEST(FixedPoint, InverseSqrtWithoutDivision) {
+  const InverseSqrt inverse_sqrt(256, 2);
+  for (double x : {1.0, 2.0, 3.0, 12345.0, 4.3e9, 2.8e14}) {
+    const double expected = std::ldexp(1.0, 40) / std::sqrt(x);
+    EXPECT_NEAR(static_cast<double>(inverse_sqrt(static_cast<uint64_t>(x), 40)) / expected, 1.0,
+                1e-6 + 1.0 / expected)
+        << x;
+  }
+  EXPECT_EQ(inverse_sqrt(0, 40), 0);
+}
+
+// Noise-free, 30% outliers, the paper's CPU schedule: in 8-bit weights the factored layout finds
+// about as many true inliers as the float emulation; the paper's dense layout loses many (where
+// its Loihi run lost accuracy).
+TEST(Loihi2Executor, FactoredEightBitWeightsFindTheInliers) {
+  const HardwareProfile profile;
+  int factored_true = 0, dense_true = 0, float_true = 0, exact = 0;
+  for (uint64_t seed : {21, 22, 23}) {
+    const auto instance = SatelliteInstance(0.3, 0.0, seed, 3.0);
+    const auto network = neuropnp::BuildNetwork(instance.problem, {}).value();
+    Loihi2Executor factored(network, profile, SynapseLayout::kFactored);
+    Loihi2Executor dense(network, profile, SynapseLayout::kPaperDense);
+    const auto a = neuropnp::SolveNeuroPnP(network, instance.problem, factored).value();
+    const auto b = neuropnp::SolveNeuroPnP(network, instance.problem, dense);
+    cpu::CpuExecutor float_executor(network);
+    const auto c = neuropnp::SolveNeuroPnP(network, instance.problem, float_executor).value();
+    for (int i : c.inliers) float_true += !instance.is_outlier[static_cast<size_t>(i)];
+    for (int i : a.inliers) factored_true += !instance.is_outlier[static_cast<size_t>(i)];
+    if (b.ok()) {
+      for (int i : b->inliers) dense_true += !instance.is_outlier[static_cast<size_t>(i)];
+    }
+    exact += geometry::RotationErrorDeg(a.pose.R, instance.truth.R) < 1e-4;  // EPnP refit
+    // Saturations happen (hypotheses from too few gates diverge) but stay rare.
+    EXPECT_LT(factored.overflow().total(), a.work.neuron_updates_active / 100000);
+  }
+  // Measured on seeds 21-23: float 39 true inliers, factored 35 (90%), dense 16 (41%).
+  EXPECT_GE(10 * factored_true, 8 * float_true);
+  EXPECT_GE(exact, 2);
+  EXPECT_LT(3 * dense_true, 2 * factored_true);
+}
+
+TEST(Loihi2Mapping, FactoredLayoutHasFewerNeuronsAndSynapses) {
+  const HardwareProfile& profile = DefaultLoihi2Profile();
+  const int n = 15;
+  const ChipMapping factored = MapNeuroPnP(n, profile, SynapseLayout::kFactored).value();
+  const ChipMapping dense = MapNeuroPnP(n, profile, SynapseLayout::kPaperDense).value();
+  EXPECT_EQ(factored.neurons, 13 * n + 15);
+  EXPECT_EQ(factored.synapses, 79 * n + 38);
+  EXPECT_EQ(dense.neurons, 16 * n + 15);
+  EXPECT_EQ(dense.synapses, 211 * n + 38);
+  EXPECT_GE(LargestFittingCorrespondences(profile, SynapseLayout::kFactored),
+            LargestFittingCorrespondences(profile, SynapseLayout::kPaperDense));
+  EXPECT_GE(ProblemsPerChip(n, profile, SynapseLayout::kFactored), 1);
+}
+
+TEST(Loihi2Executor, WorkCountsFollowTheLayout) {
+  const HardwareProfile profile;
+  const auto instance = SatelliteInstance(0.0, 0.0, 24);
+  neuropnp::NeuroPnPOptions options;
+  options.inverse_iterations = 2;
+  options.gradient_steps = 10;
+  const auto network = neuropnp::BuildNetwork(instance.problem, options).value();
+  Loihi2Executor factored(network, profile, SynapseLayout::kFactored);
+  Loihi2Executor dense(network, profile, SynapseLayout::kPaperDense);
+  const int n = network.correspondences;
+  EXPECT_EQ(factored.neuron_counts().total(), 13 * n + 15);
+  EXPECT_EQ(dense.neuron_counts().total(), 16 * n + 15);
+  const neuropnp::PoseRequest request{std::vector<uint8_t>(static_cast<size_t>(n), 1), {}};
+  const auto f = factored.GeneratePoses({&request, 1}).front();
+  const auto d = dense.GeneratePoses({&request, 1}).front();
+  // 20 gradient steps: 4 hops each when factored, 1 in the paper's layout; plus 2 installs.
+  EXPECT_EQ(f.work.time_steps, 20 * neuropnp::kFactoredHopsPerStep + 2);
+  EXPECT_EQ(d.work.time_steps, 20 + 2);
+  EXPECT_LT(f.work.synaptic_ops, d.work.synaptic_ops);
+}
+
+// The state width is real: a norm the 24-bit states cannot hold saturates, and the executor says
+// how often instead of silently returning garbage.
+TEST(Loihi2Executor, OverflowIsCountedAndReported) {
+  HardwareProfile profile;
+  profile.datapath.state_headroom_bits = -6;  // leave theta no room above 2^-6 M
+  const auto instance = SatelliteInstance(0.3, 0.0, 25);
+  neuropnp::NeuroPnPOptions options;
+  options.hypotheses = 3;
+  options.inverse_iterations = 2;
+  options.gradient_steps = 20;
+  const auto network = neuropnp::BuildNetwork(instance.problem, options).value();
+  Loihi2Executor executor(network, profile);
+  (void)neuropnp::SolveNeuroPnP(network, instance.problem, executor);
+  EXPECT_GT(executor.overflow().state_saturations, 0);
+}
+
+TEST(Loihi2Executor, SameSeedSameResult) {
+  const HardwareProfile profile;
+  const auto instance = SatelliteInstance(0.3, 1.0, 26, 3.0);
+  neuropnp::NeuroPnPOptions options;
+  options.hypotheses = 10;
+  options.inverse_iterations = 5;
+  options.gradient_steps = 50;
+  options.seed = 9;
+  const auto network = neuropnp::BuildNetwork(instance.problem, options).value();
+  Loihi2Executor a(network, profile), b(network, profile);
+  const auto ra = neuropnp::SolveNeuroPnP(network, instance.problem, a).value();
+  const auto rb = neuropnp::SolveNeuroPnP(network, instance.problem, b).value();
+  EXPECT_EQ(ra.p, rb.p);
+  EXPECT_EQ(ra.inliers, rb.inliers);
+  EXPECT_EQ(ra.work, rb.work);
+}
+
+}  // namespace
+}  // namespace neuropose::backends::loihi2
