@@ -30,6 +30,8 @@ struct ChipFigures {
   std::string profile;
   std::string source = "modeled";
   int cores = 0;
+  // Networks of this size that fit one chip together (the daemon's queue can pack them).
+  int problems_per_chip = 0;
   int64_t time_steps = 0;
   double chip_time_s = 0;
   double dynamic_energy_j = 0;

@@ -39,7 +39,7 @@ std::vector<eval::PnPInstance> MakeInstances(int n, int count) {
   return instances;
 }
 
-enum Config { kCpuPaper, kCpuHalting, kCpuFast, kOpencvEpnp, kOpencvLm };
+enum Config { kCpuPaper, kCpuHalting, kCpuFast, kOpencvEpnp, kOpencvLm, kLoihi2 };
 
 std::unique_ptr<backends::PoseBackend> MakeConfigured(Config config) {
   backends::BackendConfig settings;
@@ -55,6 +55,7 @@ std::unique_ptr<backends::PoseBackend> MakeConfigured(Config config) {
   }
   const char* name = config == kOpencvEpnp ? "opencv-epnp"
                      : config == kOpencvLm ? "opencv-lm"
+                     : config == kLoihi2   ? "loihi2"
                                            : "cpu";
   return *backends::MakeBackend(name, settings);
 }
@@ -65,22 +66,28 @@ void BM_Solve(benchmark::State& state) {
   const std::vector<eval::PnPInstance> instances = MakeInstances(n, 8);
   const std::unique_ptr<backends::PoseBackend> backend = MakeConfigured(config);
   size_t k = 0;
-  int64_t steps = 0;
+  int64_t steps = 0, time_steps = 0;
   for (auto _ : state) {
     auto result = backend->Solve(instances[k % instances.size()].problem, k);
-    if (result.ok() && result->network) steps += result->network->gradient_steps;
+    if (result.ok() && result->network) {
+      steps += result->network->gradient_steps;
+      time_steps += result->network->work.time_steps;
+    }
     benchmark::DoNotOptimize(result);
     ++k;
   }
   state.counters["grad_steps_per_solve"] =
       benchmark::Counter(static_cast<double>(steps) / static_cast<double>(k));
+  // The network's barrier-synchronized time steps emulated per second of wall time.
+  state.counters["time_steps_per_s"] =
+      benchmark::Counter(static_cast<double>(time_steps), benchmark::Counter::kIsRate);
 }
 
 void SolveArguments(benchmark::internal::Benchmark* b) {
-  for (int config : {kCpuPaper, kCpuHalting, kCpuFast, kOpencvEpnp, kOpencvLm}) {
+  for (int config : {kCpuPaper, kCpuHalting, kCpuFast, kOpencvEpnp, kOpencvLm, kLoihi2}) {
     for (int n : {15, 25, 100}) b->Args({config, n});
   }
-  b->ArgNames({"config(0=cpu,1=cpu-halting,2=cpu-fast,3=opencv-epnp,4=opencv-lm)", "N"});
+  b->ArgNames({"config(0=cpu,1=cpu-halting,2=cpu-fast,3=opencv-epnp,4=opencv-lm,5=loihi2)", "N"});
   b->Unit(benchmark::kMillisecond);
 }
 BENCHMARK(BM_Solve)->Apply(SolveArguments);

@@ -102,6 +102,7 @@ json ResultToJson(const json& id, const backends::SolveResult& result) {
     out["chip"] = {{"profile", c.profile},
                    {"source", c.source},
                    {"cores", c.cores},
+                   {"problems_per_chip", c.problems_per_chip},
                    {"time_steps", c.time_steps},
                    {"chip_time_s", c.chip_time_s},
                    {"dynamic_energy_j", c.dynamic_energy_j},

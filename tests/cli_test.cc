@@ -92,6 +92,7 @@ TEST_P(CliBackendTest, SolvesEveryLineInOrder) {
     EXPECT_GT(chip["chip_time_s"].get<double>(), 0.0);
     EXPECT_GT(chip["dynamic_energy_j"].get<double>(), 0.0);
     EXPECT_GE(chip["cores"].get<int>(), 1);
+    EXPECT_GE(chip["problems_per_chip"].get<int>(), 1);
     EXPECT_EQ(lines[0]["network"]["neurons"], 13 * 10 + 15);  // the factored layout
   }
 }

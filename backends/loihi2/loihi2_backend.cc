@@ -30,17 +30,19 @@ absl::StatusOr<SolveResult> Loihi2Backend::Solve(const geometry::PnPProblem& pro
       FromNeuroPnP(std::string(name()), *std::move(solved), executor.neuron_counts().total());
   const ChipCost cost = ModelCost(solved->work, *mapping, profile_);
   const OverflowCounts& overflow = executor.overflow();
-  result.chip = ChipFigures{.profile = profile_.name,
-                            .source = cost.source,
-                            .cores = cost.cores,
-                            .time_steps = cost.time_steps,
-                            .chip_time_s = cost.time_s,
-                            .dynamic_energy_j = cost.dynamic_energy_j,
-                            .static_energy_j = cost.static_energy_j,
-                            .dynamic_power_w = cost.dynamic_power_w,
-                            .saturations = overflow.state_saturations,
-                            .wraps = overflow.accumulator_wraps,
-                            .weight_clips = overflow.weight_clips};
+  result.chip =
+      ChipFigures{.profile = profile_.name,
+                  .source = cost.source,
+                  .cores = cost.cores,
+                  .problems_per_chip = ProblemsPerChip(network->correspondences, profile_, layout_),
+                  .time_steps = cost.time_steps,
+                  .chip_time_s = cost.time_s,
+                  .dynamic_energy_j = cost.dynamic_energy_j,
+                  .static_energy_j = cost.static_energy_j,
+                  .dynamic_power_w = cost.dynamic_power_w,
+                  .saturations = overflow.state_saturations,
+                  .wraps = overflow.accumulator_wraps,
+                  .weight_clips = overflow.weight_clips};
   result.compute_ms = stopwatch.ElapsedMs();
   return result;
 }
