@@ -88,7 +88,11 @@ WorkCounts SamplingWork(const NeuronCounts& neurons, int gated) {
 }
 
 WorkCounts GradientStepWork(const NeuronCounts& neurons, int gated) {
-  WorkCounts work = OneStep(neurons, neurons.pose_generation + neurons.orchestration);
+  // theta -> theta' and theta' -> theta: two barrier-synchronized time steps.
+  WorkCounts work;
+  for (int hop = 0; hop < kPaperHopsPerStep; ++hop) {
+    work += OneStep(neurons, neurons.pose_generation + neurons.orchestration);
+  }
   const int n = neurons.sampling;
   // Graded spikes: theta (12), the open theta' (12 |z|), lambda (1).
   work.spikes = kPoseParameters + kPoseParameters * gated + 1;

@@ -27,7 +27,8 @@
 // DLT direction, where h ~ 1 > 0.4; an arbitrary bias p can break the bound.
 //
 // Schedule of one hypothesis (each line is one time step unless marked):
-//   sample z; then K times { G gradient steps; install p_k+1 = M theta / ||theta|| as bias };
+//   sample z; then K times { G gradient steps of kPaperHopsPerStep time steps each, one per
+//   synaptic hop; install p_k+1 = M theta / ||theta|| as bias };
 //   verify: rows a_r.p, then residuals, threshold and count; the host polls theta and the count.
 #pragma once
 
@@ -100,6 +101,8 @@ double StepSize(const NeuroPnPOptions& options, const geometry::Matrix12d& gated
 // A gradient step then takes four synaptic hops: kFactoredHopsPerStep time steps.
 inline constexpr int kFactoredRelayNeurons = 9;
 inline constexpr int kFactoredHopsPerStep = 4;
+// The paper's layout takes two hops per gradient step, theta -> theta' -> theta.
+inline constexpr int kPaperHopsPerStep = 2;
 NeuronCounts CountNeuronsFactored(int correspondences);
 WorkCounts FactoredGradientStepWork(const NeuronCounts& neurons, int gated);
 

@@ -117,9 +117,9 @@ TEST(Loihi2Executor, WorkCountsFollowTheLayout) {
   const neuropnp::PoseRequest request{std::vector<uint8_t>(static_cast<size_t>(n), 1), {}};
   const auto f = factored.GeneratePoses({&request, 1}).front();
   const auto d = dense.GeneratePoses({&request, 1}).front();
-  // 20 gradient steps: 4 hops each when factored, 1 in the paper's layout; plus 2 installs.
+  // 20 gradient steps: 4 hops each when factored, 2 in the paper's layout; plus 2 installs.
   EXPECT_EQ(f.work.time_steps, 20 * neuropnp::kFactoredHopsPerStep + 2);
-  EXPECT_EQ(d.work.time_steps, 20 + 2);
+  EXPECT_EQ(d.work.time_steps, 20 * neuropnp::kPaperHopsPerStep + 2);
   EXPECT_LT(f.work.synaptic_ops, d.work.synaptic_ops);
 }
 

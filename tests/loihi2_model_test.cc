@@ -330,7 +330,7 @@ TEST(EnergyModelTest, PaperSettingsLandInAPlausibleRegime) {
       neuropnp::InstallBiasWork(neurons).Repeated(L * K),
       neuropnp::VerificationWork(neurons, inliers).Repeated(L)};
   const ChipCost cost = ModelCost(phases, *mapping, profile);
-  EXPECT_EQ(cost.time_steps, L * (1 + K * (G + 1) + 2));
+  EXPECT_EQ(cost.time_steps, L * (1 + K * (neuropnp::kPaperHopsPerStep * G + 1) + 2));
   EXPECT_EQ(cost.source, "modeled");
   EXPECT_EQ(cost.profile, "loihi2-davies2018");
 

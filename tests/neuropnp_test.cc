@@ -145,7 +145,7 @@ TEST(CpuBackend, NoiseFreePaperSettingsRecoverThePoseAndTheInliers) {
     ASSERT_TRUE(result.network);
     EXPECT_EQ(result.hypotheses, 100);
     EXPECT_EQ(result.network->gradient_steps, 100LL * 50 * 1000);
-    EXPECT_EQ(result.network->work.time_steps, 100LL * (1 + 50 * (1000 + 1) + 2));
+    EXPECT_EQ(result.network->work.time_steps, 100LL * (1 + 50 * (2 * 1000 + 1) + 2));
     EXPECT_EQ(result.network->neurons, 16 * 18 + 15);
   }
 }
