@@ -1,9 +1,12 @@
 // neuropose eval pnp: the paper's validation experiment (its Figs. 3-4).
+// neuropose eval loihi: the paper's Loihi 2 experiment (its Fig. 6), single-threaded.
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <string>
 #include <thread>
 
+#include "absl/flags/commandlineflag.h"
 #include "absl/flags/declare.h"
 #include "absl/flags/flag.h"
 #include "absl/strings/str_split.h"
@@ -11,6 +14,8 @@
 #include "client/backend_flags.h"
 #include "client/commands.h"
 #include "eval/fresh_dataset.h"
+#include "eval/loihi_experiment.h"
+#include "eval/loihi_report.h"
 #include "eval/pnp_experiment.h"
 #include "eval/report.h"
 
@@ -25,7 +30,10 @@ ABSL_FLAG(int, instances, 20, "PnP instances per object (the paper: 20)");
 ABSL_FLAG(int, threads, 0, "Worker threads; 0 = one per core");
 ABSL_FLAG(std::string, methods, "cpu,cpu-fast,opencv-epnp,opencv-lm",
           "Comma-separated methods: cpu (paper settings), cpu-fast (every beyond-paper option), "
-          "opencv-epnp, opencv-lm");
+          "loihi2, opencv-epnp, opencv-lm (eval loihi, when not given: loihi2,cpu,opencv-epnp)");
+ABSL_FLAG(int, trials, 30,
+          "eval loihi: solver seeds per instance (the paper: 30). eval loihi runs on one thread, "
+          "since the CPU energy meter is process-wide");
 ABSL_FLAG(std::string, objects, "epose-bottle,fresh-satellite",
           "Built-in objects (epose-bottle uses the E-POSE setting, fresh-satellite the FRESH one)");
 ABSL_DECLARE_FLAG(uint64_t, seed);
@@ -38,21 +46,88 @@ int Fail(const std::string& message) {
   return kExitUsage;
 }
 
+// Makes the comma-separated methods; they own their backends through `owned`.
+absl::Status MakeMethods(const std::string& labels, const backends::BackendConfig& config,
+                         std::vector<std::unique_ptr<backends::PoseBackend>>& owned,
+                         std::vector<eval::Method>& methods) {
+  for (const std::string& label : std::vector<std::string>(absl::StrSplit(labels, ','))) {
+    auto made = MakeMethod(label, config);
+    if (!made.ok()) return made.status();
+    owned.push_back(*std::move(made));
+    methods.push_back({label, owned.back().get()});
+  }
+  return absl::OkStatus();
+}
+
+// Progress on stderr every 10%.
+std::function<void(int64_t, int64_t)> ProgressPrinter() {
+  return [last = -1](int64_t done, int64_t total) mutable {
+    const int percent = static_cast<int>(100 * done / total);
+    if (percent / 10 != last / 10) std::fprintf(stderr, "neuropose eval: %d%%\n", percent);
+    last = percent;
+  };
+}
+
+// neuropose eval loihi: integer instances, loihi2 against the CPU, on this one thread.
+int RunEvalLoihi(const backends::BackendConfig& config) {
+  // The CPU energy meter is process-wide: a second solving thread would be billed to the solve
+  // being metered.
+  if (absl::GetFlag(FLAGS_threads) > 1) {
+    return Fail("eval loihi runs on one thread (the CPU energy meter is process-wide)");
+  }
+  // --methods at its eval pnp default means "not given" (this absl cannot tell whether a flag
+  // was set): eval loihi then compares the paper's three.
+  const absl::CommandLineFlag& methods_flag = absl::GetFlagReflectionHandle(FLAGS_methods);
+  const std::string labels = methods_flag.CurrentValue() != methods_flag.DefaultValue()
+                                 ? absl::GetFlag(FLAGS_methods)
+                                 : std::string("loihi2,cpu,opencv-epnp");
+  std::vector<std::unique_ptr<backends::PoseBackend>> backends_owned;
+  std::vector<eval::Method> methods;
+  if (absl::Status status = MakeMethods(labels, config, backends_owned, methods); !status.ok()) {
+    return Fail(std::string(status.message()));
+  }
+  eval::LoihiExperimentConfig experiment;
+  experiment.instances = absl::GetFlag(FLAGS_instances);
+  experiment.trials = absl::GetFlag(FLAGS_trials);
+  experiment.seed = absl::GetFlag(FLAGS_seed);
+  if (experiment.instances < 1 || experiment.trials < 1) {
+    return Fail("--instances and --trials must be >= 1");
+  }
+  experiment.progress = ProgressPrinter();
+  absl::StatusOr<eval::LoihiReport> report = eval::RunLoihiExperiment(methods, experiment);
+  if (!report.ok()) return Fail(std::string(report.status().message()));
+  std::fputs(eval::FormatLoihiTable(*report).c_str(), stdout);
+  if (const std::string path = absl::GetFlag(FLAGS_json); !path.empty()) {
+    std::ofstream out(path);
+    out << eval::LoihiReportToJson(*report).dump(2) << "\n";
+    if (!out) return Fail("cannot write " + path);
+  }
+  if (const std::string path = absl::GetFlag(FLAGS_plot); !path.empty()) {
+    if (absl::Status status = eval::WriteLoihiPlotPng(*report, path); !status.ok()) {
+      return Fail(std::string(status.message()));
+    }
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 int RunEval(const std::vector<std::string>& args) {
-  if (args.size() != 1 || args.front() != "pnp") return Fail("usage: neuropose eval pnp [flags]");
+  if (args.size() != 1 || (args.front() != "pnp" && args.front() != "loihi")) {
+    return Fail(
+        "usage: neuropose eval pnp [flags]  (the validation experiment, Figs. 3-4)\n"
+        "       neuropose eval loihi [flags]  (the Loihi 2 experiment, Fig. 6; one thread)");
+  }
   absl::StatusOr<backends::BackendConfig> config = BackendConfigFromFlags();
   if (!config.ok()) return Fail(std::string(config.status().message()));
+  if (args.front() == "loihi") return RunEvalLoihi(*config);
 
   std::vector<std::unique_ptr<backends::PoseBackend>> backends_owned;
   std::vector<eval::Method> methods;
-  for (const std::string& label :
-       std::vector<std::string>(absl::StrSplit(absl::GetFlag(FLAGS_methods), ','))) {
-    auto made = MakeMethod(label, *config);
-    if (!made.ok()) return Fail(std::string(made.status().message()));
-    backends_owned.push_back(*std::move(made));
-    methods.push_back({label, backends_owned.back().get()});
+  if (absl::Status status =
+          MakeMethods(absl::GetFlag(FLAGS_methods), *config, backends_owned, methods);
+      !status.ok()) {
+    return Fail(std::string(status.message()));
   }
 
   std::vector<eval::ExperimentObject> objects;
@@ -80,11 +155,7 @@ int RunEval(const std::vector<std::string>& args) {
   const int threads = absl::GetFlag(FLAGS_threads);
   experiment.threads =
       threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency());
-  experiment.progress = [last = -1](int64_t done, int64_t total) mutable {
-    const int percent = static_cast<int>(100 * done / total);
-    if (percent / 10 != last / 10) std::fprintf(stderr, "neuropose eval: %d%%\n", percent);
-    last = percent;
-  };
+  experiment.progress = ProgressPrinter();
   absl::StatusOr<eval::ExperimentReport> report = eval::RunExperiment(objects, methods, experiment);
   if (!report.ok()) return Fail(std::string(report.status().message()));
   std::fputs(eval::FormatTable(*report).c_str(), stdout);

@@ -14,6 +14,7 @@ constexpr char kUsage[] =
     "  solve      solve JSON Lines PnP problems from stdin or --input (see README)\n"
     "  demo       solve a built-in scenario with every backend, side by side\n"
     "  eval pnp   the paper's validation experiment (AUC, rotation, translation vs outliers)\n"
+    "  eval loihi the paper's Loihi 2 experiment (its Fig. 6: AUC, power, runtime; one thread)\n"
     "Flags: --helpfull lists them all.";
 
 }  // namespace

@@ -4,9 +4,13 @@ add_library(neuropose_eval
   instances.cc
   fresh_dataset.cc
   pnp_experiment.cc
-  report.cc)
+  report_util.cc
+  statistics.cc
+  report.cc
+  loihi_experiment.cc
+  loihi_report.cc)
 target_link_libraries(neuropose_eval
   PUBLIC neuropose_geometry neuropose_backends neuropose_io nlohmann_json::nlohmann_json absl::status
          absl::statusor
-  PRIVATE absl::strings absl::str_format opencv_core opencv_imgproc opencv_imgcodecs
+  PRIVATE neuropose_loihi2 absl::strings absl::str_format opencv_core opencv_imgproc opencv_imgcodecs
           Threads::Threads)

@@ -132,31 +132,6 @@ SolveRecord SolveOne(const backends::PoseBackend& backend, const PnPInstance& in
   return record;
 }
 
-MeanStd Summarize(const std::vector<double>& values) {
-  MeanStd out;
-  if (values.empty()) return out;
-  double sum = 0;
-  for (const double v : values) sum += v;
-  out.mean = sum / static_cast<double>(values.size());
-  if (values.size() > 1) {
-    double squares = 0;
-    for (const double v : values) squares += (v - out.mean) * (v - out.mean);
-    out.std = std::sqrt(squares / static_cast<double>(values.size() - 1));
-  }
-  return out;
-}
-
-double Median(std::vector<double> values) {
-  if (values.empty()) return 0;
-  const size_t mid = values.size() / 2;
-  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(mid), values.end());
-  const double upper = values[mid];
-  if (values.size() % 2 == 1) return upper;
-  const double lower =
-      *std::max_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(mid));
-  return 0.5 * (lower + upper);
-}
-
 }  // namespace
 
 PnPInstance MakeExperimentInstance(const ExperimentObject& object, int object_index,

@@ -12,6 +12,7 @@
 #include "absl/status/statusor.h"
 #include "backends/backend.h"
 #include "eval/instances.h"
+#include "eval/statistics.h"
 
 namespace neuropose::eval {
 
@@ -42,11 +43,6 @@ struct ExperimentConfig {
 };
 
 // One number's mean and sample standard deviation (n - 1; 0 for a single value).
-struct MeanStd {
-  double mean = 0;
-  double std = 0;
-};
-
 // Metrics of one solve, or their mean over a run's instances.
 struct SolveMetrics {
   // AUC of the reprojection error (px, under the method's final pose) as an outlier score.

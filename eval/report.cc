@@ -2,36 +2,29 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "eval/report_util.h"
 
 namespace neuropose::eval {
 namespace {
 
+using report_util::Axis;
+using report_util::CentredText;
+using report_util::kAxis;
+using report_util::kGrid;
+using report_util::MethodColour;
+using report_util::NiceAxis;
+using report_util::Text;
+using report_util::TextSize;
+using report_util::TickLabel;
+
 // ---- Table -------------------------------------------------------------------------------
-
-// Display width in code points, so "±" (two UTF-8 bytes) pads like one character.
-size_t DisplayWidth(const std::string& text) {
-  return static_cast<size_t>(
-      std::count_if(text.begin(), text.end(), [](char c) { return (c & 0xC0) != 0x80; }));
-}
-
-std::string PadRight(const std::string& text, size_t width) {
-  const size_t w = DisplayWidth(text);
-  return w >= width ? text : text + std::string(width - w, ' ');
-}
-
-std::string PadLeft(const std::string& text, size_t width) {
-  const size_t w = DisplayWidth(text);
-  return w >= width ? text : std::string(width - w, ' ') + text;
-}
 
 std::string Pm(const MeanStd& value, const char* format) {
   return absl::StrCat(absl::StrFormat(format, value.mean), "±", absl::StrFormat(format, value.std));
@@ -64,63 +57,6 @@ constexpr int kMarginLeft = 78;
 constexpr int kMarginRight = 22;
 constexpr int kMarginTop = 34;
 constexpr int kMarginBottom = 52;
-constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
-
-const cv::Scalar kBlack(0, 0, 0);
-const cv::Scalar kGrid(225, 225, 225);
-const cv::Scalar kAxis(90, 90, 90);
-
-// Tableau-10 in BGR: distinct and colour-blind-friendly enough for a handful of methods.
-cv::Scalar MethodColour(size_t index) {
-  static const cv::Scalar kColours[] = {
-      {180, 119, 31}, {14, 127, 255},  {44, 160, 44},   {40, 39, 214},  {189, 103, 148},
-      {75, 86, 140},  {194, 119, 227}, {127, 127, 127}, {34, 189, 188}, {207, 190, 23}};
-  return kColours[index % (sizeof(kColours) / sizeof(kColours[0]))];
-}
-
-void Text(cv::Mat& image, const std::string& text, cv::Point origin, double scale, int thickness,
-          const cv::Scalar& colour = kBlack) {
-  cv::putText(image, text, origin, kFont, scale, colour, thickness, cv::LINE_AA);
-}
-
-cv::Size TextSize(const std::string& text, double scale, int thickness) {
-  int baseline = 0;
-  return cv::getTextSize(text, kFont, scale, thickness, &baseline);
-}
-
-void CentredText(cv::Mat& image, const std::string& text, int centre_x, int baseline_y,
-                 double scale, int thickness) {
-  Text(image, text, {centre_x - TextSize(text, scale, thickness).width / 2, baseline_y}, scale,
-       thickness);
-}
-
-// 1, 2 or 5 times a power of ten, near `rough`.
-double NiceStep(double rough) {
-  const double power = std::pow(10.0, std::floor(std::log10(rough)));
-  const double fraction = rough / power;
-  const double nice = fraction < 1.5 ? 1 : fraction < 3.5 ? 2 : fraction < 7.5 ? 5 : 10;
-  return nice * power;
-}
-
-struct Axis {
-  double lo = 0;
-  double hi = 1;
-  double step = 0.2;
-};
-
-Axis NiceAxis(double lo, double hi) {
-  if (!(hi > lo)) hi = lo + (lo == 0 ? 1.0 : std::abs(lo) * 0.1);
-  Axis axis;
-  axis.step = NiceStep((hi - lo) / 5);
-  axis.lo = std::floor(lo / axis.step + 1e-9) * axis.step;
-  axis.hi = std::ceil(hi / axis.step - 1e-9) * axis.step;
-  return axis;
-}
-
-std::string TickLabel(double value, double step) {
-  const int decimals = std::max(0, static_cast<int>(-std::floor(std::log10(step) + 1e-9)));
-  return absl::StrFormat("%.*f", decimals, std::abs(value) < step * 1e-6 ? 0.0 : value);
-}
 
 struct Series {
   size_t method_index = 0;
@@ -246,22 +182,7 @@ std::string FormatTable(const ExperimentReport& report) {
                        absl::StrFormat("%.3f", s.mean_time_ms),
                        absl::StrCat(s.failures, "/", s.solves)});
     }
-    std::vector<size_t> widths(header.size(), 0);
-    for (const auto& line : cells) {
-      for (size_t c = 0; c < line.size(); ++c)
-        widths[c] = std::max(widths[c], DisplayWidth(line[c]));
-    }
-    for (size_t r = 0; r < cells.size(); ++r) {
-      std::string line;
-      for (size_t c = 0; c < cells[r].size(); ++c) {
-        // Text columns flush left, numbers flush right.
-        absl::StrAppend(
-            &line, c == 0 ? "" : "  ",
-            c == 0 ? PadRight(cells[r][c], widths[c]) : PadLeft(cells[r][c], widths[c]));
-      }
-      absl::StrAppend(&out, line, "\n");
-      if (r == 0) absl::StrAppend(&out, std::string(DisplayWidth(line), '-'), "\n");
-    }
+    absl::StrAppend(&out, report_util::FormatColumns(cells));
     for (const ExperimentRow* row : block) {
       if (row->stats.failures > 0) {
         absl::StrAppend(&out, "  first failure of ", row->method, " at eta ",
@@ -389,20 +310,7 @@ absl::Status WritePlotPng(const ExperimentReport& report, const std::string& pat
               methods.size());
   }
 
-  // Encode in memory and write ourselves: PNG whatever the extension, and a clean status
-  // instead of cv::imwrite's stderr warning when the file cannot be opened.
-  std::vector<uchar> png;
-  try {
-    if (!cv::imencode(".png", image, png)) return absl::InternalError("PNG encoding failed");
-  } catch (const cv::Exception& e) {
-    return absl::InternalError(absl::StrCat("PNG encoding failed: ", e.what()));
-  }
-  std::ofstream file(path, std::ios::binary | std::ios::trunc);
-  if (!file) return absl::UnavailableError(absl::StrCat("cannot open ", path, " for writing"));
-  file.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
-  file.close();
-  if (!file) return absl::UnavailableError(absl::StrCat("failed writing ", path));
-  return absl::OkStatus();
+  return report_util::WritePng(image, path);
 }
 
 }  // namespace neuropose::eval
