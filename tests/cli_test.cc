@@ -141,6 +141,15 @@ TEST(Cli, UsageErrorsAreOneLineAndExitOne) {
   EXPECT_EQ(run.exit_code, 1);
 }
 
+TEST(Cli, Loihi2RefusesOptionsItDoesNotModel) {
+  const CliRun run = RunCli("solve --backend loihi2 --halting", GoodLine("h") + "\n");
+  EXPECT_EQ(run.exit_code, 3);
+  const auto lines = Lines(run.out);
+  ASSERT_EQ(lines.size(), 1u);
+  EXPECT_FALSE(lines[0]["ok"]);
+  EXPECT_NE(lines[0]["error"].get<std::string>().find("does not model halting"), std::string::npos);
+}
+
 TEST(Cli, DemoPrintsEveryBackend) {
   const CliRun run =
       RunCli("demo --hypotheses 20 --inverse_iterations 10 --gradient_steps 200", "");

@@ -17,7 +17,8 @@ class Loihi2Backend final : public PoseBackend {
       : options_(options), profile_(profile), layout_(layout) {}
 
   std::string_view name() const override { return "loihi2"; }
-  // INVALID_ARGUMENT for bad input or a shift mu != 0 (not modeled); RESOURCE_EXHAUSTED,
+  // INVALID_ARGUMENT for bad input, or for options it does not model (a shift mu != 0,
+  // halting, the spectral step); RESOURCE_EXHAUSTED,
   // naming the limit, when the network does not fit one chip.
   absl::StatusOr<SolveResult> Solve(const geometry::PnPProblem& problem,
                                     uint64_t seed) const override;

@@ -8,7 +8,8 @@
 //   - theta and lambda as 24-bit saturating states whose fraction bits are chosen from M
 //     (DatapathProfile::state_headroom_bits);
 //   - alpha and beta as mantissas alpha_bar = ceil(alpha 2^alpha_exp), applied by shifts;
-//   - each step reads the states of the step before (graded spikes of time t drive t + 1);
+//   - each gradient step reads the states it began with; its synaptic hops are counted as
+//     barrier-synchronized time steps by the work model (not pipelined);
 //   - the install p = M theta / ||theta|| by a division-free inverse square root;
 //   - the sampling layer from per-neuron xorshift32 generators, compared against q 2^24.
 // Halting is not modeled (the paper's Loihi schedule is fixed); the shift mu must be 0.
