@@ -1,5 +1,6 @@
 // neuropose demo: one built-in scenario solved by every backend, side by side.
 #include <cstdio>
+#include <optional>
 #include <random>
 #include <string>
 
@@ -59,8 +60,10 @@ int RunDemo(const std::vector<std::string>& args) {
   };
   const Entry entries[] = {{"cpu (paper)", "cpu"},
                            {"cpu (fast)", "cpu-fast"},
+                           {"loihi2", "loihi2"},
                            {"opencv-epnp", "opencv-epnp"},
                            {"opencv-lm", "opencv-lm"}};
+  std::optional<backends::ChipFigures> chip;
   std::printf("%-14s %9s %10s %9s %9s %10s %12s  %s\n", "backend", "rot[deg]", "trans[mm]", "rel.t",
               "inliers", "time[ms]", "grad.steps", "pose");
   for (const Entry& entry : entries) {
@@ -87,6 +90,15 @@ int RunDemo(const std::vector<std::string>& args) {
                 result->compute_ms,
                 result->network ? std::to_string(result->network->gradient_steps).c_str() : "-",
                 FormatPose(result->pose).c_str());
+    if (result->chip) chip = result->chip;
+  }
+  if (chip) {
+    std::printf(
+        "\nloihi2 on the chip (%s, %s; host time above is the emulation's): %.1f ms, "
+        "%lld time steps on %d cores, %.2f mJ dynamic (%.1f mW), %lld saturations\n",
+        chip->source.c_str(), chip->profile.c_str(), 1e3 * chip->chip_time_s,
+        static_cast<long long>(chip->time_steps), chip->cores, 1e3 * chip->dynamic_energy_j,
+        1e3 * chip->dynamic_power_w, static_cast<long long>(chip->saturations));
   }
   std::printf(
       "\ninliers: true inliers / reported inliers. NeuroPnP (cpu) runs the paper's "

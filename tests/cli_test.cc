@@ -154,7 +154,8 @@ TEST(Cli, DemoPrintsEveryBackend) {
   const CliRun run =
       RunCli("demo --hypotheses 20 --inverse_iterations 10 --gradient_steps 200", "");
   ASSERT_EQ(run.exit_code, 0) << run.out;
-  for (const char* name : {"cpu (paper)", "cpu (fast)", "opencv-epnp", "opencv-lm"}) {
+  for (const char* name :
+       {"cpu (paper)", "cpu (fast)", "loihi2", "opencv-epnp", "opencv-lm", "modeled"}) {
     EXPECT_NE(run.out.find(name), std::string::npos) << name;
   }
 }
