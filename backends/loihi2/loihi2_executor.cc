@@ -86,9 +86,8 @@ Loihi2Executor::Loihi2Executor(const neuropnp::NeuroPnPNetwork& network,
       for (int e = 0; e < 12; ++e) rows[static_cast<size_t>(r * 12 + e)] = A(r, e);
     }
     verification_rows_.push_back(QuantizeWeights(rows, datapath_.weight_bits, overflow_));
-    const Eigen::Vector4d X = network.data.object[index].homogeneous();
     depth_rows_.push_back(
-        QuantizeWeights({X(0), X(1), X(2), X(3)}, datapath_.weight_bits, overflow_));
+        QuantizeWeights({Xh(0), Xh(1), Xh(2), Xh(3)}, datapath_.weight_bits, overflow_));
   }
   if (layout_ == SynapseLayout::kFactored) {
     object_weights_ = QuantizeWeights(object, datapath_.weight_bits, overflow_);
