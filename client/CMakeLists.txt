@@ -3,6 +3,7 @@ target_link_libraries(neuropose_client_lib
   PUBLIC neuropose_backends neuropose_io nlohmann_json::nlohmann_json absl::flags absl::statusor
   PRIVATE absl::strings)
 
-add_executable(neuropose main.cc solve_command.cc demo_command.cc eval_command.cc)
-target_link_libraries(neuropose PRIVATE neuropose_client_lib neuropose_eval absl::strings absl::flags_parse
-  absl::flags_usage)
+add_executable(neuropose main.cc solve_command.cc demo_command.cc eval_command.cc
+  remote_commands.cc service_client.cc demo_frames.cc)
+target_link_libraries(neuropose PRIVATE neuropose_client_lib neuropose_eval neuropose_proto
+  absl::strings absl::flags_parse absl::flags_usage)

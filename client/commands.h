@@ -1,5 +1,6 @@
 // The neuropose CLI's subcommands. Each returns the process exit code:
-// 0 success, 1 usage or I/O error, 3 when some problems of a batch failed.
+// 0 success, 1 usage or I/O error, 3 when some problems of a batch failed, 4 when the daemon
+// cannot be reached or is not serving.
 #pragma once
 
 #include <string>
@@ -10,9 +11,15 @@ namespace neuropose::client {
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitUsage = 1;
 inline constexpr int kExitSomeFailed = 3;
+inline constexpr int kExitUnavailable = 4;
 
 int RunSolve(const std::vector<std::string>& args);
 int RunDemo(const std::vector<std::string>& args);
 int RunEval(const std::vector<std::string>& args);
+// Against a running neuroposed (--server).
+int RunRemoteSolve();
+int RunStream(const std::vector<std::string>& args);
+int RunHealth(const std::vector<std::string>& args);
+int RunBackends(const std::vector<std::string>& args);
 
 }  // namespace neuropose::client

@@ -1,4 +1,5 @@
 // neuropose: solve robust PnP problems with NeuroPnP and classical baselines.
+#include <algorithm>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -15,13 +16,30 @@ constexpr char kUsage[] =
     "  demo       solve a built-in scenario with every backend, side by side\n"
     "  eval pnp   the paper's validation experiment (AUC, rotation, translation vs outliers)\n"
     "  eval loihi the paper's Loihi 2 experiment (its Fig. 6: AUC, power, runtime; one thread)\n"
+    "  solve --server ADDR   the same, solved by a running neuroposed\n"
+    "  stream --server ADDR  stream JSON Lines frames (--input, stdin or --demo_frames N)\n"
+    "  health --server ADDR  the daemon's grpc.health.v1 status\n"
+    "  backends --server ADDR  the daemon's backend pools\n"
     "Flags: --helpfull lists them all.";
 
 }  // namespace
 
 int main(int argc, char** argv) {
   absl::SetProgramUsageMessage(kUsage);
-  const std::vector<char*> positional = absl::ParseCommandLine(argc, argv);
+  // Flags may be spelled with dashes (--tls-ca) or underscores (--tls_ca).
+  std::vector<std::string> raw(argv, argv + argc);
+  for (size_t i = 1; i < raw.size(); ++i) {
+    if (raw[i] == "--") break;
+    if (raw[i].rfind("--", 0) != 0) continue;
+    const size_t end = std::min(raw[i].find('='), raw[i].size());
+    for (size_t c = 2; c < end; ++c) {
+      if (raw[i][c] == '-') raw[i][c] = '_';
+    }
+  }
+  std::vector<char*> raw_pointers;
+  for (std::string& arg : raw) raw_pointers.push_back(arg.data());
+  const std::vector<char*> positional =
+      absl::ParseCommandLine(static_cast<int>(raw_pointers.size()), raw_pointers.data());
   std::vector<std::string> args(positional.begin() + 1, positional.end());
   if (args.empty()) {
     std::fprintf(stderr, "%s\n", kUsage);
@@ -32,6 +50,9 @@ int main(int argc, char** argv) {
   if (command == "solve") return neuropose::client::RunSolve(args);
   if (command == "demo") return neuropose::client::RunDemo(args);
   if (command == "eval") return neuropose::client::RunEval(args);
+  if (command == "stream") return neuropose::client::RunStream(args);
+  if (command == "health") return neuropose::client::RunHealth(args);
+  if (command == "backends") return neuropose::client::RunBackends(args);
   std::fprintf(stderr, "neuropose: unknown command '%s'\n%s\n", command.c_str(), kUsage);
   return neuropose::client::kExitUsage;
 }

@@ -3,6 +3,7 @@
 #include <iostream>
 #include <string>
 
+#include "absl/flags/declare.h"
 #include "absl/flags/flag.h"
 #include "client/backend_flags.h"
 #include "client/commands.h"
@@ -12,6 +13,7 @@ ABSL_FLAG(std::string, backend, "cpu", "Backend: cpu, loihi2, opencv-epnp or ope
 ABSL_FLAG(uint64_t, seed, 0, "Seed of the hypothesis sampling; same seed, same result");
 ABSL_FLAG(double, threshold, 8.0, "Inlier threshold in pixels for lines without \"threshold\"");
 ABSL_FLAG(std::string, input, "", "Read problems from this file instead of stdin");
+ABSL_DECLARE_FLAG(std::string, server);
 
 namespace neuropose::client {
 
@@ -20,6 +22,7 @@ int RunSolve(const std::vector<std::string>& args) {
     std::cerr << "neuropose solve: unexpected argument '" << args.front() << "'\n";
     return kExitUsage;
   }
+  if (!absl::GetFlag(FLAGS_server).empty()) return RunRemoteSolve();
   absl::StatusOr<backends::BackendConfig> config = BackendConfigFromFlags();
   if (!config.ok()) {
     std::cerr << "neuropose solve: " << config.status().message() << "\n";

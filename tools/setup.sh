@@ -13,6 +13,8 @@ readonly PACKAGES=(
   build-essential cmake ninja-build pkg-config clang-format
   libeigen3-dev libopencv-dev libabsl-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libgrpc++-dev protobuf-compiler-grpc protobuf-compiler libprotobuf-dev grpc-proto
+  prometheus-cpp-dev prometheus openssl curl
 )
 
 install_missing_packages() {

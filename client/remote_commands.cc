@@ -1,0 +1,223 @@
+// The CLI's commands against a running neuroposed: solve --server, stream, health, backends.
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "absl/flags/declare.h"
+#include "absl/flags/flag.h"
+#include "client/commands.h"
+#include "client/demo_frames.h"
+#include "client/problem_json.h"
+#include "client/service_client.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "neuropose/v1/pose_service.grpc.pb.h"
+
+ABSL_DECLARE_FLAG(std::string, input);
+ABSL_DECLARE_FLAG(double, threshold);
+ABSL_DECLARE_FLAG(uint64_t, seed);
+ABSL_FLAG(int, demo_frames, 0,
+          "stream: send this many frames of the built-in scene instead of --input");
+ABSL_FLAG(std::string, health_service, "",
+          "health: the service to check; \"\" for the whole daemon");
+
+namespace neuropose::client {
+namespace {
+
+std::string Message(const grpc::Status& status) {
+  return status.error_message().empty() ? "code " + std::to_string(status.error_code())
+                                        : status.error_message();
+}
+
+nlohmann::json RpcErrorLine(const nlohmann::json& id, const grpc::Status& status) {
+  return {{"id", id}, {"ok", false}, {"code", status.error_code()}, {"error", Message(status)}};
+}
+
+// The input stream of --input, or stdin; null with a message when the file cannot be read.
+std::istream* OpenInput(std::ifstream& file, const char* command) {
+  const std::string path = absl::GetFlag(FLAGS_input);
+  if (path.empty()) return &std::cin;
+  file.open(path);
+  if (!file) {
+    std::fprintf(stderr, "neuropose %s: cannot read %s\n", command, path.c_str());
+    return nullptr;
+  }
+  return &file;
+}
+
+bool Blank(const std::string& line) { return line.find_first_not_of(" \t\r") == std::string::npos; }
+
+}  // namespace
+
+int RunRemoteSolve() {
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = ChannelFromFlags();
+  if (!channel.ok()) {
+    std::fprintf(stderr, "neuropose solve: %s\n", std::string(channel.status().message()).c_str());
+    return kExitUsage;
+  }
+  std::ifstream file;
+  std::istream* in = OpenInput(file, "solve");
+  if (in == nullptr) return kExitUsage;
+  auto stub = v1::PoseService::NewStub(*channel);
+  const double threshold = absl::GetFlag(FLAGS_threshold);
+  int failures = 0;
+  std::string line;
+  while (std::getline(*in, line)) {
+    if (Blank(line)) continue;
+    const nlohmann::json doc = ParseLine(line);
+    const nlohmann::json id = IdOf(doc);
+    absl::StatusOr<geometry::PnPProblem> problem = ParseProblem(doc, threshold);
+    nlohmann::json out;
+    if (!problem.ok()) {
+      out = ErrorToJson(id, problem.status());
+    } else {
+      grpc::ClientContext context;
+      PrepareContext(context);
+      v1::PoseResult result;
+      const grpc::Status status = stub->SolvePnP(&context, RequestFromProblem(*problem), &result);
+      if (status.ok()) {
+        out = ResultLine(result);
+        out.erase("sequence");
+      } else {
+        out = RpcErrorLine(id, status);
+      }
+    }
+    failures += !out.value("ok", false);
+    std::cout << out.dump() << "\n" << std::flush;
+  }
+  return failures == 0 ? kExitOk : kExitSomeFailed;
+}
+
+int RunStream(const std::vector<std::string>& args) {
+  if (!args.empty()) {
+    std::fprintf(stderr, "neuropose stream: unexpected argument '%s'\n", args.front().c_str());
+    return kExitUsage;
+  }
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = ChannelFromFlags();
+  if (!channel.ok()) {
+    std::fprintf(stderr, "neuropose stream: %s\n", std::string(channel.status().message()).c_str());
+    return kExitUsage;
+  }
+  const int demo_frames = absl::GetFlag(FLAGS_demo_frames);
+  std::ifstream file;
+  std::istream* in = nullptr;
+  if (demo_frames <= 0) {
+    in = OpenInput(file, "stream");
+    if (in == nullptr) return kExitUsage;
+  }
+  auto stub = v1::PoseService::NewStub(*channel);
+  grpc::ClientContext context;
+  PrepareContext(context);
+  auto stream = stub->StreamPoses(&context);
+  std::mutex out_mu;
+  int failures = 0;
+  auto print = [&](const nlohmann::json& line) {
+    std::lock_guard lock(out_mu);
+    failures += !line.value("ok", false);
+    std::cout << line.dump() << "\n" << std::flush;
+  };
+
+  // The writer blocks in Write while the daemon has no room: flow control paces the input.
+  std::thread writer([&] {
+    const double threshold = absl::GetFlag(FLAGS_threshold);
+    uint64_t sequence = 0;
+    auto send = [&](const geometry::PnPProblem& problem) {
+      v1::PoseFrame frame;
+      frame.set_sequence(++sequence);
+      *frame.mutable_request() = RequestFromProblem(problem);
+      return stream->Write(frame);
+    };
+    if (demo_frames > 0) {
+      for (const geometry::PnPProblem& problem :
+           DemoFrames(demo_frames, absl::GetFlag(FLAGS_seed))) {
+        if (!send(problem)) break;
+      }
+    } else {
+      std::string line;
+      while (std::getline(*in, line)) {
+        if (Blank(line)) continue;
+        const nlohmann::json doc = ParseLine(line);
+        absl::StatusOr<geometry::PnPProblem> problem = ParseProblem(doc, threshold);
+        if (!problem.ok()) {
+          print(ErrorToJson(IdOf(doc), problem.status()));
+          continue;
+        }
+        if (!send(*problem)) break;
+      }
+    }
+    stream->WritesDone();
+  });
+  v1::PoseResult result;
+  while (stream->Read(&result)) print(ResultLine(result));
+  writer.join();
+  const grpc::Status status = stream->Finish();
+  if (!status.ok()) {
+    std::fprintf(stderr, "neuropose stream: %s\n", Message(status).c_str());
+    return status.error_code() == grpc::StatusCode::UNAVAILABLE ? kExitUnavailable
+                                                                : kExitSomeFailed;
+  }
+  return failures == 0 ? kExitOk : kExitSomeFailed;
+}
+
+int RunHealth(const std::vector<std::string>& args) {
+  if (!args.empty()) {
+    std::fprintf(stderr, "neuropose health: unexpected argument '%s'\n", args.front().c_str());
+    return kExitUsage;
+  }
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = ChannelFromFlags();
+  if (!channel.ok()) {
+    std::fprintf(stderr, "neuropose health: %s\n", std::string(channel.status().message()).c_str());
+    return kExitUsage;
+  }
+  auto stub = grpc::health::v1::Health::NewStub(*channel);
+  grpc::ClientContext context;
+  PrepareContext(context);
+  grpc::health::v1::HealthCheckRequest request;
+  request.set_service(absl::GetFlag(FLAGS_health_service));
+  grpc::health::v1::HealthCheckResponse response;
+  const grpc::Status status = stub->Check(&context, request, &response);
+  if (!status.ok()) {
+    std::fprintf(stderr, "neuropose health: %s\n", Message(status).c_str());
+    return kExitUnavailable;
+  }
+  const std::string state =
+      grpc::health::v1::HealthCheckResponse::ServingStatus_Name(response.status());
+  std::printf("%s\n", state.c_str());
+  return response.status() == grpc::health::v1::HealthCheckResponse::SERVING ? kExitOk
+                                                                             : kExitUnavailable;
+}
+
+int RunBackends(const std::vector<std::string>& args) {
+  if (!args.empty()) {
+    std::fprintf(stderr, "neuropose backends: unexpected argument '%s'\n", args.front().c_str());
+    return kExitUsage;
+  }
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = ChannelFromFlags();
+  if (!channel.ok()) {
+    std::fprintf(stderr, "neuropose backends: %s\n",
+                 std::string(channel.status().message()).c_str());
+    return kExitUsage;
+  }
+  auto stub = v1::PoseService::NewStub(*channel);
+  grpc::ClientContext context;
+  PrepareContext(context);
+  v1::ListBackendsResponse response;
+  const grpc::Status status = stub->ListBackends(&context, {}, &response);
+  if (!status.ok()) {
+    std::fprintf(stderr, "neuropose backends: %s\n", Message(status).c_str());
+    return kExitUnavailable;
+  }
+  std::printf("%-12s %-26s %8s %5s %6s %-9s %s\n", "backend", "kind", "capacity", "busy", "queued",
+              "state", "settings");
+  for (const v1::BackendInfo& info : response.backends()) {
+    const std::string state = v1::BackendInfo::State_Name(info.state());
+    std::printf("%-12s %-26s %8u %5u %6u %-9s %s\n", info.name().c_str(), info.kind().c_str(),
+                info.capacity(), info.busy(), info.queue_depth(), state.c_str(),
+                info.settings().c_str());
+  }
+  return kExitOk;
+}
+
+}  // namespace neuropose::client

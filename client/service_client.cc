@@ -1,0 +1,188 @@
+#include "client/service_client.h"
+
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include "absl/flags/declare.h"
+#include "absl/flags/flag.h"
+#include "absl/strings/str_cat.h"
+
+ABSL_FLAG(std::string, server, "",
+          "neuroposed address HOST:PORT (solve, stream, health, backends)");
+ABSL_FLAG(std::string, token, "", "Bearer token for neuroposed (default: $NEUROPOSE_TOKEN)");
+ABSL_FLAG(std::string, client, "", "Client name sent to a daemon without tokens (fair share)");
+ABSL_FLAG(std::string, tls_ca, "", "PEM CA that signed the daemon's certificate: turns TLS on");
+ABSL_FLAG(std::string, tls_cert, "", "PEM client certificate, for mutual TLS");
+ABSL_FLAG(std::string, tls_key, "", "PEM client key, for mutual TLS");
+ABSL_FLAG(std::string, tls_server_name, "", "Name to verify the daemon's certificate against");
+ABSL_FLAG(int, priority, 0, "Queue priority: 1 is the most urgent; 0 = the daemon's default");
+ABSL_FLAG(bool, fallback, false, "Let the daemon run on cpu when the backend is busy or absent");
+ABSL_FLAG(int, deadline_ms, 60000, "Deadline of each call to the daemon");
+ABSL_DECLARE_FLAG(std::string, backend);
+ABSL_DECLARE_FLAG(uint64_t, seed);
+
+namespace neuropose::client {
+namespace {
+
+absl::StatusOr<std::string> ReadFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return absl::InvalidArgumentError(absl::StrCat("cannot read ", path));
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+nlohmann::json Matrix(const google::protobuf::RepeatedField<double>& values, int rows, int cols) {
+  nlohmann::json out = nlohmann::json::array();
+  for (int r = 0; r < rows; ++r) {
+    nlohmann::json row = nlohmann::json::array();
+    for (int c = 0; c < cols && r * cols + c < values.size(); ++c) {
+      row.push_back(values.Get(r * cols + c));
+    }
+    out.push_back(row);
+  }
+  return out;
+}
+
+}  // namespace
+
+absl::StatusOr<std::shared_ptr<grpc::Channel>> ChannelFromFlags() {
+  const std::string server = absl::GetFlag(FLAGS_server);
+  if (server.empty()) return absl::InvalidArgumentError("--server HOST:PORT is required");
+  grpc::ChannelArguments arguments;
+  arguments.SetMaxReceiveMessageSize(64 << 20);
+  std::shared_ptr<grpc::ChannelCredentials> credentials = grpc::InsecureChannelCredentials();
+  if (const std::string ca = absl::GetFlag(FLAGS_tls_ca); !ca.empty()) {
+    grpc::SslCredentialsOptions options;
+    absl::StatusOr<std::string> roots = ReadFile(ca);
+    if (!roots.ok()) return roots.status();
+    options.pem_root_certs = *roots;
+    const std::string cert = absl::GetFlag(FLAGS_tls_cert);
+    const std::string key = absl::GetFlag(FLAGS_tls_key);
+    if (cert.empty() != key.empty()) {
+      return absl::InvalidArgumentError("--tls_cert and --tls_key go together");
+    }
+    if (!cert.empty()) {
+      absl::StatusOr<std::string> cert_pem = ReadFile(cert);
+      if (!cert_pem.ok()) return cert_pem.status();
+      absl::StatusOr<std::string> key_pem = ReadFile(key);
+      if (!key_pem.ok()) return key_pem.status();
+      options.pem_cert_chain = *cert_pem;
+      options.pem_private_key = *key_pem;
+    }
+    credentials = grpc::SslCredentials(options);
+    if (const std::string name = absl::GetFlag(FLAGS_tls_server_name); !name.empty()) {
+      arguments.SetSslTargetNameOverride(name);
+    }
+  } else if (!absl::GetFlag(FLAGS_tls_cert).empty()) {
+    return absl::InvalidArgumentError("--tls_cert needs --tls_ca");
+  }
+  return grpc::CreateCustomChannel(server, credentials, arguments);
+}
+
+void PrepareContext(grpc::ClientContext& context) {
+  context.set_deadline(std::chrono::system_clock::now() +
+                       std::chrono::milliseconds(absl::GetFlag(FLAGS_deadline_ms)));
+  std::string token = absl::GetFlag(FLAGS_token);
+  if (token.empty()) {
+    if (const char* env = std::getenv("NEUROPOSE_TOKEN")) token = env;
+  }
+  if (!token.empty()) context.AddMetadata("authorization", "Bearer " + token);
+  if (const std::string name = absl::GetFlag(FLAGS_client); !name.empty()) {
+    context.AddMetadata("x-neuropose-client", name);
+  }
+}
+
+v1::SolveRequest RequestFromProblem(const geometry::PnPProblem& problem) {
+  v1::SolveRequest request;
+  request.set_id(problem.id);
+  v1::SolveOptions& options = *request.mutable_options();
+  options.set_backend(absl::GetFlag(FLAGS_backend));
+  options.set_priority(static_cast<uint32_t>(std::max(0, absl::GetFlag(FLAGS_priority))));
+  options.set_fallback_to_cpu(absl::GetFlag(FLAGS_fallback));
+  options.set_seed(absl::GetFlag(FLAGS_seed));
+  v1::Correspondences& in = *request.mutable_correspondences();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) in.mutable_camera()->add_k(problem.camera.K(r, c));
+  }
+  for (double d : problem.camera.distortion) in.mutable_camera()->add_distortion(d);
+  for (const Eigen::Vector2d& p : problem.points2d) {
+    in.add_points2d(p.x());
+    in.add_points2d(p.y());
+  }
+  for (const Eigen::Vector3d& p : problem.points3d) {
+    in.add_points3d(p.x());
+    in.add_points3d(p.y());
+    in.add_points3d(p.z());
+  }
+  in.set_threshold_px(problem.threshold_px);
+  return request;
+}
+
+nlohmann::json ResultLine(const v1::PoseResult& result) {
+  nlohmann::json id = result.id().empty() ? nlohmann::json(nullptr) : nlohmann::json(result.id());
+  if (result.status().code() != 0) {
+    return {{"id", id},
+            {"sequence", result.sequence()},
+            {"ok", false},
+            {"code", result.status().code()},
+            {"error", result.status().message()}};
+  }
+  const v1::Pose& pose = result.pose();
+  nlohmann::json out = {
+      {"id", id},
+      {"sequence", result.sequence()},
+      {"ok", true},
+      {"backend", result.backend()},
+      {"R", Matrix(pose.rotation(), 3, 3)},
+      {"t",
+       nlohmann::json(std::vector<double>(pose.translation().begin(), pose.translation().end()))},
+      {"quaternion",
+       {pose.quaternion().w(), pose.quaternion().x(), pose.quaternion().y(),
+        pose.quaternion().z()}},
+      {"inliers", std::vector<uint32_t>(result.inliers().begin(), result.inliers().end())},
+      {"hypotheses", result.figures().hypotheses()},
+      {"refined", result.figures().refined()},
+      {"time_ms", result.timing().compute_ms()},
+      {"queue_ms", result.timing().queue_ms()},
+      {"total_ms", result.timing().total_ms()},
+      {"energy",
+       {{"joules", result.energy().joules()},
+        {"source", result.energy().source()},
+        {"detail", result.energy().detail()}}}};
+  if (result.fallback()) {
+    out["fallback"] = {{"requested_backend", result.requested_backend()},
+                       {"reason", result.fallback_reason()}};
+  }
+  if (result.figures().has_network()) {
+    const v1::NetworkFigures& n = result.figures().network();
+    out["network"] = {{"neurons", n.neurons()},
+                      {"inverse_iterations", n.inverse_iterations()},
+                      {"gradient_steps", n.gradient_steps()},
+                      {"local_optimization_rounds", n.local_optimization_rounds()},
+                      {"time_steps", n.time_steps()},
+                      {"neuron_updates_active", n.neuron_updates_active()},
+                      {"neuron_updates_inactive", n.neuron_updates_inactive()},
+                      {"synaptic_ops", n.synaptic_ops()},
+                      {"spikes", n.spikes()}};
+  }
+  if (result.figures().has_chip()) {
+    const v1::ChipFigures& c = result.figures().chip();
+    out["chip"] = {{"profile", c.profile()},
+                   {"source", "modeled"},
+                   {"cores", c.cores()},
+                   {"problems_per_chip", c.problems_per_chip()},
+                   {"time_steps", c.time_steps()},
+                   {"chip_time_s", c.chip_time_s()},
+                   {"dynamic_energy_j", c.dynamic_energy_j()},
+                   {"static_energy_j", c.static_energy_j()},
+                   {"dynamic_power_w", c.dynamic_power_w()},
+                   {"saturations", c.saturations()},
+                   {"wraps", c.wraps()},
+                   {"weight_clips", c.weight_clips()}};
+  }
+  return out;
+}
+
+}  // namespace neuropose::client

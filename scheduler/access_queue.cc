@@ -1,0 +1,422 @@
+#include "scheduler/access_queue.h"
+
+#include <algorithm>
+#include <limits>
+#include <set>
+#include <utility>
+
+#include <time.h>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+
+namespace neuropose::scheduler {
+namespace {
+
+double ThreadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+double Ms(absl::Duration d) { return absl::ToDoubleMilliseconds(d); }
+
+// The outcome of a job that never ran.
+JobOutcome NotRun(absl::Status status, absl::Time admitted) {
+  JobOutcome outcome;
+  outcome.result = std::move(status);
+  outcome.queue_ms = Ms(absl::Now() - admitted);
+  return outcome;
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<AccessQueue>> AccessQueue::Create(QueueOptions options,
+                                                                 std::vector<PoolConfig> pools) {
+  if (pools.empty()) return absl::InvalidArgumentError("at least one backend pool is needed");
+  std::set<std::string> names;
+  for (const PoolConfig& pool : pools) {
+    if (pool.name.empty() || pool.name == kAnyBackend) {
+      return absl::InvalidArgumentError(absl::StrCat("bad pool name '", pool.name, "'"));
+    }
+    if (!names.insert(pool.name).second) {
+      return absl::InvalidArgumentError(absl::StrCat("pool '", pool.name, "' given twice"));
+    }
+    if (pool.backend == nullptr) {
+      return absl::InvalidArgumentError(absl::StrCat("pool '", pool.name, "' has no backend"));
+    }
+    if (pool.workers < 1 || pool.workers > 1024) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("pool '", pool.name, "': workers must be in 1..1024"));
+    }
+  }
+  if (options.max_queued < 1 || options.max_queued_per_client < 1) {
+    return absl::InvalidArgumentError("max_queued and max_queued_per_client must be >= 1");
+  }
+  if (options.priority_levels < 1 || options.priority_levels > 16) {
+    return absl::InvalidArgumentError("priority_levels must be in 1..16");
+  }
+  return std::unique_ptr<AccessQueue>(new AccessQueue(std::move(options), std::move(pools)));
+}
+
+AccessQueue::AccessQueue(QueueOptions options, std::vector<PoolConfig> pools)
+    : options_(std::move(options)), levels_(options_.priority_levels) {
+  for (PoolConfig& config : pools) {
+    auto pool = std::make_unique<Pool>();
+    pool->config = std::move(config);
+    pools_.push_back(std::move(pool));
+  }
+  for (auto& pool : pools_) {
+    for (int w = 0; w < pool->config.workers; ++w) {
+      pool->threads.emplace_back([this, p = pool.get()] { WorkerLoop(p); });
+    }
+  }
+  deadline_thread_ = std::thread([this] { DeadlineLoop(); });
+}
+
+AccessQueue::~AccessQueue() {
+  std::vector<std::unique_ptr<Job>> leftover;
+  {
+    std::lock_guard lock(mu_);
+    draining_ = true;
+    stopping_ = true;
+    leftover = TakeAllLocked();
+  }
+  work_cv_.notify_all();
+  deadline_cv_.notify_all();
+  for (auto& job : leftover) {
+    job->done(NotRun(absl::UnavailableError("the daemon is shutting down"), job->admitted));
+  }
+  for (auto& pool : pools_) {
+    for (std::thread& t : pool->threads) t.join();
+  }
+  deadline_thread_.join();
+}
+
+AccessQueue::Pool* AccessQueue::PoolNamedLocked(const std::string& name) {
+  for (auto& pool : pools_) {
+    if (pool->config.name == name) return pool.get();
+  }
+  return nullptr;
+}
+
+bool AccessQueue::HasPool(const std::string& name) const {
+  std::lock_guard lock(mu_);
+  for (const auto& pool : pools_) {
+    if (pool->config.name == name) return true;
+  }
+  return false;
+}
+
+absl::StatusOr<JobId> AccessQueue::Submit(JobSpec spec, geometry::PnPProblem problem, uint64_t seed,
+                                          JobCallback done) {
+  if (spec.priority < 1 || spec.priority > options_.priority_levels) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("priority must be in 1..", options_.priority_levels, ", got ", spec.priority));
+  }
+  if (!(spec.weight > 0) || spec.weight > 1e6) {
+    return absl::InvalidArgumentError("client weight must be in (0, 1e6]");
+  }
+  const absl::Time now = absl::Now();
+  if (spec.deadline <= now) return absl::DeadlineExceededError("deadline passed before queueing");
+  auto job = std::make_unique<Job>();
+  {
+    std::lock_guard lock(mu_);
+    if (draining_) return absl::UnavailableError("the daemon is draining; retry elsewhere");
+    if (spec.backend.empty()) spec.backend = kAnyBackend;
+    if (spec.backend == kAnyBackend) {
+      const bool any_pool = std::any_of(pools_.begin(), pools_.end(),
+                                        [](const auto& pool) { return pool->config.serves_any; });
+      if (!any_pool) return absl::UnavailableError("no backend of this daemon serves \"any\"");
+    } else if (PoolNamedLocked(spec.backend) == nullptr) {
+      if (!spec.fallback_to_cpu || PoolNamedLocked(kFallbackBackend) == nullptr) {
+        return absl::UnavailableError(
+            absl::StrCat("backend '", spec.backend, "' is not served by this daemon"));
+      }
+      job->fallback = true;
+      job->fallback_reason = absl::StrCat(spec.backend, " is not served by this daemon");
+    }
+    if (queued_ >= options_.max_queued) {
+      return absl::ResourceExhaustedError(absl::StrCat("queue full: ", queued_,
+                                                       " jobs waiting (max_queued ",
+                                                       options_.max_queued, "); retry later"));
+    }
+    int& client_queued = queued_by_client_[spec.client];
+    if (client_queued >= options_.max_queued_per_client) {
+      return absl::ResourceExhaustedError(
+          absl::StrCat("this client has ", client_queued, " jobs waiting (max_queued_per_client ",
+                       options_.max_queued_per_client, "); retry later"));
+    }
+    ++client_queued;
+    ++queued_;
+    job->id = next_id_++;
+    job->spec = std::move(spec);
+    job->problem = std::move(problem);
+    job->seed = seed;
+    job->done = std::move(done);
+    job->admitted = now;
+    if (Pool* pool = PoolNamedLocked(job->fallback ? kFallbackBackend : job->spec.backend)) {
+      ++pool->queued;
+    }
+    Level& level = levels_[job->spec.priority - 1];
+    auto [it, inserted] = level.clients.try_emplace(job->spec.client);
+    if (it->second.jobs.empty()) {
+      // An idle client joins at the level's clock: no banked credit, no penalty.
+      it->second.virtual_time = std::max(it->second.virtual_time, level.virtual_time);
+    }
+    const JobId id = job->id;
+    it->second.jobs.push_back(std::move(job));
+    work_cv_.notify_all();
+    deadline_cv_.notify_all();
+    return id;
+  }
+}
+
+void AccessQueue::Unqueued(const Job& job) {
+  --queued_;
+  auto it = queued_by_client_.find(job.spec.client);
+  if (it != queued_by_client_.end() && --it->second == 0) queued_by_client_.erase(it);
+  if (Pool* pool = PoolNamedLocked(job.fallback ? kFallbackBackend : job.spec.backend)) {
+    --pool->queued;
+  }
+}
+
+void AccessQueue::EraseEmptyClientLocked(Level& level,
+                                         std::map<std::string, ClientQueue>::iterator it) {
+  // Keep an idle client's virtual time only while it is ahead of the clock; otherwise it
+  // would rejoin at the clock anyway.
+  if (it->second.jobs.empty() && it->second.virtual_time <= level.virtual_time) {
+    level.clients.erase(it);
+  }
+}
+
+bool AccessQueue::Cancel(JobId id) {
+  std::unique_ptr<Job> cancelled;
+  {
+    std::lock_guard lock(mu_);
+    for (Level& level : levels_) {
+      for (auto it = level.clients.begin(); it != level.clients.end() && !cancelled; ++it) {
+        auto& jobs = it->second.jobs;
+        auto job =
+            std::find_if(jobs.begin(), jobs.end(), [id](const auto& j) { return j->id == id; });
+        if (job == jobs.end()) continue;
+        cancelled = std::move(*job);
+        jobs.erase(job);
+        Unqueued(*cancelled);
+        EraseEmptyClientLocked(level, it);
+        break;
+      }
+      if (cancelled) break;
+    }
+    if (cancelled) idle_cv_.notify_all();
+  }
+  if (!cancelled) return false;
+  cancelled->done(NotRun(absl::CancelledError("cancelled while queued"), cancelled->admitted));
+  return true;
+}
+
+bool AccessQueue::MayRunLocked(const Pool& pool, const Job& job) const {
+  const std::string& name = pool.config.name;
+  if (job.fallback) return name == kFallbackBackend;
+  if (job.spec.backend == name) return true;
+  if (job.spec.backend == kAnyBackend) return pool.config.serves_any;
+  if (name == kFallbackBackend && job.spec.fallback_to_cpu) {
+    for (const auto& other : pools_) {
+      if (other->config.name == job.spec.backend) return other->busy >= other->config.workers;
+    }
+  }
+  return false;
+}
+
+std::unique_ptr<AccessQueue::Job> AccessQueue::TakeNextLocked(Pool& pool) {
+  for (Level& level : levels_) {
+    auto best = level.clients.end();
+    std::deque<std::unique_ptr<Job>>::iterator best_job;
+    for (auto it = level.clients.begin(); it != level.clients.end(); ++it) {
+      if (best != level.clients.end() && it->second.virtual_time >= best->second.virtual_time) {
+        continue;
+      }
+      auto& jobs = it->second.jobs;
+      auto job = std::find_if(jobs.begin(), jobs.end(),
+                              [&](const auto& j) { return MayRunLocked(pool, *j); });
+      if (job == jobs.end()) continue;
+      best = it;
+      best_job = job;
+    }
+    if (best == level.clients.end()) continue;
+    std::unique_ptr<Job> job = std::move(*best_job);
+    best->second.jobs.erase(best_job);
+    level.virtual_time = best->second.virtual_time;
+    best->second.virtual_time += 1.0 / job->spec.weight;
+    if (!job->fallback && job->spec.backend != pool.config.name &&
+        job->spec.backend != kAnyBackend) {
+      job->fallback = true;
+      job->fallback_reason = absl::StrCat(job->spec.backend, " saturated: all its workers busy");
+      // Counted against its own pool while queued.
+      if (Pool* own = PoolNamedLocked(job->spec.backend)) --own->queued;
+      ++pool.queued;
+    }
+    Unqueued(*job);
+    EraseEmptyClientLocked(level, best);
+    return job;
+  }
+  return nullptr;
+}
+
+std::vector<std::unique_ptr<AccessQueue::Job>> AccessQueue::TakeExpiredLocked(absl::Time now) {
+  std::vector<std::unique_ptr<Job>> expired;
+  for (Level& level : levels_) {
+    for (auto it = level.clients.begin(); it != level.clients.end();) {
+      auto& jobs = it->second.jobs;
+      for (auto job = jobs.begin(); job != jobs.end();) {
+        if ((*job)->spec.deadline <= now) {
+          Unqueued(**job);
+          expired.push_back(std::move(*job));
+          job = jobs.erase(job);
+        } else {
+          ++job;
+        }
+      }
+      auto next = std::next(it);
+      EraseEmptyClientLocked(level, it);
+      it = next;
+    }
+  }
+  return expired;
+}
+
+std::vector<std::unique_ptr<AccessQueue::Job>> AccessQueue::TakeAllLocked() {
+  return TakeExpiredLocked(absl::InfiniteFuture());
+}
+
+void AccessQueue::DeadlineLoop() {
+  std::unique_lock lock(mu_);
+  while (!stopping_) {
+    absl::Time earliest = absl::InfiniteFuture();
+    for (const Level& level : levels_) {
+      for (const auto& [client, queue] : level.clients) {
+        for (const auto& job : queue.jobs) earliest = std::min(earliest, job->spec.deadline);
+      }
+    }
+    if (earliest == absl::InfiniteFuture()) {
+      deadline_cv_.wait(lock);
+      continue;
+    }
+    if (absl::Now() < earliest) {
+      deadline_cv_.wait_for(lock, absl::ToChronoNanoseconds(earliest - absl::Now()));
+      continue;
+    }
+    std::vector<std::unique_ptr<Job>> expired = TakeExpiredLocked(absl::Now());
+    idle_cv_.notify_all();
+    lock.unlock();
+    for (auto& job : expired) {
+      job->done(NotRun(
+          absl::DeadlineExceededError("deadline passed while queued; the job was not started"),
+          job->admitted));
+    }
+    lock.lock();
+  }
+}
+
+void AccessQueue::WorkerLoop(Pool* pool) {
+  std::unique_lock lock(mu_);
+  while (true) {
+    std::unique_ptr<Job> job;
+    work_cv_.wait(lock, [&] { return stopping_ || (job = TakeNextLocked(*pool)) != nullptr; });
+    if (!job) return;  // stopping
+    ++pool->busy;
+    ++running_;
+    lock.unlock();
+    JobOutcome outcome;
+    if (absl::Now() >= job->spec.deadline) {
+      outcome = NotRun(absl::DeadlineExceededError("deadline passed while queued; not started"),
+                       job->admitted);
+    } else {
+      outcome = RunJob(*pool, *job);
+    }
+    const double busy_s = outcome.compute_ms / 1e3;
+    job->done(std::move(outcome));
+    job.reset();
+    lock.lock();
+    --pool->busy;
+    --running_;
+    pool->busy_seconds += busy_s;
+    ++pool->completed;
+    idle_cv_.notify_all();
+    // A busy pool freeing up can make fallback jobs ineligible and others eligible.
+    work_cv_.notify_all();
+  }
+}
+
+JobOutcome AccessQueue::RunJob(Pool& pool, Job& job) {
+  JobOutcome outcome;
+  outcome.pool = pool.config.name;
+  outcome.requested_backend = job.spec.backend;
+  outcome.fallback = job.fallback;
+  outcome.fallback_reason = job.fallback_reason;
+  const absl::Time start = absl::Now();
+  outcome.queue_ms = Ms(start - job.admitted);
+  const double cpu_start = ThreadCpuSeconds();
+  outcome.result = pool.config.backend->Solve(job.problem, job.seed);
+  const double cpu_seconds = ThreadCpuSeconds() - cpu_start;
+  outcome.compute_ms = Ms(absl::Now() - start);
+  if (outcome.result.ok() && outcome.result->chip) {
+    const backends::ChipFigures& chip = *outcome.result->chip;
+    outcome.energy =
+        JobEnergy{.joules = chip.dynamic_energy_j + chip.static_energy_j,
+                  .source = "modeled",
+                  .detail = absl::StrCat("chip dynamic + static energy, profile ", chip.profile)};
+  } else {
+    outcome.energy =
+        JobEnergy{.joules = cpu_seconds * options_.cpu_power_per_core_w,
+                  .source = "modeled",
+                  .detail = absl::StrFormat("worker thread CPU time %.3f ms x %.1f W per core (%s)",
+                                            cpu_seconds * 1e3, options_.cpu_power_per_core_w,
+                                            options_.cpu_power_source)};
+  }
+  return outcome;
+}
+
+int AccessQueue::Drain(absl::Time deadline) {
+  std::vector<std::unique_ptr<Job>> leftover;
+  {
+    std::unique_lock lock(mu_);
+    draining_ = true;
+    idle_cv_.wait_until(lock, absl::ToChronoTime(deadline),
+                        [&] { return queued_ == 0 && running_ == 0; });
+    leftover = TakeAllLocked();
+  }
+  for (auto& job : leftover) {
+    job->done(NotRun(
+        absl::UnavailableError("the daemon shut down before this job could start; retry elsewhere"),
+        job->admitted));
+  }
+  // Wait for the jobs that were running to report (bounded by one solve each).
+  std::unique_lock lock(mu_);
+  idle_cv_.wait(lock, [&] { return running_ == 0; });
+  return static_cast<int>(leftover.size());
+}
+
+std::vector<PoolState> AccessQueue::Pools() const {
+  std::lock_guard lock(mu_);
+  std::vector<PoolState> states;
+  for (const auto& pool : pools_) {
+    states.push_back(PoolState{.name = pool->config.name,
+                               .kind = pool->config.kind,
+                               .settings = pool->config.settings,
+                               .capacity = pool->config.workers,
+                               .busy = pool->busy,
+                               .queued = pool->queued,
+                               .draining = draining_,
+                               .busy_seconds = pool->busy_seconds,
+                               .completed = pool->completed});
+  }
+  return states;
+}
+
+int AccessQueue::queued() const {
+  std::lock_guard lock(mu_);
+  return queued_;
+}
+
+}  // namespace neuropose::scheduler

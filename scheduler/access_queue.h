@@ -1,0 +1,190 @@
+// The shared access queue: every solve the daemon accepts waits here for a worker of a backend
+// pool (a cpu thread, an emulated Loihi 2 chip, ...). Independent of gRPC so that it can be
+// tested and reused on its own.
+//
+// Order of service, for a free worker of pool P:
+//   1. Only jobs P may run: those naming P, those naming "any" when P is an "any" pool, and,
+//      when P is "cpu", fallback-allowed jobs whose own pool has no free worker.
+//   2. The most urgent priority level first (level 1 before level 2, ...).
+//   3. Within a level, weighted fair share between client identities (start-time fair
+//      queueing: each client carries a virtual time that advances by 1/weight per job started,
+//      and a client that was idle joins at the level's current virtual time, so it can neither
+//      bank credit nor be starved by a flooding client).
+//   4. Within a client, first in first out.
+// Invariants: every job Submit accepted gets its callback called exactly once (result,
+// DEADLINE_EXCEEDED, CANCELLED or, at shutdown, UNAVAILABLE); a job whose deadline passed is
+// never started; callbacks run on no lock of the queue's, so they may call back into it.
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/time/time.h"
+#include "backends/backend.h"
+#include "geometry/types.h"
+
+namespace neuropose::scheduler {
+
+inline constexpr char kAnyBackend[] = "any";
+inline constexpr char kFallbackBackend[] = "cpu";
+
+struct PoolConfig {
+  std::string name;        // the backend's registry name, used in requests and metrics
+  std::string kind;        // e.g. "neuropnp-cpu"; reported only
+  std::string settings;    // the solver settings in words; reported only
+  int workers = 1;         // jobs run at once (threads, or emulated chips)
+  bool serves_any = true;  // takes requests for "any"
+  std::shared_ptr<const backends::PoseBackend> backend;
+};
+
+struct QueueOptions {
+  int max_queued = 256;            // jobs waiting, all clients together
+  int max_queued_per_client = 64;  // jobs waiting of one client identity
+  int priority_levels = 3;         // levels 1..priority_levels
+  // Host power per busy core, for the modeled energy of jobs that run on the CPU.
+  double cpu_power_per_core_w = 0;
+  std::string cpu_power_source;
+};
+
+struct JobSpec {
+  std::string backend = kAnyBackend;  // a pool name or "any"
+  int priority = 1;                   // 1 .. priority_levels
+  std::string client;                 // fair-share identity
+  double weight = 1;                  // the client's share, > 0
+  absl::Time deadline = absl::InfiniteFuture();
+  bool fallback_to_cpu = false;
+};
+
+struct JobEnergy {
+  double joules = 0;
+  std::string source;  // "measured" or "modeled"
+  std::string detail;
+};
+
+struct JobOutcome {
+  absl::StatusOr<backends::SolveResult> result;
+  std::string pool;               // the pool that ran it; empty when it never ran
+  std::string requested_backend;  // what the job named ("any" included)
+  bool fallback = false;
+  std::string fallback_reason;
+  double queue_ms = 0;
+  double compute_ms = 0;
+  JobEnergy energy;
+};
+
+using JobCallback = std::function<void(JobOutcome)>;
+using JobId = uint64_t;
+
+struct PoolState {
+  std::string name;
+  std::string kind;
+  std::string settings;
+  int capacity = 0;
+  int busy = 0;
+  int queued = 0;  // jobs waiting that name this pool
+  bool draining = false;
+  double busy_seconds = 0;  // cumulative worker-seconds spent running jobs
+  int64_t completed = 0;
+};
+
+class AccessQueue {
+ public:
+  // INVALID_ARGUMENT for an empty pool list, duplicate names, a pool without a backend or
+  // workers < 1, or bad options.
+  static absl::StatusOr<std::unique_ptr<AccessQueue>> Create(QueueOptions options,
+                                                             std::vector<PoolConfig> pools);
+  // Fails what is still queued with UNAVAILABLE and joins the workers after their current job.
+  ~AccessQueue();
+
+  AccessQueue(const AccessQueue&) = delete;
+  AccessQueue& operator=(const AccessQueue&) = delete;
+
+  // Admits a job, or says at once why not: INVALID_ARGUMENT (unknown backend, bad priority or
+  // weight), RESOURCE_EXHAUSTED (queue or the client's share of it full), DEADLINE_EXCEEDED
+  // (deadline already passed), UNAVAILABLE (draining). A job naming a pool that cannot take it
+  // goes to cpu when fallback_to_cpu is set. `done` is called exactly once iff this returns a
+  // JobId.
+  absl::StatusOr<JobId> Submit(JobSpec spec, geometry::PnPProblem problem, uint64_t seed,
+                               JobCallback done);
+
+  // Withdraws a waiting job; its callback gets CANCELLED. False when it already started or
+  // ended (its callback then comes, or came, from the worker).
+  bool Cancel(JobId id);
+
+  // Stops admitting (UNAVAILABLE) and waits until nothing is queued or running, or until
+  // `deadline`; then fails what is still queued with UNAVAILABLE. Running jobs finish on their
+  // own. Returns the number of queued jobs it failed.
+  int Drain(absl::Time deadline);
+
+  std::vector<PoolState> Pools() const;
+  int queued() const;
+  bool HasPool(const std::string& name) const;
+
+ private:
+  struct Job {
+    JobId id = 0;
+    JobSpec spec;
+    geometry::PnPProblem problem;
+    uint64_t seed = 0;
+    JobCallback done;
+    absl::Time admitted;
+    bool fallback = false;  // routed to cpu at admission
+    std::string fallback_reason;
+  };
+  struct ClientQueue {
+    std::deque<std::unique_ptr<Job>> jobs;
+    double virtual_time = 0;
+  };
+  struct Level {
+    std::map<std::string, ClientQueue> clients;
+    double virtual_time = 0;  // start tag of the last job started at this level
+  };
+  struct Pool {
+    PoolConfig config;
+    int busy = 0;
+    int queued = 0;
+    double busy_seconds = 0;
+    int64_t completed = 0;
+    std::vector<std::thread> threads;
+  };
+
+  AccessQueue(QueueOptions options, std::vector<PoolConfig> pools);
+  void WorkerLoop(Pool* pool);
+  void DeadlineLoop();
+  // The next job pool may run, removed from the queue, or null. Caller holds mu_.
+  std::unique_ptr<Job> TakeNextLocked(Pool& pool);
+  bool MayRunLocked(const Pool& pool, const Job& job) const;
+  void EraseEmptyClientLocked(Level& level, std::map<std::string, ClientQueue>::iterator it);
+  Pool* PoolNamedLocked(const std::string& name);
+  // Removes queued jobs whose deadline is at or before now; returns them.
+  std::vector<std::unique_ptr<Job>> TakeExpiredLocked(absl::Time now);
+  std::vector<std::unique_ptr<Job>> TakeAllLocked();
+  void Unqueued(const Job& job);  // bookkeeping when a job leaves the queue; holds mu_
+  JobOutcome RunJob(Pool& pool, Job& job);
+
+  const QueueOptions options_;
+  mutable std::mutex mu_;
+  std::condition_variable work_cv_;      // a job arrived or the queue stops
+  std::condition_variable deadline_cv_;  // a new earliest deadline or the queue stops
+  std::condition_variable idle_cv_;      // a job left the system
+  std::vector<std::unique_ptr<Pool>> pools_;
+  std::vector<Level> levels_;
+  std::map<std::string, int> queued_by_client_;
+  int queued_ = 0;
+  int running_ = 0;
+  JobId next_id_ = 1;
+  bool draining_ = false;
+  bool stopping_ = false;
+  std::thread deadline_thread_;
+};
+
+}  // namespace neuropose::scheduler

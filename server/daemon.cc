@@ -1,0 +1,177 @@
+#include "server/daemon.h"
+
+#include <fstream>
+#include <sstream>
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/health_check_service_interface.h>
+
+#include "absl/strings/str_cat.h"
+#include "backends/loihi2/hardware_profile.h"
+#include "backends/registry.h"
+
+namespace neuropose::server {
+namespace {
+
+constexpr char kServiceName[] = "neuropose.v1.PoseService";
+
+absl::StatusOr<std::string> ReadFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return absl::NotFoundError(absl::StrCat("cannot read ", path));
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+std::string KindOf(const std::string& name) {
+  if (name == "cpu") return "neuropnp-cpu";
+  if (name == "loihi2") return "neuropnp-loihi2-emulated";
+  return "classical";
+}
+
+absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const DaemonConfig& config) {
+  if (config.tls_cert_file.empty()) return grpc::InsecureServerCredentials();
+  absl::StatusOr<std::string> cert = ReadFile(config.tls_cert_file);
+  if (!cert.ok()) return cert.status();
+  absl::StatusOr<std::string> key = ReadFile(config.tls_key_file);
+  if (!key.ok()) return key.status();
+  grpc::SslServerCredentialsOptions options(GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE);
+  if (!config.tls_client_ca_file.empty()) {
+    absl::StatusOr<std::string> ca = ReadFile(config.tls_client_ca_file);
+    if (!ca.ok()) return ca.status();
+    options.pem_root_certs = *ca;
+    options.client_certificate_request =
+        config.require_client_cert ? GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY
+                                   : GRPC_SSL_REQUEST_CLIENT_CERTIFICATE_AND_VERIFY;
+  }
+  options.pem_key_cert_pairs.push_back({*key, *cert});
+  return grpc::SslServerCredentials(options);
+}
+
+// The host part of HOST:PORT, brackets kept for IPv6.
+std::string HostOf(const std::string& address) {
+  const size_t colon = address.rfind(':');
+  return colon == std::string::npos ? address : address.substr(0, colon);
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config) {
+  if (absl::Status valid = ValidateDaemonConfig(config); !valid.ok()) return valid;
+  std::unique_ptr<Daemon> daemon(new Daemon(config));
+
+  std::vector<scheduler::PoolConfig> pools;
+  for (const BackendPoolConfig& pool : config.backends) {
+    backends::BackendConfig backend_config;
+    if (pool.name == "cpu") {
+      if (pool.settings == "halting") backend_config.neuropnp.halt_on_convergence = true;
+      if (pool.settings == "fast") backend_config.neuropnp = neuropnp::FastOptions();
+    }
+    absl::StatusOr<std::unique_ptr<backends::PoseBackend>> backend =
+        backends::MakeBackend(pool.name, backend_config);
+    if (!backend.ok()) return backend.status();
+    pools.push_back(scheduler::PoolConfig{
+        .name = pool.name,
+        .kind = KindOf(pool.name),
+        .settings = pool.name == "loihi2" ? "the paper's Loihi settings" : pool.settings,
+        .workers = pool.workers,
+        .serves_any = pool.serves_any,
+        .backend = std::move(*backend)});
+  }
+  const backends::loihi2::HardwareProfile& profile = backends::loihi2::DefaultLoihi2Profile();
+  scheduler::QueueOptions queue_options{
+      .max_queued = config.max_queued,
+      .max_queued_per_client = config.max_queued_per_client,
+      .priority_levels = config.priority_levels,
+      .cpu_power_per_core_w = profile.host_cpu.power_per_core_w,
+      .cpu_power_source = absl::StrCat("profile ", profile.name, " host_cpu.power_per_core_w")};
+  absl::StatusOr<std::unique_ptr<scheduler::AccessQueue>> queue =
+      scheduler::AccessQueue::Create(queue_options, std::move(pools));
+  if (!queue.ok()) return queue.status();
+  daemon->queue_ = *std::move(queue);
+  daemon->metrics_ = std::make_unique<ServiceMetrics>(daemon->queue_.get());
+  daemon->service_ =
+      std::make_unique<PoseServiceImpl>(config, daemon->queue_.get(), daemon->metrics_.get());
+
+  if (!config.metrics_listen.empty()) {
+    try {
+      daemon->exposer_ = std::make_unique<prometheus::Exposer>(config.metrics_listen, 2);
+    } catch (const std::exception& e) {
+      return absl::UnavailableError(
+          absl::StrCat("cannot serve metrics on ", config.metrics_listen, ": ", e.what()));
+    }
+    daemon->exposer_->RegisterCollectable(daemon->metrics_->registry());
+    daemon->exposer_->RegisterCollectable(daemon->metrics_->pool_collector());
+    const std::vector<int> ports = daemon->exposer_->GetListeningPorts();
+    if (ports.empty()) return absl::UnavailableError("metrics endpoint bound no port");
+    daemon->metrics_address_ = absl::StrCat(HostOf(config.metrics_listen), ":", ports.front());
+  }
+
+  absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials = Credentials(config);
+  if (!credentials.ok()) return credentials.status();
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  int port = 0;
+  builder.AddListeningPort(config.listen, *credentials, &port);
+  builder.RegisterService(daemon->service_.get());
+  builder.SetMaxReceiveMessageSize(config.max_message_bytes);
+  builder.SetMaxSendMessageSize(config.max_message_bytes);
+  // Robots on flaky links: detect dead peers within ~40 s, and accept clients' keepalive pings
+  // down to every 10 s even without calls in flight.
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 30000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 10000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PING_STRIKES, 0);
+  daemon->server_ = builder.BuildAndStart();
+  if (daemon->server_ == nullptr || port == 0) {
+    return absl::UnavailableError(absl::StrCat("cannot listen on ", config.listen));
+  }
+  daemon->address_ = absl::StrCat(HostOf(config.listen), ":", port);
+  grpc::HealthCheckServiceInterface* health = daemon->server_->GetHealthCheckService();
+  health->SetServingStatus("", true);
+  health->SetServingStatus(kServiceName, true);
+  return daemon;
+}
+
+Daemon::~Daemon() { Shutdown(); }
+
+int Daemon::Shutdown() {
+  {
+    std::unique_lock lock(shutdown_mu_);
+    if (shutting_down_) {
+      shutdown_cv_.wait(lock, [&] { return shut_down_; });
+      return failed_at_shutdown_;
+    }
+    shutting_down_ = true;
+  }
+  int failed = 0;
+  if (server_) {
+    grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService();
+    health->SetServingStatus("", false);
+    health->SetServingStatus(kServiceName, false);
+    service_->BeginDrain();
+    const absl::Time deadline = absl::Now() + absl::Milliseconds(config_.drain_deadline_ms);
+    failed = queue_->Drain(deadline);
+    // Streams whose last answers are still being written get a short grace, then gRPC cancels
+    // whatever is left.
+    server_->Shutdown(absl::ToChronoTime(absl::Now() + absl::Seconds(2)));
+    server_->Wait();
+  }
+  exposer_.reset();
+  {
+    std::lock_guard lock(shutdown_mu_);
+    failed_at_shutdown_ = failed;
+    shut_down_ = true;
+  }
+  shutdown_cv_.notify_all();
+  return failed;
+}
+
+void Daemon::Wait() {
+  std::unique_lock lock(shutdown_mu_);
+  shutdown_cv_.wait(lock, [&] { return shut_down_; });
+}
+
+}  // namespace neuropose::server

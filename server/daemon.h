@@ -1,0 +1,63 @@
+// neuroposed as an object: the backend pools and their access queue, the gRPC server (pose
+// service, grpc.health.v1, reflection) and the metrics endpoint. main() and the tests both
+// run the daemon through this class.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <grpcpp/grpcpp.h>
+#include <prometheus/exposer.h>
+
+#include "absl/status/statusor.h"
+#include "scheduler/access_queue.h"
+#include "server/daemon_config.h"
+#include "server/pose_service.h"
+#include "server/service_metrics.h"
+
+namespace neuropose::server {
+
+class Daemon {
+ public:
+  // Builds the backends and binds both ports. INVALID_ARGUMENT for a bad config (or TLS files
+  // that do not parse), NOT_FOUND for unreadable TLS files, UNAVAILABLE when a port cannot
+  // be bound.
+  static absl::StatusOr<std::unique_ptr<Daemon>> Start(const DaemonConfig& config);
+  // Shuts down (with the config's drain deadline) if Shutdown was not called.
+  ~Daemon();
+
+  // The address actually bound (port 0 resolved).
+  const std::string& address() const { return address_; }
+  // "" when metrics are off.
+  const std::string& metrics_address() const { return metrics_address_; }
+
+  // Graceful shutdown: health NOT_SERVING, no new calls, accepted work finishes (queued jobs
+  // still waiting after the drain deadline get UNAVAILABLE), open streams end with UNAVAILABLE
+  // once answered, then the server stops. Returns the number of queued jobs that had to be
+  // failed. Idempotent.
+  int Shutdown();
+
+  // Blocks until Shutdown has completed.
+  void Wait();
+
+  scheduler::AccessQueue& queue() { return *queue_; }
+
+ private:
+  explicit Daemon(DaemonConfig config) : config_(std::move(config)) {}
+
+  DaemonConfig config_;
+  std::unique_ptr<scheduler::AccessQueue> queue_;
+  std::unique_ptr<ServiceMetrics> metrics_;
+  std::unique_ptr<PoseServiceImpl> service_;
+  std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<prometheus::Exposer> exposer_;
+  std::string address_;
+  std::string metrics_address_;
+  std::mutex shutdown_mu_;
+  std::condition_variable shutdown_cv_;
+  bool shut_down_ = false;
+  bool shutting_down_ = false;
+  int failed_at_shutdown_ = 0;
+};
+
+}  // namespace neuropose::server

@@ -1,0 +1,268 @@
+#include "server/daemon_config.h"
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "backends/registry.h"
+
+namespace neuropose::server {
+namespace {
+
+using nlohmann::json;
+
+absl::Status Bad(const std::string& key, const std::string& what) {
+  return absl::InvalidArgumentError(absl::StrCat("config: \"", key, "\" ", what));
+}
+
+absl::Status OnlyKeys(const json& object, const std::string& where,
+                      const std::set<std::string>& allowed) {
+  if (!object.is_object()) return Bad(where, "must be an object");
+  for (const auto& [key, value] : object.items()) {
+    if (!allowed.contains(key)) {
+      return Bad(where.empty() ? key : absl::StrCat(where, ".", key), "is not a known key");
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ReadString(const json& object, const std::string& key, const std::string& where,
+                        std::string& out) {
+  auto it = object.find(key);
+  if (it == object.end()) return absl::OkStatus();
+  if (!it->is_string()) return Bad(where + key, "must be a string");
+  out = it->get<std::string>();
+  return absl::OkStatus();
+}
+
+absl::Status ReadInt(const json& object, const std::string& key, const std::string& where, int low,
+                     int high, int& out) {
+  auto it = object.find(key);
+  if (it == object.end()) return absl::OkStatus();
+  if (!it->is_number_integer()) return Bad(where + key, "must be an integer");
+  const int64_t value = it->get<int64_t>();
+  if (value < low || value > high) {
+    return Bad(where + key, absl::StrCat("must be in ", low, "..", high));
+  }
+  out = static_cast<int>(value);
+  return absl::OkStatus();
+}
+
+absl::Status ReadDouble(const json& object, const std::string& key, const std::string& where,
+                        double low, double high, double& out) {
+  auto it = object.find(key);
+  if (it == object.end()) return absl::OkStatus();
+  if (!it->is_number()) return Bad(where + key, "must be a number");
+  const double value = it->get<double>();
+  if (!(value >= low && value <= high)) {
+    return Bad(where + key, absl::StrCat("must be in ", low, "..", high));
+  }
+  out = value;
+  return absl::OkStatus();
+}
+
+absl::Status ReadBool(const json& object, const std::string& key, const std::string& where,
+                      bool& out) {
+  auto it = object.find(key);
+  if (it == object.end()) return absl::OkStatus();
+  if (!it->is_boolean()) return Bad(where + key, "must be true or false");
+  out = it->get<bool>();
+  return absl::OkStatus();
+}
+
+#define RETURN_IF_ERROR(expr)               \
+  do {                                      \
+    if (absl::Status s = (expr); !s.ok()) { \
+      return s;                             \
+    }                                       \
+  } while (0)
+
+absl::Status ParseTokens(const json& tokens, const std::string& where,
+                         std::vector<TokenConfig>& out) {
+  if (!tokens.is_array()) return Bad(where, "must be an array");
+  for (size_t i = 0; i < tokens.size(); ++i) {
+    const std::string at = absl::StrCat(where, "[", i, "].");
+    const json& entry = tokens[i];
+    RETURN_IF_ERROR(
+        OnlyKeys(entry, at.substr(0, at.size() - 1), {"token", "client", "priorities", "weight"}));
+    TokenConfig token;
+    RETURN_IF_ERROR(ReadString(entry, "token", at, token.token));
+    RETURN_IF_ERROR(ReadString(entry, "client", at, token.client));
+    RETURN_IF_ERROR(ReadDouble(entry, "weight", at, 1e-3, 1e6, token.weight));
+    if (auto p = entry.find("priorities"); p != entry.end()) {
+      if (!p->is_array()) return Bad(at + "priorities", "must be an array of levels");
+      for (const json& level : *p) {
+        if (!level.is_number_integer()) return Bad(at + "priorities", "must hold integers");
+        token.priorities.push_back(level.get<int>());
+      }
+    }
+    out.push_back(std::move(token));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<DaemonConfig> ParseDocument(const std::string& json_text,
+                                           const std::filesystem::path& base_dir) {
+  const json doc = json::parse(json_text, nullptr, /*allow_exceptions=*/false);
+  if (doc.is_discarded()) return absl::InvalidArgumentError("config: not valid JSON");
+  DaemonConfig config;
+  RETURN_IF_ERROR(OnlyKeys(doc, "",
+                           {"listen", "metrics_listen", "backends", "queue", "streams", "limits",
+                            "default_threshold_px", "drain_deadline_ms", "tls", "auth"}));
+  RETURN_IF_ERROR(ReadString(doc, "listen", "", config.listen));
+  RETURN_IF_ERROR(ReadString(doc, "metrics_listen", "", config.metrics_listen));
+  if (auto backends = doc.find("backends"); backends != doc.end()) {
+    if (!backends->is_array()) return Bad("backends", "must be an array");
+    config.backends.clear();
+    for (size_t i = 0; i < backends->size(); ++i) {
+      const std::string at = absl::StrCat("backends[", i, "].");
+      const json& entry = (*backends)[i];
+      RETURN_IF_ERROR(OnlyKeys(entry, at.substr(0, at.size() - 1),
+                               {"name", "workers", "settings", "serves_any"}));
+      BackendPoolConfig pool;
+      RETURN_IF_ERROR(ReadString(entry, "name", at, pool.name));
+      RETURN_IF_ERROR(ReadInt(entry, "workers", at, 1, 1024, pool.workers));
+      RETURN_IF_ERROR(ReadString(entry, "settings", at, pool.settings));
+      pool.serves_any = pool.name.rfind("opencv", 0) != 0;
+      RETURN_IF_ERROR(ReadBool(entry, "serves_any", at, pool.serves_any));
+      if (pool.name == "cpu" && pool.settings.empty()) pool.settings = "halting";
+      config.backends.push_back(std::move(pool));
+    }
+  }
+  if (auto queue = doc.find("queue"); queue != doc.end()) {
+    RETURN_IF_ERROR(OnlyKeys(*queue, "queue",
+                             {"max_queued", "max_queued_per_client", "priority_levels",
+                              "default_priority", "default_timeout_ms"}));
+    RETURN_IF_ERROR(ReadInt(*queue, "max_queued", "queue.", 1, 1 << 20, config.max_queued));
+    RETURN_IF_ERROR(ReadInt(*queue, "max_queued_per_client", "queue.", 1, 1 << 20,
+                            config.max_queued_per_client));
+    RETURN_IF_ERROR(ReadInt(*queue, "priority_levels", "queue.", 1, 16, config.priority_levels));
+    RETURN_IF_ERROR(ReadInt(*queue, "default_priority", "queue.", 1, 16, config.default_priority));
+    RETURN_IF_ERROR(ReadInt(*queue, "default_timeout_ms", "queue.", 1, 24 * 3600 * 1000,
+                            config.default_timeout_ms));
+  }
+  if (auto streams = doc.find("streams"); streams != doc.end()) {
+    RETURN_IF_ERROR(OnlyKeys(*streams, "streams", {"max_in_flight", "max_streams"}));
+    RETURN_IF_ERROR(
+        ReadInt(*streams, "max_in_flight", "streams.", 1, 1024, config.stream_max_in_flight));
+    RETURN_IF_ERROR(ReadInt(*streams, "max_streams", "streams.", 1, 1 << 16, config.max_streams));
+  }
+  if (auto limits = doc.find("limits"); limits != doc.end()) {
+    RETURN_IF_ERROR(OnlyKeys(*limits, "limits", {"max_message_bytes", "max_points"}));
+    RETURN_IF_ERROR(
+        ReadInt(*limits, "max_message_bytes", "limits.", 1024, 1 << 30, config.max_message_bytes));
+    RETURN_IF_ERROR(ReadInt(*limits, "max_points", "limits.", 6, 1 << 20, config.max_points));
+  }
+  RETURN_IF_ERROR(
+      ReadDouble(doc, "default_threshold_px", "", 1e-6, 1e6, config.default_threshold_px));
+  RETURN_IF_ERROR(ReadInt(doc, "drain_deadline_ms", "", 0, 3600 * 1000, config.drain_deadline_ms));
+  auto resolve = [&](std::string& path) {
+    if (!path.empty() && std::filesystem::path(path).is_relative()) {
+      path = (base_dir / path).string();
+    }
+  };
+  if (auto tls = doc.find("tls"); tls != doc.end()) {
+    RETURN_IF_ERROR(
+        OnlyKeys(*tls, "tls", {"cert_file", "key_file", "client_ca_file", "require_client_cert"}));
+    RETURN_IF_ERROR(ReadString(*tls, "cert_file", "tls.", config.tls_cert_file));
+    RETURN_IF_ERROR(ReadString(*tls, "key_file", "tls.", config.tls_key_file));
+    RETURN_IF_ERROR(ReadString(*tls, "client_ca_file", "tls.", config.tls_client_ca_file));
+    RETURN_IF_ERROR(ReadBool(*tls, "require_client_cert", "tls.", config.require_client_cert));
+    resolve(config.tls_cert_file);
+    resolve(config.tls_key_file);
+    resolve(config.tls_client_ca_file);
+  }
+  if (auto auth = doc.find("auth"); auth != doc.end()) {
+    RETURN_IF_ERROR(OnlyKeys(*auth, "auth", {"tokens", "tokens_file"}));
+    if (auto tokens = auth->find("tokens"); tokens != auth->end()) {
+      RETURN_IF_ERROR(ParseTokens(*tokens, "auth.tokens", config.tokens));
+    }
+    std::string tokens_file;
+    RETURN_IF_ERROR(ReadString(*auth, "tokens_file", "auth.", tokens_file));
+    if (!tokens_file.empty()) {
+      resolve(tokens_file);
+      std::ifstream in(tokens_file);
+      if (!in) return absl::NotFoundError(absl::StrCat("config: cannot read " + tokens_file));
+      std::stringstream text;
+      text << in.rdbuf();
+      const json tokens = json::parse(text.str(), nullptr, /*allow_exceptions=*/false);
+      if (tokens.is_discarded()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("config: ", tokens_file, " is not valid JSON"));
+      }
+      RETURN_IF_ERROR(ParseTokens(tokens, "auth.tokens_file", config.tokens));
+    }
+  }
+  RETURN_IF_ERROR(ValidateDaemonConfig(config));
+  return config;
+}
+
+}  // namespace
+
+absl::Status ValidateDaemonConfig(const DaemonConfig& config) {
+  if (config.listen.empty()) return Bad("listen", "must be HOST:PORT");
+  if (config.backends.empty()) return Bad("backends", "must name at least one backend");
+  const std::vector<std::string> known = backends::BackendNames();
+  std::set<std::string> seen;
+  for (const BackendPoolConfig& pool : config.backends) {
+    if (std::find(known.begin(), known.end(), pool.name) == known.end()) {
+      return Bad("backends", absl::StrCat("names unknown backend '", pool.name, "'"));
+    }
+    if (!seen.insert(pool.name).second) {
+      return Bad("backends", absl::StrCat("names '", pool.name, "' twice"));
+    }
+    if (pool.workers < 1) return Bad("backends", "workers must be >= 1");
+    if (pool.name == "cpu") {
+      if (pool.settings != "paper" && pool.settings != "halting" && pool.settings != "fast") {
+        return Bad("backends", "cpu settings must be paper, halting or fast");
+      }
+    } else if (!pool.settings.empty()) {
+      return Bad("backends", absl::StrCat("'", pool.name, "' takes no settings"));
+    }
+  }
+  if (config.default_priority < 1 || config.default_priority > config.priority_levels) {
+    return Bad("queue.default_priority", "must be one of the priority levels");
+  }
+  if (config.max_queued_per_client > config.max_queued) {
+    return Bad("queue.max_queued_per_client", "must not exceed max_queued");
+  }
+  if (config.tls_cert_file.empty() != config.tls_key_file.empty()) {
+    return Bad("tls", "needs both cert_file and key_file");
+  }
+  if (config.require_client_cert && config.tls_client_ca_file.empty()) {
+    return Bad("tls.require_client_cert", "needs client_ca_file");
+  }
+  if (!config.tls_client_ca_file.empty() && config.tls_cert_file.empty()) {
+    return Bad("tls.client_ca_file", "needs cert_file and key_file");
+  }
+  std::set<std::string> tokens;
+  for (const TokenConfig& token : config.tokens) {
+    if (token.token.size() < 16) return Bad("auth.tokens", "each token must have >= 16 characters");
+    if (token.client.empty()) return Bad("auth.tokens", "each token needs a client name");
+    if (!tokens.insert(token.token).second) return Bad("auth.tokens", "holds a token twice");
+    for (int level : token.priorities) {
+      if (level < 1 || level > config.priority_levels) {
+        return Bad("auth.tokens", absl::StrCat("priority ", level, " is not a level"));
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<DaemonConfig> ParseDaemonConfig(const std::string& json_text) {
+  return ParseDocument(json_text, std::filesystem::current_path());
+}
+
+absl::StatusOr<DaemonConfig> LoadDaemonConfig(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return absl::NotFoundError(absl::StrCat("cannot read config file ", path));
+  std::stringstream text;
+  text << in.rdbuf();
+  return ParseDocument(text.str(), std::filesystem::path(path).parent_path());
+}
+
+}  // namespace neuropose::server

@@ -1,0 +1,72 @@
+// neuroposed's configuration: one JSON file (every key optional; the defaults work on one
+// machine and listen on loopback only), overridden by flags. Keys and meanings: README,
+// "Daemon configuration".
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+
+namespace neuropose::server {
+
+struct BackendPoolConfig {
+  std::string name;        // a registry name: cpu, loihi2, opencv-epnp, opencv-lm
+  int workers = 1;         // threads, or emulated chips for loihi2
+  std::string settings;    // cpu: "paper", "halting" (default) or "fast"; others: ""
+  bool serves_any = true;  // takes requests that name "any"
+};
+
+struct TokenConfig {
+  std::string token;
+  std::string client;           // the identity fair share and logs use
+  std::vector<int> priorities;  // levels this client may use; empty = all
+  double weight = 1;            // its share of the queue within a level
+};
+
+struct DaemonConfig {
+  std::string listen = "127.0.0.1:50051";
+  std::string metrics_listen = "127.0.0.1:9464";  // "" turns metrics off
+  std::vector<BackendPoolConfig> backends = {
+      {.name = "cpu", .workers = 2, .settings = "halting"},
+      {.name = "loihi2", .workers = 1, .settings = ""},
+      {.name = "opencv-epnp", .workers = 1, .settings = "", .serves_any = false},
+  };
+  // Queue.
+  int max_queued = 256;
+  int max_queued_per_client = 64;
+  int priority_levels = 3;
+  int default_priority = 2;
+  int default_timeout_ms = 30000;  // applies when the caller sets no shorter deadline
+  // Streams.
+  int stream_max_in_flight = 8;  // frames read but not yet answered, per stream
+  int max_streams = 256;
+  // Limits on input.
+  int max_message_bytes = 4 << 20;
+  int max_points = 4096;
+  double default_threshold_px = 8.0;
+  // Shutdown: how long SIGTERM waits for accepted work.
+  int drain_deadline_ms = 10000;
+  // TLS: both files set turns TLS on; client_ca_file additionally verifies client certificates
+  // (mutual TLS) when require_client_cert is true.
+  std::string tls_cert_file;
+  std::string tls_key_file;
+  std::string tls_client_ca_file;
+  bool require_client_cert = false;
+  // Bearer tokens; none means no authentication (identity from the x-neuropose-client header,
+  // else the peer address).
+  std::vector<TokenConfig> tokens;
+};
+
+// Parses a config document. INVALID_ARGUMENT naming the key for an unknown key, a wrong type
+// or a value out of range.
+absl::StatusOr<DaemonConfig> ParseDaemonConfig(const std::string& json_text);
+
+// Reads and parses a config file; NOT_FOUND when it cannot be read. A "tokens_file" key is
+// resolved relative to the config file.
+absl::StatusOr<DaemonConfig> LoadDaemonConfig(const std::string& path);
+
+// Cross-field checks (the same ones ParseDaemonConfig ends with), for configs built in code.
+absl::Status ValidateDaemonConfig(const DaemonConfig& config);
+
+}  // namespace neuropose::server

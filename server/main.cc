@@ -1,0 +1,131 @@
+// neuroposed: the NeuroPnP pose service. Prints the addresses it bound on its first two lines:
+//   neuroposed: serving on HOST:PORT
+//   neuroposed: metrics on HOST:PORT
+// and shuts down gracefully on SIGTERM or SIGINT.
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <signal.h>
+
+#include "absl/flags/flag.h"
+#include "absl/flags/parse.h"
+#include "absl/flags/usage.h"
+#include "server/daemon.h"
+
+ABSL_FLAG(std::string, config, "", "JSON config file (README, 'Daemon configuration')");
+ABSL_FLAG(std::string, listen, "", "HOST:PORT for gRPC; port 0 picks a free one (overrides)");
+ABSL_FLAG(std::string, metrics_listen, "",
+          "HOST:PORT for /metrics; port 0 picks a free one; 'off' disables (overrides)");
+ABSL_FLAG(int, cpu_workers, 0, "Workers of the cpu pool (overrides; 0 keeps the config's)");
+ABSL_FLAG(int, loihi2_chips, -1,
+          "Emulated Loihi 2 chips (overrides; 0 removes the pool; -1 keeps the config's)");
+ABSL_FLAG(int, drain_deadline_ms, -1, "How long SIGTERM waits for accepted work (overrides)");
+
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitUsage = 2;
+constexpr int kExitUnavailable = 3;
+
+// "--metrics-listen" and "--metrics_listen" both work: flags are documented with dashes.
+std::vector<std::string> DashesToUnderscores(int argc, char** argv) {
+  std::vector<std::string> args(argv, argv + argc);
+  for (size_t i = 1; i < args.size(); ++i) {
+    std::string& arg = args[i];
+    if (arg.rfind("--", 0) != 0) continue;
+    const size_t end = std::min(arg.find('='), arg.size());
+    for (size_t c = 2; c < end; ++c) {
+      if (arg[c] == '-') arg[c] = '_';
+    }
+  }
+  return args;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  absl::SetProgramUsageMessage(
+      "neuroposed [--config FILE] [--listen HOST:PORT] [--metrics-listen HOST:PORT]\n"
+      "Serves neuropose.v1.PoseService; SIGTERM drains and stops. --helpfull lists all flags.");
+  std::vector<std::string> args = DashesToUnderscores(argc, argv);
+  std::vector<char*> arg_pointers;
+  for (std::string& arg : args) arg_pointers.push_back(arg.data());
+  const std::vector<char*> positional =
+      absl::ParseCommandLine(static_cast<int>(arg_pointers.size()), arg_pointers.data());
+  if (positional.size() > 1) {
+    std::fprintf(stderr, "neuroposed: unexpected argument '%s'\n", positional[1]);
+    return kExitUsage;
+  }
+
+  neuropose::server::DaemonConfig config;
+  if (const std::string path = absl::GetFlag(FLAGS_config); !path.empty()) {
+    absl::StatusOr<neuropose::server::DaemonConfig> loaded =
+        neuropose::server::LoadDaemonConfig(path);
+    if (!loaded.ok()) {
+      std::fprintf(stderr, "neuroposed: %s\n", std::string(loaded.status().message()).c_str());
+      return kExitUsage;
+    }
+    config = *std::move(loaded);
+  }
+  if (const std::string listen = absl::GetFlag(FLAGS_listen); !listen.empty()) {
+    config.listen = listen;
+  }
+  if (const std::string metrics = absl::GetFlag(FLAGS_metrics_listen); !metrics.empty()) {
+    config.metrics_listen = metrics == "off" ? "" : metrics;
+  }
+  auto find_pool = [&](const std::string& name) {
+    return std::find_if(config.backends.begin(), config.backends.end(),
+                        [&](const auto& pool) { return pool.name == name; });
+  };
+  if (const int workers = absl::GetFlag(FLAGS_cpu_workers); workers != 0) {
+    if (workers < 0) {
+      std::fprintf(stderr, "neuroposed: --cpu-workers must be >= 1\n");
+      return kExitUsage;
+    }
+    auto pool = find_pool("cpu");
+    if (pool == config.backends.end()) {
+      config.backends.push_back({.name = "cpu", .workers = workers, .settings = "halting"});
+    } else {
+      pool->workers = workers;
+    }
+  }
+  if (const int chips = absl::GetFlag(FLAGS_loihi2_chips); chips >= 0) {
+    auto pool = find_pool("loihi2");
+    if (chips == 0 && pool != config.backends.end()) config.backends.erase(pool);
+    if (chips > 0 && pool == config.backends.end()) {
+      config.backends.push_back({.name = "loihi2", .workers = chips, .settings = ""});
+    } else if (chips > 0) {
+      pool->workers = chips;
+    }
+  }
+  if (const int drain = absl::GetFlag(FLAGS_drain_deadline_ms); drain >= 0) {
+    config.drain_deadline_ms = drain;
+  }
+
+  // Signals are taken by sigwait below, not by handlers, so every thread must block them.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  absl::StatusOr<std::unique_ptr<neuropose::server::Daemon>> daemon =
+      neuropose::server::Daemon::Start(config);
+  if (!daemon.ok()) {
+    std::fprintf(stderr, "neuroposed: %s\n", std::string(daemon.status().message()).c_str());
+    return daemon.status().code() == absl::StatusCode::kUnavailable ? kExitUnavailable : kExitUsage;
+  }
+  std::printf("neuroposed: serving on %s\n", (*daemon)->address().c_str());
+  std::printf("neuroposed: metrics on %s\n",
+              (*daemon)->metrics_address().empty() ? "off" : (*daemon)->metrics_address().c_str());
+  std::fflush(stdout);
+
+  int signal_number = 0;
+  sigwait(&signals, &signal_number);
+  std::fprintf(stderr, "neuroposed: %s, draining (deadline %d ms)\n",
+               signal_number == SIGTERM ? "SIGTERM" : "SIGINT", config.drain_deadline_ms);
+  const int failed = (*daemon)->Shutdown();
+  std::fprintf(stderr, "neuroposed: stopped; %d queued jobs failed with UNAVAILABLE\n", failed);
+  return kExitOk;
+}

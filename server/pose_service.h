@@ -1,0 +1,68 @@
+// The neuropose.v1.PoseService implementation on gRPC's callback API: it authenticates each
+// call, checks each request, and hands solves to the shared access queue.
+#pragma once
+
+#include <atomic>
+#include <mutex>
+#include <set>
+#include <string>
+
+#include "neuropose/v1/pose_service.grpc.pb.h"
+#include "scheduler/access_queue.h"
+#include "server/client_identity.h"
+#include "server/daemon_config.h"
+#include "server/proto_convert.h"
+#include "server/service_metrics.h"
+
+namespace neuropose::server {
+
+class PoseStreamReactor;
+
+class PoseServiceImpl final : public v1::PoseService::CallbackService {
+ public:
+  // `queue` and `metrics` must outlive the service.
+  PoseServiceImpl(const DaemonConfig& config, scheduler::AccessQueue* queue,
+                  ServiceMetrics* metrics);
+
+  grpc::ServerUnaryReactor* SolvePnP(grpc::CallbackServerContext* context,
+                                     const v1::SolveRequest* request,
+                                     v1::PoseResult* response) override;
+  grpc::ServerBidiReactor<v1::PoseFrame, v1::PoseResult>* StreamPoses(
+      grpc::CallbackServerContext* context) override;
+  grpc::ServerUnaryReactor* ListBackends(grpc::CallbackServerContext* context,
+                                         const v1::ListBackendsRequest* request,
+                                         v1::ListBackendsResponse* response) override;
+
+  // New calls get UNAVAILABLE from now on; open streams answer what they have read and end
+  // with UNAVAILABLE.
+  void BeginDrain();
+  int open_streams() const { return open_streams_.load(); }
+
+  // For the reactors.
+  struct Admission {
+    scheduler::JobSpec spec;
+    geometry::PnPProblem problem;
+    uint64_t seed = 0;
+  };
+  absl::StatusOr<ClientIdentity> Authenticate(grpc::CallbackServerContext* context) const;
+  absl::StatusOr<Admission> Admit(const ClientIdentity& identity, const v1::SolveRequest& request,
+                                  absl::Time rpc_deadline) const;
+  scheduler::AccessQueue& queue() { return *queue_; }
+  ServiceMetrics& metrics() { return *metrics_; }
+  int stream_window() const { return config_.stream_max_in_flight; }
+  bool draining() const { return draining_.load(); }
+  void StreamEnded(PoseStreamReactor* stream);
+
+ private:
+  const DaemonConfig config_;
+  const InputLimits limits_;
+  const ClientAuthenticator authenticator_;
+  scheduler::AccessQueue* queue_;
+  ServiceMetrics* metrics_;
+  std::atomic<bool> draining_{false};
+  std::atomic<int> open_streams_{0};
+  std::mutex streams_mu_;
+  std::set<PoseStreamReactor*> streams_;
+};
+
+}  // namespace neuropose::server

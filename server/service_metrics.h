@@ -1,0 +1,53 @@
+// neuroposed's Prometheus metrics (names and meanings: README, "Metrics"). Label sets are
+// bounded: backend names come from the daemon's configuration (plus "none" for requests that
+// never reached one), status codes from gRPC's fixed list; never a client identity.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <prometheus/counter.h>
+#include <prometheus/family.h>
+#include <prometheus/gauge.h>
+#include <prometheus/histogram.h>
+#include <prometheus/registry.h>
+
+#include "absl/status/status.h"
+#include "scheduler/access_queue.h"
+
+namespace neuropose::server {
+
+inline constexpr char kNoBackend[] = "none";
+
+class ServiceMetrics {
+ public:
+  // `queue` is read at every scrape for the pools' gauges; it must outlive the registry's use.
+  explicit ServiceMetrics(const scheduler::AccessQueue* queue);
+
+  // What an exposer serves: the registry of counters and histograms, and the pools' gauges.
+  std::shared_ptr<prometheus::Registry> registry() const { return registry_; }
+  std::shared_ptr<prometheus::Collectable> pool_collector() const { return pools_; }
+
+  // One request (a unary call or a stream frame) ended with `status` on `backend`
+  // (kNoBackend when it never ran).
+  void RecordRequest(const std::string& rpc, const std::string& backend,
+                     const absl::Status& status);
+  // A job that ran: its waits, energy, inlier ratio and fallback.
+  void RecordJob(const scheduler::JobOutcome& outcome, int correspondences);
+
+  void StreamOpened() { active_streams_->Increment(); }
+  void StreamClosed() { active_streams_->Decrement(); }
+
+ private:
+  std::shared_ptr<prometheus::Registry> registry_;
+  prometheus::Family<prometheus::Counter>* requests_;
+  prometheus::Family<prometheus::Histogram>* queue_wait_;
+  prometheus::Family<prometheus::Histogram>* compute_;
+  prometheus::Family<prometheus::Counter>* energy_;
+  prometheus::Family<prometheus::Histogram>* inlier_ratio_;
+  prometheus::Family<prometheus::Counter>* fallbacks_;
+  prometheus::Gauge* active_streams_;
+  std::shared_ptr<prometheus::Collectable> pools_;
+};
+
+}  // namespace neuropose::server
