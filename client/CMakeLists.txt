@@ -1,9 +1,9 @@
-add_library(neuropose_client_lib problem_json.cc backend_flags.cc)
+add_library(neuropose_client_lib problem_json.cc backend_flags.cc demo_frames.cc)
 target_link_libraries(neuropose_client_lib
-  PUBLIC neuropose_backends neuropose_io nlohmann_json::nlohmann_json absl::flags absl::statusor
+  PUBLIC neuropose_backends neuropose_eval neuropose_io nlohmann_json::nlohmann_json absl::flags absl::statusor
   PRIVATE absl::strings)
 
 add_executable(neuropose main.cc solve_command.cc demo_command.cc eval_command.cc
-  remote_commands.cc service_client.cc demo_frames.cc)
+  remote_commands.cc service_client.cc)
 target_link_libraries(neuropose PRIVATE neuropose_client_lib neuropose_eval neuropose_proto
   absl::strings absl::flags_parse absl::flags_usage)

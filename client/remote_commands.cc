@@ -2,7 +2,9 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <mutex>
+#include <set>
 #include <string>
 #include <thread>
 
@@ -113,9 +115,26 @@ int RunStream(const std::vector<std::string>& args) {
   auto stream = stub->StreamPoses(&context);
   std::mutex out_mu;
   int failures = 0;
+  int answered = 0;
+  std::map<std::string, int> by_backend;
+  double queue_ms = 0;
+  double compute_ms = 0;
+  double joules = 0;
+  std::set<std::string> energy_sources;
   auto print = [&](const nlohmann::json& line) {
     std::lock_guard lock(out_mu);
-    failures += !line.value("ok", false);
+    ++answered;
+    if (line.value("ok", false)) {
+      ++by_backend[line.value("backend", "")];
+      queue_ms += line.value("queue_ms", 0.0);
+      compute_ms += line.value("time_ms", 0.0);
+      if (auto energy = line.find("energy"); energy != line.end()) {
+        joules += energy->value("joules", 0.0);
+        energy_sources.insert(energy->value("source", ""));
+      }
+    } else {
+      ++failures;
+    }
     std::cout << line.dump() << "\n" << std::flush;
   };
 
@@ -153,6 +172,20 @@ int RunStream(const std::vector<std::string>& args) {
   while (stream->Read(&result)) print(ResultLine(result));
   writer.join();
   const grpc::Status status = stream->Finish();
+  // A one-line summary for people; stdout stays JSON Lines for programs.
+  const int solved = answered - failures;
+  std::string backends_used;
+  for (const auto& [name, count] : by_backend) {
+    backends_used += (backends_used.empty() ? "" : ", ") + name + " " + std::to_string(count);
+  }
+  std::string sources;
+  for (const std::string& source : energy_sources) sources += (sources.empty() ? "" : "+") + source;
+  std::fprintf(stderr,
+               "neuropose stream: %d answered, %d ok, %d failed; backends: %s; mean queue %.2f "
+               "ms, mean compute %.2f ms; energy %.4g J (%s)\n",
+               answered, solved, failures, backends_used.empty() ? "-" : backends_used.c_str(),
+               solved ? queue_ms / solved : 0.0, solved ? compute_ms / solved : 0.0, joules,
+               sources.empty() ? "-" : sources.c_str());
   if (!status.ok()) {
     std::fprintf(stderr, "neuropose stream: %s\n", Message(status).c_str());
     return status.error_code() == grpc::StatusCode::UNAVAILABLE ? kExitUnavailable

@@ -334,14 +334,17 @@ void AccessQueue::WorkerLoop(Pool* pool) {
     } else {
       outcome = RunJob(*pool, *job);
     }
-    const double busy_s = outcome.compute_ms / 1e3;
+    // Counted before the caller hears of it, so a result in hand is always in the figures.
+    {
+      std::lock_guard stats(mu_);
+      pool->busy_seconds += outcome.compute_ms / 1e3;
+      if (!outcome.pool.empty()) ++pool->completed;
+    }
     job->done(std::move(outcome));
     job.reset();
     lock.lock();
     --pool->busy;
     --running_;
-    pool->busy_seconds += busy_s;
-    ++pool->completed;
     idle_cv_.notify_all();
     // A busy pool freeing up can make fallback jobs ineligible and others eligible.
     work_cv_.notify_all();

@@ -93,7 +93,7 @@ struct PoolState {
   int queued = 0;  // jobs waiting that name this pool
   bool draining = false;
   double busy_seconds = 0;  // cumulative worker-seconds spent running jobs
-  int64_t completed = 0;
+  int64_t completed = 0;  // jobs run (started and finished), whatever their status
 };
 
 class AccessQueue {

@@ -157,6 +157,9 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<v1::PoseFrame, v1
   void OnReadDone(bool ok) override {
     std::lock_guard lock(mu_);
     reading_ = false;
+    // A frame that arrives after the call was finished (drain) is not taken: the client saw
+    // the final status and resends what has no answer.
+    if (finished_) return;
     if (!ok) {
       reads_done_ = true;
       return MaybeFinishLocked();
@@ -186,7 +189,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<v1::PoseFrame, v1
       // The client went away: nothing more can be delivered.
       CancelQueuedLocked();
     }
-    if (!reading_ && !reads_done_ && !cancelled_ && !draining_ &&
+    if (!reading_ && !reads_done_ && !cancelled_ && !draining_ && !finished_ &&
         in_flight_ < service_.stream_window()) {
       StartReadLocked();
     }
@@ -287,8 +290,9 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<v1::PoseFrame, v1
 
   // The status to end the call with when nothing is left to read, write or wait for; marks
   // the call finished so that nobody else finishes it.
+  // A read may still be outstanding: gRPC completes it with ok = false after Finish.
   std::optional<grpc::Status> TakeFinishLocked() {
-    if (finished_ || reading_ || writing_ || outstanding_jobs_ > 0) return std::nullopt;
+    if (finished_ || writing_ || outstanding_jobs_ > 0) return std::nullopt;
     std::optional<grpc::Status> status;
     if (cancelled_) {
       status = grpc::Status::CANCELLED;
@@ -296,10 +300,12 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<v1::PoseFrame, v1
       return std::nullopt;
     } else if (reads_done_) {
       status = grpc::Status::OK;
+    } else if (reading_ && !draining_) {
+      return std::nullopt;
     } else if (draining_) {
       status = grpc::Status(grpc::StatusCode::UNAVAILABLE,
-                            "the daemon is shutting down; every frame read was answered; "
-                            "reconnect elsewhere");
+                            "the daemon is shutting down; frames without an answer were not "
+                            "taken: resend them elsewhere");
     }
     if (status) finished_ = true;
     return status;

@@ -23,3 +23,21 @@ neuropose_test(eval_loihi_test eval_loihi_test.cc)
 target_compile_definitions(eval_loihi_test PRIVATE NEUROPOSE_CLI="$<TARGET_FILE:neuropose>")
 target_link_libraries(eval_loihi_test PRIVATE nlohmann_json::nlohmann_json)
 add_dependencies(eval_loihi_test neuropose)
+
+neuropose_test(access_queue_test access_queue_test.cc)
+target_link_libraries(access_queue_test PRIVATE neuropose_scheduler)
+
+neuropose_test(daemon_test daemon_test.cc)
+target_link_libraries(daemon_test PRIVATE neuropose_server neuropose_client_lib absl::strings)
+target_compile_definitions(daemon_test PRIVATE NEUROPOSE_CLI="$<TARGET_FILE:neuropose>")
+add_dependencies(daemon_test neuropose)
+
+add_test(NAME prometheus_scrape_test
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/prometheus_scrape_test.sh $<TARGET_FILE:neuroposed>
+    $<TARGET_FILE:neuropose>)
+set_tests_properties(prometheus_scrape_test PROPERTIES TIMEOUT 120)
+
+add_test(NAME neuroposed_process_test
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/neuroposed_process_test.sh $<TARGET_FILE:neuroposed>
+    $<TARGET_FILE:neuropose> ${PROJECT_SOURCE_DIR}/server/neuroposed.json)
+set_tests_properties(neuroposed_process_test PROPERTIES TIMEOUT 120)

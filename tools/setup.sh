@@ -41,12 +41,41 @@ build() {  # build DIR [extra cmake args...]
   cmake --build "$dir" -j "$JOBS"
 }
 
+# Starts neuroposed on its embedded defaults (loopback, free ports), streams the built-in
+# scene's frames to it on every NeuroPnP backend, and stops it with SIGTERM.
+run_service_demo() {
+  local out
+  out="$(mktemp -d)"
+  ./build/server/neuroposed --listen 127.0.0.1:0 --metrics-listen 127.0.0.1:0 \
+    >"$out/daemon.out" 2>"$out/daemon.err" &
+  local daemon_pid=$!
+  trap 'kill "$daemon_pid" 2>/dev/null || true; rm -rf "$out"' EXIT
+  for _ in $(seq 100); do grep -q "metrics on" "$out/daemon.out" && break; sleep 0.1; done
+  local address
+  address="$(sed -n 's/^neuroposed: serving on //p' "$out/daemon.out")"
+  [ -n "$address" ] || { cat "$out/daemon.err" >&2; exit 1; }
+  echo
+  echo "== The service: neuroposed on $address =="
+  cat "$out/daemon.out"
+  ./build/client/neuropose backends --server "$address"
+  echo
+  echo "== neuropose stream --server $address --demo-frames 24 --backend any =="
+  ./build/client/neuropose stream --server "$address" --demo-frames 24 --backend any \
+    >"$out/stream.jsonl"
+  echo "first result line:"
+  head -1 "$out/stream.jsonl" | cut -c1-400
+  kill -TERM "$daemon_pid"
+  wait "$daemon_pid"
+  cat "$out/daemon.err"
+}
+
 command="${1:-demo}"
 install_missing_packages
 case "$command" in
   demo)
     build build
     ./build/client/neuropose demo
+    run_service_demo
     ;;
   test)
     build build
