@@ -37,7 +37,10 @@ target_compile_options(neuropose_build_flags INTERFACE
   -Wimplicit-fallthrough -Wmisleading-indentation -Wnull-dereference
   # GCC 12 false positives at -O3: inside Eigen's fixed-size JacobiSVD (maybe-uninitialized)
   # and in std::string assignment (restrict, GCC bug 105329).
-  -Wno-maybe-uninitialized -Wno-restrict)
+  -Wno-maybe-uninitialized -Wno-restrict
+  # Designated initializers that leave members to their default initializers are intended;
+  # GCC 12 warns about them under -Wextra.
+  -Wno-missing-field-initializers)
 if(NEUROPOSE_WERROR)
   target_compile_options(neuropose_build_flags INTERFACE -Werror)
 endif()

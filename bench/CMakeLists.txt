@@ -1,2 +1,6 @@
 add_executable(neuropnp_bench neuropnp_bench.cc)
 target_link_libraries(neuropnp_bench PRIVATE neuropose_backends neuropose_eval benchmark::benchmark)
+
+# Not a Google Benchmark: it reports percentiles and ratios across runs of different shapes.
+add_executable(service_bench service_bench.cc)
+target_link_libraries(service_bench PRIVATE neuropose_server neuropose_wire neuropose_eval absl::strings)

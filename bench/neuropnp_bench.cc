@@ -17,26 +17,8 @@ namespace {
 // FLOPs of one gradient step of a 12x12 system, the normalizer DESIGN.md Sec. 2 uses.
 constexpr double kFlopsPerStep = 312;
 
-// N random landmarks in a 1 m cube, seen by a 640x480 camera, 30% outliers of 10-50 px,
-// 1 px noise, 3 px threshold.
 std::vector<eval::PnPInstance> MakeInstances(int n, int count) {
-  std::mt19937_64 rng(1000 + n);
-  std::uniform_real_distribution<double> coordinate(-0.5, 0.5);
-  geometry::CameraIntrinsics camera;
-  camera.K << 800, 0, 320, 0, 800, 240, 0, 0, 1;
-  std::vector<eval::PnPInstance> instances;
-  const eval::NoiseSetting setting{"bench", 1.0, 10.0, 50.0, 3.0};
-  for (int k = 0; k < count; ++k) {
-    std::vector<Eigen::Vector3d> landmarks;
-    for (int i = 0; i < n; ++i) {
-      landmarks.emplace_back(coordinate(rng), coordinate(rng), coordinate(rng));
-    }
-    const geometry::Pose pose = eval::RandomViewingPose(camera, 640, 480, 0.87, rng);
-    instances.push_back(eval::PerturbInstance(camera, landmarks,
-                                              geometry::ProjectToPixels(camera, pose, landmarks),
-                                              pose, setting, 0.3, rng));
-  }
-  return instances;
+  return eval::RandomCubeInstances(n, count, 1000 + n);
 }
 
 enum Config { kCpuPaper, kCpuHalting, kCpuFast, kOpencvEpnp, kOpencvLm, kLoihi2 };

@@ -1,12 +1,12 @@
 #include "client/service_client.h"
 
 #include <cstdlib>
-#include <fstream>
-#include <sstream>
 
 #include "absl/flags/declare.h"
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
+#include "io/text_file.h"
+#include "proto/correspondences.h"
 
 ABSL_FLAG(std::string, server, "",
           "neuroposed address HOST:PORT (solve, stream, health, backends)");
@@ -24,14 +24,6 @@ ABSL_DECLARE_FLAG(uint64_t, seed);
 
 namespace neuropose::client {
 namespace {
-
-absl::StatusOr<std::string> ReadFile(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return absl::InvalidArgumentError(absl::StrCat("cannot read ", path));
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
 
 nlohmann::json Matrix(const google::protobuf::RepeatedField<double>& values, int rows, int cols) {
   nlohmann::json out = nlohmann::json::array();
@@ -55,7 +47,7 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> ChannelFromFlags() {
   std::shared_ptr<grpc::ChannelCredentials> credentials = grpc::InsecureChannelCredentials();
   if (const std::string ca = absl::GetFlag(FLAGS_tls_ca); !ca.empty()) {
     grpc::SslCredentialsOptions options;
-    absl::StatusOr<std::string> roots = ReadFile(ca);
+    absl::StatusOr<std::string> roots = io::ReadTextFile(ca);
     if (!roots.ok()) return roots.status();
     options.pem_root_certs = *roots;
     const std::string cert = absl::GetFlag(FLAGS_tls_cert);
@@ -64,9 +56,9 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> ChannelFromFlags() {
       return absl::InvalidArgumentError("--tls_cert and --tls_key go together");
     }
     if (!cert.empty()) {
-      absl::StatusOr<std::string> cert_pem = ReadFile(cert);
+      absl::StatusOr<std::string> cert_pem = io::ReadTextFile(cert);
       if (!cert_pem.ok()) return cert_pem.status();
-      absl::StatusOr<std::string> key_pem = ReadFile(key);
+      absl::StatusOr<std::string> key_pem = io::ReadTextFile(key);
       if (!key_pem.ok()) return key_pem.status();
       options.pem_cert_chain = *cert_pem;
       options.pem_private_key = *key_pem;
@@ -102,21 +94,7 @@ v1::SolveRequest RequestFromProblem(const geometry::PnPProblem& problem) {
   options.set_priority(static_cast<uint32_t>(std::max(0, absl::GetFlag(FLAGS_priority))));
   options.set_fallback_to_cpu(absl::GetFlag(FLAGS_fallback));
   options.set_seed(absl::GetFlag(FLAGS_seed));
-  v1::Correspondences& in = *request.mutable_correspondences();
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) in.mutable_camera()->add_k(problem.camera.K(r, c));
-  }
-  for (double d : problem.camera.distortion) in.mutable_camera()->add_distortion(d);
-  for (const Eigen::Vector2d& p : problem.points2d) {
-    in.add_points2d(p.x());
-    in.add_points2d(p.y());
-  }
-  for (const Eigen::Vector3d& p : problem.points3d) {
-    in.add_points3d(p.x());
-    in.add_points3d(p.y());
-    in.add_points3d(p.z());
-  }
-  in.set_threshold_px(problem.threshold_px);
+  *request.mutable_correspondences() = CorrespondencesFromProblem(problem);
   return request;
 }
 

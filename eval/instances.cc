@@ -147,4 +147,24 @@ ObjectScene BuiltinScene(const std::string& name, int poses, uint64_t seed) {
   return scene;
 }
 
+std::vector<PnPInstance> RandomCubeInstances(int n, int count, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> coordinate(-0.5, 0.5);
+  geometry::CameraIntrinsics camera;
+  camera.K << 800, 0, 320, 0, 800, 240, 0, 0, 1;
+  const NoiseSetting setting{"bench", 1.0, 10.0, 50.0, 3.0};
+  std::vector<PnPInstance> instances;
+  for (int k = 0; k < count; ++k) {
+    std::vector<Eigen::Vector3d> landmarks;
+    for (int i = 0; i < n; ++i) {
+      landmarks.emplace_back(coordinate(rng), coordinate(rng), coordinate(rng));
+    }
+    const geometry::Pose pose = RandomViewingPose(camera, 640, 480, 0.87, rng);
+    instances.push_back(PerturbInstance(camera, landmarks,
+                                        geometry::ProjectToPixels(camera, pose, landmarks), pose,
+                                        setting, 0.3, rng));
+  }
+  return instances;
+}
+
 }  // namespace neuropose::eval

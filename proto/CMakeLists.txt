@@ -29,3 +29,6 @@ neuropose_generate(${GRPC_PROTO_DIR} grpc/health/v1/health)
 add_library(neuropose_proto ${NEUROPOSE_GENERATED})
 target_include_directories(neuropose_proto SYSTEM PUBLIC ${NEUROPOSE_GENERATED_DIR})
 target_link_libraries(neuropose_proto PUBLIC gRPC::grpc++ protobuf::libprotobuf)
+
+add_library(neuropose_wire correspondences.cc)
+target_link_libraries(neuropose_wire PUBLIC neuropose_build_flags neuropose_proto neuropose_geometry)

@@ -8,7 +8,7 @@ add_library(neuropose_server
 target_link_libraries(neuropose_server
   PUBLIC neuropose_build_flags neuropose_scheduler neuropose_proto gRPC::grpc++
     prometheus-cpp::core prometheus-cpp::pull absl::statusor absl::time
-  PRIVATE gRPC::grpc++_reflection nlohmann_json::nlohmann_json absl::strings)
+  PRIVATE gRPC::grpc++_reflection neuropose_io nlohmann_json::nlohmann_json absl::strings)
 
 add_executable(neuroposed main.cc)
 target_link_libraries(neuroposed PRIVATE neuropose_server absl::flags absl::flags_parse

@@ -1,27 +1,17 @@
 #include "server/daemon.h"
 
-#include <fstream>
-#include <sstream>
-
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 
 #include "absl/strings/str_cat.h"
 #include "backends/loihi2/hardware_profile.h"
 #include "backends/registry.h"
+#include "io/text_file.h"
 
 namespace neuropose::server {
 namespace {
 
 constexpr char kServiceName[] = "neuropose.v1.PoseService";
-
-absl::StatusOr<std::string> ReadFile(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return absl::NotFoundError(absl::StrCat("cannot read ", path));
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
 
 std::string KindOf(const std::string& name) {
   if (name == "cpu") return "neuropnp-cpu";
@@ -31,13 +21,13 @@ std::string KindOf(const std::string& name) {
 
 absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const DaemonConfig& config) {
   if (config.tls_cert_file.empty()) return grpc::InsecureServerCredentials();
-  absl::StatusOr<std::string> cert = ReadFile(config.tls_cert_file);
+  absl::StatusOr<std::string> cert = io::ReadTextFile(config.tls_cert_file);
   if (!cert.ok()) return cert.status();
-  absl::StatusOr<std::string> key = ReadFile(config.tls_key_file);
+  absl::StatusOr<std::string> key = io::ReadTextFile(config.tls_key_file);
   if (!key.ok()) return key.status();
   grpc::SslServerCredentialsOptions options(GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE);
   if (!config.tls_client_ca_file.empty()) {
-    absl::StatusOr<std::string> ca = ReadFile(config.tls_client_ca_file);
+    absl::StatusOr<std::string> ca = io::ReadTextFile(config.tls_client_ca_file);
     if (!ca.ok()) return ca.status();
     options.pem_root_certs = *ca;
     options.client_certificate_request =

@@ -1,14 +1,13 @@
 #include "server/daemon_config.h"
 
 #include <filesystem>
-#include <fstream>
 #include <set>
-#include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "backends/registry.h"
+#include "io/text_file.h"
 
 namespace neuropose::server {
 namespace {
@@ -185,11 +184,9 @@ absl::StatusOr<DaemonConfig> ParseDocument(const std::string& json_text,
     RETURN_IF_ERROR(ReadString(*auth, "tokens_file", "auth.", tokens_file));
     if (!tokens_file.empty()) {
       resolve(tokens_file);
-      std::ifstream in(tokens_file);
-      if (!in) return absl::NotFoundError(absl::StrCat("config: cannot read " + tokens_file));
-      std::stringstream text;
-      text << in.rdbuf();
-      const json tokens = json::parse(text.str(), nullptr, /*allow_exceptions=*/false);
+      absl::StatusOr<std::string> text = io::ReadTextFile(tokens_file);
+      if (!text.ok()) return absl::NotFoundError(absl::StrCat("config: ", text.status().message()));
+      const json tokens = json::parse(*text, nullptr, /*allow_exceptions=*/false);
       if (tokens.is_discarded()) {
         return absl::InvalidArgumentError(
             absl::StrCat("config: ", tokens_file, " is not valid JSON"));
@@ -258,11 +255,9 @@ absl::StatusOr<DaemonConfig> ParseDaemonConfig(const std::string& json_text) {
 }
 
 absl::StatusOr<DaemonConfig> LoadDaemonConfig(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return absl::NotFoundError(absl::StrCat("cannot read config file ", path));
-  std::stringstream text;
-  text << in.rdbuf();
-  return ParseDocument(text.str(), std::filesystem::path(path).parent_path());
+  absl::StatusOr<std::string> text = io::ReadTextFile(path);
+  if (!text.ok()) return absl::NotFoundError(absl::StrCat("cannot read config file ", path));
+  return ParseDocument(*text, std::filesystem::path(path).parent_path());
 }
 
 }  // namespace neuropose::server

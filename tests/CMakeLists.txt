@@ -28,7 +28,7 @@ neuropose_test(access_queue_test access_queue_test.cc)
 target_link_libraries(access_queue_test PRIVATE neuropose_scheduler)
 
 neuropose_test(daemon_test daemon_test.cc)
-target_link_libraries(daemon_test PRIVATE neuropose_server neuropose_client_lib absl::strings)
+target_link_libraries(daemon_test PRIVATE neuropose_server neuropose_wire neuropose_client_lib absl::strings)
 target_compile_definitions(daemon_test PRIVATE NEUROPOSE_CLI="$<TARGET_FILE:neuropose>")
 add_dependencies(daemon_test neuropose)
 

@@ -23,7 +23,9 @@
 #include "eval/instances.h"
 #include "geometry/metrics.h"
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "io/text_file.h"
 #include "neuropose/v1/pose_service.grpc.pb.h"
+#include "proto/correspondences.h"
 #include "server/proto_convert.h"
 
 namespace neuropose::server {
@@ -31,12 +33,22 @@ namespace {
 
 using v1::PoseService;
 
+// Sanitizer builds run many times slower: tools/setup.sh sanitize stretches every deadline
+// of these tests by NEUROPOSE_TEST_TIME_SCALE.
+int Scaled(int ms) {
+  static const int scale = [] {
+    const char* value = std::getenv("NEUROPOSE_TEST_TIME_SCALE");
+    return value != nullptr && std::atoi(value) > 0 ? std::atoi(value) : 1;
+  }();
+  return ms * scale;
+}
+
 // Loopback only. Metrics are off except where tested: the exposer takes ~2 s to stop.
 DaemonConfig TestConfig() {
   DaemonConfig config;
   config.listen = "127.0.0.1:0";
   config.metrics_listen = "";
-  config.drain_deadline_ms = 10000;
+  config.drain_deadline_ms = Scaled(10000);
   return config;
 }
 
@@ -60,7 +72,7 @@ std::unique_ptr<PoseService::Stub> StubFor(const Daemon& daemon) {
 }
 
 void SetDeadline(grpc::ClientContext& context, int ms = 30000) {
-  context.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(ms));
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(Scaled(ms)));
 }
 
 struct Frame {
@@ -83,20 +95,7 @@ std::vector<Frame> SceneFrames(int count, const std::string& backend, uint64_t s
     request.set_id("frame-" + std::to_string(i));
     request.mutable_options()->set_backend(backend);
     request.mutable_options()->set_seed(1);
-    v1::Correspondences& in = *request.mutable_correspondences();
-    for (int r = 0; r < 3; ++r) {
-      for (int c = 0; c < 3; ++c) in.mutable_camera()->add_k(scene.camera.K(r, c));
-    }
-    for (const auto& p : instance.problem.points2d) {
-      in.add_points2d(p.x());
-      in.add_points2d(p.y());
-    }
-    for (const auto& p : instance.problem.points3d) {
-      in.add_points3d(p.x());
-      in.add_points3d(p.y());
-      in.add_points3d(p.z());
-    }
-    in.set_threshold_px(instance.problem.threshold_px);
+    *request.mutable_correspondences() = CorrespondencesFromProblem(instance.problem);
     frames.push_back(std::move(frame));
   }
   return frames;
@@ -131,7 +130,7 @@ void ExpectSameAsInProcess(const v1::SolveRequest& request, const v1::PoseResult
 grpc::Status Solve(PoseService::Stub& stub, const v1::SolveRequest& request, v1::PoseResult* result,
                    const std::string& client = "", int deadline_ms = 30000) {
   grpc::ClientContext context;
-  SetDeadline(context, deadline_ms);
+  SetDeadline(context, deadline_ms);  // scaled there
   if (!client.empty()) context.AddMetadata("x-neuropose-client", client);
   return stub.SolvePnP(&context, request, result);
 }
@@ -685,13 +684,6 @@ TEST(DaemonTest, TokensMapToClientsAndPriorities) {
 // Runs a shell command; true when it exits 0.
 bool Run(const std::string& command) { return std::system(command.c_str()) == 0; }
 
-std::string ReadText(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
 // A CA, a server certificate for 127.0.0.1 and a client certificate, made by openssl.
 class Certificates {
  public:
@@ -725,7 +717,9 @@ class Certificates {
   ~Certificates() { std::filesystem::remove_all(dir_); }
   bool ok() const { return ok_; }
   std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  std::string text(const std::string& name) const { return ReadText(dir_ / name); }
+  std::string text(const std::string& name) const {
+    return io::ReadTextFile((dir_ / name).string()).value_or("");
+  }
 
  private:
   std::filesystem::path dir_;

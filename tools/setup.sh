@@ -83,11 +83,19 @@ case "$command" in
     ;;
   sanitize)
     build build-asan -DNEUROPOSE_SANITIZE=address,undefined -DNEUROPOSE_BUILD_BENCHMARKS=OFF
-    ASAN_OPTIONS=detect_leaks=1 ctest --test-dir build-asan --output-on-failure -j "$JOBS"
+    ASAN_OPTIONS=detect_leaks=1 NEUROPOSE_TEST_TIME_SCALE=5 \
+      ctest --test-dir build-asan --output-on-failure -j "$JOBS"
+    # TSan for the concurrent parts: the access queue and the daemon (tests/tsan.supp says
+    # why gRPC's own internals are excluded).
+    build build-tsan -DNEUROPOSE_SANITIZE=thread -DNEUROPOSE_BUILD_BENCHMARKS=OFF
+    TSAN_OPTIONS="halt_on_error=1 ignore_noninstrumented_modules=1 report_mutex_bugs=0 suppressions=$PWD/tests/tsan.supp" \
+      NEUROPOSE_TEST_TIME_SCALE=20 ctest --test-dir build-tsan --output-on-failure -j "$JOBS" \
+      -R 'AccessQueue|Daemon'
     ;;
   bench)
     build build
     ./build/bench/neuropnp_bench
+    ./build/bench/service_bench
     ;;
   build)
     build build
