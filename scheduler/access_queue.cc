@@ -380,6 +380,11 @@ JobOutcome AccessQueue::RunJob(Pool& pool, Job& job) {
   return outcome;
 }
 
+void AccessQueue::StopAdmitting() {
+  std::lock_guard lock(mu_);
+  draining_ = true;
+}
+
 int AccessQueue::Drain(absl::Time deadline) {
   std::vector<std::unique_ptr<Job>> leftover;
   {

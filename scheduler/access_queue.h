@@ -120,6 +120,9 @@ class AccessQueue {
   // ended (its callback then comes, or came, from the worker).
   bool Cancel(JobId id);
 
+  // From now on Submit answers UNAVAILABLE; queued and running jobs go on.
+  void StopAdmitting();
+
   // Stops admitting (UNAVAILABLE) and waits until nothing is queued or running, or until
   // `deadline`; then fails what is still queued with UNAVAILABLE. Running jobs finish on their
   // own. Returns the number of queued jobs it failed.

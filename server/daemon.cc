@@ -140,10 +140,12 @@ int Daemon::Shutdown() {
   }
   int failed = 0;
   if (server_) {
+    // New work is refused before health says so, so that nothing slips in between.
+    queue_->StopAdmitting();
+    service_->BeginDrain();
     grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService();
     health->SetServingStatus("", false);
     health->SetServingStatus(kServiceName, false);
-    service_->BeginDrain();
     const absl::Time deadline = absl::Now() + absl::Milliseconds(config_.drain_deadline_ms);
     failed = queue_->Drain(deadline);
     // Streams whose last answers are still being written get a short grace, then gRPC cancels

@@ -131,6 +131,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<v1::PoseFrame, v1
   void Start() {
     absl::StatusOr<ClientIdentity> identity = service_.Authenticate(context_);
     std::lock_guard lock(mu_);
+    if (finished_) return;  // a drain that began meanwhile already ended the call
     if (!identity.ok()) return FinishLocked(ToGrpc(identity.status()));
     if (service_.draining()) {
       return FinishLocked(
@@ -143,7 +144,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<v1::PoseFrame, v1
   // Ends the call at once with `status`; for the method handler.
   void Reject(const grpc::Status& status) {
     std::lock_guard lock(mu_);
-    FinishLocked(status);
+    if (!finished_) FinishLocked(status);
   }
 
   // Stops reading. Returns the status to Finish with now, if the stream has nothing left to

@@ -49,6 +49,7 @@ DaemonConfig TestConfig() {
   config.listen = "127.0.0.1:0";
   config.metrics_listen = "";
   config.drain_deadline_ms = Scaled(10000);
+  config.default_timeout_ms = Scaled(30000);
   return config;
 }
 
@@ -424,7 +425,13 @@ TEST(DaemonTest, OverloadedQueueRejectsWithoutLosingAnything) {
       EXPECT_NE(messages[i].find("retry later"), std::string::npos);
     }
   }
-  EXPECT_EQ(ok + exhausted, kCalls);
+  std::string unexpected;
+  for (int i = 0; i < kCalls; ++i) {
+    if (codes[i] != grpc::StatusCode::OK && codes[i] != grpc::StatusCode::RESOURCE_EXHAUSTED) {
+      unexpected += absl::StrCat(codes[i], ": ", messages[i], "; ");
+    }
+  }
+  EXPECT_EQ(ok + exhausted, kCalls) << unexpected;
   EXPECT_GE(exhausted, 1);
   EXPECT_GE(ok, 3);  // at least the three the queue holds
   // Exactly the accepted calls ran.
