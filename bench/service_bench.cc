@@ -32,6 +32,12 @@ struct Figures {
   int lost = 0;  // requests without a result or with a wrong id
   double seconds = 0;
   std::vector<double> latencies_ms;
+  // The daemon's own account of each answered request (unary rows).
+  double server_queue_ms = 0;
+  double server_compute_ms = 0;
+  // Per request: client latency minus the daemon's measured solve time of that request. Paired,
+  // so that drift in solve time (a shared VM) cancels out.
+  std::vector<double> overheads_ms;
 
   double Percentile(double q) const {
     if (latencies_ms.empty()) return 0;
@@ -89,6 +95,8 @@ Figures Unary(const std::string& address, const std::vector<v1::SolveRequest>& r
                   .clients = clients,
                   .requests = total};
   std::vector<std::vector<double>> latencies(clients);
+  std::vector<double> queue_ms(clients, 0), compute_ms(clients, 0);
+  std::vector<std::vector<double>> overheads(clients);
   std::atomic<int> errors{0};
   std::atomic<int> lost{0};
   const absl::Time start = absl::Now();
@@ -112,6 +120,10 @@ Figures Unary(const std::string& address, const std::vector<v1::SolveRequest>& r
           std::fprintf(stderr, "error: %s\n", status.error_message().c_str());
         } else if (result.id() != request.id()) {
           ++lost;
+        } else {
+          queue_ms[c] += result.timing().queue_ms();
+          compute_ms[c] += result.timing().compute_ms();
+          overheads[c].push_back(latencies[c].back() - result.timing().compute_ms());
         }
       }
     });
@@ -122,7 +134,18 @@ Figures Unary(const std::string& address, const std::vector<v1::SolveRequest>& r
   figures.lost = lost.load();
   for (auto& l : latencies)
     figures.latencies_ms.insert(figures.latencies_ms.end(), l.begin(), l.end());
+  for (auto& o : overheads)
+    figures.overheads_ms.insert(figures.overheads_ms.end(), o.begin(), o.end());
+  const int answered = std::max(1, total - figures.errors - figures.lost);
+  figures.server_queue_ms = std::accumulate(queue_ms.begin(), queue_ms.end(), 0.0) / answered;
+  figures.server_compute_ms = std::accumulate(compute_ms.begin(), compute_ms.end(), 0.0) / answered;
   return figures;
+}
+
+double PercentileOf(std::vector<double> values, double q) {
+  if (values.empty()) return 0;
+  std::sort(values.begin(), values.end());
+  return values[std::min(values.size() - 1, static_cast<size_t>(q * values.size()))];
 }
 
 Figures Streams(const std::string& address, const std::vector<v1::SolveRequest>& requests,
@@ -246,12 +269,35 @@ int main(int argc, char** argv) {
   const Figures s8 = Streams(daemon->address(), wire, 8, requests);
   Print(s8);
 
-  const double overhead_ms = u1.Percentile(0.5) - in1.Percentile(0.5);
+  // The bare RPC on this machine: ListBackends touches no queue and no solver.
+  std::vector<double> rpc_ms;
+  {
+    auto stub = v1::PoseService::NewStub(
+        grpc::CreateChannel(daemon->address(), grpc::InsecureChannelCredentials()));
+    for (int i = 0; i < 500; ++i) {
+      grpc::ClientContext context;
+      v1::ListBackendsResponse response;
+      const absl::Time begin = absl::Now();
+      stub->ListBackends(&context, {}, &response);
+      if (i >= 50) rpc_ms.push_back(MsSince(begin));
+    }
+  }
+  const double overhead_p50 = PercentileOf(u1.overheads_ms, 0.5);
+  const double overhead_p99 = PercentileOf(u1.overheads_ms, 0.99);
   std::printf(
-      "\nService overhead, 1 client: p50 %.3f ms (unary) - %.3f ms (in process) = %.3f ms "
-      "= %.1f%% of the in-process solve (target <= 10%%)\n",
-      u1.Percentile(0.5), in1.Percentile(0.5), overhead_ms,
-      100 * overhead_ms / in1.Percentile(0.5));
+      "\nService overhead, 1 client, per request (latency - the daemon's solve time of it): "
+      "p50 %.3f ms, p99 %.3f ms = %.1f%% (p50) of the in-process p50 solve of %.3f ms "
+      "(target <= 10%%)\n",
+      overhead_p50, overhead_p99, 100 * overhead_p50 / in1.Percentile(0.5), in1.Percentile(0.5));
+  std::printf("  a bare RPC (ListBackends) on this machine: p50 %.3f ms, p99 %.3f ms\n",
+              PercentileOf(rpc_ms, 0.5), PercentileOf(rpc_ms, 0.99));
+  std::printf(
+      "  the daemon's means: queue %.3f ms, solve %.3f ms; unpaired p50 difference "
+      "(unary - in process): %.3f ms\n",
+      u1.server_queue_ms, u1.server_compute_ms, u1.Percentile(0.5) - in1.Percentile(0.5));
+  std::printf(
+      "Streams send frames back to back, so their latency is mostly waiting behind their own "
+      "earlier frames (window 8 per stream).\n");
   std::printf(
       "Throughput vs in process on %d threads: unary 8 clients %.1f%%, 64 clients %.1f%%, "
       "stream 1 %.1f%%, 8 streams %.1f%%\n",
