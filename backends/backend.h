@@ -32,6 +32,9 @@ struct ChipFigures {
   int cores = 0;
   // Networks of this size that fit one chip together (the daemon's queue can pack them).
   int problems_per_chip = 0;
+  // Jobs that shared the chip in this run (the daemon packs small ones); static energy is this
+  // job's share.
+  int jobs_on_chip = 1;
   int64_t time_steps = 0;
   double chip_time_s = 0;
   double dynamic_energy_j = 0;

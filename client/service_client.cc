@@ -158,7 +158,8 @@ nlohmann::json ResultLine(const v1::PoseResult& result) {
                    {"dynamic_power_w", c.dynamic_power_w()},
                    {"saturations", c.saturations()},
                    {"wraps", c.wraps()},
-                   {"weight_clips", c.weight_clips()}};
+                   {"weight_clips", c.weight_clips()},
+                   {"jobs_on_chip", c.jobs_on_chip()}};
   }
   return out;
 }

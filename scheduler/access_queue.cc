@@ -228,7 +228,12 @@ bool AccessQueue::MayRunLocked(const Pool& pool, const Job& job) const {
   return false;
 }
 
-std::unique_ptr<AccessQueue::Job> AccessQueue::TakeNextLocked(Pool& pool) {
+int AccessQueue::CapacityFor(const Pool& pool, const Job& job) const {
+  if (!pool.config.jobs_per_worker) return 1;
+  return std::max(1, pool.config.jobs_per_worker(job.problem));
+}
+
+std::unique_ptr<AccessQueue::Job> AccessQueue::TakeNextLocked(Pool& pool, int min_capacity) {
   for (Level& level : levels_) {
     auto best = level.clients.end();
     std::deque<std::unique_ptr<Job>>::iterator best_job;
@@ -237,8 +242,10 @@ std::unique_ptr<AccessQueue::Job> AccessQueue::TakeNextLocked(Pool& pool) {
         continue;
       }
       auto& jobs = it->second.jobs;
-      auto job = std::find_if(jobs.begin(), jobs.end(),
-                              [&](const auto& j) { return MayRunLocked(pool, *j); });
+      auto job = std::find_if(jobs.begin(), jobs.end(), [&](const auto& j) {
+        return MayRunLocked(pool, *j) &&
+               (min_capacity <= 1 || CapacityFor(pool, *j) >= min_capacity);
+      });
       if (job == jobs.end()) continue;
       best = it;
       best_job = job;
@@ -321,38 +328,56 @@ void AccessQueue::DeadlineLoop() {
 void AccessQueue::WorkerLoop(Pool* pool) {
   std::unique_lock lock(mu_);
   while (true) {
-    std::unique_ptr<Job> job;
-    work_cv_.wait(lock, [&] { return stopping_ || (job = TakeNextLocked(*pool)) != nullptr; });
-    if (!job) return;  // stopping
+    std::vector<std::unique_ptr<Job>> batch;
+    work_cv_.wait(lock, [&] {
+      if (stopping_) return true;
+      if (std::unique_ptr<Job> job = TakeNextLocked(*pool)) batch.push_back(std::move(job));
+      return !batch.empty();
+    });
+    if (batch.empty()) return;  // stopping
+    // Pack what is queued and fits beside it: every job's own capacity bounds the batch.
+    int capacity = CapacityFor(*pool, *batch.front());
+    while (static_cast<int>(batch.size()) < capacity) {
+      std::unique_ptr<Job> more = TakeNextLocked(*pool, static_cast<int>(batch.size()) + 1);
+      if (!more) break;
+      capacity = std::min(capacity, CapacityFor(*pool, *more));
+      batch.push_back(std::move(more));
+    }
     ++pool->busy;
-    ++running_;
+    running_ += static_cast<int>(batch.size());
     lock.unlock();
-    JobOutcome outcome;
-    if (absl::Now() >= job->spec.deadline) {
-      outcome = NotRun(absl::DeadlineExceededError("deadline passed while queued; not started"),
-                       job->admitted);
-    } else {
-      outcome = RunJob(*pool, *job);
+    // The emulation runs the packed jobs one after another; on the chip they would run side by
+    // side on disjoint cores (their chip figures say so).
+    const int packed = static_cast<int>(batch.size());
+    for (std::unique_ptr<Job>& job : batch) {
+      JobOutcome outcome;
+      if (absl::Now() >= job->spec.deadline) {
+        outcome = NotRun(absl::DeadlineExceededError("deadline passed while queued; not started"),
+                         job->admitted);
+      } else {
+        outcome = RunJob(*pool, *job, packed);
+      }
+      // Counted before the caller hears of it, so a result in hand is always in the figures.
+      {
+        std::lock_guard stats(mu_);
+        pool->busy_seconds += outcome.compute_ms / 1e3;
+        if (!outcome.pool.empty()) ++pool->completed;
+      }
+      job->done(std::move(outcome));
+      job.reset();
     }
-    // Counted before the caller hears of it, so a result in hand is always in the figures.
-    {
-      std::lock_guard stats(mu_);
-      pool->busy_seconds += outcome.compute_ms / 1e3;
-      if (!outcome.pool.empty()) ++pool->completed;
-    }
-    job->done(std::move(outcome));
-    job.reset();
     lock.lock();
     --pool->busy;
-    --running_;
+    running_ -= packed;
     idle_cv_.notify_all();
     // A busy pool freeing up can make fallback jobs ineligible and others eligible.
     work_cv_.notify_all();
   }
 }
 
-JobOutcome AccessQueue::RunJob(Pool& pool, Job& job) {
+JobOutcome AccessQueue::RunJob(Pool& pool, Job& job, int jobs_on_worker) {
   JobOutcome outcome;
+  outcome.jobs_on_worker = jobs_on_worker;
   outcome.pool = pool.config.name;
   outcome.requested_backend = job.spec.backend;
   outcome.fallback = job.fallback;
@@ -364,11 +389,15 @@ JobOutcome AccessQueue::RunJob(Pool& pool, Job& job) {
   const double cpu_seconds = ThreadCpuSeconds() - cpu_start;
   outcome.compute_ms = Ms(absl::Now() - start);
   if (outcome.result.ok() && outcome.result->chip) {
-    const backends::ChipFigures& chip = *outcome.result->chip;
-    outcome.energy =
-        JobEnergy{.joules = chip.dynamic_energy_j + chip.static_energy_j,
-                  .source = "modeled",
-                  .detail = absl::StrCat("chip dynamic + static energy, profile ", chip.profile)};
+    backends::ChipFigures& chip = *outcome.result->chip;
+    // Jobs packed on one chip share its static power: each pays its share over its own run.
+    chip.jobs_on_chip = jobs_on_worker;
+    chip.static_energy_j /= jobs_on_worker;
+    outcome.energy = JobEnergy{
+        .joules = chip.dynamic_energy_j + chip.static_energy_j,
+        .source = "modeled",
+        .detail = absl::StrCat("chip dynamic + static energy (static power shared by ",
+                               jobs_on_worker, " job(s) on the chip), profile ", chip.profile)};
   } else {
     outcome.energy =
         JobEnergy{.joules = cpu_seconds * options_.cpu_power_per_core_w,

@@ -44,6 +44,10 @@ struct PoolConfig {
   int workers = 1;         // jobs run at once (threads, or emulated chips)
   bool serves_any = true;  // takes requests for "any"
   std::shared_ptr<const backends::PoseBackend> backend;
+  // How many jobs like this one a worker holds at once (an emulated Loihi 2 chip holds several
+  // small networks on disjoint cores); null means one. A free worker packs, from what is
+  // already queued, as many as all of the packed jobs allow; it never waits for more.
+  std::function<int(const geometry::PnPProblem&)> jobs_per_worker;
 };
 
 struct QueueOptions {
@@ -79,6 +83,8 @@ struct JobOutcome {
   double queue_ms = 0;
   double compute_ms = 0;
   JobEnergy energy;
+  // Jobs the worker took together (packed onto one emulated chip); 1 when alone.
+  int jobs_on_worker = 1;
 };
 
 using JobCallback = std::function<void(JobOutcome)>;
@@ -93,7 +99,7 @@ struct PoolState {
   int queued = 0;  // jobs waiting that name this pool
   bool draining = false;
   double busy_seconds = 0;  // cumulative worker-seconds spent running jobs
-  int64_t completed = 0;  // jobs run (started and finished), whatever their status
+  int64_t completed = 0;    // jobs run (started and finished), whatever their status
 };
 
 class AccessQueue {
@@ -164,7 +170,9 @@ class AccessQueue {
   void WorkerLoop(Pool* pool);
   void DeadlineLoop();
   // The next job pool may run, removed from the queue, or null. Caller holds mu_.
-  std::unique_ptr<Job> TakeNextLocked(Pool& pool);
+  // With min_capacity > 1, only a job of which the pool holds at least that many at once.
+  std::unique_ptr<Job> TakeNextLocked(Pool& pool, int min_capacity = 1);
+  int CapacityFor(const Pool& pool, const Job& job) const;
   bool MayRunLocked(const Pool& pool, const Job& job) const;
   void EraseEmptyClientLocked(Level& level, std::map<std::string, ClientQueue>::iterator it);
   Pool* PoolNamedLocked(const std::string& name);
@@ -172,7 +180,7 @@ class AccessQueue {
   std::vector<std::unique_ptr<Job>> TakeExpiredLocked(absl::Time now);
   std::vector<std::unique_ptr<Job>> TakeAllLocked();
   void Unqueued(const Job& job);  // bookkeeping when a job leaves the queue; holds mu_
-  JobOutcome RunJob(Pool& pool, Job& job);
+  JobOutcome RunJob(Pool& pool, Job& job, int jobs_on_worker);
 
   const QueueOptions options_;
   mutable std::mutex mu_;

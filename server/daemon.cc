@@ -4,6 +4,7 @@
 #include <grpcpp/health_check_service_interface.h>
 
 #include "absl/strings/str_cat.h"
+#include "backends/loihi2/chip_mapping.h"
 #include "backends/loihi2/hardware_profile.h"
 #include "backends/registry.h"
 #include "io/text_file.h"
@@ -60,13 +61,22 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
     absl::StatusOr<std::unique_ptr<backends::PoseBackend>> backend =
         backends::MakeBackend(pool.name, backend_config);
     if (!backend.ok()) return backend.status();
+    std::function<int(const geometry::PnPProblem&)> jobs_per_worker;
+    if (pool.name == "loihi2" && pool.pack) {
+      const backends::loihi2::SynapseLayout layout = backend_config.loihi2_layout;
+      jobs_per_worker = [layout](const geometry::PnPProblem& problem) {
+        return backends::loihi2::ProblemsPerChip(static_cast<int>(problem.points2d.size()),
+                                                 backends::loihi2::DefaultLoihi2Profile(), layout);
+      };
+    }
     pools.push_back(scheduler::PoolConfig{
         .name = pool.name,
         .kind = KindOf(pool.name),
         .settings = pool.name == "loihi2" ? "the paper's Loihi settings" : pool.settings,
         .workers = pool.workers,
         .serves_any = pool.serves_any,
-        .backend = std::move(*backend)});
+        .backend = std::move(*backend),
+        .jobs_per_worker = std::move(jobs_per_worker)});
   }
   const backends::loihi2::HardwareProfile& profile = backends::loihi2::DefaultLoihi2Profile();
   scheduler::QueueOptions queue_options{

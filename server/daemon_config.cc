@@ -121,13 +121,14 @@ absl::StatusOr<DaemonConfig> ParseDocument(const std::string& json_text,
       const std::string at = absl::StrCat("backends[", i, "].");
       const json& entry = (*backends)[i];
       RETURN_IF_ERROR(OnlyKeys(entry, at.substr(0, at.size() - 1),
-                               {"name", "workers", "settings", "serves_any"}));
+                               {"name", "workers", "settings", "serves_any", "pack"}));
       BackendPoolConfig pool;
       RETURN_IF_ERROR(ReadString(entry, "name", at, pool.name));
       RETURN_IF_ERROR(ReadInt(entry, "workers", at, 1, 1024, pool.workers));
       RETURN_IF_ERROR(ReadString(entry, "settings", at, pool.settings));
       pool.serves_any = pool.name.rfind("opencv", 0) != 0;
       RETURN_IF_ERROR(ReadBool(entry, "serves_any", at, pool.serves_any));
+      RETURN_IF_ERROR(ReadBool(entry, "pack", at, pool.pack));
       if (pool.name == "cpu" && pool.settings.empty()) pool.settings = "halting";
       config.backends.push_back(std::move(pool));
     }

@@ -15,6 +15,8 @@ struct BackendPoolConfig {
   int workers = 1;         // threads, or emulated chips for loihi2
   std::string settings;    // cpu: "paper", "halting" (default) or "fast"; others: ""
   bool serves_any = true;  // takes requests that name "any"
+  // loihi2: pack several small networks onto one emulated chip when they are queued together.
+  bool pack = true;
 };
 
 struct TokenConfig {

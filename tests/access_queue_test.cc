@@ -333,6 +333,36 @@ TEST(AccessQueueTest, DrainFinishesWorkAndFailsWhatCannotStart) {
             absl::StatusCode::kUnavailable);
 }
 
+TEST(AccessQueueTest, PacksQueuedJobsThatFitOneWorkerTogether) {
+  auto chip = std::make_shared<GatedBackend>("loihi2");
+  PoolConfig pool = Pool("loihi2", 1, chip);
+  // "big" problems hold the chip alone; others fit three to a chip.
+  pool.jobs_per_worker = [](const geometry::PnPProblem& problem) {
+    return problem.id.rfind("big", 0) == 0 ? 1 : 3;
+  };
+  std::vector<PoolConfig> pools;
+  pools.push_back(std::move(pool));
+  auto queue = *AccessQueue::Create({}, std::move(pools));
+  Outcomes outcomes;
+  auto submit = [&](const std::string& id) {
+    ASSERT_TRUE(queue->Submit(Spec("loihi2", "a"), Problem(id), 0, outcomes.For(id)).ok());
+  };
+  submit("first");
+  chip->AwaitStarted(1);
+  for (const char* id : {"s1", "big1", "s2", "s3", "s4"}) submit(id);
+  chip->ReleaseAll();
+  outcomes.AwaitCount(6);
+  EXPECT_EQ(outcomes.Get("first").jobs_on_worker, 1);  // alone in the queue when it started
+  // The next dispatch packs s1 with the next two small ones (big1 does not fit beside them),
+  // then big1 alone, then s4.
+  EXPECT_EQ(outcomes.Get("s1").jobs_on_worker, 3);
+  EXPECT_EQ(outcomes.Get("s2").jobs_on_worker, 3);
+  EXPECT_EQ(outcomes.Get("s3").jobs_on_worker, 3);
+  EXPECT_EQ(outcomes.Get("big1").jobs_on_worker, 1);
+  EXPECT_EQ(outcomes.Get("s4").jobs_on_worker, 1);
+  EXPECT_EQ(chip->started(), (std::vector<std::string>{"first", "s1", "s2", "s3", "big1", "s4"}));
+}
+
 TEST(AccessQueueTest, RejectsBadSpecs) {
   Fixture f({}, 1, false);
   EXPECT_EQ(f.queue->Submit(Spec("cpu", "a", 0), Problem("p"), 0, {}).status().code(),

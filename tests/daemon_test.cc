@@ -167,6 +167,7 @@ TEST(DaemonTest, UnaryRoundTripOnEachBackend) {
       EXPECT_GT(result.figures().chip().time_steps(), 0u);
       EXPECT_GT(result.figures().chip().cores(), 0u);
       EXPECT_GT(result.figures().chip().problems_per_chip(), 0u);
+      EXPECT_GE(result.figures().chip().jobs_on_chip(), 1u);
       EXPECT_NE(result.energy().detail().find("profile"), std::string::npos);
     }
     if (result.backend() == "cpu") {
