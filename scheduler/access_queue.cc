@@ -208,10 +208,11 @@ bool AccessQueue::Cancel(JobId id) {
       }
       if (cancelled) break;
     }
-    if (cancelled) idle_cv_.notify_all();
+    if (cancelled) ++callbacks_in_flight_;
   }
   if (!cancelled) return false;
   cancelled->done(NotRun(absl::CancelledError("cancelled while queued"), cancelled->admitted));
+  CallbackReturned();
   return true;
 }
 
@@ -237,8 +238,15 @@ std::unique_ptr<AccessQueue::Job> AccessQueue::TakeNextLocked(Pool& pool, int mi
   for (Level& level : levels_) {
     auto best = level.clients.end();
     std::deque<std::unique_ptr<Job>>::iterator best_job;
-    for (auto it = level.clients.begin(); it != level.clients.end(); ++it) {
+    for (auto it = level.clients.begin(); it != level.clients.end();) {
+      // Idle clients the clock has passed would rejoin at the clock anyway: forget them, so
+      // that one-off identities (peer addresses) do not pile up.
+      if (it->second.jobs.empty() && it->second.virtual_time <= level.virtual_time) {
+        it = level.clients.erase(it);
+        continue;
+      }
       if (best != level.clients.end() && it->second.virtual_time >= best->second.virtual_time) {
+        ++it;
         continue;
       }
       auto& jobs = it->second.jobs;
@@ -246,14 +254,18 @@ std::unique_ptr<AccessQueue::Job> AccessQueue::TakeNextLocked(Pool& pool, int mi
         return MayRunLocked(pool, *j) &&
                (min_capacity <= 1 || CapacityFor(pool, *j) >= min_capacity);
       });
-      if (job == jobs.end()) continue;
-      best = it;
-      best_job = job;
+      if (job != jobs.end()) {
+        best = it;
+        best_job = job;
+      }
+      ++it;
     }
     if (best == level.clients.end()) continue;
     std::unique_ptr<Job> job = std::move(*best_job);
     best->second.jobs.erase(best_job);
-    level.virtual_time = best->second.virtual_time;
+    // The clock only moves forward: pools serve different clients, and a pool that takes a
+    // lagging client's job must not pull the clock back for everyone.
+    level.virtual_time = std::max(level.virtual_time, best->second.virtual_time);
     best->second.virtual_time += 1.0 / job->spec.weight;
     if (!job->fallback && job->spec.backend != pool.config.name &&
         job->spec.backend != kAnyBackend) {
@@ -314,12 +326,13 @@ void AccessQueue::DeadlineLoop() {
       continue;
     }
     std::vector<std::unique_ptr<Job>> expired = TakeExpiredLocked(absl::Now());
-    idle_cv_.notify_all();
+    callbacks_in_flight_ += static_cast<int>(expired.size());
     lock.unlock();
     for (auto& job : expired) {
       job->done(NotRun(
           absl::DeadlineExceededError("deadline passed while queued; the job was not started"),
           job->admitted));
+      CallbackReturned();
     }
     lock.lock();
   }
@@ -336,7 +349,8 @@ void AccessQueue::WorkerLoop(Pool* pool) {
     });
     if (batch.empty()) return;  // stopping
     // Pack what is queued and fits beside it: every job's own capacity bounds the batch.
-    int capacity = CapacityFor(*pool, *batch.front());
+    // Only the pool's last free worker packs: with others idle, jobs are better spread.
+    int capacity = pool->busy + 1 >= pool->config.workers ? CapacityFor(*pool, *batch.front()) : 1;
     while (static_cast<int>(batch.size()) < capacity) {
       std::unique_ptr<Job> more = TakeNextLocked(*pool, static_cast<int>(batch.size()) + 1);
       if (!more) break;
@@ -345,6 +359,8 @@ void AccessQueue::WorkerLoop(Pool* pool) {
     }
     ++pool->busy;
     running_ += static_cast<int>(batch.size());
+    // A pool that just became saturated makes its fallback jobs eligible for cpu.
+    if (pool->busy == pool->config.workers) work_cv_.notify_all();
     lock.unlock();
     // The emulation runs the packed jobs one after another; on the chip they would run side by
     // side on disjoint cores (their chip figures say so).
@@ -409,6 +425,12 @@ JobOutcome AccessQueue::RunJob(Pool& pool, Job& job, int jobs_on_worker) {
   return outcome;
 }
 
+void AccessQueue::CallbackReturned() {
+  std::lock_guard lock(mu_);
+  --callbacks_in_flight_;
+  idle_cv_.notify_all();
+}
+
 void AccessQueue::StopAdmitting() {
   std::lock_guard lock(mu_);
   draining_ = true;
@@ -420,7 +442,7 @@ int AccessQueue::Drain(absl::Time deadline) {
     std::unique_lock lock(mu_);
     draining_ = true;
     idle_cv_.wait_until(lock, absl::ToChronoTime(deadline),
-                        [&] { return queued_ == 0 && running_ == 0; });
+                        [&] { return queued_ == 0 && running_ == 0 && callbacks_in_flight_ == 0; });
     leftover = TakeAllLocked();
   }
   for (auto& job : leftover) {
@@ -428,9 +450,10 @@ int AccessQueue::Drain(absl::Time deadline) {
         absl::UnavailableError("the daemon shut down before this job could start; retry elsewhere"),
         job->admitted));
   }
-  // Wait for the jobs that were running to report (bounded by one solve each).
+  // Wait for the jobs that were running to report (bounded by one solve each), and for
+  // callbacks of withdrawn or expired jobs still being delivered.
   std::unique_lock lock(mu_);
-  idle_cv_.wait(lock, [&] { return running_ == 0; });
+  idle_cv_.wait(lock, [&] { return running_ == 0 && callbacks_in_flight_ == 0; });
   return static_cast<int>(leftover.size());
 }
 

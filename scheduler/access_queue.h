@@ -114,10 +114,10 @@ class AccessQueue {
   AccessQueue(const AccessQueue&) = delete;
   AccessQueue& operator=(const AccessQueue&) = delete;
 
-  // Admits a job, or says at once why not: INVALID_ARGUMENT (unknown backend, bad priority or
-  // weight), RESOURCE_EXHAUSTED (queue or the client's share of it full), DEADLINE_EXCEEDED
-  // (deadline already passed), UNAVAILABLE (draining). A job naming a pool that cannot take it
-  // goes to cpu when fallback_to_cpu is set. `done` is called exactly once iff this returns a
+  // Admits a job, or says at once why not: INVALID_ARGUMENT (bad priority or weight),
+  // RESOURCE_EXHAUSTED (queue or the client's share of it full), DEADLINE_EXCEEDED (deadline
+  // already passed), UNAVAILABLE (draining, or a backend this queue has no pool for, unless
+  // fallback_to_cpu sends it to cpu). `done` is called exactly once iff this returns a
   // JobId.
   absl::StatusOr<JobId> Submit(JobSpec spec, geometry::PnPProblem problem, uint64_t seed,
                                JobCallback done);
@@ -181,6 +181,7 @@ class AccessQueue {
   std::vector<std::unique_ptr<Job>> TakeAllLocked();
   void Unqueued(const Job& job);  // bookkeeping when a job leaves the queue; holds mu_
   JobOutcome RunJob(Pool& pool, Job& job, int jobs_on_worker);
+  void CallbackReturned();  // takes mu_
 
   const QueueOptions options_;
   mutable std::mutex mu_;
@@ -192,6 +193,7 @@ class AccessQueue {
   std::map<std::string, int> queued_by_client_;
   int queued_ = 0;
   int running_ = 0;
+  int callbacks_in_flight_ = 0;  // callbacks of jobs that left the queue without running
   JobId next_id_ = 1;
   bool draining_ = false;
   bool stopping_ = false;

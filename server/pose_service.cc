@@ -220,6 +220,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<v1::PoseFrame, v1
   };
 
   absl::Status AdmitLocked(uint64_t index, Slot& slot) {
+    if (cancelled_) return absl::CancelledError("the stream was cancelled");
     if (draining_) return absl::UnavailableError("the daemon is draining; retry elsewhere");
     if (has_sequence_ && frame_.sequence() <= last_sequence_) {
       return absl::InvalidArgumentError(

@@ -303,6 +303,21 @@ TEST(AccessQueueTest, FallsBackToCpuWhenTheChipIsBusy) {
   EXPECT_FALSE(f.outcomes.Get("waits-for-chip").fallback);
 }
 
+TEST(AccessQueueTest, ChipSaturatingWakesCpuForFallbackJobs) {
+  Fixture f({}, 1, true);
+  // Both queued before any worker looks: the cpu worker must learn that the chip filled up.
+  JobSpec flexible = Spec("loihi2", "a");
+  flexible.fallback_to_cpu = true;
+  f.Submit("k", flexible);
+  f.Submit("j", flexible);
+  f.chip->AwaitStarted(1);
+  f.cpu->AwaitStarted(1);
+  f.cpu->ReleaseAll();
+  f.chip->ReleaseAll();
+  f.outcomes.AwaitCount(2);
+  EXPECT_NE(f.outcomes.Get("k").pool, f.outcomes.Get("j").pool);
+}
+
 TEST(AccessQueueTest, AnyGoesToWhicheverPoolIsFree) {
   Fixture f({}, 1, true);
   f.Submit("first", Spec(kAnyBackend, "a"));
