@@ -44,12 +44,14 @@ build() {  # build DIR [extra cmake args...]
 # Starts neuroposed on its embedded defaults (loopback, free ports), streams the built-in
 # scene's frames to it on every NeuroPnP backend, and stops it with SIGTERM.
 run_service_demo() {
-  local out
-  out="$(mktemp -d)"
+  # Globals, not locals: the EXIT trap runs after this function has returned.
+  demo_out="$(mktemp -d)"
+  local out="$demo_out"
   ./build/server/neuroposed --listen 127.0.0.1:0 --metrics-listen 127.0.0.1:0 \
     >"$out/daemon.out" 2>"$out/daemon.err" &
-  local daemon_pid=$!
-  trap 'kill "$daemon_pid" 2>/dev/null || true; rm -rf "$out"' EXIT
+  demo_daemon_pid=$!
+  trap 'kill "$demo_daemon_pid" 2>/dev/null || true; rm -rf "$demo_out"' EXIT
+  local daemon_pid="$demo_daemon_pid"
   for _ in $(seq 100); do grep -q "metrics on" "$out/daemon.out" && break; sleep 0.1; done
   local address
   address="$(sed -n 's/^neuroposed: serving on //p' "$out/daemon.out")"
