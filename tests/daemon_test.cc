@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <random>
 #include <set>
 #include <string>
@@ -396,6 +397,30 @@ TEST(DaemonTest, ManyConcurrentClientsGetEveryResultOnce) {
   }
 }
 
+// `calls` SolvePnP calls at once, each from its own channel as `client_of(i)`; their statuses.
+std::vector<grpc::Status> SolveConcurrently(const Daemon& daemon, const v1::SolveRequest& request,
+                                            int calls,
+                                            const std::function<std::string(int)>& client_of) {
+  std::vector<grpc::Status> statuses(calls);
+  std::vector<std::thread> threads;
+  for (int i = 0; i < calls; ++i) {
+    threads.emplace_back([&, i] {
+      auto stub = StubFor(daemon);
+      v1::PoseResult result;
+      statuses[i] = Solve(*stub, request, &result, client_of(i));
+    });
+  }
+  for (auto& t : threads) t.join();
+  return statuses;
+}
+
+// Jobs the daemon's workers ran, over all pools.
+int64_t CompletedJobs(Daemon& daemon) {
+  int64_t completed = 0;
+  for (const auto& pool : daemon.queue().Pools()) completed += pool.completed;
+  return completed;
+}
+
 TEST(DaemonTest, OverloadedQueueRejectsWithoutLosingAnything) {
   DaemonConfig config = SlowCpuConfig();
   config.max_queued = 3;
@@ -404,41 +429,26 @@ TEST(DaemonTest, OverloadedQueueRejectsWithoutLosingAnything) {
   ASSERT_NE(daemon, nullptr);
   const v1::SolveRequest request = SceneFrames(1, "cpu")[0].request;
   constexpr int kCalls = 12;
-  std::vector<grpc::StatusCode> codes(kCalls);
-  std::vector<std::string> messages(kCalls);
-  std::vector<std::thread> threads;
-  for (int i = 0; i < kCalls; ++i) {
-    threads.emplace_back([&, i] {
-      auto stub = StubFor(*daemon);
-      v1::PoseResult result;
-      const grpc::Status status = Solve(*stub, request, &result, "same-robot");
-      codes[i] = status.error_code();
-      messages[i] = status.error_message();
-    });
-  }
-  for (auto& t : threads) t.join();
+  const std::vector<grpc::Status> statuses =
+      SolveConcurrently(*daemon, request, kCalls, [](int) { return "same-robot"; });
   int ok = 0;
   int exhausted = 0;
-  for (int i = 0; i < kCalls; ++i) {
-    if (codes[i] == grpc::StatusCode::OK) ++ok;
-    if (codes[i] == grpc::StatusCode::RESOURCE_EXHAUSTED) {
-      ++exhausted;
-      EXPECT_NE(messages[i].find("retry later"), std::string::npos);
-    }
-  }
   std::string unexpected;
-  for (int i = 0; i < kCalls; ++i) {
-    if (codes[i] != grpc::StatusCode::OK && codes[i] != grpc::StatusCode::RESOURCE_EXHAUSTED) {
-      unexpected += absl::StrCat(codes[i], ": ", messages[i], "; ");
+  for (const grpc::Status& status : statuses) {
+    if (status.ok()) {
+      ++ok;
+    } else if (status.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) {
+      ++exhausted;
+      EXPECT_NE(status.error_message().find("retry later"), std::string::npos);
+    } else {
+      unexpected += absl::StrCat(status.error_code(), ": ", status.error_message(), "; ");
     }
   }
   EXPECT_EQ(ok + exhausted, kCalls) << unexpected;
   EXPECT_GE(exhausted, 1);
   EXPECT_GE(ok, 3);  // at least the three the queue holds
   // Exactly the accepted calls ran.
-  int completed = 0;
-  for (const auto& pool : daemon->queue().Pools()) completed += pool.completed;
-  EXPECT_EQ(completed, ok);
+  EXPECT_EQ(CompletedJobs(*daemon), ok);
 }
 
 TEST(DaemonTest, QuietClientWaitStaysBoundedUnderAFlood) {
@@ -540,16 +550,8 @@ TEST(DaemonTest, DeadlinesAreHonoredAndExpiredJobsNeverRun) {
   ASSERT_NE(daemon, nullptr);
   const v1::SolveRequest request = SceneFrames(1, "cpu")[0].request;
   constexpr int kCalls = 8;
-  std::vector<grpc::Status> statuses(kCalls);
-  std::vector<std::thread> threads;
-  for (int i = 0; i < kCalls; ++i) {
-    threads.emplace_back([&, i] {
-      auto stub = StubFor(*daemon);
-      v1::PoseResult result;
-      statuses[i] = Solve(*stub, request, &result, "r" + std::to_string(i));
-    });
-  }
-  for (auto& t : threads) t.join();
+  const std::vector<grpc::Status> statuses =
+      SolveConcurrently(*daemon, request, kCalls, [](int i) { return "r" + std::to_string(i); });
   int ok = 0;
   int expired = 0;
   for (const grpc::Status& status : statuses) {
@@ -563,9 +565,7 @@ TEST(DaemonTest, DeadlinesAreHonoredAndExpiredJobsNeverRun) {
   EXPECT_GE(ok, 1);
   EXPECT_GE(expired, 2);
   EXPECT_EQ(ok + expired, kCalls);
-  int completed = 0;
-  for (const auto& pool : daemon->queue().Pools()) completed += pool.completed;
-  EXPECT_EQ(completed, ok);
+  EXPECT_EQ(CompletedJobs(*daemon), ok);
 }
 
 TEST(DaemonTest, CancellingAStreamWithdrawsItsQueuedFrames) {
@@ -596,9 +596,8 @@ TEST(DaemonTest, CancellingAStreamWithdrawsItsQueuedFrames) {
   }
   EXPECT_EQ(daemon->queue().queued(), 0);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  int completed = 0;
-  for (const auto& pool : daemon->queue().Pools()) completed += pool.completed;
-  EXPECT_LE(completed, 3);  // the first, the one running at the cancel, perhaps one more
+  EXPECT_LE(CompletedJobs(*daemon),
+            3);  // the first, the one running at the cancel, perhaps one more
   // Another client is unaffected.
   v1::PoseResult result;
   EXPECT_TRUE(Solve(*stub, frames[0].request, &result).ok());
