@@ -363,6 +363,54 @@ TEST(DaemonTest, StreamAnswersInOrderWithInBandErrors) {
   EXPECT_EQ(results[12].sequence(), 50u);
 }
 
+TEST(DaemonTest, SmallLoihiJobsQueuedTogetherShareAChip) {
+  DaemonConfig config = TestConfig();
+  config.backends = {{.name = "loihi2", .workers = 1, .settings = ""}};
+  auto daemon = StartDaemon(config);
+  ASSERT_NE(daemon, nullptr);
+  auto stub = StubFor(*daemon);
+  const std::vector<Frame> frames = SceneFrames(8, "loihi2");
+  // Frames sent back to back queue up behind the first one's solve (~10 ms); the chip then
+  // takes the rest together. Tried a few times, as it depends on arrival times.
+  uint32_t most_on_chip = 0;
+  for (int attempt = 0; attempt < 3 && most_on_chip < 2; ++attempt) {
+    grpc::ClientContext context;
+    SetDeadline(context, 60000);
+    auto stream = stub->StreamPoses(&context);
+    for (int i = 0; i < static_cast<int>(frames.size()); ++i) {
+      v1::PoseFrame frame;
+      frame.set_sequence(i + 1);
+      *frame.mutable_request() = frames[i].request;
+      ASSERT_TRUE(stream->Write(frame));
+    }
+    stream->WritesDone();
+    v1::PoseResult result;
+    double static_share = 0;
+    while (stream->Read(&result)) {
+      ASSERT_EQ(result.status().code(), 0) << result.status().message();
+      const v1::ChipFigures& chip = result.figures().chip();
+      most_on_chip = std::max(most_on_chip, chip.jobs_on_chip());
+      EXPECT_LE(chip.jobs_on_chip(), chip.problems_per_chip());
+      if (chip.jobs_on_chip() > 1) static_share = chip.static_energy_j() / chip.chip_time_s();
+      if (chip.jobs_on_chip() == 1) {
+        EXPECT_NEAR(result.energy().joules(), chip.dynamic_energy_j() + chip.static_energy_j(),
+                    1e-12);
+      }
+    }
+    ASSERT_TRUE(stream->Finish().ok());
+    if (most_on_chip > 1) {
+      // A packed job pays its share of the chip's static power, not all of it.
+      v1::PoseResult alone;
+      ASSERT_TRUE(Solve(*stub, frames[0].request, &alone).ok());
+      ASSERT_EQ(alone.figures().chip().jobs_on_chip(), 1u);
+      const double full =
+          alone.figures().chip().static_energy_j() / alone.figures().chip().chip_time_s();
+      EXPECT_LT(static_share, full * 0.75);
+    }
+  }
+  EXPECT_GE(most_on_chip, 2u);
+}
+
 TEST(DaemonTest, ManyConcurrentClientsGetEveryResultOnce) {
   auto daemon = StartDaemon(TestConfig());
   ASSERT_NE(daemon, nullptr);
