@@ -89,7 +89,9 @@ case "$command" in
       ctest --test-dir build-asan --output-on-failure -j "$JOBS"
     # TSan for the concurrent parts: the access queue and the daemon (tests/tsan.supp says
     # why gRPC's own internals are excluded).
-    build build-tsan -DNEUROPOSE_SANITIZE=thread -DNEUROPOSE_BUILD_BENCHMARKS=OFF
+    # With debug info: the suppressions match gRPC's inlined header code by file name.
+    build build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DNEUROPOSE_SANITIZE=thread \
+      -DNEUROPOSE_BUILD_BENCHMARKS=OFF
     TSAN_OPTIONS="halt_on_error=1 ignore_noninstrumented_modules=1 report_mutex_bugs=0 suppressions=$PWD/tests/tsan.supp" \
       NEUROPOSE_TEST_TIME_SCALE=20 ctest --test-dir build-tsan --output-on-failure -j "$JOBS" \
       -R 'AccessQueue|Daemon'
