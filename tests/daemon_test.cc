@@ -521,9 +521,12 @@ TEST(DaemonTest, QuietClientWaitStaysBoundedUnderAFlood) {
     }
     flood->WritesDone();
   });
+  // The slowest solve of the flood's, which the quiet client may find in service.
+  std::atomic<double> flood_slowest_ms{0};
   std::thread flood_reader([&] {
     v1::PoseResult result;
     while (flood->Read(&result)) {
+      flood_slowest_ms.store(std::max(flood_slowest_ms.load(), result.timing().compute_ms()));
     }
   });
   // Let the flood's frames fill the queue.
@@ -547,9 +550,11 @@ TEST(DaemonTest, QuietClientWaitStaysBoundedUnderAFlood) {
   flood->Finish();
   // Fair share: the quiet client waits for at most the job in service plus one of the
   // flood's, not for the dozen the flood has queued.
-  const double slowest_compute = *std::max_element(computes.begin(), computes.end());
+  // Under a parallel test run the solves' times vary, so the bound is in the slowest solve seen.
+  const double slowest_compute =
+      std::max(flood_slowest_ms.load(), *std::max_element(computes.begin(), computes.end()));
   for (double wait : waits)
-    EXPECT_LE(wait, 2.5 * slowest_compute + 20) << "compute " << slowest_compute;
+    EXPECT_LE(wait, 2.5 * slowest_compute + 20) << "slowest solve " << slowest_compute << " ms";
 }
 
 TEST(DaemonTest, StreamReadsOnlyWhatItHasRoomFor) {
