@@ -13,6 +13,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "backends/loihi2/energy_model.h"
+#include "eval/seeds.h"
 #include "geometry/camera.h"
 #include "geometry/metrics.h"
 
@@ -20,23 +21,12 @@ namespace neuropose::eval {
 namespace {
 
 // Streams of the seed derivation, so instance and solver seeds never coincide. The same
-// SplitMix64 hashing as pnp_experiment.cc, with streams of its own.
+// hashing as pnp_experiment.cc (eval/seeds.h), with streams of its own.
 constexpr uint64_t kInstanceStream = 11;
 constexpr uint64_t kSolverStream = 12;
 
-uint64_t SplitMix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ULL;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
-  return x ^ (x >> 31);
-}
-
 uint64_t DeriveSeed(uint64_t seed, uint64_t stream, int instance, int trial) {
-  uint64_t h = SplitMix64(seed);
-  for (const uint64_t v : {stream, static_cast<uint64_t>(instance), static_cast<uint64_t>(trial)}) {
-    h = SplitMix64(h ^ SplitMix64(v));
-  }
-  return h;
+  return HashSeed(seed, {stream, static_cast<uint64_t>(instance), static_cast<uint64_t>(trial)});
 }
 
 // Our own uniforms (not <random>'s distributions), so instances are the same on every

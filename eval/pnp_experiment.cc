@@ -11,6 +11,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "eval/seeds.h"
 #include "geometry/camera.h"
 #include "geometry/metrics.h"
 
@@ -21,23 +22,12 @@ namespace {
 constexpr uint64_t kInstanceStream = 1;
 constexpr uint64_t kSolverStream = 2;
 
-uint64_t SplitMix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ULL;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
-  return x ^ (x >> 31);
-}
-
 // A hash of the whole tuple, so neighbouring indices give unrelated streams.
 uint64_t DeriveSeed(uint64_t seed, uint64_t stream, int object_index, int eta_index, int run,
                     int instance) {
-  uint64_t h = SplitMix64(seed);
-  for (const uint64_t v :
-       {stream, static_cast<uint64_t>(object_index), static_cast<uint64_t>(eta_index),
-        static_cast<uint64_t>(run), static_cast<uint64_t>(instance)}) {
-    h = SplitMix64(h ^ SplitMix64(v));
-  }
-  return h;
+  return HashSeed(seed,
+                  {stream, static_cast<uint64_t>(object_index), static_cast<uint64_t>(eta_index),
+                   static_cast<uint64_t>(run), static_cast<uint64_t>(instance)});
 }
 
 absl::Status ValidateInputs(const std::vector<ExperimentObject>& objects,

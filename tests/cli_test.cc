@@ -5,15 +5,13 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
-#include <sys/wait.h>
 #include <unistd.h>
+
+#include "tests/run_command.h"
 
 namespace {
 
-struct CliRun {
-  int exit_code = -1;
-  std::string out;
-};
+using CliRun = neuropose::test_support::CommandRun;
 
 // Runs the CLI with `args`, feeding `input` on stdin (through a file, so no pipe can block).
 CliRun RunCli(const std::string& args, const std::string& input) {
@@ -23,15 +21,7 @@ CliRun RunCli(const std::string& args, const std::string& input) {
   std::ofstream(input_path) << input;
   const std::string command =
       std::string(NEUROPOSE_CLI) + " " + args + " < " + input_path + " 2>&1";
-  CliRun run;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return run;
-  char buffer[4096];
-  size_t n;
-  while ((n = fread(buffer, 1, sizeof buffer, pipe)) > 0) run.out.append(buffer, n);
-  const int status = pclose(pipe);
-  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return run;
+  return neuropose::test_support::RunCommand(command);
 }
 
 std::vector<nlohmann::json> Lines(const std::string& out) {

@@ -28,6 +28,7 @@
 #include "neuropose/v1/pose_service.grpc.pb.h"
 #include "proto/correspondences.h"
 #include "server/proto_convert.h"
+#include "tests/run_command.h"
 
 namespace neuropose::server {
 namespace {
@@ -902,14 +903,7 @@ namespace neuropose::server {
 namespace {
 
 std::string HttpGet(const std::string& url) {
-  std::string text;
-  FILE* pipe = popen(("curl -sf --max-time 5 " + url).c_str(), "r");
-  if (pipe == nullptr) return text;
-  char buffer[4096];
-  size_t n = 0;
-  while ((n = fread(buffer, 1, sizeof buffer, pipe)) > 0) text.append(buffer, n);
-  pclose(pipe);
-  return text;
+  return neuropose::test_support::RunCommand("curl -sf --max-time 5 " + url).out;
 }
 
 TEST(DaemonMetricsTest, CountsRequestsByBackendAndStatusWithoutClientIds) {

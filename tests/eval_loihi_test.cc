@@ -11,7 +11,6 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include "absl/status/status.h"
@@ -19,6 +18,7 @@
 #include "eval/loihi_experiment.h"
 #include "eval/loihi_report.h"
 #include "geometry/camera.h"
+#include "tests/run_command.h"
 
 namespace neuropose::eval {
 namespace {
@@ -308,22 +308,11 @@ TEST(LoihiExperiment, ReadableRaplCountersAreLabelledMeasured) {
 
 // ---- The CLI, as a real process ----------------------------------------------------------
 
-struct CliRun {
-  int exit_code = -1;
-  std::string out;
-};
+using CliRun = neuropose::test_support::CommandRun;
 
 CliRun RunCli(const std::string& args) {
   const std::string command = std::string(NEUROPOSE_CLI) + " " + args + " < /dev/null 2>&1";
-  CliRun run;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return run;
-  char buffer[4096];
-  size_t n;
-  while ((n = fread(buffer, 1, sizeof buffer, pipe)) > 0) run.out.append(buffer, n);
-  const int status = pclose(pipe);
-  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return run;
+  return neuropose::test_support::RunCommand(command);
 }
 
 TEST(EvalLoihiCli, RunsEndToEnd) {
