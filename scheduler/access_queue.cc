@@ -479,4 +479,9 @@ int AccessQueue::queued() const {
   return queued_;
 }
 
+bool AccessQueue::draining() const {
+  std::lock_guard lock(mu_);
+  return draining_;
+}
+
 }  // namespace neuropose::scheduler

@@ -1,5 +1,7 @@
 #include "server/daemon.h"
 
+#include <thread>
+
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 
@@ -157,10 +159,14 @@ int Daemon::Shutdown() {
     health->SetServingStatus("", false);
     health->SetServingStatus(kServiceName, false);
     const absl::Time deadline = absl::Now() + absl::Milliseconds(config_.drain_deadline_ms);
+    // The listener closes now rather than after the drain, so that a balancer's next connection
+    // is refused and goes to another replica instead of being answered UNAVAILABLE here. Calls
+    // already received run on; those still open 2 s after the deadline (streams whose last
+    // answers are being written) are cancelled by gRPC.
+    std::thread stop_server(
+        [&] { server_->Shutdown(absl::ToChronoTime(deadline + absl::Seconds(2))); });
     failed = queue_->Drain(deadline);
-    // Streams whose last answers are still being written get a short grace, then gRPC cancels
-    // whatever is left.
-    server_->Shutdown(absl::ToChronoTime(absl::Now() + absl::Seconds(2)));
+    stop_server.join();
     server_->Wait();
   }
   // civetweb's listener notices the stop on its next poll: up to ~2 s.

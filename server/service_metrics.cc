@@ -97,11 +97,21 @@ class PoolCollector : public prometheus::Collectable {
       busy_seconds.metric.push_back(counter);
       pool_queued += pool.queued;
     }
+    MetricFamily limit{"neuropose_queue_limit",
+                       "Jobs the queue holds at most (queue.max_queued); more are refused",
+                       MetricType::Gauge,
+                       {}};
+    MetricFamily draining{"neuropose_draining",
+                          "1 from SIGTERM (or Shutdown) until the daemon stops, else 0",
+                          MetricType::Gauge,
+                          {}};
+    limit.metric.emplace_back().gauge.value = queue_->options().max_queued;
+    draining.metric.emplace_back().gauge.value = queue_->draining() ? 1 : 0;
     ClientMetric any;
     any.label = {{"backend", scheduler::kAnyBackend}};
     any.gauge.value = queue_->queued() - pool_queued;
     depth.metric.push_back(any);
-    return {depth, capacity, busy, busy_seconds, up};
+    return {depth, capacity, busy, busy_seconds, up, limit, draining};
   }
 
  private:

@@ -846,23 +846,29 @@ TEST(DaemonTest, GracefulShutdownFinishesAcceptedWork) {
   }
   auto channel = grpc::CreateChannel(daemon->address(), grpc::InsecureChannelCredentials());
   auto health = grpc::health::v1::Health::NewStub(channel);
+  ASSERT_TRUE(
+      channel->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(5)));
   std::thread shutdown([&] { EXPECT_EQ(daemon->Shutdown(), 0); });
-  // While draining: not serving, and new work is turned away with UNAVAILABLE.
-  bool saw_not_serving = false;
-  for (int i = 0; i < 100 && !saw_not_serving; ++i) {
+  // While draining: the listener is closed (a balancer moves on) and nobody is told SERVING;
+  // new work is turned away with UNAVAILABLE, on a new connection or the old one.
+  bool stopped_serving = false;
+  for (int i = 0; i < 100 && !stopped_serving; ++i) {
     grpc::ClientContext context;
     SetDeadline(context, 1000);
     grpc::health::v1::HealthCheckResponse response;
-    if (health->Check(&context, {}, &response).ok() &&
-        response.status() == grpc::health::v1::HealthCheckResponse::NOT_SERVING) {
-      saw_not_serving = true;
-    }
+    const grpc::Status status = health->Check(&context, {}, &response);
+    stopped_serving =
+        !status.ok() || response.status() == grpc::health::v1::HealthCheckResponse::NOT_SERVING;
+    if (!stopped_serving) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
-  EXPECT_TRUE(saw_not_serving);
-  v1::PoseResult late;
-  const grpc::Status late_status =
-      Solve(*PoseService::NewStub(channel), frames[0].request, &late, "late", 2000);
-  EXPECT_EQ(late_status.error_code(), grpc::StatusCode::UNAVAILABLE);
+  EXPECT_TRUE(stopped_serving);
+  for (const auto& late_channel :
+       {channel, grpc::CreateChannel(daemon->address(), grpc::InsecureChannelCredentials())}) {
+    v1::PoseResult late;
+    const grpc::Status late_status =
+        Solve(*PoseService::NewStub(late_channel), frames[0].request, &late, "late", 2000);
+    EXPECT_EQ(late_status.error_code(), grpc::StatusCode::UNAVAILABLE);
+  }
   for (auto& t : calls) t.join();
   for (int i = 0; i < kCalls; ++i) EXPECT_TRUE(statuses[i].ok()) << statuses[i].error_message();
   v1::PoseResult ignored;
