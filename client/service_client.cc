@@ -19,6 +19,10 @@ ABSL_FLAG(std::string, tls_server_name, "", "Name to verify the daemon's certifi
 ABSL_FLAG(int, priority, 0, "Queue priority: 1 is the most urgent; 0 = the daemon's default");
 ABSL_FLAG(bool, fallback, false, "Let the daemon run on cpu when the backend is busy or absent");
 ABSL_FLAG(int, deadline_ms, 60000, "Deadline of each call to the daemon");
+ABSL_FLAG(int, retries, 2,
+          "Retries of a unary call that fails UNAVAILABLE (a replica drained or died), with "
+          "backoff, within its deadline; 0..4. Streams are not retried: their errors say which "
+          "frames went unanswered");
 ABSL_DECLARE_FLAG(std::string, backend);
 ABSL_DECLARE_FLAG(uint64_t, seed);
 
@@ -44,6 +48,18 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> ChannelFromFlags() {
   if (server.empty()) return absl::InvalidArgumentError("--server HOST:PORT is required");
   grpc::ChannelArguments arguments;
   arguments.SetMaxReceiveMessageSize(64 << 20);
+  const int retries = absl::GetFlag(FLAGS_retries);
+  if (retries < 0 || retries > 4) return absl::InvalidArgumentError("--retries must be 0..4");
+  if (retries > 0) {
+    // gRPC's own retry policy: only UNAVAILABLE, which the daemon answers when it drains and a
+    // balancer answers when a replica is gone; solving is idempotent, so a retry is safe.
+    arguments.SetServiceConfigJSON(absl::StrCat(
+        R"({"methodConfig": [{"name": [{"service": "neuropose.v1.PoseService", "method": )",
+        R"("SolvePnP"}, {"service": "neuropose.v1.PoseService", "method": "ListBackends"}], )",
+        R"("retryPolicy": {"maxAttempts": )", retries + 1,
+        R"(, "initialBackoff": "0.05s", "maxBackoff": "1s", "backoffMultiplier": 2, )",
+        R"("retryableStatusCodes": ["UNAVAILABLE"]}}]})"));
+  }
   std::shared_ptr<grpc::ChannelCredentials> credentials = grpc::InsecureChannelCredentials();
   if (const std::string ca = absl::GetFlag(FLAGS_tls_ca); !ca.empty()) {
     grpc::SslCredentialsOptions options;

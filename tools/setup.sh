@@ -15,6 +15,7 @@ readonly PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libgrpc++-dev protobuf-compiler-grpc protobuf-compiler libprotobuf-dev grpc-proto
   prometheus-cpp-dev prometheus openssl curl
+  nginx
 )
 
 install_missing_packages() {

@@ -1,0 +1,6 @@
+# Tests of the deployment: the local cluster behind nginx, the Kubernetes manifests, the
+# systemd unit, the image, and the operator's dashboard and alert rules.
+add_test(NAME deploy_cluster_test
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/cluster_test.sh $<TARGET_FILE:neuroposed>
+    $<TARGET_FILE:neuropose>)
+set_tests_properties(deploy_cluster_test PROPERTIES TIMEOUT 240)
