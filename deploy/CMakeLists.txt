@@ -4,3 +4,8 @@ add_test(NAME deploy_cluster_test
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/cluster_test.sh $<TARGET_FILE:neuroposed>
     $<TARGET_FILE:neuropose>)
 set_tests_properties(deploy_cluster_test PROPERTIES TIMEOUT 240)
+
+add_test(NAME deploy_dashboard_test
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/dashboard_test.sh $<TARGET_FILE:neuroposed>
+    $<TARGET_FILE:neuropose>)
+set_tests_properties(deploy_dashboard_test PROPERTIES TIMEOUT 180)

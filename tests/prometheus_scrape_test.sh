@@ -14,7 +14,8 @@ cleanup() {
 trap cleanup EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-command -v prometheus >/dev/null || fail "prometheus is not installed (tools/setup.sh installs it)"
+# shellcheck source=prometheus_lib.sh
+source "$(dirname "$0")/prometheus_lib.sh"
 
 "$daemon_bin" --listen 127.0.0.1:0 --metrics-listen 127.0.0.1:0 >"$work/daemon.out" 2>&1 &
 pids+=($!)
@@ -31,23 +32,7 @@ scrape_configs:
     static_configs:
       - targets: ["$metrics"]
 YAML
-# Prometheus cannot report a port it picked, so try free-looking ports until one binds.
-prom_port=""
-for attempt in $(seq 5); do
-  port=$((20000 + RANDOM % 40000))
-  (exec 3<>"/dev/tcp/127.0.0.1/$port") 2>/dev/null && continue  # taken
-  prometheus --config.file="$work/prometheus.yml" --storage.tsdb.path="$work/tsdb-$attempt" \
-    --web.listen-address="127.0.0.1:$port" >"$work/prometheus-$attempt.log" 2>&1 &
-  pid=$!
-  for _ in $(seq 100); do
-    curl -sf "http://127.0.0.1:$port/-/ready" >/dev/null 2>&1 && { prom_port="$port"; break; }
-    kill -0 "$pid" 2>/dev/null || break
-    sleep 0.1
-  done
-  if [ -n "$prom_port" ]; then pids+=("$pid"); break; fi
-  kill "$pid" 2>/dev/null || true
-done
-[ -n "$prom_port" ] || fail "prometheus did not start: $(tail -5 "$work"/prometheus-*.log)"
+start_prometheus "$work/prometheus.yml" "$work"
 
 # Load: a stream of 12 frames on any backend, 3 unary solves, and one bad request.
 "$client_bin" stream --server "$address" --demo-frames 12 --backend any >"$work/stream.out"
@@ -57,7 +42,7 @@ echo '{"K": [[1,0,0],[0,1,0]], "points2d": [], "points3d": []}' |
   "$client_bin" solve --server "$address" >/dev/null || true
 
 query() {  # query PROMQL -> the first sample's value, or empty
-  curl -sf --get "http://127.0.0.1:$prom_port/api/v1/query" --data-urlencode "query=$1" |
+  prom_query "$1" |
     sed -n 's/.*"value":\[[^,]*,"\([^"]*\)".*/\1/p'
 }
 ok_total=""

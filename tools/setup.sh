@@ -15,7 +15,12 @@ readonly PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libgrpc++-dev protobuf-compiler-grpc protobuf-compiler libprotobuf-dev grpc-proto
   prometheus-cpp-dev prometheus openssl curl
-  nginx
+  nginx jq debootstrap umoci
+)
+# Tools that may already be on the machine from elsewhere (a vendor's kubectl, NodeSource's
+# Node.js): Debian's package only when the command is missing, since the two conflict.
+readonly COMMAND_PACKAGES=(
+  kubectl:kubernetes-client node:nodejs npm:npm
 )
 
 install_missing_packages() {
@@ -23,6 +28,10 @@ install_missing_packages() {
   for package in "${PACKAGES[@]}"; do
     dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" ||
       missing+=("$package")
+  done
+  local entry
+  for entry in "${COMMAND_PACKAGES[@]}"; do
+    command -v "${entry%%:*}" >/dev/null || missing+=("${entry#*:}")
   done
   [ ${#missing[@]} -eq 0 ] && return 0
   echo "setup: installing ${missing[*]}" >&2
