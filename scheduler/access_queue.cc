@@ -479,9 +479,4 @@ int AccessQueue::queued() const {
   return queued_;
 }
 
-bool AccessQueue::draining() const {
-  std::lock_guard lock(mu_);
-  return draining_;
-}
-
 }  // namespace neuropose::scheduler

@@ -136,8 +136,6 @@ class AccessQueue {
 
   std::vector<PoolState> Pools() const;
   int queued() const;
-  // True from StopAdmitting or Drain on.
-  bool draining() const;
   const QueueOptions& options() const { return options_; }
   bool HasPool(const std::string& name) const;
 

@@ -7,7 +7,7 @@ add_library(neuropose_server
   service_metrics.cc)
 target_link_libraries(neuropose_server
   PUBLIC neuropose_build_flags neuropose_scheduler neuropose_proto gRPC::grpc++
-    prometheus-cpp::core prometheus-cpp::pull absl::statusor absl::time
+    prometheus-cpp::core prometheus-cpp::pull absl::statusor absl::time absl::synchronization
   PRIVATE gRPC::grpc++_reflection neuropose_io nlohmann_json::nlohmann_json absl::strings)
 
 add_executable(neuroposed main.cc)

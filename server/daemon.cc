@@ -6,6 +6,7 @@
 #include <grpcpp/health_check_service_interface.h>
 
 #include "absl/strings/str_cat.h"
+#include "absl/synchronization/notification.h"
 #include "backends/loihi2/chip_mapping.h"
 #include "backends/loihi2/hardware_profile.h"
 #include "backends/registry.h"
@@ -152,20 +153,25 @@ int Daemon::Shutdown() {
   }
   int failed = 0;
   if (server_) {
-    // New work is refused before health says so, so that nothing slips in between.
-    queue_->StopAdmitting();
-    service_->BeginDrain();
+    metrics_->SetDraining();
     grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService();
     health->SetServingStatus("", false);
     health->SetServingStatus(kServiceName, false);
+    // Streams stop reading and end once their frames are answered; new streams are refused.
+    service_->BeginDrain();
     const absl::Time deadline = absl::Now() + absl::Milliseconds(config_.drain_deadline_ms);
-    // The listener closes now rather than after the drain, so that a balancer's next connection
-    // is refused and goes to another replica instead of being answered UNAVAILABLE here. Calls
-    // already received run on; those still open 2 s after the deadline (streams whose last
-    // answers are being written) are cancelled by gRPC.
-    std::thread stop_server(
-        [&] { server_->Shutdown(absl::ToChronoTime(deadline + absl::Seconds(2))); });
-    failed = queue_->Drain(deadline);
+    // The listener closes now, so that a balancer's next connection goes to another replica.
+    // Unary calls gRPC took before it stopped accepting are still admitted and run: refusing
+    // them would fail calls no balancer can move any more. Shutdown returns once every call
+    // has finished; calls still open 2 s after the deadline are cancelled by gRPC.
+    absl::Notification server_stopped;
+    std::thread stop_server([&] {
+      server_->Shutdown(absl::ToChronoTime(deadline + absl::Seconds(2)));
+      server_stopped.Notify();
+    });
+    server_stopped.WaitForNotificationWithDeadline(deadline);
+    // Whatever is still queued at the deadline fails with UNAVAILABLE, not silence.
+    failed = queue_->Drain(absl::Now());
     stop_server.join();
     server_->Wait();
   }

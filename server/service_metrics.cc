@@ -56,7 +56,8 @@ const char* CodeName(absl::StatusCode code) {
 // The pools' state, read from the queue at scrape time rather than mirrored into gauges.
 class PoolCollector : public prometheus::Collectable {
  public:
-  explicit PoolCollector(const scheduler::AccessQueue* queue) : queue_(queue) {}
+  PoolCollector(const scheduler::AccessQueue* queue, std::shared_ptr<std::atomic<bool>> draining)
+      : queue_(queue), draining_(std::move(draining)) {}
 
   std::vector<MetricFamily> Collect() const override {
     MetricFamily depth{"neuropose_queue_depth",
@@ -78,6 +79,7 @@ class PoolCollector : public prometheus::Collectable {
                     "1 while a backend takes new work, 0 while draining",
                     MetricType::Gauge,
                     {}};
+    const bool daemon_draining = draining_->load();
     int pool_queued = 0;
     for (const scheduler::PoolState& pool : queue_->Pools()) {
       const std::vector<ClientMetric::Label> labels = {{"backend", pool.name}};
@@ -90,7 +92,7 @@ class PoolCollector : public prometheus::Collectable {
       gauge(depth, pool.queued);
       gauge(capacity, pool.capacity);
       gauge(busy, pool.busy);
-      gauge(up, pool.draining ? 0 : 1);
+      gauge(up, pool.draining || daemon_draining ? 0 : 1);
       ClientMetric counter;
       counter.label = labels;
       counter.counter.value = pool.busy_seconds;
@@ -106,7 +108,7 @@ class PoolCollector : public prometheus::Collectable {
                           MetricType::Gauge,
                           {}};
     limit.metric.emplace_back().gauge.value = queue_->options().max_queued;
-    draining.metric.emplace_back().gauge.value = queue_->draining() ? 1 : 0;
+    draining.metric.emplace_back().gauge.value = daemon_draining ? 1 : 0;
     ClientMetric any;
     any.label = {{"backend", scheduler::kAnyBackend}};
     any.gauge.value = queue_->queued() - pool_queued;
@@ -116,6 +118,7 @@ class PoolCollector : public prometheus::Collectable {
 
  private:
   const scheduler::AccessQueue* queue_;
+  std::shared_ptr<std::atomic<bool>> draining_;
 };
 
 }  // namespace
@@ -151,7 +154,7 @@ ServiceMetrics::ServiceMetrics(const scheduler::AccessQueue* queue)
                          .Help("StreamPoses calls open now")
                          .Register(*registry_)
                          .Add({});
-  pools_ = std::make_shared<PoolCollector>(queue);
+  pools_ = std::make_shared<PoolCollector>(queue, draining_);
 }
 
 void ServiceMetrics::RecordRequest(const std::string& rpc, const std::string& backend,

@@ -3,6 +3,7 @@
 // never reached one), status codes from gRPC's fixed list; never a client identity.
 #pragma once
 
+#include <atomic>
 #include <memory>
 #include <string>
 
@@ -37,6 +38,8 @@ class ServiceMetrics {
 
   void StreamOpened() { active_streams_->Increment(); }
   void StreamClosed() { active_streams_->Decrement(); }
+  // From SIGTERM (Daemon::Shutdown) on: neuropose_draining 1, every backend_up 0.
+  void SetDraining() { draining_->store(true); }
 
  private:
   std::shared_ptr<prometheus::Registry> registry_;
@@ -47,6 +50,7 @@ class ServiceMetrics {
   prometheus::Family<prometheus::Histogram>* inlier_ratio_;
   prometheus::Family<prometheus::Counter>* fallbacks_;
   prometheus::Gauge* active_streams_;
+  std::shared_ptr<std::atomic<bool>> draining_ = std::make_shared<std::atomic<bool>>(false);
   std::shared_ptr<prometheus::Collectable> pools_;
 };
 

@@ -156,6 +156,10 @@ EOF
       echo "    server $(cat "$state/$name.addr") max_fails=1 fail_timeout=10s;"
     done
     cat <<EOF
+    # Idle upstream connections kept open: a new connection (TCP and HTTP/2 handshakes) per
+    # call costs ~3 ms here.
+    keepalive 32;
+    keepalive_timeout 60s;
   }
 
   server {

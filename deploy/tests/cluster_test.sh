@@ -124,7 +124,7 @@ timeout 60 "$client_bin" stream --server "$lb" --demo-frames 10 --backend cpu >"
 echo "== SIGTERM to one replica mid-load"
 before_2="$(ok_solves "${metrics[1]}")"
 before_3="$(ok_solves "${metrics[2]}")"
-run_clients drain 6 60
+run_clients drain 6 60 --retries 0
 wait_for_solves "${metrics[0]}" 80
 drained_pid="$(replica_pid 1)"
 kill -TERM "$drained_pid"
