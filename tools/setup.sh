@@ -95,8 +95,11 @@ case "$command" in
     ;;
   sanitize)
     build build-asan -DNEUROPOSE_SANITIZE=address,undefined -DNEUROPOSE_BUILD_BENCHMARKS=OFF
+    # The image, manifest and unit tests run no instrumented code (the image holds the release
+    # daemon, which needs no sanitizer runtime), so they are left to `test`.
     ASAN_OPTIONS=detect_leaks=1 NEUROPOSE_TEST_TIME_SCALE=5 \
-      ctest --test-dir build-asan --output-on-failure -j "$JOBS"
+      ctest --test-dir build-asan --output-on-failure -j "$JOBS" \
+      -E '^deploy_(image|k8s|systemd)_test$'
     # TSan for the concurrent parts: the access queue and the daemon (tests/tsan.supp says
     # why gRPC's own internals are excluded).
     # With debug info: the suppressions match gRPC's inlined header code by file name.
