@@ -134,13 +134,33 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
     return absl::UnavailableError(absl::StrCat("cannot listen on ", config.listen));
   }
   daemon->address_ = absl::StrCat(HostOf(config.listen), ":", port);
-  grpc::HealthCheckServiceInterface* health = daemon->server_->GetHealthCheckService();
-  health->SetServingStatus("", true);
-  health->SetServingStatus(kServiceName, true);
+  if (!config.health_listen.empty()) {
+    // A server with no service of its own: the default health service is all it has.
+    grpc::ServerBuilder health_builder;
+    int health_port = 0;
+    health_builder.AddListeningPort(config.health_listen, grpc::InsecureServerCredentials(),
+                                    &health_port);
+    health_builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
+    daemon->health_server_ = health_builder.BuildAndStart();
+    if (daemon->health_server_ == nullptr || health_port == 0) {
+      return absl::UnavailableError(absl::StrCat("cannot listen on ", config.health_listen));
+    }
+    daemon->health_address_ = absl::StrCat(HostOf(config.health_listen), ":", health_port);
+  }
+  daemon->SetServing(true);
   return daemon;
 }
 
 Daemon::~Daemon() { Shutdown(); }
+
+void Daemon::SetServing(bool serving) {
+  for (grpc::Server* server : {server_.get(), health_server_.get()}) {
+    if (server == nullptr) continue;
+    grpc::HealthCheckServiceInterface* health = server->GetHealthCheckService();
+    health->SetServingStatus("", serving);
+    health->SetServingStatus(kServiceName, serving);
+  }
+}
 
 int Daemon::Shutdown() {
   {
@@ -154,9 +174,7 @@ int Daemon::Shutdown() {
   int failed = 0;
   if (server_) {
     metrics_->SetDraining();
-    grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService();
-    health->SetServingStatus("", false);
-    health->SetServingStatus(kServiceName, false);
+    SetServing(false);
     // Streams stop reading and end once their frames are answered; new streams are refused.
     service_->BeginDrain();
     const absl::Time deadline = absl::Now() + absl::Milliseconds(config_.drain_deadline_ms);
@@ -174,6 +192,11 @@ int Daemon::Shutdown() {
     failed = queue_->Drain(absl::Now());
     stop_server.join();
     server_->Wait();
+  }
+  // Last, so that probes see NOT_SERVING for the whole drain.
+  if (health_server_) {
+    health_server_->Shutdown(absl::ToChronoTime(absl::Now() + absl::Seconds(1)));
+    health_server_->Wait();
   }
   // civetweb's listener notices the stop on its next poll: up to ~2 s.
   exposer_.reset();

@@ -30,6 +30,8 @@ class Daemon {
   const std::string& address() const { return address_; }
   // "" when metrics are off.
   const std::string& metrics_address() const { return metrics_address_; }
+  // "" without health_listen.
+  const std::string& health_address() const { return health_address_; }
 
   // Graceful shutdown: health NOT_SERVING, no new calls, accepted work finishes (queued jobs
   // still waiting after the drain deadline get UNAVAILABLE), open streams end with UNAVAILABLE
@@ -44,15 +46,19 @@ class Daemon {
 
  private:
   explicit Daemon(DaemonConfig config) : config_(std::move(config)) {}
+  // grpc.health.v1 for "" and the pose service, on every server this daemon runs.
+  void SetServing(bool serving);
 
   DaemonConfig config_;
   std::unique_ptr<scheduler::AccessQueue> queue_;
   std::unique_ptr<ServiceMetrics> metrics_;
   std::unique_ptr<PoseServiceImpl> service_;
   std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<grpc::Server> health_server_;  // plaintext grpc.health.v1 only, or null
   std::unique_ptr<prometheus::Exposer> exposer_;
   std::string address_;
   std::string metrics_address_;
+  std::string health_address_;
   std::mutex shutdown_mu_;
   std::condition_variable shutdown_cv_;
   bool shut_down_ = false;

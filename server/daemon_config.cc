@@ -109,11 +109,13 @@ absl::StatusOr<DaemonConfig> ParseDocument(const std::string& json_text,
   const json doc = json::parse(json_text, nullptr, /*allow_exceptions=*/false);
   if (doc.is_discarded()) return absl::InvalidArgumentError("config: not valid JSON");
   DaemonConfig config;
-  RETURN_IF_ERROR(OnlyKeys(doc, "",
-                           {"listen", "metrics_listen", "backends", "queue", "streams", "limits",
-                            "default_threshold_px", "drain_deadline_ms", "tls", "auth"}));
+  RETURN_IF_ERROR(
+      OnlyKeys(doc, "",
+               {"listen", "metrics_listen", "health_listen", "backends", "queue", "streams",
+                "limits", "default_threshold_px", "drain_deadline_ms", "tls", "auth"}));
   RETURN_IF_ERROR(ReadString(doc, "listen", "", config.listen));
   RETURN_IF_ERROR(ReadString(doc, "metrics_listen", "", config.metrics_listen));
+  RETURN_IF_ERROR(ReadString(doc, "health_listen", "", config.health_listen));
   if (auto backends = doc.find("backends"); backends != doc.end()) {
     if (!backends->is_array()) return Bad("backends", "must be an array");
     config.backends.clear();

@@ -29,6 +29,9 @@ struct TokenConfig {
 struct DaemonConfig {
   std::string listen = "127.0.0.1:50051";
   std::string metrics_listen = "127.0.0.1:9464";  // "" turns metrics off
+  // "" (default): health is served on `listen` only. Else a second, plaintext endpoint that
+  // serves grpc.health.v1 alone, for probes that cannot speak TLS (the kubelet's grpc probe).
+  std::string health_listen;
   std::vector<BackendPoolConfig> backends = {
       {.name = "cpu", .workers = 2, .settings = "halting"},
       {.name = "loihi2", .workers = 1, .settings = ""},

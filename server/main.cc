@@ -1,6 +1,7 @@
 // neuroposed: the NeuroPnP pose service. Prints the addresses it bound on its first two lines:
 //   neuroposed: serving on HOST:PORT
 //   neuroposed: metrics on HOST:PORT
+// (and a third, "neuroposed: health on HOST:PORT", with --health-listen)
 // and shuts down gracefully on SIGTERM or SIGINT.
 #include <cstdio>
 #include <string>
@@ -17,6 +18,9 @@ ABSL_FLAG(std::string, config, "", "JSON config file (README, 'Daemon configurat
 ABSL_FLAG(std::string, listen, "", "HOST:PORT for gRPC; port 0 picks a free one (overrides)");
 ABSL_FLAG(std::string, metrics_listen, "",
           "HOST:PORT for /metrics; port 0 picks a free one; 'off' disables (overrides)");
+ABSL_FLAG(std::string, health_listen, "",
+          "HOST:PORT for a plaintext grpc.health.v1-only endpoint, for probes that cannot speak "
+          "TLS; port 0 picks a free one (overrides)");
 ABSL_FLAG(int, cpu_workers, 0, "Workers of the cpu pool (overrides; 0 keeps the config's)");
 ABSL_FLAG(int, loihi2_chips, -1,
           "Emulated Loihi 2 chips (overrides; 0 removes the pool; -1 keeps the config's)");
@@ -71,6 +75,9 @@ int main(int argc, char** argv) {
   if (const std::string listen = absl::GetFlag(FLAGS_listen); !listen.empty()) {
     config.listen = listen;
   }
+  if (const std::string health = absl::GetFlag(FLAGS_health_listen); !health.empty()) {
+    config.health_listen = health;
+  }
   if (const std::string metrics = absl::GetFlag(FLAGS_metrics_listen); !metrics.empty()) {
     config.metrics_listen = metrics == "off" ? "" : metrics;
   }
@@ -119,6 +126,9 @@ int main(int argc, char** argv) {
   std::printf("neuroposed: serving on %s\n", (*daemon)->address().c_str());
   std::printf("neuroposed: metrics on %s\n",
               (*daemon)->metrics_address().empty() ? "off" : (*daemon)->metrics_address().c_str());
+  if (!(*daemon)->health_address().empty()) {
+    std::printf("neuroposed: health on %s\n", (*daemon)->health_address().c_str());
+  }
   std::fflush(stdout);
 
   int signal_number = 0;

@@ -822,6 +822,64 @@ TEST(DaemonTest, TlsAndMutualTls) {
   EXPECT_EQ(Daemon::Start(missing).status().code(), absl::StatusCode::kNotFound);
 }
 
+grpc::health::v1::HealthCheckResponse::ServingStatus HealthAt(const std::string& address,
+                                                              const std::string& service) {
+  auto stub = grpc::health::v1::Health::NewStub(
+      grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+  grpc::ClientContext context;
+  SetDeadline(context, 2000);
+  grpc::health::v1::HealthCheckRequest request;
+  request.set_service(service);
+  grpc::health::v1::HealthCheckResponse response;
+  if (!stub->Check(&context, request, &response).ok()) {
+    return grpc::health::v1::HealthCheckResponse::UNKNOWN;
+  }
+  return response.status();
+}
+
+// The kubelet's grpc probe speaks plaintext only: a TLS daemon offers health on a second port.
+TEST(DaemonTest, PlaintextHealthEndpointBesideTls) {
+  Certificates certs;
+  ASSERT_TRUE(certs.ok()) << "openssl could not make test certificates";
+  DaemonConfig config = SlowCpuConfig();
+  config.tls_cert_file = certs.path("server.pem");
+  config.tls_key_file = certs.path("server.key");
+  config.health_listen = "127.0.0.1:0";
+  auto daemon = StartDaemon(config);
+  ASSERT_NE(daemon, nullptr);
+  ASSERT_FALSE(daemon->health_address().empty());
+  using Health = grpc::health::v1::HealthCheckResponse;
+  EXPECT_EQ(HealthAt(daemon->health_address(), ""), Health::SERVING);
+  EXPECT_EQ(HealthAt(daemon->health_address(), "neuropose.v1.PoseService"), Health::SERVING);
+  // Only health there: the pose service is not reachable without TLS.
+  auto channel = grpc::CreateChannel(daemon->health_address(), grpc::InsecureChannelCredentials());
+  v1::PoseResult result;
+  const std::vector<Frame> frames = SceneFrames(1, "cpu");
+  EXPECT_EQ(Solve(*PoseService::NewStub(channel), frames[0].request, &result, "x").error_code(),
+            grpc::StatusCode::UNIMPLEMENTED);
+  // A job keeps the drain busy; meanwhile the probe sees NOT_SERVING, not a closed port.
+  grpc::SslCredentialsOptions trusting;
+  trusting.pem_root_certs = certs.text("ca.pem");
+  std::thread busy([&] {
+    auto stub = PoseService::NewStub(
+        grpc::CreateChannel(daemon->address(), grpc::SslCredentials(trusting)));
+    v1::PoseResult busy_result;
+    EXPECT_TRUE(Solve(*stub, frames[0].request, &busy_result, "busy").ok());
+  });
+  for (int i = 0; i < 200 && daemon->queue().Pools()[0].busy == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  std::thread shutdown([&] { daemon->Shutdown(); });
+  bool saw_not_serving = false;
+  for (int i = 0; i < 200 && !saw_not_serving; ++i) {
+    saw_not_serving = HealthAt(daemon->health_address(), "") == Health::NOT_SERVING;
+  }
+  EXPECT_TRUE(saw_not_serving);
+  busy.join();
+  shutdown.join();
+  EXPECT_NE(HealthAt(daemon->health_address(), ""), Health::SERVING);
+}
+
 TEST(DaemonTest, GracefulShutdownFinishesAcceptedWork) {
   auto daemon = StartDaemon(SlowCpuConfig());
   ASSERT_NE(daemon, nullptr);
