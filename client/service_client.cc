@@ -19,10 +19,11 @@ ABSL_FLAG(std::string, tls_server_name, "", "Name to verify the daemon's certifi
 ABSL_FLAG(int, priority, 0, "Queue priority: 1 is the most urgent; 0 = the daemon's default");
 ABSL_FLAG(bool, fallback, false, "Let the daemon run on cpu when the backend is busy or absent");
 ABSL_FLAG(int, deadline_ms, 60000, "Deadline of each call to the daemon");
-ABSL_FLAG(int, retries, 2,
-          "Retries of a unary call that fails UNAVAILABLE (a replica drained or died), with "
-          "backoff, within its deadline; 0..4. Streams are not retried: their errors say which "
-          "frames went unanswered");
+ABSL_FLAG(
+    int, retries, 2,
+    "Retries of a unary call that fails UNAVAILABLE or CANCELLED (a replica drained or died), with "
+    "backoff, within its deadline; 0..4. Streams are not retried: their errors say which "
+    "frames went unanswered");
 ABSL_DECLARE_FLAG(std::string, backend);
 ABSL_DECLARE_FLAG(uint64_t, seed);
 
@@ -51,14 +52,16 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> ChannelFromFlags() {
   const int retries = absl::GetFlag(FLAGS_retries);
   if (retries < 0 || retries > 4) return absl::InvalidArgumentError("--retries must be 0..4");
   if (retries > 0) {
-    // gRPC's own retry policy: only UNAVAILABLE, which the daemon answers when it drains and a
-    // balancer answers when a replica is gone; solving is idempotent, so a retry is safe.
+    // gRPC's own retry policy: UNAVAILABLE, which a draining daemon or a balancer whose replica
+    // is gone answers, and CANCELLED, which gRPC 1.51 sends for a call that arrived as its
+    // server began to shut down (grpc/grpc#41785). Solving is idempotent, so a retry is safe;
+    // a call this client cancels itself is never retried.
     arguments.SetServiceConfigJSON(absl::StrCat(
         R"({"methodConfig": [{"name": [{"service": "neuropose.v1.PoseService", "method": )",
         R"("SolvePnP"}, {"service": "neuropose.v1.PoseService", "method": "ListBackends"}], )",
         R"("retryPolicy": {"maxAttempts": )", retries + 1,
         R"(, "initialBackoff": "0.05s", "maxBackoff": "1s", "backoffMultiplier": 2, )",
-        R"("retryableStatusCodes": ["UNAVAILABLE"]}}]})"));
+        R"("retryableStatusCodes": ["UNAVAILABLE", "CANCELLED"]}}]})"));
   }
   std::shared_ptr<grpc::ChannelCredentials> credentials = grpc::InsecureChannelCredentials();
   if (const std::string ca = absl::GetFlag(FLAGS_tls_ca); !ca.empty()) {

@@ -925,7 +925,12 @@ TEST(DaemonTest, GracefulShutdownFinishesAcceptedWork) {
     v1::PoseResult late;
     const grpc::Status late_status =
         Solve(*PoseService::NewStub(late_channel), frames[0].request, &late, "late", 2000);
-    EXPECT_EQ(late_status.error_code(), grpc::StatusCode::UNAVAILABLE);
+    // UNAVAILABLE (refused, or GOAWAY); a call that reached the transport in the instant before
+    // gRPC stopped matching calls is failed CANCELLED by gRPC itself (grpc/grpc#41785), which
+    // is why the CLI retries both.
+    EXPECT_TRUE(late_status.error_code() == grpc::StatusCode::UNAVAILABLE ||
+                late_status.error_code() == grpc::StatusCode::CANCELLED)
+        << late_status.error_code() << " " << late_status.error_message();
   }
   for (auto& t : calls) t.join();
   for (int i = 0; i < kCalls; ++i) EXPECT_TRUE(statuses[i].ok()) << statuses[i].error_message();
