@@ -13,9 +13,12 @@
 #include <thread>
 #include <vector>
 
+#include <arpa/inet.h>
 #include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -822,6 +825,19 @@ TEST(DaemonTest, TlsAndMutualTls) {
   EXPECT_EQ(Daemon::Start(missing).status().code(), absl::StatusCode::kNotFound);
 }
 
+// Whether a TCP connection to HOST:PORT (IPv4) is accepted.
+bool AcceptsConnections(const std::string& address) {
+  const size_t colon = address.rfind(':');
+  sockaddr_in peer{};
+  peer.sin_family = AF_INET;
+  peer.sin_port = htons(static_cast<uint16_t>(std::stoi(address.substr(colon + 1))));
+  inet_pton(AF_INET, address.substr(0, colon).c_str(), &peer.sin_addr);
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  const bool connected = connect(fd, reinterpret_cast<sockaddr*>(&peer), sizeof(peer)) == 0;
+  close(fd);
+  return connected;
+}
+
 grpc::health::v1::HealthCheckResponse::ServingStatus HealthAt(const std::string& address,
                                                               const std::string& service) {
   auto stub = grpc::health::v1::Health::NewStub(
@@ -920,6 +936,13 @@ TEST(DaemonTest, GracefulShutdownFinishesAcceptedWork) {
     if (!stopped_serving) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   EXPECT_TRUE(stopped_serving);
+  // The listener closes at once: a new connection is refused.
+  bool refused = false;
+  for (int i = 0; i < 400 && !refused; ++i) {
+    refused = !AcceptsConnections(daemon->address());
+    if (!refused) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_TRUE(refused);
   for (const auto& late_channel :
        {channel, grpc::CreateChannel(daemon->address(), grpc::InsecureChannelCredentials())}) {
     v1::PoseResult late;
