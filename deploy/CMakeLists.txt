@@ -17,3 +17,24 @@ add_test(NAME deploy_k8s_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/k8s_test
 set_tests_properties(deploy_k8s_test PROPERTIES
   ENVIRONMENT NEUROPOSE_BUILD_DIR=${PROJECT_BINARY_DIR}
   TIMEOUT 300)
+
+# The systemd unit (deploy/systemd), without a running systemd: systemd-analyze verify (broken
+# variants must be reported), the offline exposure score, and the host config.
+add_test(NAME deploy_systemd_test
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/systemd_test.sh $<TARGET_FILE:neuroposed>)
+set_tests_properties(deploy_systemd_test PROPERTIES
+  ENVIRONMENT NEUROPOSE_BUILD_DIR=${PROJECT_BINARY_DIR}
+  SKIP_RETURN_CODE 77
+  TIMEOUT 120)
+
+# The registry-free image (deploy/image/build-rootfs.sh): debootstrap from the apt mirror, umoci,
+# then the image started in namespaces with chroot and used over loopback. Needs root, debootstrap
+# and umoci; skips (77) when not root or when the mirror cannot be reached. Set
+# NEUROPOSE_IMAGE_CACHE=DIR in the environment to reuse the base root file system across runs.
+add_test(NAME deploy_image_test
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/image_test.sh $<TARGET_FILE:neuroposed>
+    $<TARGET_FILE:neuropose>)
+set_tests_properties(deploy_image_test PROPERTIES
+  ENVIRONMENT NEUROPOSE_BUILD_DIR=${PROJECT_BINARY_DIR}
+  SKIP_RETURN_CODE 77
+  TIMEOUT 900)

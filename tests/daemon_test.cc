@@ -583,8 +583,10 @@ TEST(DaemonTest, StreamReadsOnlyWhatItHasRoomFor) {
   // However fast the client writes, the daemon holds at most the window of this stream.
   int most = 0;
   for (int i = 0; i < 40; ++i) {
-    int held = daemon->queue().queued();
-    for (const auto& pool : daemon->queue().Pools()) held += pool.busy;
+    // One snapshot (the frames name cpu, so the pool's own count holds them): reading the
+    // queue and the pools apart could count a job that starts in between twice.
+    int held = 0;
+    for (const auto& pool : daemon->queue().Pools()) held += pool.queued + pool.busy;
     most = std::max(most, held);
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
