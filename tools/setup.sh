@@ -20,7 +20,7 @@ readonly PACKAGES=(
 # Tools that may already be on the machine from elsewhere (a vendor's kubectl, NodeSource's
 # Node.js): Debian's package only when the command is missing, since the two conflict.
 readonly COMMAND_PACKAGES=(
-  kubectl:kubernetes-client node:nodejs npm:npm
+  kubectl:kubernetes-client node:nodejs npm:npm systemd-analyze:systemd
 )
 
 install_missing_packages() {
