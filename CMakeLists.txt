@@ -57,6 +57,7 @@ target_include_directories(neuropose_build_flags INTERFACE ${PROJECT_SOURCE_DIR}
 enable_testing()
 
 add_subdirectory(io)
+add_subdirectory(events)
 add_subdirectory(geometry)
 add_subdirectory(neuropnp)
 add_subdirectory(backends)

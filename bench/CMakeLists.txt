@@ -4,3 +4,8 @@ target_link_libraries(neuropnp_bench PRIVATE neuropose_backends neuropose_eval b
 # Not a Google Benchmark: it reports percentiles and ratios across runs of different shapes.
 add_executable(service_bench service_bench.cc)
 target_link_libraries(service_bench PRIVATE neuropose_server neuropose_wire neuropose_eval absl::strings)
+
+add_executable(events_bench events_bench.cc)
+target_link_libraries(events_bench PRIVATE neuropose_events benchmark::benchmark)
+target_compile_definitions(events_bench
+  PRIVATE NEUROPOSE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")

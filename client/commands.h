@@ -16,6 +16,8 @@ inline constexpr int kExitUnavailable = 4;
 int RunSolve(const std::vector<std::string>& args);
 int RunDemo(const std::vector<std::string>& args);
 int RunEval(const std::vector<std::string>& args);
+// Event-camera recordings: events info FILE, events convert FILE --to F --out FILE.
+int RunEvents(const std::vector<std::string>& args);
 // Against a running neuroposed (--server).
 int RunRemoteSolve();
 int RunStream(const std::vector<std::string>& args);

@@ -16,6 +16,8 @@ constexpr char kUsage[] =
     "  demo       solve a built-in scenario with every backend, side by side\n"
     "  eval pnp   the paper's validation experiment (AUC, rotation, translation vs outliers)\n"
     "  eval loihi the paper's Loihi 2 experiment (its Fig. 6: AUC, power, runtime; one thread)\n"
+    "  events info FILE   an event recording's format, resolution, counts, times and skips\n"
+    "  events convert FILE --to csv|evt2|evt3 --out FILE   re-encode an event recording\n"
     "  solve --server ADDR   the same, solved by a running neuroposed\n"
     "  stream --server ADDR  stream JSON Lines frames (--input, stdin or --demo_frames N)\n"
     "  health --server ADDR  the daemon's grpc.health.v1 status\n"
@@ -50,6 +52,7 @@ int main(int argc, char** argv) {
   if (command == "solve") return neuropose::client::RunSolve(args);
   if (command == "demo") return neuropose::client::RunDemo(args);
   if (command == "eval") return neuropose::client::RunEval(args);
+  if (command == "events") return neuropose::client::RunEvents(args);
   if (command == "stream") return neuropose::client::RunStream(args);
   if (command == "health") return neuropose::client::RunHealth(args);
   if (command == "backends") return neuropose::client::RunBackends(args);

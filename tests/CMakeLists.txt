@@ -24,6 +24,13 @@ target_compile_definitions(eval_loihi_test PRIVATE NEUROPOSE_CLI="$<TARGET_FILE:
 target_link_libraries(eval_loihi_test PRIVATE nlohmann_json::nlohmann_json)
 add_dependencies(eval_loihi_test neuropose)
 
+neuropose_test(events_test events_test.cc)
+target_link_libraries(events_test PRIVATE neuropose_events)
+add_test(NAME events_cli_test
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/events_cli_test.sh $<TARGET_FILE:neuropose>
+    ${PROJECT_SOURCE_DIR}/../shared/data)
+set_tests_properties(events_cli_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
+
 neuropose_test(access_queue_test access_queue_test.cc)
 target_link_libraries(access_queue_test PRIVATE neuropose_scheduler)
 

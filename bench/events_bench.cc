@@ -1,0 +1,153 @@
+// Decode throughput of the event formats, in events per second on one core, from an in-memory
+// buffer: the real recordings in ../shared/data/events when present, else synthetic streams
+// encoded by our own encoders; beside a memcpy of the same bytes (the memory-copy rate).
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+#include "events/event_decoder.h"
+#include "events/event_encoder.h"
+
+namespace neuropose::events {
+namespace {
+
+// Counts what it gets and touches each batch, as a consumer would.
+class CountingSink : public EventSink {
+ public:
+  void OnEvents(std::span<const CdEvent> events) override {
+    count += static_cast<int64_t>(events.size());
+    benchmark::DoNotOptimize(events.data());
+  }
+  void OnTriggers(std::span<const TriggerEvent> triggers) override {
+    count += static_cast<int64_t>(triggers.size());
+  }
+  int64_t count = 0;
+};
+
+std::string SharedData() {
+  if (const char* shared = std::getenv("NEUROPOSE_SHARED_DATA")) return shared;
+  return NEUROPOSE_SHARED_DATA_DIR;
+}
+
+std::string ReadFile(const std::string& path) {
+  if (!std::filesystem::exists(path)) return "";
+  std::ifstream in(path, std::ios::binary);
+  std::string bytes(static_cast<size_t>(std::filesystem::file_size(path)), '\0');
+  in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  return bytes;
+}
+
+// A 1280 x 720 stream of 2 M events: rows of neighbouring events (vectorizable) and scattered
+// ones, 20 per microsecond.
+std::vector<CdEvent> SyntheticEvents() {
+  std::vector<CdEvent> events;
+  std::mt19937 rng(1);
+  int64_t t = 0;
+  while (events.size() < 2'000'000) {
+    const uint16_t y = static_cast<uint16_t>(rng() % 720);
+    const uint8_t p = static_cast<uint8_t>(rng() & 1);
+    uint16_t x = static_cast<uint16_t>(rng() % 1200);
+    const int n = 1 + static_cast<int>(rng() % 8);
+    for (int k = 0; k < n; ++k) {
+      events.push_back({t, x, y, p});
+      x = static_cast<uint16_t>(x + 1 + rng() % 2);
+    }
+    if (rng() % 20 == 0) ++t;
+  }
+  return events;
+}
+
+struct Input {
+  std::string bytes;
+  std::string source;
+};
+
+const Input& InputFor(EventFormat format) {
+  static const Input* inputs = [] {
+    auto* made = new Input[3];
+    const std::string dir = SharedData() + "/events/";
+    made[0] = {ReadFile(dir + "evt2_sample.raw"), "evt2_sample.raw"};
+    made[1] = {ReadFile(dir + "evt3_sample.raw"), "evt3_sample.raw"};
+    std::vector<CdEvent> events;
+    if (!made[1].bytes.empty()) {
+      // The CSV input: the real EVT 3.0 recording's events.
+      struct Collect : EventSink {
+        void OnEvents(std::span<const CdEvent> batch) override {
+          out->insert(out->end(), batch.begin(), batch.end());
+        }
+        void OnTriggers(std::span<const TriggerEvent>) override {}
+        std::vector<CdEvent>* out;
+      } collect;
+      collect.out = &events;
+      (void)MakeDecoder(EventFormat::kEvt3)
+          ->DecodeAll(
+              {reinterpret_cast<const uint8_t*>(made[1].bytes.data()), made[1].bytes.size()},
+              collect);
+    }
+    const bool synthetic = events.empty();
+    if (synthetic) events = SyntheticEvents();
+    for (int f = 0; f < 3; ++f) {
+      if (!made[f].bytes.empty()) continue;
+      std::unique_ptr<EventEncoder> encoder =
+          MakeEncoder(static_cast<EventFormat>(f), {.sensor = {1280, 720}});
+      (void)encoder->AddEvents(events, made[f].bytes);
+      (void)encoder->Finish(made[f].bytes);
+      made[f].source = synthetic ? "synthetic" : "evt3_sample.raw events";
+    }
+    return made;
+  }();
+  return inputs[static_cast<int>(format)];
+}
+
+void BM_Decode(benchmark::State& state, EventFormat format) {
+  const Input& input = InputFor(format);
+  const std::span<const uint8_t> bytes(reinterpret_cast<const uint8_t*>(input.bytes.data()),
+                                       input.bytes.size());
+  int64_t events = 0;
+  for (auto _ : state) {
+    CountingSink sink;
+    std::unique_ptr<EventDecoder> decoder = MakeDecoder(format);
+    if (!decoder->DecodeAll(bytes, sink).ok()) {
+      state.SkipWithError("decode failed");
+      return;
+    }
+    events += sink.count;
+  }
+  state.counters["events_per_s"] =
+      benchmark::Counter(static_cast<double>(events), benchmark::Counter::kIsRate);
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) *
+                          static_cast<int64_t>(bytes.size()));
+  state.SetLabel(input.source);
+}
+
+void BM_Memcpy(benchmark::State& state, EventFormat format) {
+  const Input& input = InputFor(format);
+  std::vector<char> copy(input.bytes.size());
+  for (auto _ : state) {
+    std::memcpy(copy.data(), input.bytes.data(), input.bytes.size());
+    benchmark::DoNotOptimize(copy.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) *
+                          static_cast<int64_t>(input.bytes.size()));
+  state.SetLabel(input.source);
+}
+
+BENCHMARK_CAPTURE(BM_Decode, evt2, EventFormat::kEvt2)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Memcpy, evt2, EventFormat::kEvt2)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Decode, evt3, EventFormat::kEvt3)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Memcpy, evt3, EventFormat::kEvt3)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Decode, csv, EventFormat::kCsv)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Memcpy, csv, EventFormat::kCsv)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace neuropose::events
+
+BENCHMARK_MAIN();

@@ -1,0 +1,66 @@
+// Writers, one interface for every format: events (and triggers) go in, in time order, and
+// the encoded bytes, header first, are appended to a string the caller drains.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <ostream>
+#include <span>
+#include <string>
+
+#include "absl/status/status.h"
+#include "events/event.h"
+#include "events/event_decoder.h"
+
+namespace neuropose::events {
+
+struct EncoderOptions {
+  // Written to the header; events must lie inside it when known (RAW formats: within
+  // 2048 x 2048 in any case).
+  SensorSize sensor;
+};
+
+class EventEncoder {
+ public:
+  virtual ~EventEncoder() = default;
+  virtual EventFormat format() const = 0;
+
+  // Append the encoding to `out` (the header before the first bytes). Calls must follow the
+  // stream's time order across both kinds. RAW formats can hold a time that goes back within
+  // one TIME_HIGH step (EVT 2.0: 64 µs, EVT 3.0: 4096 µs); going back further, a negative
+  // time, or an event that does not fit the format or the sensor is INVALID_ARGUMENT.
+  virtual absl::Status AddEvents(std::span<const CdEvent> events, std::string& out) = 0;
+  virtual absl::Status AddTriggers(std::span<const TriggerEvent> triggers, std::string& out) = 0;
+  // Ends the stream (writes the header if nothing else was written).
+  virtual absl::Status Finish(std::string& out) = 0;
+
+  // Triggers a format cannot hold (CSV), left out.
+  int64_t dropped_triggers() const { return dropped_triggers_; }
+
+ protected:
+  int64_t dropped_triggers_ = 0;
+};
+
+std::unique_ptr<EventEncoder> MakeEncoder(EventFormat format, const EncoderOptions& options = {});
+
+// An EventSink that encodes what it receives to a stream (e.g. a file), in bounded memory.
+// The first error stops it; status() reports it.
+class EncodingSink : public EventSink {
+ public:
+  EncodingSink(EventEncoder& encoder, std::ostream& out) : encoder_(encoder), out_(out) {}
+  void OnEvents(std::span<const CdEvent> events) override;
+  void OnTriggers(std::span<const TriggerEvent> triggers) override;
+  // Finishes the encoding and flushes; the first error of the whole run.
+  absl::Status Finish();
+  const absl::Status& status() const { return status_; }
+
+ private:
+  void Drain(bool force);
+
+  EventEncoder& encoder_;
+  std::ostream& out_;
+  std::string buffer_;
+  absl::Status status_;
+};
+
+}  // namespace neuropose::events
