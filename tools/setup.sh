@@ -113,6 +113,7 @@ case "$command" in
     build build
     ./build/bench/neuropnp_bench
     ./build/bench/service_bench
+    ./build/bench/events_bench
     ;;
   build)
     build build
