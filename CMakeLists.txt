@@ -35,12 +35,14 @@ add_library(neuropose_build_flags INTERFACE)
 target_compile_options(neuropose_build_flags INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align -Wformat=2
   -Wimplicit-fallthrough -Wmisleading-indentation -Wnull-dereference
-  # GCC 12 false positives at -O3: inside Eigen's fixed-size JacobiSVD (maybe-uninitialized)
-  # and in std::string assignment (restrict, GCC bug 105329).
-  -Wno-maybe-uninitialized -Wno-restrict
   # Designated initializers that leave members to their default initializers are intended;
   # GCC 12 warns about them under -Wextra.
   -Wno-missing-field-initializers)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  # GCC 12 false positives at -O3: inside Eigen's fixed-size JacobiSVD (maybe-uninitialized)
+  # and in std::string assignment (restrict, GCC bug 105329). Clang knows neither option.
+  target_compile_options(neuropose_build_flags INTERFACE -Wno-maybe-uninitialized -Wno-restrict)
+endif()
 if(NEUROPOSE_WERROR)
   target_compile_options(neuropose_build_flags INTERFACE -Werror)
 endif()
@@ -68,6 +70,19 @@ add_subdirectory(server)
 add_subdirectory(client)
 add_subdirectory(tests)
 add_subdirectory(deploy)
+# libFuzzer targets, one per event reader (tools/setup.sh fuzz). Clang only: the whole build is
+# instrumented for coverage (fuzzer-no-link), ASan and UBSan; the fuzzers link libFuzzer.
+option(NEUROPOSE_FUZZ "Build the libFuzzer targets in fuzz/ (needs clang)" OFF)
+if(NEUROPOSE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "NEUROPOSE_FUZZ=ON needs clang (libFuzzer), not ${CMAKE_CXX_COMPILER_ID}: "
+      "configure a fresh build directory with CC=clang CXX=clang++ (tools/setup.sh fuzz does)")
+  endif()
+  target_compile_options(neuropose_build_flags INTERFACE
+    -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  target_link_options(neuropose_build_flags INTERFACE -fsanitize=address,undefined)
+  add_subdirectory(fuzz)
+endif()
 if(NEUROPOSE_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED CONFIG)
   add_subdirectory(bench)

@@ -1,6 +1,8 @@
 // Decode throughput of the event formats, in events per second on one core, from an in-memory
 // buffer: the real recordings in ../shared/data/events when present, else synthetic streams
-// encoded by our own encoders; beside a memcpy of the same bytes (the memory-copy rate).
+// encoded by our own encoders; beside a memcpy of the same bytes (the memory-copy rate). And
+// stack building (events/event_stack.h) in events per second: γ = 10 ms, J = 5, stride 1.
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -14,6 +16,7 @@
 
 #include "events/event_decoder.h"
 #include "events/event_encoder.h"
+#include "events/event_stack.h"
 
 namespace neuropose::events {
 namespace {
@@ -78,18 +81,12 @@ const Input& InputFor(EventFormat format) {
     std::vector<CdEvent> events;
     if (!made[1].bytes.empty()) {
       // The CSV input: the real EVT 3.0 recording's events.
-      struct Collect : EventSink {
-        void OnEvents(std::span<const CdEvent> batch) override {
-          out->insert(out->end(), batch.begin(), batch.end());
-        }
-        void OnTriggers(std::span<const TriggerEvent>) override {}
-        std::vector<CdEvent>* out;
-      } collect;
-      collect.out = &events;
+      CollectingSink collect;
       (void)MakeDecoder(EventFormat::kEvt3)
           ->DecodeAll(
               {reinterpret_cast<const uint8_t*>(made[1].bytes.data()), made[1].bytes.size()},
               collect);
+      events = std::move(collect.events);
     }
     const bool synthetic = events.empty();
     if (synthetic) events = SyntheticEvents();
@@ -140,6 +137,74 @@ void BM_Memcpy(benchmark::State& state, EventFormat format) {
   state.SetLabel(input.source);
 }
 
+// The stacking input: the real EVT 3.0 recording's events (8.8 ms, 25 M events/s) repeated 20
+// times back to back, shifted in time, so that 10 ms frames complete and stacks are handed
+// over (176 ms from the 10 ms grid point before the first event: 18 complete frames, 14
+// stacks); else the synthetic stream (100 ms).
+struct StackInput {
+  std::vector<CdEvent> events;
+  std::string source;
+};
+
+const StackInput& StackInputEvents() {
+  static const StackInput* input = [] {
+    auto* made = new StackInput;
+    const std::string bytes = ReadFile(SharedData() + "/events/evt3_sample.raw");
+    std::vector<CdEvent> recording;
+    if (!bytes.empty()) {
+      CollectingSink collect;
+      (void)MakeDecoder(EventFormat::kEvt3)
+          ->DecodeAll({reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()}, collect);
+      recording = std::move(collect.events);
+    }
+    if (recording.empty()) {
+      made->events = SyntheticEvents();
+      made->source = "synthetic";
+      return made;
+    }
+    const int64_t span = recording.back().t_us - recording.front().t_us + 1;
+    for (int copy = 0; copy < 20; ++copy) {
+      for (CdEvent e : recording) {
+        e.t_us += copy * span;
+        made->events.push_back(e);
+      }
+    }
+    made->source = "evt3_sample.raw events x20";
+    return made;
+  }();
+  return *input;
+}
+
+void BM_Stack(benchmark::State& state) {
+  const StackInput& input = StackInputEvents();
+  const StackOptions options{.frame_us = 10'000, .frames = 5, .stride = 1, .sensor = {1280, 720}};
+  int64_t events = 0;
+  int64_t stacks = 0;
+  for (auto _ : state) {
+    state.PauseTiming();  // the 74 MB frame buffer's allocation is once per stream
+    auto stacker = std::make_unique<EventStacker>(options, [&](const EventStack& stack) {
+      benchmark::DoNotOptimize(stack.data.data());
+      ++stacks;
+    });
+    state.ResumeTiming();
+    // In the decoders' batches of 8192.
+    const std::span<const CdEvent> all(input.events);
+    for (size_t at = 0; at < all.size(); at += 8192) {
+      stacker->OnEvents(all.subspan(at, std::min<size_t>(8192, all.size() - at)));
+    }
+    stacker->Finish();
+    events += static_cast<int64_t>(input.events.size());
+    state.PauseTiming();
+    stacker.reset();
+    state.ResumeTiming();
+  }
+  state.counters["events_per_s"] =
+      benchmark::Counter(static_cast<double>(events), benchmark::Counter::kIsRate);
+  state.counters["stacks"] = static_cast<double>(stacks) / static_cast<double>(state.iterations());
+  state.SetLabel(input.source);
+}
+
+BENCHMARK(BM_Stack)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Decode, evt2, EventFormat::kEvt2)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Memcpy, evt2, EventFormat::kEvt2)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Decode, evt3, EventFormat::kEvt3)->Unit(benchmark::kMillisecond);

@@ -1,5 +1,8 @@
 // neuropose events info FILE: what an event recording holds.
 // neuropose events convert FILE --to csv|evt2|evt3 --out FILE: re-encode it.
+// neuropose events stack FILE --window-ms D --frames J [--stride N] [--start-ms T] --out F.png:
+// one event stack drawn as an image.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -9,19 +12,29 @@
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "client/commands.h"
+#include "client/stack_image.h"
 #include "events/event_decoder.h"
 #include "events/event_encoder.h"
 #include "events/event_file.h"
+#include "events/event_stack.h"
 
 ABSL_FLAG(std::string, to, "", "events convert: the output format, csv, evt2 or evt3");
-ABSL_FLAG(std::string, out, "", "events convert: the output file");
+ABSL_FLAG(std::string, out, "", "events convert: the output file; events stack: the image");
+ABSL_FLAG(double, window_ms, 50, "events stack: the stack's span δ in ms (J frames of δ/J)");
+ABSL_FLAG(int, frames, 5, "events stack: frames per stack, J");
+ABSL_FLAG(int, stride, 1, "events stack: frames from one stack's start to the next's");
+ABSL_FLAG(double, start_ms, 0,
+          "events stack: draw the first stack starting at or after this many ms past the first "
+          "frame's start");
 
 namespace neuropose::client {
 namespace {
 
 constexpr char kEventsUsage[] =
     "usage: neuropose events info FILE  (format, resolution, counts, times, rate, skips)\n"
-    "       neuropose events convert FILE --to csv|evt2|evt3 --out FILE";
+    "       neuropose events convert FILE --to csv|evt2|evt3 --out FILE\n"
+    "       neuropose events stack FILE --window-ms 50 --frames 5 [--stride N] [--start-ms T] "
+    "--out FILE.png";
 
 int Fail(const std::string& message) {
   std::fprintf(stderr, "neuropose events: %s\n", message.c_str());
@@ -120,11 +133,96 @@ int RunConvert(const std::string& path) {
   return kExitOk;
 }
 
+// Stops forwarding events once the wanted stack has been drawn (the decoder still reads the
+// rest of the file, cheaply).
+class UntilDone : public events::EventSink {
+ public:
+  UntilDone(events::EventSink& sink, const bool& done) : sink_(sink), done_(done) {}
+  void OnEvents(std::span<const events::CdEvent> events) override {
+    if (!done_) sink_.OnEvents(events);
+  }
+  void OnTriggers(std::span<const events::TriggerEvent> triggers) override {
+    if (!done_) sink_.OnTriggers(triggers);
+  }
+
+ private:
+  events::EventSink& sink_;
+  const bool& done_;
+};
+
+int RunStack(const std::string& path) {
+  const std::string out_path = absl::GetFlag(FLAGS_out);
+  if (out_path.empty()) return Fail(kEventsUsage);
+  const double window_ms = absl::GetFlag(FLAGS_window_ms);
+  const int frames = absl::GetFlag(FLAGS_frames);
+  const double start_ms = absl::GetFlag(FLAGS_start_ms);
+  if (frames < 1) return Fail("--frames must be at least 1");
+  if (!(window_ms > 0) || window_ms > 1e9) return Fail("--window-ms must be positive");
+  if (!(start_ms >= 0) || start_ms > 1e12) return Fail("--start-ms must be 0 or more");
+  const double window_us = window_ms * 1000.0;
+  const int64_t frame_us = std::llround(window_us / frames);
+  if (frame_us < 1 || std::abs(static_cast<double>(frame_us) * frames - window_us) > 1e-6) {
+    return Fail(absl::StrCat("--window-ms ", window_ms, " does not split into ", frames,
+                             " frames of whole microseconds"));
+  }
+  absl::StatusOr<events::FileHeaderInfo> input = events::ReadFileHeader(path);
+  if (!input.ok()) return Fail(std::string(input.status().message()));
+  if (!input->sensor.known()) {
+    return Fail(path + ": the sensor size is unknown (no size in the header)");
+  }
+  const events::StackOptions options{.frame_us = frame_us,
+                                     .frames = frames,
+                                     .stride = absl::GetFlag(FLAGS_stride),
+                                     .sensor = input->sensor};
+  if (absl::Status valid = events::ValidateStackOptions(options); !valid.ok()) {
+    return Fail(std::string(valid.message()));
+  }
+  const int64_t start_offset_us = std::llround(start_ms * 1000.0);
+  bool done = false;
+  absl::Status drawn;
+  std::string summary;
+  events::EventStacker* stacker_ptr = nullptr;
+  events::EventStacker stacker(options, [&](const events::EventStack& stack) {
+    if (done || stack.start_t_us - *stacker_ptr->origin_us() < start_offset_us) return;
+    done = true;
+    const cv::Mat image = DrawStack(stack);
+    drawn = WriteImage(image, out_path);
+    int64_t on = 0;
+    for (int j = 0; j < stack.frames; ++j) {
+      const std::span<const float> f = stack.frame(j);
+      for (size_t i = stack.plane_size(); i < f.size(); ++i) on += static_cast<int64_t>(f[i]);
+    }
+    summary = absl::StrCat(path, ": stack ", stack.index, " t_us ", stack.start_t_us, "..",
+                           stack.end_t_us, " (", stack.frames, " frames of ",
+                           static_cast<double>(frame_us) / 1000.0, " ms, ", stack.events,
+                           " events, ", on, " ON) -> ", out_path, " (", image.cols, "x", image.rows,
+                           ", full brightness at ", SaturationCount(stack, 99.0), " events)");
+  });
+  stacker_ptr = &stacker;
+  UntilDone sink(stacker, done);
+  absl::StatusOr<events::DecodedFile> file = events::DecodeFile(path, sink);
+  if (!file.ok()) return Fail(std::string(file.status().message()));
+  if (!stacker.status().ok()) return Fail(std::string(stacker.status().message()));
+  if (!done) {
+    const events::DecodeStats& s = file->stats;
+    return Fail(absl::StrCat(
+        path, ": no complete stack starting ", start_ms, " ms in (", s.events, " events over ",
+        static_cast<double>(s.last_t_us - s.first_t_us) / 1000.0, " ms; a stack needs ", window_ms,
+        " ms of frames, each complete once a later event arrives)"));
+  }
+  if (!drawn.ok()) return Fail(std::string(drawn.message()));
+  std::printf("%s\n", summary.c_str());
+  return kExitOk;
+}
+
 }  // namespace
 
 int RunEvents(const std::vector<std::string>& args) {
-  if (args.size() != 2 || (args[0] != "info" && args[0] != "convert")) return Fail(kEventsUsage);
+  if (args.size() != 2 || (args[0] != "info" && args[0] != "convert" && args[0] != "stack")) {
+    return Fail(kEventsUsage);
+  }
   if (args[0] == "info") return RunInfo(args[1]);
+  if (args[0] == "stack") return RunStack(args[1]);
   return RunConvert(args[1]);
 }
 

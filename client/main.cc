@@ -18,6 +18,7 @@ constexpr char kUsage[] =
     "  eval loihi the paper's Loihi 2 experiment (its Fig. 6: AUC, power, runtime; one thread)\n"
     "  events info FILE   an event recording's format, resolution, counts, times and skips\n"
     "  events convert FILE --to csv|evt2|evt3 --out FILE   re-encode an event recording\n"
+    "  events stack FILE --window-ms MS --frames J --out FILE.png   draw an event stack\n"
     "  solve --server ADDR   the same, solved by a running neuroposed\n"
     "  stream --server ADDR  stream JSON Lines frames (--input, stdin or --demo_frames N)\n"
     "  health --server ADDR  the daemon's grpc.health.v1 status\n"

@@ -48,3 +48,18 @@ add_test(NAME neuroposed_process_test
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/neuroposed_process_test.sh $<TARGET_FILE:neuroposed>
     $<TARGET_FILE:neuropose> ${PROJECT_SOURCE_DIR}/server/neuroposed.json)
 set_tests_properties(neuroposed_process_test PROPERTIES TIMEOUT 120)
+
+neuropose_test(event_stack_test event_stack_test.cc)
+target_link_libraries(event_stack_test PRIVATE neuropose_events)
+
+# The fuzzers' invariant checks (fuzz/) on generated inputs, with any compiler and without
+# libFuzzer, so that every CI run keeps them honest; tools/setup.sh fuzz does the fuzzing.
+add_executable(fuzz_replay_test ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cc
+  ${PROJECT_SOURCE_DIR}/fuzz/fuzz_checks.cc ${PROJECT_SOURCE_DIR}/fuzz/seed_inputs.cc
+  ${PROJECT_SOURCE_DIR}/fuzz/evt2_fuzzer.cc ${PROJECT_SOURCE_DIR}/fuzz/evt3_fuzzer.cc
+  ${PROJECT_SOURCE_DIR}/fuzz/csv_fuzzer.cc)
+target_compile_definitions(fuzz_replay_test PRIVATE NEUROPOSE_FUZZ_REPLAY)
+target_link_libraries(fuzz_replay_test PRIVATE neuropose_events absl::strings)
+add_test(NAME fuzz_replay_test COMMAND fuzz_replay_test)
+set_tests_properties(fuzz_replay_test PROPERTIES TIMEOUT 60
+  ENVIRONMENT "NEUROPOSE_SHARED_DATA=${PROJECT_SOURCE_DIR}/../shared/data")

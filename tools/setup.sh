@@ -6,6 +6,8 @@
 #   tools/setup.sh sanitize   build with ASan+UBSan in build-asan/, then run every test
 #   tools/setup.sh bench      build, then run the benchmarks
 #   tools/setup.sh build      build only
+#   tools/setup.sh fuzz       build the event-reader fuzzers with clang in build-fuzz/, then
+#                             fuzz each for $NEUROPOSE_FUZZ_SECONDS (default 60) seconds
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -118,8 +120,51 @@ case "$command" in
   build)
     build build
     ;;
+  fuzz)
+    # libFuzzer needs clang and its runtime: installed for this verb only.
+    fuzz_missing=()
+    for package in clang libclang-rt-14-dev; do
+      dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" ||
+        fuzz_missing+=("$package")
+    done
+    if [ ${#fuzz_missing[@]} -gt 0 ]; then
+      echo "setup: installing ${fuzz_missing[*]}" >&2
+      sudo=""
+      [ "$(id -u)" -eq 0 ] || sudo="sudo"
+      $sudo apt-get update -qq
+      DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends \
+        "${fuzz_missing[@]}"
+    fi
+    # Coverage, ASan and UBSan over the events library (NEUROPOSE_FUZZ, CMakeLists.txt); only
+    # the fuzzers and the seed writer are built.
+    CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+      -DNEUROPOSE_WERROR=ON -DNEUROPOSE_FUZZ=ON -DNEUROPOSE_BUILD_BENCHMARKS=OFF >/dev/null
+    fuzzers=(evt2_fuzzer evt3_fuzzer csv_fuzzer)
+    cmake --build build-fuzz -j "$JOBS" --target "${fuzzers[@]}" make_fuzz_seeds
+    # Seeds from our encoders, and the first bytes of the real recordings when they are here.
+    # libFuzzer adds what it finds to the same folders, so a later run starts from there.
+    seed_args=(build-fuzz/fuzz-corpus)
+    [ -d ../shared/data/events ] && seed_args+=(../shared/data)
+    ./build-fuzz/fuzz/make_fuzz_seeds "${seed_args[@]}"
+    for fuzzer in "${fuzzers[@]}"; do
+      mkdir -p "build-fuzz/fuzz-crashes/$fuzzer" build-fuzz/fuzz-logs
+      log="build-fuzz/fuzz-logs/$fuzzer.log"
+      echo "== $fuzzer, ${NEUROPOSE_FUZZ_SECONDS:-60} s (log: $log) =="
+      if ! ./build-fuzz/fuzz/"$fuzzer" -max_total_time="${NEUROPOSE_FUZZ_SECONDS:-60}" \
+        -print_final_stats=1 -artifact_prefix="build-fuzz/fuzz-crashes/$fuzzer/" \
+        "build-fuzz/fuzz-corpus/$fuzzer" >"$log" 2>&1; then
+        tail -n 40 "$log" >&2
+        crash="$(sed -n 's/.*Test unit written to //p' "$log" | tail -n 1)"
+        echo "fuzz: $fuzzer failed; the input: ${crash:-see $log}" >&2
+        echo "fuzz: replay it with ./build-fuzz/fuzz/$fuzzer ${crash:-FILE}" >&2
+        exit 1
+      fi
+      grep -E '^#[0-9]+[[:space:]]+DONE|^stat::(number_of_executed_units|average_exec_per_sec)' \
+        "$log"
+    done
+    ;;
   *)
-    echo "usage: tools/setup.sh demo|test|sanitize|bench|build" >&2
+    echo "usage: tools/setup.sh demo|test|sanitize|bench|build|fuzz" >&2
     exit 1
     ;;
 esac

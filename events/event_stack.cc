@@ -1,0 +1,237 @@
+#include "events/event_stack.h"
+
+#include <algorithm>
+#include <cstring>
+#include <limits>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+
+namespace neuropose::events {
+namespace {
+
+constexpr int kMaxFrames = 1024;
+
+// floor(a / b) for b > 0.
+int64_t FloorDiv(int64_t a, int64_t b) {
+  const int64_t q = a / b;
+  return (a % b != 0 && a < 0) ? q - 1 : q;
+}
+
+}  // namespace
+
+absl::Status ValidateStackOptions(const StackOptions& options) {
+  if (options.frame_us <= 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("frame length must be positive, got ", options.frame_us, " us"));
+  }
+  if (options.frames < 1 || options.frames > kMaxFrames) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("frames per stack must be 1..", kMaxFrames, ", got ", options.frames));
+  }
+  if (options.stride < 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("stride must be at least 1 frame, got ", options.stride));
+  }
+  if (options.sensor.width < 0 || options.sensor.height < 0 ||
+      (options.sensor.width > 0) != (options.sensor.height > 0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("bad sensor size ", options.sensor.width, "x", options.sensor.height));
+  }
+  if (!(options.max_count >= 0)) {
+    return absl::InvalidArgumentError("max_count must be 0 (no cap) or positive");
+  }
+  return absl::OkStatus();
+}
+
+EventStacker::EventStacker(const StackOptions& options, StackConsumer consumer)
+    : options_(options),
+      consumer_(std::move(consumer)),
+      status_(ValidateStackOptions(options)),
+      cap_(options.max_count > 0 ? options.max_count : std::numeric_limits<float>::infinity()) {
+  if (!status_.ok()) return;
+  capacity_ = 2 * options_.frames;
+  if (options_.sensor.known()) status_ = SetSensor(options_.sensor);
+  if (status_.ok() && options_.origin_us.has_value() && options_.sensor.known()) {
+    Start(*options_.origin_us);
+  }
+}
+
+absl::Status EventStacker::SetSensor(SensorSize sensor) {
+  if (!sensor.known()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("bad sensor size ", sensor.width, "x", sensor.height));
+  }
+  if (width_ > 0) {
+    if (sensor.width == width_ && sensor.height == height_) return absl::OkStatus();
+    return absl::FailedPreconditionError(absl::StrCat("the stacker's sensor is already ", width_,
+                                                      "x", height_, ", not ", sensor.width, "x",
+                                                      sensor.height));
+  }
+  if (stats_.events > 0) {
+    return absl::FailedPreconditionError("the sensor size came after the first event");
+  }
+  width_ = sensor.width;
+  height_ = sensor.height;
+  options_.sensor = sensor;
+  plane_ = static_cast<size_t>(width_) * static_cast<size_t>(height_);
+  frame_floats_ = EventStack::kChannels * plane_;
+  buffer_.assign(static_cast<size_t>(capacity_) * frame_floats_, 0.0f);
+  slot_events_.assign(static_cast<size_t>(capacity_), 0);
+  if (options_.origin_us.has_value() && !started_) Start(*options_.origin_us);
+  return absl::OkStatus();
+}
+
+std::optional<int64_t> EventStacker::origin_us() const {
+  if (!started_) return std::nullopt;
+  return origin_;
+}
+
+void EventStacker::Start(int64_t origin_us) {
+  started_ = true;
+  origin_ = origin_us;
+  current_ = 0;
+  base_ = 0;
+  next_stack_ = 0;
+  cur_start_ = origin_;
+  cur_end_ = origin_ + options_.frame_us;
+  cur_count_ = 0;
+  cur_ = buffer_.data();
+  slot_events_[0] = 0;
+}
+
+void EventStacker::OnEvents(std::span<const CdEvent> events) {
+  stats_.events += static_cast<int64_t>(events.size());
+  if (!status_.ok() || finished_) {
+    if (finished_) stats_.late_events += static_cast<int64_t>(events.size());
+    return;
+  }
+  if (width_ == 0) {
+    if (!events.empty()) {
+      status_ = absl::FailedPreconditionError(
+          "events came before the sensor size was known (set it in the options or SetSensor)");
+    }
+    return;
+  }
+  const uint32_t width = static_cast<uint32_t>(width_);
+  const uint32_t height = static_cast<uint32_t>(height_);
+  const size_t plane = plane_;
+  const float cap = cap_;
+  int64_t late = 0;
+  int64_t outside = 0;
+  int64_t count = cur_count_;
+  float* frame = cur_;
+  int64_t start = cur_start_;
+  int64_t end = cur_end_;
+  for (const CdEvent& e : events) {
+    if (e.t_us >= end) [[unlikely]] {
+      cur_count_ = count;
+      if (!started_) {
+        Start(FloorDiv(e.t_us, options_.frame_us) * options_.frame_us);
+      } else {
+        AdvanceFramesTo(e.t_us);
+      }
+      count = cur_count_;
+      frame = cur_;
+      start = cur_start_;
+      end = cur_end_;
+    }
+    if (e.t_us < start) [[unlikely]] {
+      ++late;
+      continue;
+    }
+    if (e.x >= width || e.y >= height) [[unlikely]] {
+      ++outside;
+      continue;
+    }
+    float& cell = frame[(e.polarity != 0 ? plane : 0) + static_cast<size_t>(e.y) * width + e.x];
+    cell = std::min(cell + 1.0f, cap);
+    ++count;
+  }
+  cur_count_ = count;
+  stats_.late_events += late;
+  stats_.outside_sensor += outside;
+}
+
+void EventStacker::OnTriggers(std::span<const TriggerEvent> triggers) {
+  stats_.triggers += static_cast<int64_t>(triggers.size());
+}
+
+void EventStacker::AdvanceTo(int64_t t_us) {
+  if (!status_.ok() || finished_ || !started_ || t_us < cur_end_) return;
+  AdvanceFramesTo(t_us);
+}
+
+void EventStacker::Finish() {
+  if (finished_) return;
+  finished_ = true;
+  if (!status_.ok() || !started_) return;
+  stats_.unfinished_events += cur_count_;
+  cur_count_ = 0;
+}
+
+void EventStacker::AdvanceFramesTo(int64_t t_us) {
+  while (t_us >= cur_end_) CompleteFrame();
+}
+
+void EventStacker::CompleteFrame() {
+  const int64_t slot = current_ - base_;
+  slot_events_[static_cast<size_t>(slot)] = cur_count_;
+  stats_.counted += cur_count_;
+  ++stats_.frames;
+  if (current_ == next_stack_ * options_.stride + options_.frames - 1) EmitStack();
+
+  ++current_;
+  cur_start_ = cur_end_;
+  cur_end_ = cur_start_ + options_.frame_us;
+  cur_count_ = 0;
+  if (current_ - base_ == capacity_) Compact();
+  const size_t next = static_cast<size_t>(current_ - base_);
+  cur_ = buffer_.data() + next * frame_floats_;
+  if (slot_events_[next] != 0) {
+    std::memset(cur_, 0, frame_floats_ * sizeof(float));
+    slot_events_[next] = 0;
+  }
+}
+
+void EventStacker::EmitStack() {
+  const int64_t first = next_stack_ * options_.stride;
+  const size_t slot = static_cast<size_t>(first - base_);
+  EventStack stack;
+  stack.index = next_stack_;
+  stack.start_t_us = origin_ + first * options_.frame_us;
+  stack.end_t_us = stack.start_t_us + options_.frames * options_.frame_us;
+  stack.frames = options_.frames;
+  stack.height = height_;
+  stack.width = width_;
+  stack.frame_events =
+      std::span<const int64_t>(slot_events_).subspan(slot, static_cast<size_t>(options_.frames));
+  for (int64_t n : stack.frame_events) stack.events += n;
+  stack.data = std::span<const float>(buffer_).subspan(
+      slot * frame_floats_, static_cast<size_t>(options_.frames) * frame_floats_);
+  ++next_stack_;
+  ++stats_.stacks;
+  if (consumer_) consumer_(stack);
+}
+
+void EventStacker::Compact() {
+  // Frames from the next stack's first on (at most J - 1 complete ones) move to the front; the
+  // frame in progress (current_) then has a free slot after them.
+  const int64_t keep_from = std::min(next_stack_ * options_.stride, current_);
+  const size_t shift = static_cast<size_t>(keep_from - base_);
+  const size_t kept = static_cast<size_t>(current_ - keep_from);
+  for (size_t dst = 0; dst < kept; ++dst) {
+    const size_t src = dst + shift;
+    if (src == dst) continue;
+    float* to = buffer_.data() + dst * frame_floats_;
+    if (slot_events_[src] != 0) {
+      std::memcpy(to, buffer_.data() + src * frame_floats_, frame_floats_ * sizeof(float));
+    } else if (slot_events_[dst] != 0) {
+      std::memset(to, 0, frame_floats_ * sizeof(float));
+    }
+    slot_events_[dst] = slot_events_[src];
+  }
+  base_ = keep_from;
+}
+
+}  // namespace neuropose::events

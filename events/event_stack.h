@@ -1,0 +1,163 @@
+// Event stacks: the input tensor of a frame-stepped (spiking) network such as SPose, built from
+// a CD event stream as it arrives.
+//
+// Time is cut into frames of γ µs (`frame_us`; the paper's γ = 10 ms). A frame counts, per pixel,
+// the events of each polarity apart. J consecutive frames (`frames`; the paper's J = 5) make a
+// stack covering δ = J·γ; stack k starts `stride` frames after stack k - 1 (stride 1: every frame
+// begins a stack; stride J: stacks tile time without overlap; stride > J: gaps between stacks).
+//
+// Layout of a stack, fixed: float32, row-major [J][2][H][W]: frame j (0 = oldest), channel c
+// (0 = OFF, polarity 0; 1 = ON, polarity 1), row y, column x; element
+// ((j * 2 + c) * H + y) * W + x. Values are raw event counts (exact in float up to 2^24), or
+// min(count, max_count) when a cap is set.
+//
+// Alignment: frame n covers [origin + n·γ, origin + (n + 1)·γ), start inclusive, end exclusive.
+// The origin is `origin_us` when given, else floor(first event's t / γ)·γ (the first event's
+// frame on the absolute γ grid, so the same recording always gives the same frames). Stack k
+// covers frames [k·stride, k·stride + J): start_t_us = origin + k·stride·γ and end_t_us =
+// start_t_us + J·γ (exclusive). Ground truth is keyed on end_t_us.
+//
+// Completion: a frame is complete once an event at or after its end arrives, or AdvanceTo()
+// passes its end; frames without events are complete (empty) frames all the same, so time
+// advances through quiet spells and a stack of empty frames is still handed over. A stack is
+// handed to the consumer as soon as its last frame is complete. Finish() ends the stream and
+// discards the frame in progress (only complete frames are ever stacked: a partial frame would
+// look like a quiet scene); call AdvanceTo(end) first when the stream is known to reach `end`.
+//
+// Out of order: events within the frame in progress may come in any order. An event older than
+// the frame in progress (its frame has already been completed, or it lies before an explicit
+// origin) is dropped and counted in stats().late_events; an event outside the sensor is dropped
+// and counted in stats().outside_sensor. Triggers are counted and otherwise ignored.
+//
+// State is per stream and events are taken one at a time, so any split of the same events into
+// batches (a live stream in small pieces, a file in 1 MiB chunks) gives bit-identical stacks.
+// Memory: 2·J frames of 2·H·W floats (J = 5 at 1280 x 720: 74 MB), allocated once.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "events/event.h"
+
+namespace neuropose::events {
+
+struct StackOptions {
+  int64_t frame_us = 10'000;  // γ, µs per frame
+  int frames = 5;             // J, frames per stack
+  int stride = 1;             // frames from one stack's start to the next's, >= 1
+  // Unknown: set it with EventStacker::SetSensor (e.g. from the file header or the decoder's
+  // sensor()) before the first event.
+  SensorSize sensor;
+  std::optional<int64_t> origin_us;  // the start of frame 0; unset: from the first event
+  float max_count = 0;               // > 0: counts saturate at this value; 0: raw counts
+};
+
+// OK, or INVALID_ARGUMENT naming the bad option.
+absl::Status ValidateStackOptions(const StackOptions& options);
+
+// One stack, valid only during the consumer's call (copy `data` to keep it).
+struct EventStack {
+  int64_t index = 0;       // k: 0 for the stack starting at the origin
+  int64_t start_t_us = 0;  // inclusive
+  int64_t end_t_us = 0;    // exclusive; start_t_us + J·γ
+  int frames = 0;          // J
+  int height = 0;
+  int width = 0;
+  int64_t events = 0;                     // events counted into the stack's frames
+  std::span<const float> data;            // [J][2][H][W]
+  std::span<const int64_t> frame_events;  // events per frame, J entries
+
+  static constexpr int kChannels = 2;
+  static constexpr int kOff = 0;
+  static constexpr int kOn = 1;
+  size_t plane_size() const { return static_cast<size_t>(height) * static_cast<size_t>(width); }
+  size_t frame_size() const { return kChannels * plane_size(); }
+  // Frame j's [2][H][W] block.
+  std::span<const float> frame(int j) const {
+    return data.subspan(static_cast<size_t>(j) * frame_size(), frame_size());
+  }
+  float at(int j, int channel, int y, int x) const {
+    return data[(static_cast<size_t>(j) * kChannels + static_cast<size_t>(channel)) * plane_size() +
+                static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x)];
+  }
+};
+
+struct StackStats {
+  int64_t events = 0;             // CD events received
+  int64_t counted = 0;            // of which counted into complete frames
+  int64_t late_events = 0;        // dropped: older than the frame in progress
+  int64_t outside_sensor = 0;     // dropped: pixel outside the sensor
+  int64_t unfinished_events = 0;  // in the frame in progress at Finish (discarded)
+  int64_t frames = 0;             // complete frames
+  int64_t stacks = 0;             // stacks handed to the consumer
+  int64_t triggers = 0;           // trigger events received (ignored)
+};
+
+using StackConsumer = std::function<void(const EventStack&)>;
+
+class EventStacker : public EventSink {
+ public:
+  // Invalid options put the stacker in error (status()); it then ignores everything.
+  EventStacker(const StackOptions& options, StackConsumer consumer);
+
+  void OnEvents(std::span<const CdEvent> events) override;
+  void OnTriggers(std::span<const TriggerEvent> triggers) override;
+
+  // The sensor, when the options leave it unknown; FAILED_PRECONDITION after the first event
+  // or when already known with another size.
+  absl::Status SetSensor(SensorSize sensor);
+  // No event earlier than `t_us` will follow: completes (and stacks) every frame ending at or
+  // before it. Does nothing before the stream has started (no event yet and no origin).
+  void AdvanceTo(int64_t t_us);
+  // The end of the stream: the frame in progress is discarded (its events counted in
+  // stats().unfinished_events). Later events are dropped as late.
+  void Finish();
+
+  const StackOptions& options() const { return options_; }
+  const StackStats& stats() const { return stats_; }
+  // INVALID_ARGUMENT for bad options; FAILED_PRECONDITION when an event came before the sensor
+  // size was known (the events are then dropped).
+  const absl::Status& status() const { return status_; }
+  // The origin (start of frame 0), once known.
+  std::optional<int64_t> origin_us() const;
+
+ private:
+  void Start(int64_t origin_us);
+  // Completes the frame in progress and begins the next one.
+  void CompleteFrame();
+  // Completes frames until the frame in progress contains `t_us` (t_us >= its start).
+  void AdvanceFramesTo(int64_t t_us);
+  void EmitStack();
+  // Makes room in the buffer for frame `current_` (dropping frames no later stack needs).
+  void Compact();
+
+  StackOptions options_;
+  StackConsumer consumer_;
+  absl::Status status_;
+  StackStats stats_;
+  float cap_;  // +inf without a cap
+  int width_ = 0;
+  int height_ = 0;
+  size_t plane_ = 0;  // H·W
+  size_t frame_floats_ = 0;
+  int capacity_ = 0;  // frames in the buffer
+
+  bool started_ = false;
+  bool finished_ = false;
+  int64_t origin_ = 0;
+  int64_t current_ = 0;          // index of the frame in progress
+  int64_t base_ = 0;             // frame index held in slot 0
+  int64_t next_stack_ = 0;       // index of the next stack to hand over
+  int64_t cur_start_ = 0;        // the frame in progress: [cur_start_, cur_end_)
+  int64_t cur_end_ = INT64_MIN;  // before the start: every event takes the slow path
+  int64_t cur_count_ = 0;
+  float* cur_ = nullptr;              // the frame in progress's [2][H][W] block
+  std::vector<float> buffer_;         // capacity_ frames
+  std::vector<int64_t> slot_events_;  // events per slot (0: the slot is all zeros)
+};
+
+}  // namespace neuropose::events
