@@ -21,6 +21,7 @@
 #include "events/event_decoder.h"
 #include "events/event_file.h"
 #include "gtest/gtest.h"
+#include "tests/event_recordings.h"
 
 namespace neuropose::events {
 namespace {
@@ -374,13 +375,7 @@ TEST(EventStackTest, SensorAndOptions) {
   EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
 }
 
-// ../shared/data/events/NAME, or "" when the data folder is absent.
-std::string RecordingPath(const std::string& name) {
-  const char* shared = std::getenv("NEUROPOSE_SHARED_DATA");
-  if (shared == nullptr) return "";
-  const std::string path = std::string(shared) + "/events/" + name;
-  return std::filesystem::exists(path) ? path : "";
-}
+using ::neuropose::test_data::RecordingPath;
 
 TEST(EventStackTest, RealEvt3RecordingCountsEveryEventOfItsCompleteFrames) {
   const std::string path = RecordingPath("evt3_sample.raw");

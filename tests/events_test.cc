@@ -15,6 +15,7 @@
 #include "events/event_encoder.h"
 #include "events/event_file.h"
 #include "gtest/gtest.h"
+#include "tests/event_recordings.h"
 
 namespace neuropose::events {
 namespace {
@@ -23,13 +24,7 @@ std::span<const uint8_t> Bytes(const std::string& s) {
   return {reinterpret_cast<const uint8_t*>(s.data()), s.size()};
 }
 
-// ../shared/data/events/NAME, or "" when the data folder is absent.
-std::string RecordingPath(const std::string& name) {
-  const char* shared = std::getenv("NEUROPOSE_SHARED_DATA");
-  if (shared == nullptr) return "";
-  const std::string path = std::string(shared) + "/events/" + name;
-  return std::filesystem::exists(path) ? path : "";
-}
+using ::neuropose::test_data::RecordingPath;
 
 std::string ReadAll(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

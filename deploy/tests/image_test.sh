@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The registry-free image for real: deploy/image/build-rootfs.sh builds the root file system
-# and the OCI image under ${NEUROPOSE_BUILD_DIR:-/work/main/build}/image, then the image is
+# and the OCI image under ${NEUROPOSE_BUILD_DIR:-<repo>/build}/image, then the image is
 # started without a container engine: `umoci unpack` makes a runtime bundle, and the bundle's
 # entrypoint runs as PID 1 of a new PID and mount namespace, chrooted into the read-only
 # rootfs, as the image's non-root user with no capabilities (the host's network namespace, so
@@ -22,7 +22,7 @@ skip() {
 daemon_bin="$(readlink -f "$1")"
 client_bin="$(readlink -f "$2")"
 readonly daemon_bin client_bin
-readonly image_dir="${NEUROPOSE_BUILD_DIR:-/work/main/build}/image"
+readonly image_dir="${NEUROPOSE_BUILD_DIR:-$(cd "$(dirname "$0")/../.." && pwd)/build}/image"
 build_rootfs="$(cd "$(dirname "$0")/../image" && pwd)/build-rootfs.sh"
 readonly build_rootfs
 test_started=$SECONDS
