@@ -1,8 +1,10 @@
 // Decode throughput of the event formats, in events per second on one core, from an in-memory
 // buffer: the real recordings in ../shared/data/events when present, else synthetic streams
-// encoded by our own encoders; beside a memcpy of the same bytes (the memory-copy rate). And
-// stack building (events/event_stack.h) in events per second: γ = 10 ms, J = 5, stride 1.
+// encoded by our own encoders; beside a memcpy of the same bytes (the memory-copy rate). AEDAT 4
+// decoding, uncompressed, LZ4 and zstd, on a synthetic stream of 4 M events. And stack building
+// (events/event_stack.h) in events per second: γ = 10 ms, J = 5, stride 1.
 #include <algorithm>
+#include <array>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -137,6 +139,55 @@ void BM_Memcpy(benchmark::State& state, EventFormat format) {
   state.SetLabel(input.source);
 }
 
+// AEDAT 4 files of 4 M synthetic events (the 2 M stream twice, the second after the first), as
+// our encoder writes them (packets of 8192 events), one per compression.
+const std::string& Aedat4Input(Aedat4Compression compression) {
+  static const std::array<std::string, 5>* inputs = [] {
+    auto* made = new std::array<std::string, 5>;
+    std::vector<CdEvent> events = SyntheticEvents();
+    const size_t half = events.size();
+    const int64_t shift = events.back().t_us + 1;
+    for (size_t i = 0; i < half; ++i) {
+      CdEvent e = events[i];
+      e.t_us += shift;
+      events.push_back(e);
+    }
+    for (const Aedat4Compression c :
+         {Aedat4Compression::kNone, Aedat4Compression::kLz4, Aedat4Compression::kZstd}) {
+      std::string& bytes = (*made)[static_cast<int>(c)];
+      std::unique_ptr<EventEncoder> encoder =
+          MakeEncoder(EventFormat::kAedat4, {.sensor = {1280, 720}, .aedat4_compression = c});
+      (void)encoder->AddEvents(events, bytes);
+      (void)encoder->Finish(bytes);
+    }
+    return made;
+  }();
+  return (*inputs)[static_cast<int>(compression)];
+}
+
+void BM_DecodeAedat4(benchmark::State& state, Aedat4Compression compression) {
+  const std::string& input = Aedat4Input(compression);
+  const std::span<const uint8_t> bytes(reinterpret_cast<const uint8_t*>(input.data()),
+                                       input.size());
+  int64_t events = 0;
+  for (auto _ : state) {
+    CountingSink sink;
+    std::unique_ptr<EventDecoder> decoder = MakeDecoder(EventFormat::kAedat4);
+    if (!decoder->DecodeAll(bytes, sink).ok()) {
+      state.SkipWithError("decode failed");
+      return;
+    }
+    events += sink.count;
+  }
+  state.counters["events_per_s"] =
+      benchmark::Counter(static_cast<double>(events), benchmark::Counter::kIsRate);
+  state.counters["bytes_per_event"] =
+      static_cast<double>(bytes.size()) / static_cast<double>(events / state.iterations());
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) *
+                          static_cast<int64_t>(bytes.size()));
+  state.SetLabel("synthetic 4M events, 1280x720");
+}
+
 // The stacking input: the real EVT 3.0 recording's events (8.8 ms, 25 M events/s) repeated 20
 // times back to back, shifted in time, so that 10 ms frames complete and stacks are handed
 // over (176 ms from the 10 ms grid point before the first event: 18 complete frames, 14
@@ -211,6 +262,9 @@ BENCHMARK_CAPTURE(BM_Decode, evt3, EventFormat::kEvt3)->Unit(benchmark::kMillise
 BENCHMARK_CAPTURE(BM_Memcpy, evt3, EventFormat::kEvt3)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Decode, csv, EventFormat::kCsv)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Memcpy, csv, EventFormat::kCsv)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_DecodeAedat4, none, Aedat4Compression::kNone)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_DecodeAedat4, lz4, Aedat4Compression::kLz4)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_DecodeAedat4, zstd, Aedat4Compression::kZstd)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace neuropose::events

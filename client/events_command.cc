@@ -1,5 +1,5 @@
 // neuropose events info FILE: what an event recording holds.
-// neuropose events convert FILE --to csv|evt2|evt3 --out FILE: re-encode it.
+// neuropose events convert FILE --to csv|evt2|evt3|aedat4 --out FILE: re-encode it.
 // neuropose events stack FILE --window-ms D --frames J [--stride N] [--start-ms T] --out F.png:
 // one event stack drawn as an image.
 #include <cmath>
@@ -18,7 +18,7 @@
 #include "events/event_file.h"
 #include "events/event_stack.h"
 
-ABSL_FLAG(std::string, to, "", "events convert: the output format, csv, evt2 or evt3");
+ABSL_FLAG(std::string, to, "", "events convert: the output format, csv, evt2, evt3 or aedat4");
 ABSL_FLAG(std::string, out, "", "events convert: the output file; events stack: the image");
 ABSL_FLAG(double, window_ms, 50, "events stack: the stack's span δ in ms (J frames of δ/J)");
 ABSL_FLAG(int, frames, 5, "events stack: frames per stack, J");
@@ -32,7 +32,7 @@ namespace {
 
 constexpr char kEventsUsage[] =
     "usage: neuropose events info FILE  (format, resolution, counts, times, rate, skips)\n"
-    "       neuropose events convert FILE --to csv|evt2|evt3 --out FILE\n"
+    "       neuropose events convert FILE --to csv|evt2|evt3|aedat4 --out FILE\n"
     "       neuropose events stack FILE --window-ms 50 --frames 5 [--stride N] [--start-ms T] "
     "--out FILE.png";
 
@@ -78,7 +78,7 @@ int RunInfo(const std::string& path) {
       std::printf("rate_ev_per_s: n/a (zero duration)\n");
     }
   }
-  if (file->format != events::EventFormat::kCsv) {
+  if (file->format == events::EventFormat::kEvt2 || file->format == events::EventFormat::kEvt3) {
     std::printf("time_wraps: %lld\n", static_cast<long long>(s.time_wraps));
     std::string words;
     for (int type = 0; type < 16; ++type) {
@@ -87,7 +87,7 @@ int RunInfo(const std::string& path) {
                       "=", s.word_types[type]);
     }
     std::printf("words: %s\n", words.empty() ? "none" : words.c_str());
-  } else {
+  } else if (file->format == events::EventFormat::kCsv) {
     std::printf("lines: %lld\n", static_cast<long long>(s.lines));
   }
   std::string skipped;

@@ -1,6 +1,7 @@
 #include "events/event_decoder.h"
 
 #include "absl/strings/str_cat.h"
+#include "events/aedat4_events.h"
 #include "events/csv_events.h"
 #include "events/evt2_decoder.h"
 #include "events/evt3_decoder.h"
@@ -15,6 +16,8 @@ absl::string_view FormatId(EventFormat format) {
       return "evt3";
     case EventFormat::kCsv:
       return "csv";
+    case EventFormat::kAedat4:
+      return "aedat4";
   }
   return "unknown";
 }
@@ -27,6 +30,8 @@ absl::string_view FormatName(EventFormat format) {
       return "Prophesee RAW EVT 3.0";
     case EventFormat::kCsv:
       return "CSV t,x,y,p";
+    case EventFormat::kAedat4:
+      return "iniVation AEDAT 4";
   }
   return "unknown";
 }
@@ -35,8 +40,9 @@ absl::StatusOr<EventFormat> ParseFormatId(absl::string_view id) {
   if (id == "evt2") return EventFormat::kEvt2;
   if (id == "evt3") return EventFormat::kEvt3;
   if (id == "csv") return EventFormat::kCsv;
+  if (id == "aedat4") return EventFormat::kAedat4;
   return absl::InvalidArgumentError(
-      absl::StrCat("unknown event format '", id, "'; known: csv, evt2, evt3"));
+      absl::StrCat("unknown event format '", id, "'; known: csv, evt2, evt3, aedat4"));
 }
 
 std::string WordTypeName(EventFormat format, int type) {
@@ -47,7 +53,9 @@ std::string WordTypeName(EventFormat format, int type) {
       "EVT_ADDR_Y",   nullptr,       "EVT_ADDR_X",    "VECT_BASE_X", "VECT_12",     "VECT_8",
       "EVT_TIME_LOW", "CONTINUED_4", "EVT_TIME_HIGH", nullptr,       "EXT_TRIGGER", nullptr,
       nullptr,        nullptr,       "OTHERS",        "CONTINUED_12"};
-  if (format == EventFormat::kCsv || type < 0 || type > 15) return "";
+  if ((format != EventFormat::kEvt2 && format != EventFormat::kEvt3) || type < 0 || type > 15) {
+    return "";
+  }
   const char* name = (format == EventFormat::kEvt2 ? kEvt2 : kEvt3)[type];
   if (name != nullptr) return name;
   return absl::StrCat("reserved_0x", absl::Hex(type));
@@ -67,6 +75,10 @@ absl::string_view SkipReasonName(SkipReason reason) {
       return "event_before_time_high";
     case SkipReason::kNotInterpreted:
       return "not_interpreted";
+    case SkipReason::kOtherStream:
+      return "other_stream";
+    case SkipReason::kTimeBackwards:
+      return "time_backwards";
     case SkipReason::kCount:
       break;
   }
@@ -110,6 +122,8 @@ std::unique_ptr<EventDecoder> MakeDecoder(EventFormat format, const DecoderOptio
       return MakeEvt3Decoder(options);
     case EventFormat::kCsv:
       return MakeCsvDecoder(options);
+    case EventFormat::kAedat4:
+      return MakeAedat4Decoder(options);
   }
   return nullptr;
 }

@@ -19,25 +19,30 @@
 
 namespace neuropose::events {
 
-enum class EventFormat { kEvt2, kEvt3, kCsv };
+enum class EventFormat { kEvt2, kEvt3, kCsv, kAedat4 };
 
-// "evt2", "evt3", "csv" (the CLI's spelling) and the human one ("EVT 2.0", ...).
+// "evt2", "evt3", "csv", "aedat4" (the CLI's spelling) and the human one ("EVT 2.0", ...).
 absl::string_view FormatId(EventFormat format);
 absl::string_view FormatName(EventFormat format);
 absl::StatusOr<EventFormat> ParseFormatId(absl::string_view id);
 
 // The specification's name of a RAW word type (the top nibble), e.g. "VECT_12";
-// "reserved_0x9" for a reserved one; "" for CSV.
+// "reserved_0x9" for a reserved one; "" for CSV and AEDAT 4 (no words).
 std::string WordTypeName(EventFormat format, int type);
 
-// Why a word (or text line) was skipped instead of giving an event.
+// Why a word (or text line, or AEDAT 4 element or packet) was skipped instead of giving an
+// event.
 enum class SkipReason {
-  kReservedType,       // a word type the format reserves
+  kReservedType,       // a word type the format reserves; AEDAT 4: a trigger type it does not name
   kOutsideSensor,      // an event whose pixel lies outside the sensor
   kVectorWithoutBase,  // EVT 3.0: VECT_12 / VECT_8 before any VECT_BASE_X
   kEventWithoutRow,    // EVT 3.0: EVT_ADDR_X / vector before any EVT_ADDR_Y
   kEventBeforeTime,    // a CD event or trigger before the first EVT_TIME_HIGH
-  kNotInterpreted,     // OTHERS and CONTINUED words: vendor extensions, counted, not decoded
+  kNotInterpreted,     // OTHERS and CONTINUED words: vendor extensions, counted, not decoded;
+                       // AEDAT 4: triggers other than the external input's edges
+  kOtherStream,        // AEDAT 4: a packet of a stream not decoded (frames, IMU, other types, a
+                       // second event or trigger stream), one per packet
+  kTimeBackwards,      // AEDAT 4: an event or trigger earlier than the one before on its stream
   kCount,
 };
 inline constexpr int kSkipReasonCount = static_cast<int>(SkipReason::kCount);

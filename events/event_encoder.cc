@@ -1,5 +1,6 @@
 #include "events/event_encoder.h"
 
+#include "events/aedat4_events.h"
 #include "events/csv_events.h"
 #include "events/raw_encoders.h"
 
@@ -13,6 +14,8 @@ std::unique_ptr<EventEncoder> MakeEncoder(EventFormat format, const EncoderOptio
       return MakeEvt3Encoder(options);
     case EventFormat::kCsv:
       return MakeCsvEncoder(options);
+    case EventFormat::kAedat4:
+      return MakeAedat4Encoder(options);
   }
   return nullptr;
 }

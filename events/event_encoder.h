@@ -14,10 +14,16 @@
 
 namespace neuropose::events {
 
+// How an AEDAT 4 file's packets are compressed (the IOHeader's CompressionType, same values):
+// as they are, as LZ4 frames, or as zstd frames; the _HIGH kinds at a higher level.
+enum class Aedat4Compression { kNone = 0, kLz4 = 1, kLz4High = 2, kZstd = 3, kZstdHigh = 4 };
+
 struct EncoderOptions {
   // Written to the header; events must lie inside it when known (RAW formats: within
-  // 2048 x 2048 in any case).
+  // 2048 x 2048 in any case). AEDAT 4 needs it for any event (its sizeX / sizeY).
   SensorSize sensor;
+  // AEDAT 4: the packets' compression; LZ4, as dv records by default.
+  Aedat4Compression aedat4_compression = Aedat4Compression::kLz4;
 };
 
 class EventEncoder {

@@ -11,17 +11,18 @@
 
 namespace neuropose::events {
 
-// From the file's first bytes (a RAW header naming EVT 2.0 or 3.0) or, without a RAW header,
-// its name (.csv, .txt). INVALID_ARGUMENT otherwise.
+// From the file's first bytes (a RAW header naming EVT 2.0 or 3.0, AEDAT 4's "#!AER-DAT4.0"
+// version line; UNIMPLEMENTED for other RAW and AEDAT versions) or, without either, its name
+// (.csv, .txt, .aedat4). INVALID_ARGUMENT otherwise.
 absl::StatusOr<EventFormat> DetectFormat(absl::string_view prefix, absl::string_view path);
 // The same, reading the file's first 64 KiB; NOT_FOUND when it cannot be opened.
 absl::StatusOr<EventFormat> DetectFileFormat(const std::string& path);
 
-// The format an output file's name asks for: .csv/.txt, or .raw (EVT 3.0, the denser).
+// The format an output file's name asks for: .csv/.txt, .raw (EVT 3.0, the denser), .aedat4.
 absl::StatusOr<EventFormat> FormatForOutputName(absl::string_view path);
 
-// The format and the sensor size its header gives (unknown for CSV), from the file's first
-// 64 KiB.
+// The format and the sensor size its header gives (unknown for CSV), from the file's start (up
+// to the header's end).
 struct FileHeaderInfo {
   EventFormat format;
   SensorSize sensor;

@@ -1,7 +1,7 @@
 // make_fuzz_seeds OUT_DIR [SHARED_DATA_DIR]: writes the seed corpora OUT_DIR/evt2_fuzzer,
-// OUT_DIR/evt3_fuzzer and OUT_DIR/csv_fuzzer: our encoders' samples (fuzz/seed_inputs.h)
-// and, when SHARED_DATA_DIR/events holds the real recordings, their first 16 KiB (and, for
-// the CSV reader, the first events of each converted to CSV).
+// OUT_DIR/evt3_fuzzer, OUT_DIR/csv_fuzzer and OUT_DIR/aedat4_fuzzer: our encoders' samples
+// (fuzz/seed_inputs.h) and, when SHARED_DATA_DIR/events holds the real recordings, their first
+// 16 KiB (and, for the CSV and AEDAT 4 readers, the first events of each converted).
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "events/event_encoder.h"
 #include "fuzz/fuzz_checks.h"
 #include "fuzz/seed_inputs.h"
@@ -26,8 +27,8 @@ bool Write(const fs::path& path, const std::string& bytes) {
   return static_cast<bool>(out);
 }
 
-// The first events of a RAW recording's head, as CSV.
-std::string AsCsv(const std::string& raw, EventFormat format) {
+// The first events of a RAW recording's head, as CSV or AEDAT 4 (with the header's sensor).
+std::string Converted(const std::string& raw, EventFormat format, EventFormat target) {
   neuropose::fuzz::RecordingSink sink;
   const std::unique_ptr<neuropose::events::EventDecoder> decoder =
       neuropose::events::MakeDecoder(format);
@@ -36,10 +37,10 @@ std::string AsCsv(const std::string& raw, EventFormat format) {
       std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(raw.data()), raw.size()), sink);
   if (sink.events.size() > 200) sink.events.resize(200);
   const std::unique_ptr<neuropose::events::EventEncoder> encoder =
-      neuropose::events::MakeEncoder(EventFormat::kCsv);
-  std::string csv;
-  if (!encoder->AddEvents(sink.events, csv).ok() || !encoder->Finish(csv).ok()) return "";
-  return csv;
+      neuropose::events::MakeEncoder(target, {.sensor = decoder->sensor()});
+  std::string out;
+  if (!encoder->AddEvents(sink.events, out).ok() || !encoder->Finish(out).ok()) return "";
+  return out;
 }
 
 }  // namespace
@@ -58,7 +59,8 @@ int main(int argc, char** argv) {
   };
   const Reader readers[] = {{"evt2_fuzzer", EventFormat::kEvt2, "evt2_sample.raw"},
                             {"evt3_fuzzer", EventFormat::kEvt3, "evt3_sample.raw"},
-                            {"csv_fuzzer", EventFormat::kCsv, ""}};
+                            {"csv_fuzzer", EventFormat::kCsv, ""},
+                            {"aedat4_fuzzer", EventFormat::kAedat4, ""}};
   for (const Reader& reader : readers) {
     const fs::path dir = out_dir / reader.fuzzer;
     std::error_code error;
@@ -81,8 +83,10 @@ int main(int argc, char** argv) {
         if (head.empty()) continue;
         if (raw.format == reader.format) {
           seeds.emplace_back(std::string("real-head-") + raw.recording, head);
-        } else if (reader.format == EventFormat::kCsv) {
-          seeds.emplace_back(std::string("real-csv-") + raw.recording, AsCsv(head, raw.format));
+        } else if (reader.format == EventFormat::kCsv || reader.format == EventFormat::kAedat4) {
+          seeds.emplace_back(
+              absl::StrCat("real-", neuropose::events::FormatId(reader.format), "-", raw.recording),
+              Converted(head, raw.format, reader.format));
         }
       }
     }

@@ -1,22 +1,26 @@
-// fuzz_replay_test [FILE...]: runs the three fuzzers' checks (built with
+// fuzz_replay_test [FILE...]: runs the four fuzzers' checks (built with
 // NEUROPOSE_FUZZ_REPLAY, so without libFuzzer and with any compiler) on generated inputs:
 // our encoders' samples and every truncation of them, random bytes and random text from a
-// fixed seed, and the first bytes of the real recordings in $NEUROPOSE_SHARED_DATA/events
+// fixed seed (also behind a valid AEDAT 4 header, as a packet), and the first bytes of the real
+// recordings in $NEUROPOSE_SHARED_DATA/events
 // when they are there. With FILE arguments (e.g. a crash file from libFuzzer) it runs those
 // instead. A broken invariant aborts (the test fails); 0 otherwise.
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <string>
 #include <vector>
 
+#include "events/aedat4_format.h"
 #include "fuzz/fuzz_checks.h"
 #include "fuzz/seed_inputs.h"
 
 int FuzzEvt2(const uint8_t* data, size_t size);
 int FuzzEvt3(const uint8_t* data, size_t size);
 int FuzzCsv(const uint8_t* data, size_t size);
+int FuzzAedat4(const uint8_t* data, size_t size);
 
 namespace {
 
@@ -27,6 +31,7 @@ void RunAll(const std::string& input) {
   FuzzEvt2(data, input.size());
   FuzzEvt3(data, input.size());
   FuzzCsv(data, input.size());
+  FuzzAedat4(data, input.size());
 }
 
 class ReplayRandom {
@@ -55,7 +60,8 @@ int main(int argc, char** argv) {
   }
   const auto start = std::chrono::steady_clock::now();
   std::vector<std::string> inputs = {""};
-  for (const EventFormat format : {EventFormat::kEvt2, EventFormat::kEvt3, EventFormat::kCsv}) {
+  for (const EventFormat format :
+       {EventFormat::kEvt2, EventFormat::kEvt3, EventFormat::kCsv, EventFormat::kAedat4}) {
     for (const std::string& sample : neuropose::fuzz::EncodedSamples(format)) {
       // The sample and its truncations (about 40 of each).
       const size_t step = sample.size() / 40 + 1;
@@ -67,6 +73,12 @@ int main(int argc, char** argv) {
     }
   }
   ReplayRandom random;
+  // An AEDAT 4 header (events on 640 x 480, triggers), uncompressed and LZ4.
+  namespace aedat4 = neuropose::events::aedat4;
+  const aedat4::InfoStreamSpec streams[] = {{.id = 0, .type = "EVTS", .size = {640, 480}},
+                                            {.id = 1, .type = "TRIG"}};
+  const neuropose::events::Aedat4Compression kinds[] = {neuropose::events::Aedat4Compression::kNone,
+                                                        neuropose::events::Aedat4Compression::kLz4};
   const std::string text_alphabet = "0123456789,; \t\n\r-#%evtx";
   for (int i = 0; i < 300; ++i) {
     std::string bytes(random.Below(2048), '\0');
@@ -76,6 +88,16 @@ int main(int argc, char** argv) {
                : static_cast<char>(random.Below(256));
     }
     if (i % 3 == 0) bytes.insert(0, i % 2 == 0 ? "% evt 2.0\n% end\n" : "% evt 3.0\n% end\n");
+    if (i % 3 == 1 && i % 2 == 1) {
+      // As the payload of a packet of stream 0 or 1 after a valid header.
+      const auto kind = kinds[(i / 6) % 2];
+      const int32_t stream = (i / 12) % 2;
+      const int32_t bytes_size = static_cast<int32_t>(bytes.size());
+      std::string packet(8, '\0');
+      std::memcpy(packet.data(), &stream, 4);
+      std::memcpy(packet.data() + 4, &bytes_size, 4);
+      bytes.insert(0, aedat4::FileStart(kind, aedat4::InfoNodeXml(streams, kind)) + packet);
+    }
     inputs.push_back(std::move(bytes));
   }
   int real = 0;
@@ -93,7 +115,7 @@ int main(int argc, char** argv) {
   for (const std::string& input : inputs) RunAll(input);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::printf("fuzz_replay_test: %zu inputs through 3 fuzzers in %.2f s, every invariant held\n",
+  std::printf("fuzz_replay_test: %zu inputs through 4 fuzzers in %.2f s, every invariant held\n",
               inputs.size(), seconds);
   return 0;
 }

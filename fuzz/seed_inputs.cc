@@ -6,6 +6,8 @@
 #include <memory>
 #include <span>
 
+#include "events/aedat4_format.h"
+#include "events/aedat4_generated.h"
 #include "events/event_encoder.h"
 
 namespace neuropose::fuzz {
@@ -66,9 +68,11 @@ Scene MakeScene(int kind, SensorSize sensor) {
 }
 
 // The scene in `format`; triggers go between the events in time order.
-std::string Encode(const Scene& scene, EventFormat format) {
+std::string Encode(const Scene& scene, EventFormat format,
+                   events::Aedat4Compression compression = events::Aedat4Compression::kLz4) {
   events::EncoderOptions options;
   options.sensor = scene.sensor;
+  options.aedat4_compression = compression;
   const std::unique_ptr<events::EventEncoder> encoder = events::MakeEncoder(format, options);
   std::string out;
   size_t done = 0;
@@ -91,6 +95,58 @@ std::string Encode(const Scene& scene, EventFormat format) {
     return "";
   }
   return out;
+}
+
+// An AEDAT 4 file by hand, uncompressed (easy to mutate): an event stream, a trigger stream
+// with every trigger type, an IMU and a frame stream (skipped), events off the sensor and back
+// in time, and a data table at the end.
+std::string HandMadeAedat4() {
+  namespace aedat4 = events::aedat4;
+  namespace fb = events::aedat4::fb;
+  const events::Aedat4Compression none = events::Aedat4Compression::kNone;
+  const aedat4::InfoStreamSpec streams[] = {{.id = 0, .type = "EVTS", .size = {346, 260}},
+                                            {.id = 1, .type = "TRIG"},
+                                            {.id = 2, .type = "IMUS"},
+                                            {.id = 3, .type = "FRME", .size = {346, 260}}};
+  const std::string info = aedat4::InfoNodeXml(streams, none);
+  aedat4::Compressor compressor;
+  std::string packets;
+  flatbuffers::FlatBufferBuilder builder;
+  const std::vector<fb::Event> elements = {{100, 1, 2, true},  {100, 345, 259, false},
+                                           {101, -1, 5, true}, {102, 346, 5, true},
+                                           {99, 7, 7, false},  {103, 8, 8, true}};
+  builder.FinishSizePrefixed(
+      fb::CreateEventPacket(builder, builder.CreateVectorOfStructs(elements)), "EVTS");
+  (void)compressor.AppendPacket(0, {builder.GetBufferPointer(), builder.GetSize()}, none, packets);
+  builder.Clear();
+  std::vector<flatbuffers::Offset<fb::Trigger>> triggers;
+  for (int type = -1; type <= 10; ++type) {
+    triggers.push_back(fb::CreateTrigger(builder, 100 + type, static_cast<fb::TriggerType>(type)));
+  }
+  builder.FinishSizePrefixed(fb::CreateTriggerPacket(builder, builder.CreateVector(triggers)),
+                             "TRIG");
+  (void)compressor.AppendPacket(1, {builder.GetBufferPointer(), builder.GetSize()}, none, packets);
+  builder.Clear();
+  std::vector<flatbuffers::Offset<fb::IMU>> imus = {fb::CreateIMU(builder, 104, 30.0f)};
+  builder.FinishSizePrefixed(fb::CreateIMUPacket(builder, builder.CreateVector(imus)), "IMUS");
+  (void)compressor.AppendPacket(2, {builder.GetBufferPointer(), builder.GetSize()}, none, packets);
+  builder.Clear();
+  const uint8_t pixels[4] = {1, 2, 3, 4};
+  builder.FinishSizePrefixed(fb::CreateFrame(builder, 105, 105, 106, 105, 106, 0, 2, 2, 0, 0,
+                                             builder.CreateVector(pixels, 4)),
+                             "FRME");
+  (void)compressor.AppendPacket(3, {builder.GetBufferPointer(), builder.GetSize()}, none, packets);
+  const size_t header = aedat4::FileStart(none, info).size();
+  builder.Clear();
+  const fb::PacketHeader first(0, 0);
+  const std::vector<flatbuffers::Offset<fb::FileDataDefinition>> entries = {
+      fb::CreateFileDataDefinition(builder, static_cast<int64_t>(header), &first, 6, 99, 103)};
+  builder.FinishSizePrefixed(fb::CreateFileDataTable(builder, builder.CreateVector(entries)),
+                             "FTAB");
+  const std::string table(reinterpret_cast<const char*>(builder.GetBufferPointer()),
+                          builder.GetSize());
+  return aedat4::FileStart(none, info, static_cast<int64_t>(header + packets.size())) + packets +
+         table;
 }
 
 }  // namespace
@@ -130,6 +186,17 @@ std::vector<std::string> EncodedSamples(EventFormat format) {
       samples.push_back(words + "\x01");
       break;
     }
+    case EventFormat::kAedat4:
+      // The scenes uncompressed and as zstd too (LZ4 above), and a file with every part.
+      for (const events::Aedat4Compression compression :
+           {events::Aedat4Compression::kNone, events::Aedat4Compression::kZstd}) {
+        for (int kind = 0; kind < 3; ++kind) {
+          std::string encoded = Encode(MakeScene(kind, {640, 480}), format, compression);
+          if (!encoded.empty()) samples.push_back(std::move(encoded));
+        }
+      }
+      samples.push_back(HandMadeAedat4());
+      break;
     case EventFormat::kCsv:
       samples.push_back("# comment\n\n  t , x , y , p\n5 1 2 -1\n6\t3\t4\t1\r\n7;5;6;0\n8,9,10,1");
       samples.push_back("#\x02\x03 sensor from the fuzzer's options\n1,10,20,1\n2,40,40,0\n");

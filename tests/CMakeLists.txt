@@ -26,6 +26,9 @@ add_dependencies(eval_loihi_test neuropose)
 
 neuropose_test(events_test events_test.cc)
 target_link_libraries(events_test PRIVATE neuropose_events)
+# AEDAT 4; builds packets by hand with the generated flatbuffers (neuropose_aedat4_schema).
+neuropose_test(aedat4_test aedat4_test.cc)
+target_link_libraries(aedat4_test PRIVATE neuropose_events neuropose_aedat4_schema)
 add_test(NAME events_cli_test
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/events_cli_test.sh $<TARGET_FILE:neuropose>
     ${PROJECT_SOURCE_DIR}/../shared/data)
@@ -57,9 +60,10 @@ target_link_libraries(event_stack_test PRIVATE neuropose_events)
 add_executable(fuzz_replay_test ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cc
   ${PROJECT_SOURCE_DIR}/fuzz/fuzz_checks.cc ${PROJECT_SOURCE_DIR}/fuzz/seed_inputs.cc
   ${PROJECT_SOURCE_DIR}/fuzz/evt2_fuzzer.cc ${PROJECT_SOURCE_DIR}/fuzz/evt3_fuzzer.cc
-  ${PROJECT_SOURCE_DIR}/fuzz/csv_fuzzer.cc)
+  ${PROJECT_SOURCE_DIR}/fuzz/csv_fuzzer.cc ${PROJECT_SOURCE_DIR}/fuzz/aedat4_fuzzer.cc)
 target_compile_definitions(fuzz_replay_test PRIVATE NEUROPOSE_FUZZ_REPLAY)
-target_link_libraries(fuzz_replay_test PRIVATE neuropose_events absl::strings)
+target_link_libraries(fuzz_replay_test PRIVATE neuropose_events neuropose_aedat4_schema
+  absl::strings)
 add_test(NAME fuzz_replay_test COMMAND fuzz_replay_test)
 set_tests_properties(fuzz_replay_test PROPERTIES TIMEOUT 60
   ENVIRONMENT "NEUROPOSE_SHARED_DATA=${PROJECT_SOURCE_DIR}/../shared/data")

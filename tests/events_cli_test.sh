@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # neuropose events info/convert on the real EVT 3.0 recording: evt3 -> evt2 -> csv and
-# evt3 -> csv give the same events; csv -> evt3 -> csv gives them back; a truncated copy fails.
+# evt3 -> csv give the same events; csv -> evt3 -> csv gives them back; evt3 -> aedat4 -> csv
+# too, and info reads the AEDAT 4 file; a truncated copy fails.
 # events stack draws the first 5 x 1 ms stack: a PNG of 5 frames and 4 separators, with ON
 # (green) and OFF (magenta) pixels.
 # Usage: events_cli_test.sh NEUROPOSE SHARED_DATA_DIR. Skips (77) without the recording.
@@ -32,6 +33,35 @@ cmp "$work/a.csv" "$work/direct.csv"
 "$cli" events convert "$work/b.raw" --to csv --out "$work/b.csv" >/dev/null
 cmp "$work/b.csv" "$work/direct.csv"
 "$cli" events info "$work/a.raw" | grep -qx 'events: 219596'
+
+# AEDAT 4: evt3 -> aedat4 -> csv gives the same CSV; info reads it.
+"$cli" events convert "$input" --to aedat4 --out "$work/c.aedat4" >"$work/convert.txt"
+grep -q 'iniVation AEDAT 4' "$work/convert.txt"
+[[ $(head -c 14 "$work/c.aedat4") == $'#!AER-DAT4.0\r' ]]
+"$cli" events info "$work/c.aedat4" >"$work/aedat4_info.txt"
+grep -qx 'format: iniVation AEDAT 4 (aedat4)' "$work/aedat4_info.txt"
+grep -qx 'resolution: 1280x720' "$work/aedat4_info.txt"
+grep -qx 'events: 219596' "$work/aedat4_info.txt"
+grep -qx 'on_events: 115532' "$work/aedat4_info.txt"
+grep -qx 'first_t_us: 11718656' "$work/aedat4_info.txt"
+grep -qx 'skipped: 0' "$work/aedat4_info.txt"
+"$cli" events convert "$work/c.aedat4" --to csv --out "$work/c.csv" >/dev/null
+cmp "$work/c.csv" "$work/direct.csv"
+# CSV has no sensor size, which AEDAT 4 needs: a one-line error, exit 1, no output file.
+set +e
+"$cli" events convert "$work/direct.csv" --to aedat4 --out "$work/d.aedat4" 2>"$work/err.txt"
+rc=$?
+set -e
+[[ $rc -eq 1 && ! -e $work/d.aedat4 ]]
+grep -q 'sensor size' "$work/err.txt"
+# A truncated AEDAT 4 file: DATA_LOSS, exit 1.
+head -c 5000 "$work/c.aedat4" >"$work/cut.aedat4"
+set +e
+"$cli" events info "$work/cut.aedat4" 2>"$work/err.txt"
+rc=$?
+set -e
+[[ $rc -eq 1 ]]
+grep -q 'truncated AEDAT 4 packet' "$work/err.txt"
 
 # A truncated recording: a clear error and exit code 1.
 head -c 1001 "$input" >"$work/cut.raw"
