@@ -9,3 +9,8 @@ add_executable(events_bench events_bench.cc)
 target_link_libraries(events_bench PRIVATE neuropose_events benchmark::benchmark)
 target_compile_definitions(events_bench
   PRIVATE NEUROPOSE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+
+add_executable(sim_bench sim_bench.cc)
+target_link_libraries(sim_bench PRIVATE neuropose_sim benchmark::benchmark)
+target_compile_definitions(sim_bench
+  PRIVATE NEUROPOSE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")

@@ -18,6 +18,8 @@ int RunDemo(const std::vector<std::string>& args);
 int RunEval(const std::vector<std::string>& args);
 // Event-camera recordings: events info FILE, events convert FILE --to F --out FILE.
 int RunEvents(const std::vector<std::string>& args);
+// Events and ground truth from a rendered scene: simulate [--mesh ...] --out FILE.
+int RunSimulate(const std::vector<std::string>& args);
 // Against a running neuroposed (--server).
 int RunRemoteSolve();
 int RunStream(const std::vector<std::string>& args);

@@ -19,6 +19,8 @@ constexpr char kUsage[] =
     "  events info FILE   an event recording's format, resolution, counts, times and skips\n"
     "  events convert FILE --to csv|evt2|evt3 --out FILE   re-encode an event recording\n"
     "  events stack FILE --window-ms MS --frames J --out FILE.png   draw an event stack\n"
+    "  simulate --out FILE [--truth F.jsonl] [--mesh/--landmarks/--trajectory/--camera F]\n"
+    "             events and ground truth from a rendered scene (built-in without files)\n"
     "  solve --server ADDR   the same, solved by a running neuroposed\n"
     "  stream --server ADDR  stream JSON Lines frames (--input, stdin or --demo_frames N)\n"
     "  health --server ADDR  the daemon's grpc.health.v1 status\n"
@@ -54,6 +56,7 @@ int main(int argc, char** argv) {
   if (command == "demo") return neuropose::client::RunDemo(args);
   if (command == "eval") return neuropose::client::RunEval(args);
   if (command == "events") return neuropose::client::RunEvents(args);
+  if (command == "simulate") return neuropose::client::RunSimulate(args);
   if (command == "stream") return neuropose::client::RunStream(args);
   if (command == "health") return neuropose::client::RunHealth(args);
   if (command == "backends") return neuropose::client::RunBackends(args);

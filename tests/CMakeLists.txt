@@ -63,3 +63,10 @@ target_link_libraries(fuzz_replay_test PRIVATE neuropose_events absl::strings)
 add_test(NAME fuzz_replay_test COMMAND fuzz_replay_test)
 set_tests_properties(fuzz_replay_test PROPERTIES TIMEOUT 60
   ENVIRONMENT "NEUROPOSE_SHARED_DATA=${PROJECT_SOURCE_DIR}/../shared/data")
+
+neuropose_test(sim_test sim_test.cc)
+target_link_libraries(sim_test PRIVATE neuropose_sim neuropose_io nlohmann_json::nlohmann_json)
+add_test(NAME simulate_cli_test
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/simulate_cli_test.sh $<TARGET_FILE:neuropose>
+    ${PROJECT_SOURCE_DIR}/../shared/data)
+set_tests_properties(simulate_cli_test PROPERTIES TIMEOUT 300)

@@ -1,0 +1,14 @@
+# The event-camera simulator: meshes, trajectories, rendering, the contrast-threshold event
+# model and ground truth.
+add_library(neuropose_sim
+  triangle_mesh.cc
+  pose_trajectory.cc
+  scene_files.cc
+  renderer.cc
+  contrast_event_model.cc
+  event_simulator.cc
+  default_scene.cc)
+target_link_libraries(neuropose_sim
+  PUBLIC neuropose_build_flags neuropose_geometry neuropose_events Eigen3::Eigen
+    nlohmann_json::nlohmann_json absl::status absl::statusor opencv_core
+  PRIVATE neuropose_io absl::strings opencv_calib3d opencv_imgproc)

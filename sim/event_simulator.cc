@@ -1,0 +1,160 @@
+#include "sim/event_simulator.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "geometry/camera.h"
+
+namespace neuropose::sim {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+int64_t FloorToGrid(int64_t t, int64_t step) {
+  const int64_t q = t / step;
+  return (q * step > t ? q - 1 : q) * step;
+}
+
+// The vertices whose image motion bounds the frame interval: at most ~512, spread over the
+// mesh, plus the landmarks.
+std::vector<Eigen::Vector3d> MotionProbes(const Scene& scene) {
+  std::vector<Eigen::Vector3d> probes;
+  const size_t stride = std::max<size_t>(1, scene.mesh.vertices.size() / 512);
+  for (size_t i = 0; i < scene.mesh.vertices.size(); i += stride) {
+    probes.push_back(scene.mesh.vertices[i]);
+  }
+  probes.insert(probes.end(), scene.landmarks.begin(), scene.landmarks.end());
+  return probes;
+}
+
+// Largest image displacement of the probes in front of the camera (ideal pinhole pixels).
+double MaxImageMotion(const Eigen::Matrix3d& K, const geometry::Pose& a, const geometry::Pose& b,
+                      const std::vector<Eigen::Vector3d>& probes) {
+  double largest = 0;
+  for (const Eigen::Vector3d& X : probes) {
+    const Eigen::Vector3d xa = K * (a.R * X + a.t);
+    const Eigen::Vector3d xb = K * (b.R * X + b.t);
+    if (xa.z() <= 0 || xb.z() <= 0) continue;
+    largest = std::max(largest, (xa.hnormalized() - xb.hnormalized()).norm());
+  }
+  return largest;
+}
+
+}  // namespace
+
+absl::Status ValidateSimulationOptions(const SimulationOptions& o) {
+  if (o.frame_us < 1 || o.frames < 1 || o.stride < 1) {
+    return absl::InvalidArgumentError("stack frame time, frames and stride must be >= 1");
+  }
+  if (!(o.max_pixel_step > 0) || !std::isfinite(o.max_pixel_step)) {
+    return absl::InvalidArgumentError("max_pixel_step must be > 0");
+  }
+  if (o.min_frame_interval_us < 1 || o.max_frame_interval_us < o.min_frame_interval_us) {
+    return absl::InvalidArgumentError(
+        "frame intervals must satisfy 1 <= min_frame_interval_us <= max_frame_interval_us");
+  }
+  return ValidateContrastModelOptions(o.contrast);
+}
+
+nlohmann::json TruthToJson(const TruthRecord& record) {
+  nlohmann::json R = nlohmann::json::array();
+  for (int r = 0; r < 3; ++r) {
+    R.push_back({record.pose.R(r, 0), record.pose.R(r, 1), record.pose.R(r, 2)});
+  }
+  nlohmann::json points = nlohmann::json::array();
+  for (const Eigen::Vector2d& p : record.points2d) points.push_back({p.x(), p.y()});
+  nlohmann::json visible = nlohmann::json::array();
+  for (const uint8_t v : record.visible) visible.push_back(v != 0);
+  return {{"stack", record.stack},
+          {"start_t_us", record.start_t_us},
+          {"t_us", record.t_us},
+          {"R", R},
+          {"t", {record.pose.t.x(), record.pose.t.y(), record.pose.t.z()}},
+          {"points2d", points},
+          {"visible", visible}};
+}
+
+absl::StatusOr<SimulationStats> Simulate(const Scene& scene, const SimulationOptions& options,
+                                         events::EventSink& events, const TruthConsumer& truth) {
+  if (absl::Status status = ValidateSimulationOptions(options); !status.ok()) return status;
+  for (const Eigen::Vector3d& X : scene.landmarks) {
+    if (!X.allFinite()) return absl::InvalidArgumentError("a landmark is not finite");
+  }
+  absl::StatusOr<Renderer> renderer = Renderer::Create(scene.camera, scene.mesh, options.shading);
+  if (!renderer.ok()) return renderer.status();
+  absl::StatusOr<ContrastEventModel> model =
+      ContrastEventModel::Create(scene.camera.width, scene.camera.height, options.contrast);
+  if (!model.ok()) return model.status();
+
+  const PoseTrajectory& trajectory = scene.trajectory;
+  const int64_t start = trajectory.start_us();
+  const int64_t end = trajectory.end_us();
+  if (end <= start) {
+    return absl::InvalidArgumentError("the trajectory spans no time: give two keyframes or more");
+  }
+  SimulationStats stats;
+  stats.origin_us = FloorToGrid(start, options.frame_us);
+  int64_t next_stack = 0;
+  const auto stack_end = [&](int64_t k) {
+    return stats.origin_us + (k * options.stride + options.frames) * options.frame_us;
+  };
+  const std::vector<Eigen::Vector3d> probes = MotionProbes(scene);
+  const Eigen::Matrix3d& K = scene.camera.intrinsics.K;
+
+  std::vector<float> intensity;
+  std::vector<events::CdEvent> batch;
+  int64_t t = start;
+  geometry::Pose pose = trajectory.At(t);
+  for (;;) {
+    Clock::time_point tick = Clock::now();
+    renderer->Render(pose, intensity);
+    stats.render_seconds += SecondsSince(tick);
+    ++stats.rendered_frames;
+    tick = Clock::now();
+    batch.clear();
+    if (absl::Status status = model->AddFrame(intensity, t, batch); !status.ok()) return status;
+    stats.model_seconds += SecondsSince(tick);
+    if (!batch.empty()) {
+      stats.events += static_cast<int64_t>(batch.size());
+      events.OnEvents(batch);
+    }
+    if (t == stack_end(next_stack)) {
+      TruthRecord record;
+      record.stack = next_stack;
+      record.t_us = t;
+      record.start_t_us = t - static_cast<int64_t>(options.frames) * options.frame_us;
+      record.pose = pose;
+      record.points2d = geometry::ProjectToPixels(scene.camera.intrinsics, pose, scene.landmarks);
+      record.visible = renderer->Visible(pose, scene.landmarks);
+      truth(record);
+      ++stats.truth_records;
+      ++next_stack;
+    }
+    if (t >= end) break;
+    // The next frame time: bounded by the interval limits, the next truth time and the end,
+    // shortened while the image would move more than max_pixel_step.
+    const int64_t limit = std::min({t + options.max_frame_interval_us, stack_end(next_stack), end});
+    int64_t next = limit;
+    geometry::Pose next_pose = trajectory.At(next);
+    for (int attempt = 0; attempt < 8 && next - t > options.min_frame_interval_us; ++attempt) {
+      const double motion = MaxImageMotion(K, pose, next_pose, probes);
+      if (motion <= options.max_pixel_step) break;
+      const double scale = 0.9 * options.max_pixel_step / motion;
+      next = t + std::max<int64_t>(options.min_frame_interval_us,
+                                   static_cast<int64_t>(static_cast<double>(next - t) * scale));
+      next_pose = trajectory.At(next);
+    }
+    t = next;
+    pose = next_pose;
+  }
+  stats.contrast = model->stats();
+  return stats;
+}
+
+}  // namespace neuropose::sim

@@ -1,0 +1,158 @@
+#include "sim/scene_files.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
+#include "io/json_numbers.h"
+#include "io/text_file.h"
+
+namespace neuropose::sim {
+namespace {
+
+absl::StatusOr<nlohmann::json> LoadJson(const std::string& path) {
+  absl::StatusOr<std::string> text = io::ReadTextFile(path);
+  if (!text.ok()) return text.status();
+  nlohmann::json doc = nlohmann::json::parse(*text, nullptr, /*allow_exceptions=*/false);
+  if (doc.is_discarded()) return absl::InvalidArgumentError(absl::StrCat(path, ": not JSON"));
+  return doc;
+}
+
+template <typename T>
+absl::StatusOr<T> Named(const std::string& path, absl::StatusOr<T> value) {
+  if (value.ok()) return value;
+  return absl::Status(value.status().code(), absl::StrCat(path, ": ", value.status().message()));
+}
+
+absl::StatusOr<int> SensorSide(const nlohmann::json& doc, const char* field) {
+  if (!doc.contains(field) || !doc[field].is_number_integer()) {
+    return absl::InvalidArgumentError(absl::StrCat("\"", field, "\" must be an integer"));
+  }
+  const int64_t side = doc[field].get<int64_t>();
+  if (side < 1 || side > kMaxSensorSide) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("\"", field, "\" must be in [1, ", kMaxSensorSide, "], not ", side));
+  }
+  return static_cast<int>(side);
+}
+
+absl::StatusOr<Eigen::Matrix3d> Matrix3(const nlohmann::json& doc, const char* field) {
+  if (!doc.contains(field)) return absl::InvalidArgumentError(absl::StrCat("no \"", field, "\""));
+  absl::StatusOr<Eigen::MatrixXd> m = io::ReadNumberRows(doc[field], field, 3, 3);
+  if (!m.ok()) return m.status();
+  return Eigen::Matrix3d(*m);
+}
+
+}  // namespace
+
+absl::StatusOr<SimCamera> ParseCameraJson(const nlohmann::json& doc) {
+  if (!doc.is_object()) return absl::InvalidArgumentError("a camera must be a JSON object");
+  SimCamera camera;
+  absl::StatusOr<int> width = SensorSide(doc, "width");
+  if (!width.ok()) return width.status();
+  absl::StatusOr<int> height = SensorSide(doc, "height");
+  if (!height.ok()) return height.status();
+  camera.width = *width;
+  camera.height = *height;
+  absl::StatusOr<Eigen::Matrix3d> K = Matrix3(doc, "K");
+  if (!K.ok()) return K.status();
+  const Eigen::Matrix3d& k = *K;
+  if (k(1, 0) != 0 || k(2, 0) != 0 || k(2, 1) != 0 || k(2, 2) != 1 || !(k(0, 0) > 0) ||
+      !(k(1, 1) > 0)) {
+    return absl::InvalidArgumentError(
+        "\"K\" must be [[fx, s, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0");
+  }
+  camera.intrinsics.K = k;
+  if (doc.contains("dist") && !doc["dist"].is_null()) {
+    const nlohmann::json& dist = doc["dist"];
+    const size_t n = dist.is_array() ? dist.size() : 0;
+    if (!dist.is_array() || (n != 0 && n != 4 && n != 5 && n != 8 && n != 12 && n != 14)) {
+      return absl::InvalidArgumentError(
+          "\"dist\" must be an array of 4, 5, 8, 12 or 14 OpenCV coefficients");
+    }
+    for (const nlohmann::json& c : dist) {
+      if (!c.is_number()) return absl::InvalidArgumentError("\"dist\" must hold numbers");
+      camera.intrinsics.distortion.push_back(c.get<double>());
+    }
+    bool any = false;
+    for (const double c : camera.intrinsics.distortion) any = any || c != 0;
+    if (!any) camera.intrinsics.distortion.clear();
+  }
+  return camera;
+}
+
+absl::StatusOr<std::vector<Eigen::Vector3d>> ParseLandmarksJson(const nlohmann::json& doc) {
+  const char* field = nullptr;
+  if (doc.is_object() && doc.contains("points3d")) field = "points3d";
+  if (doc.is_object() && field == nullptr && doc.contains("landmarks_3d")) field = "landmarks_3d";
+  if (field == nullptr) {
+    return absl::InvalidArgumentError(
+        "landmarks must be {\"points3d\": [[X,Y,Z],...]} or a FRESH file (\"landmarks_3d\")");
+  }
+  absl::StatusOr<Eigen::MatrixXd> rows = io::ReadNumberRows(doc[field], field, -1, 3);
+  if (!rows.ok()) return rows.status();
+  std::vector<Eigen::Vector3d> points;
+  for (Eigen::Index i = 0; i < rows->rows(); ++i) points.push_back(rows->row(i));
+  return points;
+}
+
+absl::StatusOr<PoseTrajectory> ParseTrajectoryJsonl(absl::string_view text) {
+  std::vector<PoseKeyframe> keyframes;
+  int line_number = 0;
+  for (absl::string_view line : absl::StrSplit(text, '\n')) {
+    ++line_number;
+    line = absl::StripAsciiWhitespace(line);
+    if (line.empty()) continue;
+    const auto error = [&](absl::string_view why) {
+      return absl::InvalidArgumentError(absl::StrCat("trajectory line ", line_number, ": ", why));
+    };
+    const nlohmann::json doc = nlohmann::json::parse(line, nullptr, /*allow_exceptions=*/false);
+    if (doc.is_discarded() || !doc.is_object()) return error("not a JSON object");
+    if (!doc.contains("t_us") || !doc["t_us"].is_number_integer()) {
+      return error("\"t_us\" must be an integer (microseconds)");
+    }
+    PoseKeyframe keyframe;
+    keyframe.t_us = doc["t_us"].get<int64_t>();
+    absl::StatusOr<Eigen::Matrix3d> R = Matrix3(doc, "R");
+    if (!R.ok()) return error(R.status().message());
+    keyframe.pose.R = *R;
+    if (!doc.contains("t")) return error("no \"t\"");
+    absl::StatusOr<Eigen::MatrixXd> t =
+        io::ReadNumberRows(nlohmann::json::array({doc["t"]}), "t", 1, 3);
+    if (!t.ok()) return error("\"t\" must be an array of 3 numbers");
+    keyframe.pose.t = t->row(0).transpose();
+    keyframes.push_back(keyframe);
+  }
+  return PoseTrajectory::Create(std::move(keyframes));
+}
+
+nlohmann::json KeyframeToJson(const PoseKeyframe& keyframe) {
+  nlohmann::json R = nlohmann::json::array();
+  for (int r = 0; r < 3; ++r) {
+    R.push_back({keyframe.pose.R(r, 0), keyframe.pose.R(r, 1), keyframe.pose.R(r, 2)});
+  }
+  return {{"t_us", keyframe.t_us},
+          {"R", R},
+          {"t", {keyframe.pose.t.x(), keyframe.pose.t.y(), keyframe.pose.t.z()}}};
+}
+
+absl::StatusOr<SimCamera> LoadCamera(const std::string& path) {
+  absl::StatusOr<nlohmann::json> doc = LoadJson(path);
+  if (!doc.ok()) return doc.status();
+  return Named(path, ParseCameraJson(*doc));
+}
+
+absl::StatusOr<std::vector<Eigen::Vector3d>> LoadLandmarks(const std::string& path) {
+  absl::StatusOr<nlohmann::json> doc = LoadJson(path);
+  if (!doc.ok()) return doc.status();
+  return Named(path, ParseLandmarksJson(*doc));
+}
+
+absl::StatusOr<PoseTrajectory> LoadTrajectory(const std::string& path) {
+  absl::StatusOr<std::string> text = io::ReadTextFile(path);
+  if (!text.ok()) return text.status();
+  return Named(path, ParseTrajectoryJsonl(*text));
+}
+
+}  // namespace neuropose::sim
