@@ -188,6 +188,19 @@ void BM_DecodeAedat4(benchmark::State& state, Aedat4Compression compression) {
   state.SetLabel("synthetic 4M events, 1280x720");
 }
 
+// The copy rate of the same AEDAT 4 bytes, the bound on decoding them.
+void BM_MemcpyAedat4(benchmark::State& state, Aedat4Compression compression) {
+  const std::string& input = Aedat4Input(compression);
+  std::vector<char> copy(input.size());
+  for (auto _ : state) {
+    std::memcpy(copy.data(), input.data(), input.size());
+    benchmark::DoNotOptimize(copy.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) *
+                          static_cast<int64_t>(input.size()));
+}
+
 // The stacking input: the real EVT 3.0 recording's events (8.8 ms, 25 M events/s) repeated 20
 // times back to back, shifted in time, so that 10 ms frames complete and stacks are handed
 // over (176 ms from the 10 ms grid point before the first event: 18 complete frames, 14
@@ -265,6 +278,9 @@ BENCHMARK_CAPTURE(BM_Memcpy, csv, EventFormat::kCsv)->Unit(benchmark::kMicroseco
 BENCHMARK_CAPTURE(BM_DecodeAedat4, none, Aedat4Compression::kNone)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_DecodeAedat4, lz4, Aedat4Compression::kLz4)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_DecodeAedat4, zstd, Aedat4Compression::kZstd)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_MemcpyAedat4, none, Aedat4Compression::kNone)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_MemcpyAedat4, lz4, Aedat4Compression::kLz4)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_MemcpyAedat4, zstd, Aedat4Compression::kZstd)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace neuropose::events

@@ -12,17 +12,13 @@
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "client/commands.h"
+#include "client/event_flags.h"
 #include "client/stack_image.h"
 #include "events/event_decoder.h"
 #include "events/event_encoder.h"
 #include "events/event_file.h"
 #include "events/event_stack.h"
 
-ABSL_FLAG(std::string, to, "", "events convert: the output format, csv, evt2, evt3 or aedat4");
-ABSL_FLAG(std::string, out, "", "events convert: the output file; events stack: the image");
-ABSL_FLAG(double, window_ms, 50, "events stack: the stack's span δ in ms (J frames of δ/J)");
-ABSL_FLAG(int, frames, 5, "events stack: frames per stack, J");
-ABSL_FLAG(int, stride, 1, "events stack: frames from one stack's start to the next's");
 ABSL_FLAG(double, start_ms, 0,
           "events stack: draw the first stack starting at or after this many ms past the first "
           "frame's start");
@@ -110,10 +106,12 @@ int RunConvert(const std::string& path) {
   if (!format.ok()) return Fail(std::string(format.status().message()));
   absl::StatusOr<events::FileHeaderInfo> input = events::ReadFileHeader(path);
   if (!input.ok()) return Fail(std::string(input.status().message()));
+  absl::StatusOr<events::EncoderOptions> encoder_options =
+      EncoderOptionsFromFlags(*format, input->sensor);
+  if (!encoder_options.ok()) return Fail(std::string(encoder_options.status().message()));
   std::ofstream out(out_path, std::ios::binary | std::ios::trunc);
   if (!out) return Fail("cannot write " + out_path);
-  std::unique_ptr<events::EventEncoder> encoder =
-      events::MakeEncoder(*format, {.sensor = input->sensor});
+  std::unique_ptr<events::EventEncoder> encoder = events::MakeEncoder(*format, *encoder_options);
   events::EncodingSink sink(*encoder, out);
   absl::StatusOr<events::DecodedFile> file = events::DecodeFile(path, sink);
   absl::Status status = file.ok() ? sink.Finish() : file.status();
@@ -156,15 +154,10 @@ int RunStack(const std::string& path) {
   const double window_ms = absl::GetFlag(FLAGS_window_ms);
   const int frames = absl::GetFlag(FLAGS_frames);
   const double start_ms = absl::GetFlag(FLAGS_start_ms);
-  if (frames < 1) return Fail("--frames must be at least 1");
-  if (!(window_ms > 0) || window_ms > 1e9) return Fail("--window-ms must be positive");
   if (!(start_ms >= 0) || start_ms > 1e12) return Fail("--start-ms must be 0 or more");
-  const double window_us = window_ms * 1000.0;
-  const int64_t frame_us = std::llround(window_us / frames);
-  if (frame_us < 1 || std::abs(static_cast<double>(frame_us) * frames - window_us) > 1e-6) {
-    return Fail(absl::StrCat("--window-ms ", window_ms, " does not split into ", frames,
-                             " frames of whole microseconds"));
-  }
+  absl::StatusOr<int64_t> frame_us_or = FrameMicrosecondsFromFlags();
+  if (!frame_us_or.ok()) return Fail(std::string(frame_us_or.status().message()));
+  const int64_t frame_us = *frame_us_or;
   absl::StatusOr<events::FileHeaderInfo> input = events::ReadFileHeader(path);
   if (!input.ok()) return Fail(std::string(input.status().message()));
   if (!input->sensor.known()) {

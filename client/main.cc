@@ -17,7 +17,7 @@ constexpr char kUsage[] =
     "  eval pnp   the paper's validation experiment (AUC, rotation, translation vs outliers)\n"
     "  eval loihi the paper's Loihi 2 experiment (its Fig. 6: AUC, power, runtime; one thread)\n"
     "  events info FILE   an event recording's format, resolution, counts, times and skips\n"
-    "  events convert FILE --to csv|evt2|evt3 --out FILE   re-encode an event recording\n"
+    "  events convert FILE --to csv|evt2|evt3|aedat4 --out FILE   re-encode an event recording\n"
     "  events stack FILE --window-ms MS --frames J --out FILE.png   draw an event stack\n"
     "  simulate --out FILE [--truth F.jsonl] [--mesh/--landmarks/--trajectory/--camera F]\n"
     "             events and ground truth from a rendered scene (built-in without files)\n"

@@ -13,19 +13,14 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "client/commands.h"
+#include "client/event_flags.h"
 #include "events/event_encoder.h"
 #include "events/event_file.h"
 #include "sim/default_scene.h"
 #include "sim/event_simulator.h"
 #include "sim/scene_files.h"
 
-// Shared with `events` (events_command.cc) and `solve`.
-ABSL_DECLARE_FLAG(std::string, out);
-ABSL_DECLARE_FLAG(std::string, to);
-ABSL_DECLARE_FLAG(double, window_ms);
-ABSL_DECLARE_FLAG(int, frames);
-ABSL_DECLARE_FLAG(int, stride);
-ABSL_DECLARE_FLAG(uint64_t, seed);
+ABSL_DECLARE_FLAG(uint64_t, seed);  // solve_command.cc's, here the pixel model's seed
 
 ABSL_FLAG(std::string, mesh, "", "simulate: the object mesh, .obj or FRESH .json");
 ABSL_FLAG(std::string, landmarks, "",
@@ -49,7 +44,7 @@ namespace {
 
 constexpr char kSimulateUsage[] =
     "usage: neuropose simulate [--mesh F --landmarks F --trajectory F --camera F] "
-    "--out FILE(.raw|.csv|.aedat4) [--truth FILE.jsonl] [--to evt2|evt3] "
+    "--out FILE(.raw|.csv|.aedat4) [--truth FILE.jsonl] [--to evt2|evt3|csv|aedat4] "
     "[--window-ms 50 --frames 5 --stride 1]";
 
 int Fail(const std::string& message) {
@@ -104,21 +99,10 @@ absl::StatusOr<sim::SimulationOptions> OptionsFromFlags() {
   c.seed = absl::GetFlag(FLAGS_seed);
   options.shading.supersample = absl::GetFlag(FLAGS_supersample);
 
-  const double window_ms = absl::GetFlag(FLAGS_window_ms);
-  const int frames = absl::GetFlag(FLAGS_frames);
-  if (frames < 1) return absl::InvalidArgumentError("--frames must be at least 1");
-  if (!(window_ms > 0) || window_ms > 1e9) {
-    return absl::InvalidArgumentError("--window-ms must be positive");
-  }
-  const double window_us = window_ms * 1000.0;
-  options.frame_us = std::llround(window_us / frames);
-  if (options.frame_us < 1 ||
-      std::abs(static_cast<double>(options.frame_us) * frames - window_us) > 1e-6) {
-    return absl::InvalidArgumentError(absl::StrCat("--window-ms ", window_ms,
-                                                   " does not split into ", frames,
-                                                   " frames of whole microseconds"));
-  }
-  options.frames = frames;
+  absl::StatusOr<int64_t> frame_us = FrameMicrosecondsFromFlags();
+  if (!frame_us.ok()) return frame_us.status();
+  options.frame_us = *frame_us;
+  options.frames = absl::GetFlag(FLAGS_frames);
   options.stride = absl::GetFlag(FLAGS_stride);
   if (absl::Status status = sim::ValidateSimulationOptions(options); !status.ok()) return status;
   return options;
@@ -168,6 +152,9 @@ int RunSimulate(const std::vector<std::string>& args) {
   absl::StatusOr<sim::Scene> scene = LoadScene();
   if (!scene.ok()) return Fail(std::string(scene.status().message()));
 
+  absl::StatusOr<events::EncoderOptions> encoder_options =
+      EncoderOptionsFromFlags(*format, {scene->camera.width, scene->camera.height});
+  if (!encoder_options.ok()) return Fail(std::string(encoder_options.status().message()));
   std::ofstream out(out_path, std::ios::binary | std::ios::trunc);
   if (!out) return Fail("cannot write " + out_path);
   const std::string truth_path = absl::GetFlag(FLAGS_truth);
@@ -176,8 +163,7 @@ int RunSimulate(const std::vector<std::string>& args) {
     RemoveQuietly(out_path);
     return Fail("cannot write " + truth_path);
   }
-  std::unique_ptr<events::EventEncoder> encoder =
-      events::MakeEncoder(*format, {.sensor = {scene->camera.width, scene->camera.height}});
+  std::unique_ptr<events::EventEncoder> encoder = events::MakeEncoder(*format, *encoder_options);
   events::EncodingSink sink(*encoder, out);
   absl::StatusOr<sim::SimulationStats> stats =
       sim::Simulate(*scene, *options, sink, [&](const sim::TruthRecord& r) { truth.Write(r); });

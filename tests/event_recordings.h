@@ -1,19 +1,16 @@
-// The real event recordings beside the project ($NEUROPOSE_SHARED_DATA, set by CTest to
-// ../shared/data); tests skip when they are absent.
+// The real event recordings beside the project (../shared/data/events); tests skip when they
+// are absent.
 #pragma once
 
-#include <cstdlib>
-#include <filesystem>
 #include <string>
+
+#include "tests/shared_data.h"
 
 namespace neuropose::test_data {
 
-// ../shared/data/events/NAME, or "" when the data folder is absent.
+// ../shared/data/events/NAME, or "" when it is not there.
 inline std::string RecordingPath(const std::string& name) {
-  const char* shared = std::getenv("NEUROPOSE_SHARED_DATA");
-  if (shared == nullptr) return "";
-  const std::string path = std::string(shared) + "/events/" + name;
-  return std::filesystem::exists(path) ? path : "";
+  return SharedDataPath("events/" + name);
 }
 
 }  // namespace neuropose::test_data

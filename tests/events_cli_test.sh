@@ -47,6 +47,15 @@ grep -qx 'first_t_us: 11718656' "$work/aedat4_info.txt"
 grep -qx 'skipped: 0' "$work/aedat4_info.txt"
 "$cli" events convert "$work/c.aedat4" --to csv --out "$work/c.csv" >/dev/null
 cmp "$work/c.csv" "$work/direct.csv"
+# --compression: zstd is smaller than the default LZ4 and none larger; all read back the same.
+for compression in none zstd; do
+  "$cli" events convert "$input" --to aedat4 --compression "$compression" \
+    --out "$work/$compression.aedat4" >/dev/null
+  "$cli" events convert "$work/$compression.aedat4" --to csv --out "$work/$compression.csv" >/dev/null
+  cmp "$work/$compression.csv" "$work/direct.csv"
+done
+[[ $(stat -c %s "$work/zstd.aedat4") -lt $(stat -c %s "$work/c.aedat4") ]]
+[[ $(stat -c %s "$work/c.aedat4") -lt $(stat -c %s "$work/none.aedat4") ]]
 # CSV has no sensor size, which AEDAT 4 needs: a one-line error, exit 1, no output file.
 set +e
 "$cli" events convert "$work/direct.csv" --to aedat4 --out "$work/d.aedat4" 2>"$work/err.txt"

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# neuropose simulate end to end: the built-in scene to EVT 3.0, EVT 2.0 and CSV with its truth
+# neuropose simulate end to end: the built-in scene to EVT 3.0, EVT 2.0, CSV and AEDAT 4 with its truth
 # (shapes as README documents them, counts agreeing with `events info`, one seed one output);
 # bad input gives exit 1 and one line; with ../shared/data, the FRESH spacecraft along its
 # annotated poses (truth = the annotated keypoints) and the YCB mustard bottle through E-POSE's
@@ -39,6 +39,13 @@ cmp "$work/a.raw" "$work/again.raw"
 "$cli" events convert "$work/b.raw" --to csv --out "$work/b.csv" >/dev/null
 cmp "$work/a.csv" "$work/c.csv"
 cmp "$work/b.csv" "$work/c.csv"
+# AEDAT 4, zstd-compressed, holds them too.
+"$cli" simulate --out "$work/f.aedat4" --compression zstd >/dev/null
+"$cli" events info "$work/f.aedat4" >"$work/info4.txt"
+grep -qx 'format: iniVation AEDAT 4 (aedat4)' "$work/info4.txt"
+grep -qx "events: $events" "$work/info4.txt"
+"$cli" events convert "$work/f.aedat4" --to csv --out "$work/f.csv" >/dev/null
+cmp "$work/f.csv" "$work/c.csv"
 # Another seed, other threshold mismatch, other events; noisy adds shot noise.
 "$cli" simulate --out "$work/d.raw" --seed 9 >/dev/null
 ! cmp -s "$work/a.raw" "$work/d.raw"
@@ -77,7 +84,9 @@ expect_fail "dist" --out "$work/x.raw" --mesh "$work/tri.obj" --landmarks "$work
   --camera "$work/bad_cam.json" --trajectory "$work/ok.jsonl"
 expect_fail "does not split" --out "$work/x.raw" --window-ms 1 --frames 3
 expect_fail "dvs-model" --out "$work/x.raw" --dvs-model fancy
-[[ ! -e $work/x.raw ]]
+expect_fail "AEDAT 4 output only" --out "$work/x.raw" --compression zstd
+expect_fail "unknown --compression" --out "$work/x.aedat4" --compression brotli
+[[ ! -e $work/x.raw && ! -e $work/x.aedat4 ]]
 # A small scene from files works.
 "$cli" simulate --out "$work/tri.csv" --truth "$work/tri.jsonl" --window-ms 0.5 --frames 5 \
   "${scene[@]}" --trajectory "$work/ok.jsonl" >/dev/null

@@ -140,7 +140,7 @@ case "$command" in
     # the fuzzers and the seed writer are built.
     CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
       -DNEUROPOSE_WERROR=ON -DNEUROPOSE_FUZZ=ON -DNEUROPOSE_BUILD_BENCHMARKS=OFF >/dev/null
-    fuzzers=(evt2_fuzzer evt3_fuzzer csv_fuzzer)
+    fuzzers=(evt2_fuzzer evt3_fuzzer csv_fuzzer aedat4_fuzzer)
     cmake --build build-fuzz -j "$JOBS" --target "${fuzzers[@]}" make_fuzz_seeds
     # Seeds from our encoders, and the first bytes of the real recordings when they are here.
     # libFuzzer adds what it finds to the same folders, so a later run starts from there.
