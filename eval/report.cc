@@ -26,7 +26,7 @@ using report_util::TickLabel;
 
 // ---- Table -------------------------------------------------------------------------------
 
-std::string Pm(const MeanStd& value, const char* format) {
+std::string Pm(const MeanStd& value, const absl::FormatSpec<double>& format) {
   return absl::StrCat(absl::StrFormat(format, value.mean), "±", absl::StrFormat(format, value.std));
 }
 
