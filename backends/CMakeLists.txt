@@ -8,3 +8,8 @@ target_link_libraries(neuropose_backends
   PUBLIC neuropose_neuropnp neuropose_loihi2 absl::statusor
   PRIVATE absl::strings opencv_core opencv_calib3d)
 add_subdirectory(loihi2)
+
+# SPose's executors, apart from the PnP backends so that the daemon links events only when it
+# serves SPose.
+add_library(neuropose_spose_backends cpu/spose_cpu_executor.cc)
+target_link_libraries(neuropose_spose_backends PUBLIC neuropose_spose PRIVATE absl::strings)

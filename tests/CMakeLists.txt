@@ -74,3 +74,6 @@ add_test(NAME simulate_cli_test
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/simulate_cli_test.sh $<TARGET_FILE:neuropose>
     ${PROJECT_SOURCE_DIR}/../shared/data)
 set_tests_properties(simulate_cli_test PROPERTIES TIMEOUT 300)
+
+neuropose_test(spose_test spose_test.cc)
+target_link_libraries(spose_test PRIVATE neuropose_spose_backends)

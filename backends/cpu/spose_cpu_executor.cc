@@ -1,0 +1,249 @@
+#include "backends/cpu/spose_cpu_executor.h"
+
+#include <algorithm>
+
+#include <Eigen/Core>
+
+#include "absl/strings/str_cat.h"
+
+namespace neuropose::backends::cpu {
+
+using spose::ConvLayer;
+
+SPoseCpuExecutor::SPoseCpuExecutor(const spose::SPoseNetwork& network, ConvMode mode)
+    : network_(network), mode_(mode) {
+  int h = network.input_height, w = network.input_width;
+  stem_ = AddLayer(network.stem, h, w);
+  h = layers_[stem_].out_h;
+  w = layers_[stem_].out_w;
+  for (const spose::SewBlock& b : network.blocks) {
+    Block block;
+    block.connect = b.connect;
+    int bh = h, bw = w;
+    for (const ConvLayer& conv : b.main) {
+      block.main.push_back(AddLayer(conv, bh, bw));
+      bh = layers_.back().out_h;
+      bw = layers_.back().out_w;
+    }
+    if (b.has_downsample) block.downsample = AddLayer(b.downsample, h, w);
+    block.out.resize(static_cast<size_t>(bh) * bw * b.main.back().out_channels);
+    blocks_.push_back(std::move(block));
+    h = bh;
+    w = bw;
+  }
+  final_ = AddLayer(network.final_conv, h, w);
+  // Heads transposed so that one feature's weights to every bin are contiguous.
+  const spose::SimccHeads& heads = network.heads;
+  const int features = layers_[final_].out_h * layers_[final_].out_w;
+  const auto transpose = [&](const std::vector<float>& weights, int bins) {
+    std::vector<float> t(weights.size());
+    for (int b = 0; b < bins; ++b) {
+      for (int f = 0; f < features; ++f) {
+        t[static_cast<size_t>(f) * bins + b] = weights[static_cast<size_t>(b) * features + f];
+      }
+    }
+    return t;
+  };
+  head_x_ = transpose(heads.x_weights, heads.x_bins);
+  head_y_ = transpose(heads.y_weights, heads.y_bins);
+}
+
+int SPoseCpuExecutor::AddLayer(const ConvLayer& conv, int in_h, int in_w) {
+  Layer& layer = layers_.emplace_back();
+  layer.conv = &conv;
+  layer.in_h = in_h;
+  layer.in_w = in_w;
+  layer.out_h = conv.OutputSize(in_h);
+  layer.out_w = conv.OutputSize(in_w);
+  const int k = conv.kernel, C = conv.in_channels, O = conv.out_channels;
+  layer.scatter_weights.resize(conv.weights.size());
+  for (int o = 0; o < O; ++o) {
+    for (int ky = 0; ky < k; ++ky) {
+      for (int kx = 0; kx < k; ++kx) {
+        for (int c = 0; c < C; ++c) {
+          layer.scatter_weights[((static_cast<size_t>(c) * k + ky) * k + kx) * O + o] =
+              conv.weights[((static_cast<size_t>(o) * k + ky) * k + kx) * C + c];
+        }
+      }
+    }
+  }
+  const size_t outputs = static_cast<size_t>(layer.out_h) * layer.out_w * O;
+  layer.potential.resize(outputs);
+  layer.spikes.resize(outputs);
+  layer.activity.name = conv.name;
+  layer.activity.neurons = static_cast<int64_t>(outputs);
+  return static_cast<int>(layers_.size()) - 1;
+}
+
+void SPoseCpuExecutor::Accumulate(Layer& layer, const std::vector<float>& input,
+                                  std::vector<float>& current) {
+  const ConvLayer& conv = *layer.conv;
+  const int k = conv.kernel, s = conv.stride, pad = conv.padding;
+  const int C = conv.in_channels, O = conv.out_channels;
+  const int OH = layer.out_h, OW = layer.out_w;
+  current.resize(static_cast<size_t>(OH) * OW * O);
+  for (size_t i = 0; i < current.size(); i += static_cast<size_t>(O)) {
+    std::copy(conv.bias.begin(), conv.bias.end(), current.begin() + static_cast<std::ptrdiff_t>(i));
+  }
+  layer.activity.input_size += static_cast<int64_t>(input.size());
+  if (mode_ == ConvMode::kDenseIm2col) {
+    // im2col: one row per output pixel, columns (ky, kx, c) as the weights are stored.
+    const int K = k * k * C;
+    columns_.assign(static_cast<size_t>(OH) * OW * K, 0.f);
+    for (int oy = 0; oy < OH; ++oy) {
+      for (int ox = 0; ox < OW; ++ox) {
+        float* row = columns_.data() + (static_cast<size_t>(oy) * OW + ox) * K;
+        for (int ky = 0; ky < k; ++ky) {
+          const int iy = oy * s - pad + ky;
+          if (iy < 0 || iy >= layer.in_h) continue;
+          for (int kx = 0; kx < k; ++kx) {
+            const int ix = ox * s - pad + kx;
+            if (ix < 0 || ix >= layer.in_w) continue;
+            std::copy_n(input.data() + (static_cast<size_t>(iy) * layer.in_w + ix) * C, C,
+                        row + (ky * k + kx) * C);
+          }
+        }
+      }
+    }
+    using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    const Eigen::Map<const RowMajor> cols(columns_.data(), static_cast<Eigen::Index>(OH) * OW, K);
+    const Eigen::Map<const RowMajor> weights(conv.weights.data(), O, K);
+    Eigen::Map<RowMajor> out(current.data(), static_cast<Eigen::Index>(OH) * OW, O);
+    out.noalias() += cols * weights.transpose();
+    layer.activity.synaptic_ops += static_cast<int64_t>(OH) * OW * O * K;
+    for (const float v : input) layer.activity.input_active += v != 0;
+    return;
+  }
+  // Event-driven: each non-zero input adds its (scaled) fan-out to the outputs it reaches.
+  for (int iy = 0; iy < layer.in_h; ++iy) {
+    for (int ix = 0; ix < layer.in_w; ++ix) {
+      const float* in = input.data() + (static_cast<size_t>(iy) * layer.in_w + ix) * C;
+      for (int c = 0; c < C; ++c) {
+        const float value = in[c];
+        if (value == 0) continue;
+        ++layer.activity.input_active;
+        for (int ky = 0; ky < k; ++ky) {
+          const int ty = iy + pad - ky;
+          if (ty < 0 || ty % s != 0 || ty / s >= OH) continue;
+          for (int kx = 0; kx < k; ++kx) {
+            const int tx = ix + pad - kx;
+            if (tx < 0 || tx % s != 0 || tx / s >= OW) continue;
+            const float* w =
+                layer.scatter_weights.data() + ((static_cast<size_t>(c) * k + ky) * k + kx) * O;
+            float* out = current.data() + (static_cast<size_t>(ty / s) * OW + tx / s) * O;
+            for (int o = 0; o < O; ++o) out[o] += value * w[o];
+            layer.activity.synaptic_ops += O;
+          }
+        }
+      }
+    }
+  }
+}
+
+void SPoseCpuExecutor::Step(Layer& layer, const std::vector<float>& input) {
+  Accumulate(layer, input, current_);
+  const float threshold = network_.threshold;
+  for (size_t i = 0; i < current_.size(); ++i) {
+    float v = layer.potential[i] + current_[i];
+    const bool fire = v >= threshold;
+    if (fire) v -= threshold;
+    layer.potential[i] = v;
+    layer.spikes[i] = fire ? 1.f : 0.f;
+    layer.activity.spikes += fire;
+  }
+}
+
+absl::StatusOr<spose::SPoseOutput> SPoseCpuExecutor::Run(const events::EventStack& stack) {
+  const int pool = network_.input_pool;
+  const int H = network_.input_height, W = network_.input_width;
+  if (stack.frames != network_.frames || (stack.height + pool - 1) / pool != H ||
+      (stack.width + pool - 1) / pool != W) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("the stack is ", stack.frames, " frames of ", stack.width, "x", stack.height,
+                     "; the network takes ", network_.frames, " frames of ", W * pool, "x",
+                     H * pool, " (", W, "x", H, " pooled by ", pool, ")"));
+  }
+  for (Layer& layer : layers_) {
+    std::fill(layer.potential.begin(), layer.potential.end(), 0.f);
+    layer.activity = {layer.activity.name, layer.activity.neurons};
+  }
+  const spose::SimccHeads& heads = network_.heads;
+  spose::SPoseOutput output;
+  output.x_logits.assign(static_cast<size_t>(heads.landmarks) * heads.x_bins, 0.f);
+  output.y_logits.assign(static_cast<size_t>(heads.landmarks) * heads.y_bins, 0.f);
+  spose::LayerActivity head_activity{"heads",
+                                     int64_t{heads.landmarks} * (heads.x_bins + heads.y_bins)};
+  input_.resize(static_cast<size_t>(H) * W * 2);
+
+  for (int j = 0; j < stack.frames; ++j) {
+    // Sum-pool the frame's OFF and ON counts into [y][x][c].
+    std::fill(input_.begin(), input_.end(), 0.f);
+    for (int c = 0; c < 2; ++c) {
+      for (int y = 0; y < stack.height; ++y) {
+        for (int x = 0; x < stack.width; ++x) {
+          const float count = stack.at(j, c, y, x);
+          if (count != 0) {
+            input_[(static_cast<size_t>(y / pool) * W + x / pool) * 2 + c] +=
+                count * network_.input_scale;
+          }
+        }
+      }
+    }
+    Step(layers_[stem_], input_);
+    const std::vector<float>* activity = &layers_[stem_].spikes;
+    for (Block& block : blocks_) {
+      const std::vector<float>* main = activity;
+      for (const int index : block.main) {
+        Step(layers_[index], *main);
+        main = &layers_[index].spikes;
+      }
+      const std::vector<float>* shortcut = activity;
+      if (block.downsample >= 0) {
+        Step(layers_[block.downsample], *activity);
+        shortcut = &layers_[block.downsample].spikes;
+      }
+      for (size_t i = 0; i < block.out.size(); ++i) {
+        const float a = (*main)[i], b = (*shortcut)[i];
+        block.out[i] = block.connect == spose::Connect::kAdd ? a + b : (1.f - a) * b;
+      }
+      activity = &block.out;
+    }
+    Step(layers_[final_], *activity);
+    // Heads: integrate W s + b over the frames.
+    const std::vector<float>& spikes = layers_[final_].spikes;
+    const int L = heads.landmarks;
+    const size_t features = spikes.size() / static_cast<size_t>(L);
+    for (int l = 0; l < L; ++l) {
+      float* x = output.x_logits.data() + static_cast<size_t>(l) * heads.x_bins;
+      float* y = output.y_logits.data() + static_cast<size_t>(l) * heads.y_bins;
+      for (int b = 0; b < heads.x_bins; ++b) x[b] += heads.x_bias[static_cast<size_t>(b)];
+      for (int b = 0; b < heads.y_bins; ++b) y[b] += heads.y_bias[static_cast<size_t>(b)];
+      for (size_t f = 0; f < features; ++f) {
+        if (spikes[f * static_cast<size_t>(L) + static_cast<size_t>(l)] == 0) continue;
+        ++head_activity.input_active;
+        const float* wx = head_x_.data() + f * static_cast<size_t>(heads.x_bins);
+        const float* wy = head_y_.data() + f * static_cast<size_t>(heads.y_bins);
+        for (int b = 0; b < heads.x_bins; ++b) x[b] += wx[b];
+        for (int b = 0; b < heads.y_bins; ++b) y[b] += wy[b];
+        head_activity.synaptic_ops += heads.x_bins + heads.y_bins;
+      }
+    }
+    head_activity.input_size += static_cast<int64_t>(spikes.size());
+  }
+
+  for (const Layer& layer : layers_) {
+    output.layers.push_back(layer.activity);
+    output.work.synaptic_ops += layer.activity.synaptic_ops;
+    output.work.spikes += layer.activity.spikes;
+    output.work.neuron_updates_active += layer.activity.neurons * stack.frames;
+  }
+  output.layers.push_back(head_activity);
+  output.work.synaptic_ops += head_activity.synaptic_ops;
+  output.work.neuron_updates_active += head_activity.neurons * stack.frames;
+  output.work.time_steps = stack.frames;
+  output.landmarks = spose::DecodeSimcc(output.x_logits, output.y_logits, heads.landmarks,
+                                        {heads.split_ratio, pool});
+  return output;
+}
+
+}  // namespace neuropose::backends::cpu

@@ -1,0 +1,380 @@
+// SPose as described in spose/network.h, run by the cpu executor: IAF semantics, SEW
+// connections, the event-driven convolution against im2col and against a from-the-definition
+// reference written here, SimCC coordinates, and validation.
+#include <cmath>
+#include <map>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "backends/cpu/spose_cpu_executor.h"
+#include "events/event_stack.h"
+#include "spose/network.h"
+#include "spose/simcc.h"
+
+namespace neuropose::spose {
+namespace {
+
+using backends::cpu::ConvMode;
+using backends::cpu::SPoseCpuExecutor;
+
+ConvLayer Conv(std::string name, int in, int out, int kernel, int stride, float weight = 0) {
+  ConvLayer conv;
+  conv.name = std::move(name);
+  conv.in_channels = in;
+  conv.out_channels = out;
+  conv.kernel = kernel;
+  conv.stride = stride;
+  conv.padding = kernel / 2;
+  conv.weights.assign(conv.weight_count(), weight);
+  conv.bias.assign(static_cast<size_t>(out), 0.f);
+  return conv;
+}
+
+void SetHeads(SPoseNetwork& net, int landmarks, float weight) {
+  const int features = net.feature_height() * net.feature_width();
+  net.heads.landmarks = landmarks;
+  net.heads.x_bins = static_cast<int>(net.input_width * net.heads.split_ratio);
+  net.heads.y_bins = static_cast<int>(net.input_height * net.heads.split_ratio);
+  net.heads.x_weights.assign(static_cast<size_t>(net.heads.x_bins) * features, weight);
+  net.heads.y_weights.assign(static_cast<size_t>(net.heads.y_bins) * features, weight);
+  net.heads.x_bias.assign(static_cast<size_t>(net.heads.x_bins), 0.f);
+  net.heads.y_bias.assign(static_cast<size_t>(net.heads.y_bins), 0.f);
+}
+
+// A stack's storage and its view.
+struct Stack {
+  std::vector<float> data;
+  std::vector<int64_t> frame_events;
+  events::EventStack view;
+  Stack(int frames, int height, int width)
+      : data(static_cast<size_t>(frames) * 2 * height * width), frame_events(frames) {
+    view.frames = frames;
+    view.height = height;
+    view.width = width;
+    view.data = data;
+    view.frame_events = frame_events;
+  }
+  float& at(int j, int c, int y, int x) {
+    return data[((static_cast<size_t>(j) * 2 + c) * view.height + y) * view.width + x];
+  }
+};
+
+// One 1x1 "pixel" network: stem 1x1 (weight w on both polarities), final 1x1 (weight 1).
+SPoseNetwork OnePixel(float w) {
+  SPoseNetwork net;
+  net.input_height = net.input_width = 1;
+  net.stem = Conv("stem", 2, 1, 1, 1, w);
+  net.final_conv = Conv("final", 1, 1, 1, 1, 1.f);
+  SetHeads(net, 1, 1.f);
+  return net;
+}
+
+TEST(SPose, IntegrateAndFireFiresOncePerStepAndResetsBySubtraction) {
+  // One ON count per frame into a weight 0.3: v = 0.3, 0.6, 0.9, 1.2 -> spike (0.2), 0.5.
+  SPoseNetwork net = OnePixel(0.3f);
+  ASSERT_TRUE(ValidateNetwork(net).ok()) << ValidateNetwork(net);
+  SPoseCpuExecutor executor(net);
+  Stack stack(5, 1, 1);
+  for (int j = 0; j < 5; ++j) stack.at(j, 1, 0, 0) = 1;
+  absl::StatusOr<SPoseOutput> out = executor.Run(stack.view);
+  ASSERT_TRUE(out.ok()) << out.status();
+  EXPECT_EQ(out->layers[0].spikes, 1);
+  // A count of 5 in one frame is one spike, not five (v = 1.5 -> spike, 0.5 left; then 0.8,
+  // 1.1 -> spike...).
+  SPoseNetwork strong = OnePixel(1.5f);
+  SPoseCpuExecutor strong_executor(strong);
+  out = strong_executor.Run(stack.view);
+  ASSERT_TRUE(out.ok());
+  // v: 1.5 -> s, 0.5; 2.0 -> s, 1.0; 2.5 -> s, 1.5; 3.0 -> s, 2.0; 3.5 -> s: 5 spikes.
+  EXPECT_EQ(out->layers[0].spikes, 5);
+  // The heads integrate: each final spike adds 1 to every bin.
+  EXPECT_FLOAT_EQ(out->x_logits[0], 5.f);
+  // State starts at zero for every stack: the same stack gives the same output.
+  absl::StatusOr<SPoseOutput> again = strong_executor.Run(stack.view);
+  EXPECT_EQ(again->x_logits, out->x_logits);
+}
+
+TEST(SPose, SewConnectionsAddOrInhibit) {
+  for (const Connect connect : {Connect::kAdd, Connect::kIand}) {
+    SPoseNetwork net;
+    net.input_height = net.input_width = 1;
+    net.stem = Conv("stem", 2, 1, 1, 1, 1.f);  // fires on every frame with an event
+    SewBlock block;
+    block.name = "block";
+    block.main.push_back(Conv("main", 1, 1, 1, 1, 1.f));  // fires with the stem
+    block.connect = connect;
+    net.blocks.push_back(block);
+    // Final weight 0.5: ADD gives 2 (spike every frame), IAND gives 0 (main inhibits).
+    net.final_conv = Conv("final", 1, 1, 1, 1, 0.5f);
+    SetHeads(net, 1, 1.f);
+    ASSERT_TRUE(ValidateNetwork(net).ok());
+    SPoseCpuExecutor executor(net);
+    Stack stack(5, 1, 1);
+    for (int j = 0; j < 5; ++j) stack.at(j, 0, 0, 0) = 1;
+    absl::StatusOr<SPoseOutput> out = executor.Run(stack.view);
+    ASSERT_TRUE(out.ok());
+    // layers: stem, main, final, heads; the heads' input is the final layer's spikes.
+    EXPECT_EQ(out->layers.back().input_active, out->layers[2].spikes);
+    EXPECT_EQ(out->layers[2].spikes, connect == Connect::kAdd ? 5 : 0);
+  }
+}
+
+// Weights on a 1/64 grid and integer inputs: every sum is exact in float, whatever the order,
+// so event-driven, im2col and the reference must agree bit for bit.
+float DyadicWeight(std::mt19937& rng) {
+  std::uniform_int_distribution<int> d(-48, 64);
+  return static_cast<float>(d(rng)) / 64.f;
+}
+
+SPoseNetwork RandomNetwork(uint32_t seed, Connect connect) {
+  std::mt19937 rng(seed);
+  SPoseNetwork net;
+  net.input_height = 12;
+  net.input_width = 16;
+  net.input_pool = 2;
+  net.stem = Conv("stem", 2, 8, 3, 2);
+  SewBlock a{"a", {Conv("a1", 8, 8, 3, 1), Conv("a2", 8, 8, 3, 1)}, false, {}, connect};
+  SewBlock b{"b",
+             {Conv("b1", 8, 12, 3, 2), Conv("b2", 12, 12, 3, 1)},
+             true,
+             Conv("b_down", 8, 12, 1, 2),
+             connect};
+  net.blocks = {a, b};
+  net.final_conv = Conv("final", 12, 3, 1, 1);
+  SetHeads(net, 3, 0);
+  const auto fill = [&](std::vector<float>& v) {
+    for (float& w : v) w = DyadicWeight(rng);
+  };
+  for (ConvLayer* conv :
+       {&net.stem, &net.blocks[0].main[0], &net.blocks[0].main[1], &net.blocks[1].main[0],
+        &net.blocks[1].main[1], &net.blocks[1].downsample, &net.final_conv}) {
+    fill(conv->weights);
+    fill(conv->bias);
+  }
+  fill(net.heads.x_weights);
+  fill(net.heads.y_weights);
+  fill(net.heads.x_bias);
+  fill(net.heads.y_bias);
+  return net;
+}
+
+Stack RandomStack(uint32_t seed, int height, int width) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  Stack stack(5, height, width);
+  for (float& v : stack.data) v = u(rng) < 0.08 ? static_cast<float>(1 + (rng() % 3)) : 0.f;
+  return stack;
+}
+
+// SPose straight from spose/network.h's definition: gather convolutions, no tricks.
+struct Reference {
+  const SPoseNetwork& net;
+  struct State {
+    std::vector<float> v;
+  };
+  std::vector<float> Conv(const ConvLayer& c, const std::vector<float>& in, int h, int w, int& oh,
+                          int& ow) {
+    oh = c.OutputSize(h);
+    ow = c.OutputSize(w);
+    std::vector<float> out(static_cast<size_t>(oh) * ow * c.out_channels);
+    for (int y = 0; y < oh; ++y) {
+      for (int x = 0; x < ow; ++x) {
+        for (int o = 0; o < c.out_channels; ++o) {
+          float sum = c.bias[static_cast<size_t>(o)];
+          for (int ky = 0; ky < c.kernel; ++ky) {
+            for (int kx = 0; kx < c.kernel; ++kx) {
+              const int iy = y * c.stride - c.padding + ky, ix = x * c.stride - c.padding + kx;
+              if (iy < 0 || ix < 0 || iy >= h || ix >= w) continue;
+              for (int i = 0; i < c.in_channels; ++i) {
+                sum += c.weights[((static_cast<size_t>(o) * c.kernel + ky) * c.kernel + kx) *
+                                     c.in_channels +
+                                 i] *
+                       in[(static_cast<size_t>(iy) * w + ix) * c.in_channels + i];
+              }
+            }
+          }
+          out[(static_cast<size_t>(y) * ow + x) * c.out_channels + o] = sum;
+        }
+      }
+    }
+    return out;
+  }
+  std::vector<float> Fire(std::vector<float>& v, const std::vector<float>& current) {
+    if (v.empty()) v.assign(current.size(), 0.f);
+    std::vector<float> s(current.size());
+    for (size_t i = 0; i < v.size(); ++i) {
+      v[i] += current[i];
+      s[i] = v[i] >= net.threshold ? 1.f : 0.f;
+      v[i] -= s[i] * net.threshold;
+    }
+    return s;
+  }
+  std::pair<std::vector<float>, std::vector<float>> Run(Stack& stack) {
+    std::map<const ConvLayer*, std::vector<float>> potentials;
+    const SimccHeads& hd = net.heads;
+    std::vector<float> xl(static_cast<size_t>(hd.landmarks) * hd.x_bins, 0.f);
+    std::vector<float> yl(static_cast<size_t>(hd.landmarks) * hd.y_bins, 0.f);
+    const int p = net.input_pool;
+    for (int j = 0; j < stack.view.frames; ++j) {
+      int h = net.input_height, w = net.input_width, oh, ow;
+      std::vector<float> in(static_cast<size_t>(h) * w * 2, 0.f);
+      for (int c = 0; c < 2; ++c) {
+        for (int y = 0; y < stack.view.height; ++y) {
+          for (int x = 0; x < stack.view.width; ++x) {
+            in[(static_cast<size_t>(y / p) * w + x / p) * 2 + c] += stack.at(j, c, y, x);
+          }
+        }
+      }
+      std::vector<float> s = Fire(potentials[&net.stem], Conv(net.stem, in, h, w, oh, ow));
+      h = oh;
+      w = ow;
+      for (const SewBlock& b : net.blocks) {
+        std::vector<float> m = s;
+        int mh = h, mw = w;
+        for (const ConvLayer& c : b.main) {
+          m = Fire(potentials[&c], Conv(c, m, mh, mw, oh, ow));
+          mh = oh;
+          mw = ow;
+        }
+        std::vector<float> sc = s;
+        if (b.has_downsample)
+          sc = Fire(potentials[&b.downsample], Conv(b.downsample, s, h, w, oh, ow));
+        for (size_t i = 0; i < m.size(); ++i) {
+          m[i] = b.connect == Connect::kAdd ? m[i] + sc[i] : (1 - m[i]) * sc[i];
+        }
+        s = m;
+        h = mh;
+        w = mw;
+      }
+      s = Fire(potentials[&net.final_conv], Conv(net.final_conv, s, h, w, oh, ow));
+      const int F = oh * ow;
+      for (int l = 0; l < hd.landmarks; ++l) {
+        for (int bin = 0; bin < hd.x_bins; ++bin) {
+          float sum = hd.x_bias[static_cast<size_t>(bin)];
+          for (int f = 0; f < F; ++f) {
+            sum += hd.x_weights[static_cast<size_t>(bin) * F + f] *
+                   s[static_cast<size_t>(f) * hd.landmarks + l];
+          }
+          xl[static_cast<size_t>(l) * hd.x_bins + bin] += sum;
+        }
+        for (int bin = 0; bin < hd.y_bins; ++bin) {
+          float sum = hd.y_bias[static_cast<size_t>(bin)];
+          for (int f = 0; f < F; ++f) {
+            sum += hd.y_weights[static_cast<size_t>(bin) * F + f] *
+                   s[static_cast<size_t>(f) * hd.landmarks + l];
+          }
+          yl[static_cast<size_t>(l) * hd.y_bins + bin] += sum;
+        }
+      }
+    }
+    return {xl, yl};
+  }
+};
+
+TEST(SPose, EventDrivenIm2colAndTheDefinitionAgreeExactly) {
+  for (const Connect connect : {Connect::kAdd, Connect::kIand}) {
+    for (uint32_t seed = 1; seed <= 3; ++seed) {
+      const SPoseNetwork net = RandomNetwork(seed, connect);
+      ASSERT_TRUE(ValidateNetwork(net).ok()) << ValidateNetwork(net);
+      Stack stack = RandomStack(seed + 100, 24, 31);  // 31 columns pool to 16 (the last half)
+      SPoseCpuExecutor event_driven(net, ConvMode::kEventDriven);
+      SPoseCpuExecutor dense(net, ConvMode::kDenseIm2col);
+      absl::StatusOr<SPoseOutput> a = event_driven.Run(stack.view);
+      absl::StatusOr<SPoseOutput> b = dense.Run(stack.view);
+      ASSERT_TRUE(a.ok()) << a.status();
+      ASSERT_TRUE(b.ok());
+      const auto [x, y] = Reference{net}.Run(stack);
+      EXPECT_EQ(a->x_logits, x);
+      EXPECT_EQ(a->y_logits, y);
+      EXPECT_EQ(b->x_logits, x);
+      EXPECT_EQ(b->y_logits, y);
+      int64_t spikes = 0;
+      for (size_t i = 0; i < a->layers.size(); ++i) {
+        EXPECT_EQ(a->layers[i].spikes, b->layers[i].spikes) << a->layers[i].name;
+        EXPECT_EQ(a->layers[i].input_active, b->layers[i].input_active) << a->layers[i].name;
+        // Event-driven work is bounded by the dense work and shrinks with the spikes.
+        EXPECT_LE(a->layers[i].synaptic_ops, b->layers[i].synaptic_ops) << a->layers[i].name;
+        spikes += a->layers[i].spikes;
+      }
+      EXPECT_GT(spikes, 0);
+      EXPECT_LT(a->work.synaptic_ops, b->work.synaptic_ops);
+      EXPECT_EQ(a->work.time_steps, 5);
+    }
+  }
+}
+
+TEST(SPose, EventDrivenWorkIsExactlyTheFanOutOfActiveInputs) {
+  // One ON count at (2, 3) of a 3x3 stride-1 stem with 4 channels: 9 outputs x 4 channels.
+  SPoseNetwork net;
+  net.input_height = 6;
+  net.input_width = 6;
+  net.stem = Conv("stem", 2, 4, 3, 1, 0.25f);
+  net.final_conv = Conv("final", 4, 1, 1, 1, 0.f);
+  SetHeads(net, 1, 0.f);
+  SPoseCpuExecutor executor(net);
+  Stack stack(5, 6, 6);
+  stack.at(0, 1, 2, 3) = 1;
+  absl::StatusOr<SPoseOutput> out = executor.Run(stack.view);
+  ASSERT_TRUE(out.ok());
+  EXPECT_EQ(out->layers[0].input_active, 1);
+  EXPECT_EQ(out->layers[0].synaptic_ops, 9 * 4);
+  // In a corner only 4 of the 9 outputs exist.
+  stack.at(0, 1, 2, 3) = 0;
+  stack.at(0, 0, 0, 0) = 1;
+  out = executor.Run(stack.view);
+  EXPECT_EQ(out->layers[0].synaptic_ops, 4 * 4);
+}
+
+TEST(SPose, SimccBinsMapToSensorPixels) {
+  const SimccGeometry g{2.0, 4};
+  for (const double u : {0.0, 1.5, 17.25, 345.0}) {
+    EXPECT_NEAR(BinToSensor(SensorToBin(u, g), g), u, 4.0 / 2.0 / 2.0 + 1e-9) << u;
+  }
+  // Input pixel 0 covers sensor pixels 0..3, centred at 1.5: bin 0.
+  EXPECT_EQ(SensorToBin(1.5, g), 0);
+  EXPECT_DOUBLE_EQ(BinToSensor(0, g), 1.5);
+  std::vector<float> x(2 * 10, 0.f), y(2 * 8, 0.f);
+  x[3] = 40;       // landmark 0, bin 3
+  x[10 + 7] = 40;  // landmark 1, bin 7
+  y[5] = 40;
+  y[8 + 1] = 40;
+  const std::vector<DecodedLandmark> d = DecodeSimcc(x, y, 2, g);
+  ASSERT_EQ(d.size(), 2u);
+  EXPECT_DOUBLE_EQ(d[0].point.x(), BinToSensor(3, g));
+  EXPECT_DOUBLE_EQ(d[1].point.y(), BinToSensor(1, g));
+  EXPECT_GT(d[0].confidence, 0.99);
+}
+
+TEST(SPose, ValidationNamesTheLayerAndRunChecksTheStack) {
+  SPoseNetwork net = RandomNetwork(1, Connect::kAdd);
+  net.blocks[1].has_downsample = false;
+  absl::Status status = ValidateNetwork(net);
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(status.message().find("block 'b'"), std::string::npos) << status;
+  net = RandomNetwork(1, Connect::kAdd);
+  net.blocks[0].main[1].weights.pop_back();
+  status = ValidateNetwork(net);
+  EXPECT_NE(status.message().find("'a2'"), std::string::npos) << status;
+  net = RandomNetwork(1, Connect::kAdd);
+  net.heads.x_bias.pop_back();
+  EXPECT_NE(ValidateNetwork(net).message().find("heads"), std::string::npos);
+
+  net = RandomNetwork(1, Connect::kAdd);
+  SPoseCpuExecutor executor(net);
+  Stack wrong(5, 10, 10);
+  EXPECT_EQ(executor.Run(wrong.view).status().code(), absl::StatusCode::kInvalidArgument);
+  Stack short_stack(3, 24, 32);
+  EXPECT_FALSE(executor.Run(short_stack.view).ok());
+}
+
+TEST(SPose, SizeCountsNeuronsParametersAndConnections) {
+  SPoseNetwork net = OnePixel(1.f);
+  const NetworkSize size = SizeOf(net);
+  EXPECT_EQ(size.spiking_neurons, 2);  // stem and final, one neuron each
+  EXPECT_EQ(size.parameters, (2 + 1) + (1 + 1) + 2 * (2 + 2));
+  EXPECT_EQ(size.weight_layers, 4);
+}
+
+}  // namespace
+}  // namespace neuropose::spose
