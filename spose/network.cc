@@ -42,6 +42,10 @@ absl::Status WalkShapes(const SPoseNetwork& network, Visit visit) {
   if (absl::Status s = CheckConv(network.stem, shape, out); !s.ok()) return s;
   visit(network.stem, out);
   shape = out;
+  if (network.stem_max_pool) {
+    shape.height = SPoseNetwork::MaxPoolSize(shape.height);
+    shape.width = SPoseNetwork::MaxPoolSize(shape.width);
+  }
   for (const SewBlock& block : network.blocks) {
     if (block.main.empty()) {
       return absl::InvalidArgumentError(
@@ -90,6 +94,7 @@ absl::Status WalkShapes(const SPoseNetwork& network, Visit visit) {
 
 int SPoseNetwork::feature_height() const {
   int h = stem.OutputSize(input_height);
+  if (stem_max_pool) h = MaxPoolSize(h);
   for (const SewBlock& block : blocks) {
     for (const ConvLayer& conv : block.main) h = conv.OutputSize(h);
   }
@@ -98,6 +103,7 @@ int SPoseNetwork::feature_height() const {
 
 int SPoseNetwork::feature_width() const {
   int w = stem.OutputSize(input_width);
+  if (stem_max_pool) w = MaxPoolSize(w);
   for (const SewBlock& block : blocks) {
     for (const ConvLayer& conv : block.main) w = conv.OutputSize(w);
   }

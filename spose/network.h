@@ -74,6 +74,9 @@ struct SPoseNetwork {
   float threshold = 1.0f;  // θ of every IAF neuron
 
   ConvLayer stem;  // 2 input channels, followed by an IAF layer
+  // SEW-ResNet's 3x3, stride 2, padding 1 max pooling after the stem: on spikes, an OR.
+  bool stem_max_pool = false;
+  static int MaxPoolSize(int input) { return (input - 1) / 2 + 1; }
   std::vector<SewBlock> blocks;
   ConvLayer final_conv;  // to `heads.landmarks` channels, followed by an IAF layer
   SimccHeads heads;

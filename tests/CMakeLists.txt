@@ -75,5 +75,6 @@ add_test(NAME simulate_cli_test
     ${PROJECT_SOURCE_DIR}/../shared/data)
 set_tests_properties(simulate_cli_test PROPERTIES TIMEOUT 300)
 
+# SPose's tests need none of the PnP backends.
+set(NEUROPOSE_TEST_LIBS neuropose_spose_backends)
 neuropose_test(spose_test spose_test.cc)
-target_link_libraries(spose_test PRIVATE neuropose_spose_backends)

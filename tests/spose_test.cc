@@ -127,13 +127,14 @@ float DyadicWeight(std::mt19937& rng) {
   return static_cast<float>(d(rng)) / 64.f;
 }
 
-SPoseNetwork RandomNetwork(uint32_t seed, Connect connect) {
+SPoseNetwork RandomNetwork(uint32_t seed, Connect connect, bool max_pool = false) {
   std::mt19937 rng(seed);
   SPoseNetwork net;
   net.input_height = 12;
   net.input_width = 16;
   net.input_pool = 2;
-  net.stem = Conv("stem", 2, 8, 3, 2);
+  net.stem = Conv("stem", 2, 8, 3, max_pool ? 1 : 2);
+  net.stem_max_pool = max_pool;
   SewBlock a{"a", {Conv("a1", 8, 8, 3, 1), Conv("a2", 8, 8, 3, 1)}, false, {}, connect};
   SewBlock b{"b",
              {Conv("b1", 8, 12, 3, 2), Conv("b2", 12, 12, 3, 1)},
@@ -229,6 +230,27 @@ struct Reference {
       std::vector<float> s = Fire(potentials[&net.stem], Conv(net.stem, in, h, w, oh, ow));
       h = oh;
       w = ow;
+      if (net.stem_max_pool) {
+        const int C = net.stem.out_channels, ph = (h - 1) / 2 + 1, pw = (w - 1) / 2 + 1;
+        std::vector<float> pooled(static_cast<size_t>(ph) * pw * C, 0.f);
+        for (int y = 0; y < ph; ++y) {
+          for (int x = 0; x < pw; ++x) {
+            for (int dy = -1; dy <= 1; ++dy) {
+              for (int dx = -1; dx <= 1; ++dx) {
+                const int sy = 2 * y + dy, sx = 2 * x + dx;
+                if (sy < 0 || sx < 0 || sy >= h || sx >= w) continue;
+                for (int c = 0; c < C; ++c) {
+                  float& o = pooled[(static_cast<size_t>(y) * pw + x) * C + c];
+                  o = std::max(o, s[(static_cast<size_t>(sy) * w + sx) * C + c]);
+                }
+              }
+            }
+          }
+        }
+        s = pooled;
+        h = ph;
+        w = pw;
+      }
       for (const SewBlock& b : net.blocks) {
         std::vector<float> m = s;
         int mh = h, mw = w;
@@ -274,8 +296,8 @@ struct Reference {
 
 TEST(SPose, EventDrivenIm2colAndTheDefinitionAgreeExactly) {
   for (const Connect connect : {Connect::kAdd, Connect::kIand}) {
-    for (uint32_t seed = 1; seed <= 3; ++seed) {
-      const SPoseNetwork net = RandomNetwork(seed, connect);
+    for (uint32_t seed = 1; seed <= 4; ++seed) {
+      const SPoseNetwork net = RandomNetwork(seed, connect, /*max_pool=*/seed == 4);
       ASSERT_TRUE(ValidateNetwork(net).ok()) << ValidateNetwork(net);
       Stack stack = RandomStack(seed + 100, 24, 31);  // 31 columns pool to 16 (the last half)
       SPoseCpuExecutor event_driven(net, ConvMode::kEventDriven);

@@ -16,6 +16,11 @@ SPoseCpuExecutor::SPoseCpuExecutor(const spose::SPoseNetwork& network, ConvMode 
   stem_ = AddLayer(network.stem, h, w);
   h = layers_[stem_].out_h;
   w = layers_[stem_].out_w;
+  if (network.stem_max_pool) {
+    h = spose::SPoseNetwork::MaxPoolSize(h);
+    w = spose::SPoseNetwork::MaxPoolSize(w);
+    pooled_.resize(static_cast<size_t>(h) * w * network.stem.out_channels);
+  }
   for (const spose::SewBlock& b : network.blocks) {
     Block block;
     block.connect = b.connect;
@@ -153,6 +158,24 @@ void SPoseCpuExecutor::Step(Layer& layer, const std::vector<float>& input) {
   }
 }
 
+void SPoseCpuExecutor::MaxPool(const Layer& stem) {
+  const int C = stem.conv->out_channels;
+  const int PH = spose::SPoseNetwork::MaxPoolSize(stem.out_h);
+  const int PW = spose::SPoseNetwork::MaxPoolSize(stem.out_w);
+  for (int py = 0; py < PH; ++py) {
+    for (int px = 0; px < PW; ++px) {
+      float* out = pooled_.data() + (static_cast<size_t>(py) * PW + px) * C;
+      std::fill(out, out + C, 0.f);
+      for (int y = std::max(0, 2 * py - 1); y <= std::min(stem.out_h - 1, 2 * py + 1); ++y) {
+        for (int x = std::max(0, 2 * px - 1); x <= std::min(stem.out_w - 1, 2 * px + 1); ++x) {
+          const float* in = stem.spikes.data() + (static_cast<size_t>(y) * stem.out_w + x) * C;
+          for (int c = 0; c < C; ++c) out[c] = std::max(out[c], in[c]);
+        }
+      }
+    }
+  }
+}
+
 absl::StatusOr<spose::SPoseOutput> SPoseCpuExecutor::Run(const events::EventStack& stack) {
   const int pool = network_.input_pool;
   const int H = network_.input_height, W = network_.input_width;
@@ -191,6 +214,10 @@ absl::StatusOr<spose::SPoseOutput> SPoseCpuExecutor::Run(const events::EventStac
     }
     Step(layers_[stem_], input_);
     const std::vector<float>* activity = &layers_[stem_].spikes;
+    if (network_.stem_max_pool) {
+      MaxPool(layers_[stem_]);
+      activity = &pooled_;
+    }
     for (Block& block : blocks_) {
       const std::vector<float>* main = activity;
       for (const int index : block.main) {

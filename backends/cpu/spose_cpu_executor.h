@@ -45,6 +45,8 @@ class SPoseCpuExecutor final : public spose::SPoseExecutor {
   // Runs layer `index` on `input` ([in_h][in_w][in]) for one frame: synaptic input, IAF.
   void Step(Layer& layer, const std::vector<float>& input);
   void Accumulate(Layer& layer, const std::vector<float>& input, std::vector<float>& current);
+  // The stem's spikes max-pooled (an OR over 3x3, stride 2) into pooled_.
+  void MaxPool(const Layer& stem);
 
   const spose::SPoseNetwork& network_;
   ConvMode mode_;
@@ -53,6 +55,7 @@ class SPoseCpuExecutor final : public spose::SPoseExecutor {
   int stem_ = 0, final_ = 0;
   std::vector<float> head_x_, head_y_;    // [features][bins]: one spike's fan-out contiguous
   std::vector<float> input_;              // the pooled frame, [y][x][2]
+  std::vector<float> pooled_;             // the stem's max-pooled spikes
   std::vector<float> current_, columns_;  // scratch
 };
 
