@@ -2,6 +2,7 @@
 // connections, the event-driven convolution against im2col and against a from-the-definition
 // reference written here, SimCC coordinates, and validation.
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <random>
 
@@ -9,6 +10,7 @@
 
 #include "backends/cpu/spose_cpu_executor.h"
 #include "events/event_stack.h"
+#include "spose/architectures.h"
 #include "spose/network.h"
 #include "spose/simcc.h"
 
@@ -396,6 +398,45 @@ TEST(SPose, SizeCountsNeuronsParametersAndConnections) {
   EXPECT_EQ(size.spiking_neurons, 2);  // stem and final, one neuron each
   EXPECT_EQ(size.parameters, (2 + 1) + (1 + 1) + 2 * (2 + 2));
   EXPECT_EQ(size.weight_layers, 4);
+}
+
+TEST(SPose, ThePapersSewResNet50IsExpressible) {
+  // SimCC's 256 x 192 input, 25 landmarks (the paper's largest landmark set).
+  const SPoseNetwork paper =
+      SewResNet50SPose({.input_height = 256, .input_width = 192, .landmarks = 25});
+  ASSERT_TRUE(ValidateNetwork(paper).ok()) << ValidateNetwork(paper);
+  const NetworkSize size = SizeOf(paper);
+  // 1 stem, 48 convolutions in 16 bottleneck blocks, 4 downsamples, 1 final, 2 heads.
+  EXPECT_EQ(size.weight_layers, 56);
+  EXPECT_EQ(paper.blocks.size(), 16u);
+  // About 11 M spiking neurons at this input (the paper: "up to about 12.6 M").
+  EXPECT_GT(size.spiking_neurons, 10'000'000);
+  EXPECT_LT(size.spiking_neurons, 13'000'000);
+  EXPECT_EQ(paper.feature_height(), 8);
+  EXPECT_EQ(paper.feature_width(), 6);
+  RecordProperty("spiking_neurons", std::to_string(size.spiking_neurons));
+  RecordProperty("parameters", std::to_string(size.parameters));
+  std::printf(
+      "SEW-ResNet-50 SPose at 256x192: %lld spiking neurons, %lld parameters, %lld "
+      "connections\n",
+      static_cast<long long>(size.spiking_neurons), static_cast<long long>(size.parameters),
+      static_cast<long long>(size.connections));
+}
+
+TEST(SPose, TheSmallDefaultRunsOnASensorSizedStack) {
+  // The built-in scene's DAVIS346 pooled by 4: 87 x 65.
+  const SPoseNetwork small =
+      SmallSPose({.input_height = 65, .input_width = 87, .input_pool = 4, .landmarks = 16});
+  ASSERT_TRUE(ValidateNetwork(small).ok()) << ValidateNetwork(small);
+  const NetworkSize size = SizeOf(small);
+  EXPECT_EQ(size.weight_layers, 1 + 6 + 2 + 1 + 2);
+  SPoseCpuExecutor executor(small);
+  Stack stack = RandomStack(5, 260, 346);
+  absl::StatusOr<SPoseOutput> out = executor.Run(stack.view);
+  ASSERT_TRUE(out.ok()) << out.status();
+  EXPECT_EQ(out->landmarks.size(), 16u);
+  EXPECT_EQ(out->x_logits.size(), 16u * 174u);
+  EXPECT_EQ(out->y_logits.size(), 16u * 130u);
 }
 
 }  // namespace
