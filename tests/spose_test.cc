@@ -3,6 +3,8 @@
 // reference written here, SimCC coordinates, and validation.
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <map>
 #include <random>
 
@@ -11,6 +13,7 @@
 #include "backends/cpu/spose_cpu_executor.h"
 #include "events/event_stack.h"
 #include "spose/architectures.h"
+#include "spose/model_file.h"
 #include "spose/network.h"
 #include "spose/simcc.h"
 
@@ -437,6 +440,72 @@ TEST(SPose, TheSmallDefaultRunsOnASensorSizedStack) {
   EXPECT_EQ(out->landmarks.size(), 16u);
   EXPECT_EQ(out->x_logits.size(), 16u * 174u);
   EXPECT_EQ(out->y_logits.size(), 16u * 130u);
+}
+
+std::string ModelDir(const std::string& name) {
+  const std::string dir = ::testing::TempDir() + "/spose_model_" + name;
+  std::filesystem::remove_all(dir);
+  return dir;
+}
+
+TEST(SPoseModelFile, SavesAndLoadsTheSameNetwork) {
+  SPoseModel model{RandomNetwork(3, Connect::kIand, /*max_pool=*/true), {{"camera", "test"}}};
+  const std::string dir = ModelDir("round_trip");
+  ASSERT_TRUE(SaveModel(model, dir).ok());
+  absl::StatusOr<SPoseModel> loaded = LoadModel(dir);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  EXPECT_EQ(loaded->metadata["camera"], "test");
+  const SPoseNetwork& a = model.network;
+  const SPoseNetwork& b = loaded->network;
+  EXPECT_EQ(b.stem.weights, a.stem.weights);
+  EXPECT_EQ(b.blocks[1].downsample.weights, a.blocks[1].downsample.weights);
+  EXPECT_EQ(b.blocks[0].connect, Connect::kIand);
+  EXPECT_TRUE(b.stem_max_pool);
+  EXPECT_EQ(b.heads.y_bias, a.heads.y_bias);
+  Stack stack = RandomStack(9, 24, 32);
+  SPoseCpuExecutor ea(a), eb(b);
+  EXPECT_EQ(ea.Run(stack.view)->x_logits, eb.Run(stack.view)->x_logits);
+}
+
+TEST(SPoseModelFile, BadFilesGetClearErrors) {
+  SPoseModel model{RandomNetwork(1, Connect::kAdd), {}};
+  const std::string dir = ModelDir("bad");
+  EXPECT_EQ(LoadModel(dir).status().code(), absl::StatusCode::kNotFound);
+  ASSERT_TRUE(SaveModel(model, dir).ok());
+  const std::string weights = dir + "/weights.bin", manifest = dir + "/model.json";
+  const auto size = std::filesystem::file_size(weights);
+  // Truncated and over-long weights.
+  std::filesystem::resize_file(weights, size - 4);
+  absl::Status status = LoadModel(dir).status();
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(status.message().find("weights.bin holds"), std::string::npos) << status;
+  std::filesystem::resize_file(weights, size + 4);
+  EXPECT_FALSE(LoadModel(dir).ok());
+  std::filesystem::resize_file(weights, size);
+  ASSERT_TRUE(LoadModel(dir).ok());
+  // Edits of the manifest.
+  nlohmann::json doc = nlohmann::json::parse(std::ifstream(manifest));
+  const auto rewrite = [&](const nlohmann::json& edited) {
+    std::ofstream(manifest, std::ios::trunc) << edited.dump();
+    return LoadModel(dir).status();
+  };
+  nlohmann::json edited = doc;
+  edited["format"] = "something-else";
+  EXPECT_NE(rewrite(edited).message().find("format"), std::string::npos);
+  edited = doc;
+  edited["tensors"][2]["name"] = "renamed";
+  EXPECT_NE(rewrite(edited).message().find("tensor 2"), std::string::npos);
+  edited = doc;
+  edited["blocks"][0]["main"][0]["out"] = 1 << 24;  // absurd: caught before allocating
+  EXPECT_EQ(rewrite(edited).code(), absl::StatusCode::kInvalidArgument);
+  edited = doc;
+  edited["blocks"][0]["connect"] = "or";
+  EXPECT_NE(rewrite(edited).message().find("connect"), std::string::npos);
+  edited = doc;
+  edited["input"].erase("frames");
+  EXPECT_NE(rewrite(edited).message().find("frames"), std::string::npos);
+  std::ofstream(manifest, std::ios::trunc) << "{not json";
+  EXPECT_EQ(LoadModel(dir).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
 }  // namespace
