@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 
 #include "absl/strings/str_cat.h"
+#include "spose/input_frames.h"
 
 namespace neuropose::backends::cpu {
 
@@ -196,22 +197,9 @@ absl::StatusOr<spose::SPoseOutput> SPoseCpuExecutor::Run(const events::EventStac
   output.y_logits.assign(static_cast<size_t>(heads.landmarks) * heads.y_bins, 0.f);
   spose::LayerActivity head_activity{"heads",
                                      int64_t{heads.landmarks} * (heads.x_bins + heads.y_bins)};
-  input_.resize(static_cast<size_t>(H) * W * 2);
 
   for (int j = 0; j < stack.frames; ++j) {
-    // Sum-pool the frame's OFF and ON counts into [y][x][c].
-    std::fill(input_.begin(), input_.end(), 0.f);
-    for (int c = 0; c < 2; ++c) {
-      for (int y = 0; y < stack.height; ++y) {
-        for (int x = 0; x < stack.width; ++x) {
-          const float count = stack.at(j, c, y, x);
-          if (count != 0) {
-            input_[(static_cast<size_t>(y / pool) * W + x / pool) * 2 + c] +=
-                count * network_.input_scale;
-          }
-        }
-      }
-    }
+    spose::PoolFrame(stack, j, pool, network_.input_scale, input_);
     Step(layers_[stem_], input_);
     const std::vector<float>* activity = &layers_[stem_].spikes;
     if (network_.stem_max_pool) {
