@@ -72,6 +72,12 @@ add_subdirectory(server)
 add_subdirectory(client)
 add_subdirectory(tests)
 add_subdirectory(deploy)
+# The SPose trainer (tools/setup.sh train): libtorch, never needed by the product.
+option(NEUROPOSE_TRAINING "Build the SPose trainer in training/ (needs libtorch-dev)" OFF)
+if(NEUROPOSE_TRAINING)
+  add_subdirectory(training)
+endif()
+
 # libFuzzer targets, one per event reader (tools/setup.sh fuzz). Clang only: the whole build is
 # instrumented for coverage (fuzzer-no-link), ASan and UBSan; the fuzzers link libFuzzer.
 option(NEUROPOSE_FUZZ "Build the libFuzzer targets in fuzz/ (needs clang)" OFF)

@@ -6,6 +6,8 @@
 #   tools/setup.sh sanitize   build with ASan+UBSan in build-asan/, then run every test
 #   tools/setup.sh bench      build, then run the benchmarks
 #   tools/setup.sh build      build only
+#   tools/setup.sh train ARGS build the SPose trainer (libtorch) in build-train/, then train:
+#                             ARGS go to neuropose_train_spose (--out DIR, --epochs N, ...)
 #   tools/setup.sh fuzz       build the event-reader fuzzers with clang in build-fuzz/, then
 #                             fuzz each for $NEUROPOSE_FUZZ_SECONDS (default 60) seconds
 set -euo pipefail
@@ -35,6 +37,21 @@ install_missing_packages() {
   local entry
   for entry in "${COMMAND_PACKAGES[@]}"; do
     command -v "${entry%%:*}" >/dev/null || missing+=("${entry#*:}")
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  echo "setup: installing ${missing[*]}" >&2
+  local sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+}
+
+# Packages only one verb needs (fuzz: clang; train: libtorch).
+install_verb_packages() {
+  local missing=() package
+  for package in "$@"; do
+    dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" ||
+      missing+=("$package")
   done
   [ ${#missing[@]} -eq 0 ] && return 0
   echo "setup: installing ${missing[*]}" >&2
@@ -117,25 +134,24 @@ case "$command" in
     ./build/bench/neuropnp_bench
     ./build/bench/service_bench
     ./build/bench/events_bench
+    ./build/bench/sim_bench
+    ;;
+  train)
+    # SPose's trainer needs Debian's libtorch: installed for this verb only. Further arguments
+    # go to the trainer (e.g. --out models/builtin --epochs 20).
+    install_verb_packages libtorch-dev
+    cmake -S . -B build-train -G Ninja -DCMAKE_BUILD_TYPE=Release -DNEUROPOSE_WERROR=ON \
+      -DNEUROPOSE_TRAINING=ON -DNEUROPOSE_BUILD_BENCHMARKS=OFF >/dev/null
+    cmake --build build-train -j "$JOBS" --target neuropose_train_spose
+    shift
+    ./build-train/training/neuropose_train_spose "$@"
     ;;
   build)
     build build
     ;;
   fuzz)
     # libFuzzer needs clang and its runtime: installed for this verb only.
-    fuzz_missing=()
-    for package in clang libclang-rt-14-dev; do
-      dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" ||
-        fuzz_missing+=("$package")
-    done
-    if [ ${#fuzz_missing[@]} -gt 0 ]; then
-      echo "setup: installing ${fuzz_missing[*]}" >&2
-      sudo=""
-      [ "$(id -u)" -eq 0 ] || sudo="sudo"
-      $sudo apt-get update -qq
-      DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends \
-        "${fuzz_missing[@]}"
-    fi
+    install_verb_packages clang libclang-rt-14-dev
     # Coverage, ASan and UBSan over the events library (NEUROPOSE_FUZZ, CMakeLists.txt); only
     # the fuzzers and the seed writer are built.
     CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
@@ -165,7 +181,7 @@ case "$command" in
     done
     ;;
   *)
-    echo "usage: tools/setup.sh demo|test|sanitize|bench|build|fuzz" >&2
+    echo "usage: tools/setup.sh demo|test|sanitize|bench|build|fuzz|train" >&2
     exit 1
     ;;
 esac

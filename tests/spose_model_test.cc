@@ -1,0 +1,76 @@
+// The shipped SPose models (models/*/ with a check.json): the C++ cpu executor, both
+// convolution modes, reproduces the trainer's logits on the trainer's stored stacks exactly
+// (quantized weights and integer counts make every sum exact in float32). Skips when no
+// model is shipped; $NEUROPOSE_SPOSE_MODELS points elsewhere (e.g. a fresh training run).
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "backends/cpu/spose_cpu_executor.h"
+#include "spose/model_file.h"
+
+namespace neuropose::spose {
+namespace {
+
+std::vector<std::string> ModelsWithChecks() {
+  const char* dir = std::getenv("NEUROPOSE_SPOSE_MODELS");
+  const std::filesystem::path root = dir != nullptr ? dir : NEUROPOSE_MODELS_DIR;
+  std::vector<std::string> found;
+  if (!std::filesystem::is_directory(root)) return found;
+  for (const auto& entry : std::filesystem::directory_iterator(root)) {
+    if (std::filesystem::exists(entry.path() / "check.json")) found.push_back(entry.path());
+  }
+  return found;
+}
+
+TEST(SPoseModels, CpuExecutorReproducesTheTrainersLogits) {
+  const std::vector<std::string> models = ModelsWithChecks();
+  if (models.empty()) GTEST_SKIP() << "no model with a check.json under models/";
+  for (const std::string& dir : models) {
+    absl::StatusOr<SPoseModel> model = LoadModel(dir);
+    ASSERT_TRUE(model.ok()) << model.status();
+    // The check stacks are already pooled: run a copy that takes them as they are.
+    SPoseNetwork network = model->network;
+    network.input_pool = 1;
+    network.input_scale = 1;
+    const nlohmann::json checks = nlohmann::json::parse(std::ifstream(dir + "/check.json"));
+    ASSERT_FALSE(checks.empty()) << dir;
+    const int J = network.frames, H = network.input_height, W = network.input_width;
+    for (const backends::cpu::ConvMode mode :
+         {backends::cpu::ConvMode::kEventDriven, backends::cpu::ConvMode::kDenseIm2col}) {
+      backends::cpu::SPoseCpuExecutor executor(network, mode);
+      for (const nlohmann::json& check : checks) {
+        std::vector<float> data(static_cast<size_t>(J) * 2 * H * W, 0.f);
+        for (const auto& entry : check["input_nonzero"]) {
+          data[entry[0].get<size_t>()] = entry[1].get<float>();
+        }
+        std::vector<int64_t> frame_events(static_cast<size_t>(J));
+        events::EventStack stack;
+        stack.frames = J;
+        stack.height = H;
+        stack.width = W;
+        stack.data = data;
+        stack.frame_events = frame_events;
+        absl::StatusOr<SPoseOutput> out = executor.Run(stack);
+        ASSERT_TRUE(out.ok()) << out.status();
+        const std::vector<float> x = check["x_logits"].get<std::vector<float>>();
+        const std::vector<float> y = check["y_logits"].get<std::vector<float>>();
+        ASSERT_EQ(out->x_logits.size(), x.size());
+        double worst = 0;
+        for (size_t i = 0; i < x.size(); ++i)
+          worst = std::max(worst, double(std::abs(out->x_logits[i] - x[i])));
+        for (size_t i = 0; i < y.size(); ++i)
+          worst = std::max(worst, double(std::abs(out->y_logits[i] - y[i])));
+        EXPECT_EQ(worst, 0.0) << dir << ": largest logit difference (exact by construction)";
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace neuropose::spose

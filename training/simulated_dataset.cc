@@ -1,0 +1,113 @@
+#include "training/simulated_dataset.h"
+
+#include <cmath>
+#include <map>
+#include <random>
+
+#include <Eigen/Geometry>
+
+#include "events/event_stack.h"
+#include "geometry/se3.h"
+#include "sim/event_simulator.h"
+#include "spose/input_frames.h"
+#include "spose/simcc.h"
+
+namespace neuropose::training {
+namespace {
+
+// A random trajectory: a random attitude and a position whose centre projects within the
+// middle 60% of the image, then a constant screw motion.
+sim::PoseTrajectory RandomTrajectory(const sim::SimCamera& camera, const DatasetOptions& o,
+                                     std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> unit(0, 1);
+  std::normal_distribution<double> normal;
+  const Eigen::Quaterniond q(normal(rng), normal(rng), normal(rng), normal(rng));
+  geometry::Pose start;
+  start.R = q.normalized().toRotationMatrix();
+  const double z = o.min_depth + (o.max_depth - o.min_depth) * unit(rng);
+  const Eigen::Matrix3d& K = camera.intrinsics.K;
+  const double u = camera.width * (0.2 + 0.6 * unit(rng));
+  const double v = camera.height * (0.2 + 0.6 * unit(rng));
+  start.t = Eigen::Vector3d((u - K(0, 2)) / K(0, 0) * z, (v - K(1, 2)) / K(1, 1) * z, z);
+  geometry::Vector6d twist;
+  Eigen::Vector3d axis(normal(rng), normal(rng), normal(rng));
+  const double seconds = static_cast<double>(o.sequence_us) * 1e-6;
+  twist.head<3>() = axis.normalized() * o.max_angular_rate * unit(rng) * seconds;
+  twist.tail<3>() = Eigen::Vector3d(normal(rng), normal(rng), 0.3 * normal(rng)).normalized() *
+                    o.max_speed * unit(rng) * seconds;
+  std::vector<sim::PoseKeyframe> keyframes = {
+      {0, start}, {o.sequence_us, geometry::Compose(start, geometry::Se3Exp(twist))}};
+  // The twist is in the object frame; the motion is a screw either way.
+  return *sim::PoseTrajectory::Create(std::move(keyframes));
+}
+
+}  // namespace
+
+Dataset SimulateDataset(const sim::Scene& scene, const spose::SPoseNetwork& network,
+                        const DatasetOptions& o) {
+  Dataset data;
+  data.frames = network.frames;
+  data.height = network.input_height;
+  data.width = network.input_width;
+  data.landmarks = network.heads.landmarks;
+  std::mt19937_64 rng(o.seed);
+  std::uniform_real_distribution<double> unit(0, 1);
+  const spose::SimccGeometry geometry{network.heads.split_ratio, network.input_pool};
+  std::vector<float> hwc;
+  for (int s = 0; s < o.sequences; ++s) {
+    sim::Scene sequence{scene.mesh, scene.landmarks, scene.camera,
+                        RandomTrajectory(scene.camera, o, rng)};
+    sim::SimulationOptions options;
+    options.frames = network.frames;
+    options.stride = o.stack_stride;
+    options.contrast.seed = rng();
+    options.contrast.shot_noise_rate_hz = o.max_shot_noise_hz * unit(rng);
+    events::CollectingSink sink;
+    std::map<int64_t, sim::TruthRecord> truth;
+    absl::StatusOr<sim::SimulationStats> stats = sim::Simulate(
+        sequence, options, sink, [&](const sim::TruthRecord& r) { truth.emplace(r.t_us, r); });
+    if (!stats.ok()) continue;
+    data.events += stats->events;
+    events::StackOptions stack_options;
+    stack_options.frame_us = options.frame_us;
+    stack_options.frames = options.frames;
+    stack_options.stride = options.stride;
+    stack_options.sensor = {scene.camera.width, scene.camera.height};
+    stack_options.origin_us = stats->origin_us;
+    events::EventStacker stacker(stack_options, [&](const events::EventStack& stack) {
+      const auto record = truth.find(stack.end_t_us);
+      if (record == truth.end()) return;
+      std::vector<float> input(static_cast<size_t>(data.frames) * 2 * data.height * data.width);
+      for (int j = 0; j < stack.frames; ++j) {
+        spose::PoolFrame(stack, j, network.input_pool, network.input_scale, hwc);
+        // [y][x][c] -> [j][c][y][x]
+        for (int y = 0; y < data.height; ++y) {
+          for (int x = 0; x < data.width; ++x) {
+            for (int c = 0; c < 2; ++c) {
+              input[((static_cast<size_t>(j) * 2 + c) * data.height + y) * data.width + x] =
+                  hwc[(static_cast<size_t>(y) * data.width + x) * 2 + c];
+            }
+          }
+        }
+      }
+      std::vector<int64_t> xb, yb;
+      for (const Eigen::Vector2d& p : record->second.points2d) {
+        const int bx = spose::SensorToBin(p.x(), geometry);
+        const int by = spose::SensorToBin(p.y(), geometry);
+        const bool inside =
+            bx >= 0 && bx < network.heads.x_bins && by >= 0 && by < network.heads.y_bins;
+        xb.push_back(inside ? bx : -1);
+        yb.push_back(inside ? by : -1);
+      }
+      data.inputs.push_back(std::move(input));
+      data.x_bins.push_back(std::move(xb));
+      data.y_bins.push_back(std::move(yb));
+    });
+    stacker.OnEvents(sink.events);
+    stacker.AdvanceTo(sequence.trajectory.end_us() + 1);
+    stacker.Finish();
+  }
+  return data;
+}
+
+}  // namespace neuropose::training

@@ -1,0 +1,40 @@
+// Training and validation stacks for SPose from the event simulator: random trajectories of a
+// scene's object, simulated (sim/event_simulator.h), stacked (events::EventStacker) and
+// labelled with the landmarks' SimCC bins from the simulator's truth.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "sim/scene.h"
+#include "spose/network.h"
+
+namespace neuropose::training {
+
+struct DatasetOptions {
+  int sequences = 100;
+  int64_t sequence_us = 300'000;  // each random trajectory's length
+  int stack_stride = 2;           // frames between the stacks taken from a sequence
+  // Object depth range, in the mesh's unit, and the largest rates of the random motion.
+  double min_depth = 4.5, max_depth = 7.0;
+  double max_angular_rate = 2.0;   // rad/s
+  double max_speed = 1.0;          // units/s, across the view
+  double max_shot_noise_hz = 2.0;  // per sequence, uniform in [0, this]
+  uint64_t seed = 1;
+};
+
+struct Dataset {
+  int frames = 0, height = 0, width = 0, landmarks = 0;
+  // Per sample: the pooled input [J][2][H][W] (float counts) and the labels, bins per landmark
+  // (-1 where the landmark falls outside the input).
+  std::vector<std::vector<float>> inputs;
+  std::vector<std::vector<int64_t>> x_bins, y_bins;
+  int64_t events = 0;
+};
+
+// `scene` gives the mesh, landmarks and camera (its trajectory is ignored); `network` the input
+// size, pooling, frames and bins.
+Dataset SimulateDataset(const sim::Scene& scene, const spose::SPoseNetwork& network,
+                        const DatasetOptions& options);
+
+}  // namespace neuropose::training
