@@ -8,6 +8,8 @@
 #include "backends/cpu/cpu_executor.h"
 #include "backends/loihi2/chip_mapping.h"
 #include "backends/loihi2/fixed_point.h"
+#include "backends/loihi2/loihi2_options.h"
+#include "eval/loihi_experiment.h"
 #include "geometry/metrics.h"
 #include "neuropnp/solver.h"
 #include "tests/test_scenes.h"
@@ -47,6 +49,45 @@ TEST(FixedPoint, ShiftRoundsToNearest) {
   EXPECT_EQ(ShiftBy(-6, -2), -1);
 }
 
+// Two 8-bit slices carry a weight group to ~15 significant bits: the second slice holds the
+// first's rounding residual with its own, 8 smaller exponent.
+TEST(FixedPoint, WeightSlicesCarryTheResidual) {
+  OverflowCounts counts;
+  const std::vector<double> values = {1.4142, -0.7071, 0.0123, 0.0};
+  const SlicedWeights one = QuantizeWeightSlices(values, 8, 1, counts);
+  const SlicedWeights two = QuantizeWeightSlices(values, 8, 2, counts);
+  ASSERT_EQ(two.slices.size(), 2u);
+  EXPECT_EQ(two.slices[0].mantissas, one.slices[0].mantissas);
+  EXPECT_EQ(two.slices[0].exponent, -6);  // 1.4142 / 2^-6 = 90.5 <= 127
+  EXPECT_LE(two.slices[1].exponent, two.slices[0].exponent - 7);
+  EXPECT_EQ(counts.total(), 0);
+  for (size_t i = 0; i < values.size(); ++i) {
+    EXPECT_LE(std::fabs(one.Value(i) - values[i]), std::ldexp(1.0, -7));  // half an LSB, 2^-6
+    EXPECT_LE(std::fabs(two.Value(i) - values[i]), std::ldexp(1.0, -14));
+  }
+  // SlicedDot sums the slices: (1.4142, -0.7071) . (2^20, 2^20) in units of 2^0.
+  const std::array<int64_t, 2> x = {int64_t{1} << 20, int64_t{1} << 20};
+  EXPECT_NEAR(static_cast<double>(SlicedDot(two, 0, x, 2, 0)), (1.4142 - 0.7071) * 0x1p20, 80);
+  EXPECT_GT(std::fabs(static_cast<double>(SlicedDot(one, 0, x, 2, 0)) - (1.4142 - 0.7071) * 0x1p20),
+            1000);
+}
+
+// The step sizes as neuron-program multipliers: 8 significant bits, rounded to nearest, where the
+// paper's ceil(0.005 2^10) = 6 is 17% off.
+TEST(FixedPoint, NormalizedMultiplierKeepsItsBits) {
+  const Multiplier alpha = NormalizedMultiplier(0.005, 8);
+  EXPECT_EQ(alpha.mantissa, 164);  // 0.005 2^15 = 163.84
+  EXPECT_EQ(alpha.shift, 15);
+  EXPECT_NEAR(alpha.value() / 0.005, 1.0, 1.0 / 256);
+  const Multiplier beta = NormalizedMultiplier(0.1 / 100, 8);
+  EXPECT_GE(beta.mantissa, 128);
+  EXPECT_LT(beta.mantissa, 256);
+  EXPECT_NEAR(beta.value() / 0.001, 1.0, 1.0 / 256);
+  const Multiplier up = NormalizedMultiplier(0.99999, 8);  // rounds up to 2^8: renormalized
+  EXPECT_EQ(up.mantissa, 128);
+  EXPECT_EQ(up.shift, 7);
+}
+
 TEST(FixedPoint, InverseSqrtWithoutDivision) {
   const InverseSqrt inverse_sqrt(256, 2);
   for (double x : {1.0, 2.0, 3.0, 12345.0, 4.3e9, 2.8e14}) {
@@ -62,7 +103,8 @@ TEST(FixedPoint, InverseSqrtWithoutDivision) {
 // about as many true inliers as the float emulation; the paper's dense layout loses many (where
 // its Loihi run lost accuracy).
 TEST(Loihi2Executor, FactoredEightBitWeightsFindTheInliers) {
-  const HardwareProfile profile;
+  HardwareProfile profile;
+  profile.datapath.weight_slices = 1;  // one 8-bit group per weight, as the paper's chip
   int factored_true = 0, dense_true = 0, float_true = 0, exact = 0;
   for (uint64_t seed : {21, 22, 23}) {
     const auto instance = SatelliteInstance(0.3, 0.0, seed, 3.0);
@@ -94,9 +136,16 @@ TEST(Loihi2Mapping, FactoredLayoutHasFewerNeuronsAndSynapses) {
   const ChipMapping factored = MapNeuroPnP(n, profile, SynapseLayout::kFactored).value();
   const ChipMapping dense = MapNeuroPnP(n, profile, SynapseLayout::kPaperDense).value();
   EXPECT_EQ(factored.neurons, 13 * n + 15);
-  EXPECT_EQ(factored.synapses, 79 * n + 38);
   EXPECT_EQ(dense.neurons, 16 * n + 15);
-  EXPECT_EQ(dense.synapses, 211 * n + 38);
+  // Two weight slices (the default) store every data synapse twice: 56N more factored (X~ 12,
+  // u and v 8, alpha X~ 12, A_i 24), 168N more dense (sigma' 144, A_i 24).
+  ASSERT_EQ(profile.datapath.weight_slices, 2);
+  EXPECT_EQ(factored.synapses, 135 * n + 38);
+  EXPECT_EQ(dense.synapses, 379 * n + 38);
+  HardwareProfile one_slice = profile;
+  one_slice.datapath.weight_slices = 1;
+  EXPECT_EQ(MapNeuroPnP(n, one_slice, SynapseLayout::kFactored).value().synapses, 79 * n + 38);
+  EXPECT_EQ(MapNeuroPnP(n, one_slice, SynapseLayout::kPaperDense).value().synapses, 211 * n + 38);
   EXPECT_GE(LargestFittingCorrespondences(profile, SynapseLayout::kFactored),
             LargestFittingCorrespondences(profile, SynapseLayout::kPaperDense));
   EXPECT_GE(ProblemsPerChip(n, profile, SynapseLayout::kFactored), 1);
@@ -154,6 +203,50 @@ TEST(Loihi2Executor, SameSeedSameResult) {
   EXPECT_EQ(ra.p, rb.p);
   EXPECT_EQ(ra.inliers, rb.inliers);
   EXPECT_EQ(ra.work, rb.work);
+}
+
+// The paper's Loihi experiment, hypothesis by hypothesis: loihi2 and float cpu at the same
+// (Loihi) settings, from the same gates. With two weight slices and 8-bit step mantissas the
+// integer datapath gives the float inlier set almost always (measured on instances 0-3: 1 of
+// 800 hypotheses differs, mean angle 0.009 deg between the p); with the paper's datapath (one
+// 8-bit group per weight, alpha_bar = ceil(alpha 2^10)) 524 of 800 differ. Pose generation
+// never saturates: the saturations a solve reports are verification's residual neurons clipping
+// residuals far above the threshold (hypotheses from few gates), which change no verdict.
+TEST(Loihi2Executor, AgreesWithFloatOnTheIntegerInstances) {
+  const HardwareProfile& profile = DefaultLoihi2Profile();
+  HardwareProfile paper = profile;
+  paper.datapath.weight_slices = 1;
+  paper.datapath.step_mantissa_bits = 0;
+  const eval::LoihiExperimentConfig config;
+  int hypotheses = 0, differ = 0, paper_differ = 0;
+  int64_t generation_saturations = 0;
+  double angle = 0;
+  for (int index = 0; index < 4; ++index) {
+    const eval::PnPInstance instance = eval::MakeIntegerInstance(config, index);
+    neuropnp::NeuroPnPOptions options = Loihi2PaperOptions(profile);
+    options.seed = eval::LoihiSolverSeed(config, index, 0);
+    const auto network = neuropnp::BuildNetwork(instance.problem, options).value();
+    cpu::CpuExecutor reference(network, cpu::Stepping::kNeuronByNeuron);
+    Loihi2Executor loihi(network, profile), loihi_paper(network, paper);
+    for (int h = 0; h < 200; ++h) {
+      const neuropnp::PoseRequest request{reference.Sample(), {}};
+      const auto f = reference.GeneratePoses({&request, 1}).front();
+      const int64_t before = loihi.overflow().state_saturations;
+      const auto l = loihi.GeneratePoses({&request, 1}).front();
+      generation_saturations += loihi.overflow().state_saturations - before;
+      const auto lp = loihi_paper.GeneratePoses({&request, 1}).front();
+      const std::vector<int> expected = reference.Verify(f.p).inliers;
+      differ += loihi.Verify(l.p).inliers != expected;
+      paper_differ += loihi_paper.Verify(lp.p).inliers != expected;
+      angle += std::acos(std::min(1.0, std::fabs(f.p.normalized().dot(l.p.normalized()))));
+      ++hypotheses;
+    }
+    EXPECT_EQ(loihi.overflow().weight_clips, 0) << index;
+  }
+  EXPECT_EQ(generation_saturations, 0);
+  EXPECT_LE(differ, hypotheses / 50);
+  EXPECT_LT(angle / hypotheses * 180 / M_PI, 0.05);
+  EXPECT_GE(paper_differ, hypotheses / 4);
 }
 
 }  // namespace

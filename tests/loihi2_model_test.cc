@@ -47,6 +47,13 @@ int CountConstants(const Json& node, const std::string& path) {
   return count;
 }
 
+// The mapping figures below are the paper's, one 8-bit synapse group per weight.
+HardwareProfile OneSliceProfile() {
+  HardwareProfile profile = DefaultLoihi2Profile();
+  profile.datapath.weight_slices = 1;
+  return profile;
+}
+
 TEST(HardwareProfileTest, DefaultProfileParsesWithThePublishedFigures) {
   const HardwareProfile& profile = DefaultLoihi2Profile();
   EXPECT_EQ(profile.name, "loihi2-davies2018");
@@ -55,6 +62,8 @@ TEST(HardwareProfileTest, DefaultProfileParsesWithThePublishedFigures) {
   EXPECT_EQ(profile.datapath.spike_payload_bits, 24);
   EXPECT_EQ(profile.datapath.alpha_exp, 10);
   EXPECT_EQ(profile.datapath.beta_exp, 8);
+  EXPECT_EQ(profile.datapath.step_mantissa_bits, 8);
+  EXPECT_EQ(profile.datapath.weight_slices, 2);
   EXPECT_EQ(profile.chip.cores_per_chip, 120);
   EXPECT_EQ(profile.chip.physical_cores_per_chip, 128);
   EXPECT_EQ(profile.chip.neurons_per_core, 8192);
@@ -138,7 +147,7 @@ TEST(HardwareProfileTest, MalformedProfilesNameTheField) {
 
 TEST(ChipMappingTest, PaperNetworkMapsOntoEightCores) {
   const int n = 15;
-  const absl::StatusOr<ChipMapping> mapping = MapNeuroPnP(n, DefaultLoihi2Profile());
+  const absl::StatusOr<ChipMapping> mapping = MapNeuroPnP(n, OneSliceProfile());
   ASSERT_TRUE(mapping.ok()) << mapping.status();
   EXPECT_EQ(mapping->neurons, 16 * n + 15);
   EXPECT_EQ(mapping->neurons, neuropnp::CountNeurons(n).total());
@@ -172,10 +181,20 @@ TEST(ChipMappingTest, PaperNetworkMapsOntoEightCores) {
   EXPECT_DOUBLE_EQ(mapping->messages_per_spike, 284.0 / 254);
   EXPECT_DOUBLE_EQ(mapping->hops_east_west_per_spike, 16.0 / 254);
   EXPECT_DOUBLE_EQ(mapping->hops_north_south_per_spike, 0);
+
+  // The default profile's two weight slices store sigma' (144N) and A_i (24N) twice: the same
+  // cores, fan-ins (senders) and routing, more synapse memory.
+  const absl::StatusOr<ChipMapping> sliced = MapNeuroPnP(n, DefaultLoihi2Profile());
+  ASSERT_TRUE(sliced.ok()) << sliced.status();
+  EXPECT_EQ(sliced->synapses, 379 * n + 38);
+  EXPECT_EQ(sliced->cores, 8);
+  EXPECT_EQ(sliced->max_fan_in, 12 * n + 2);
+  EXPECT_EQ(sliced->per_core[1].synapses, 12 * (24 * n + 2));  // theta
+  EXPECT_DOUBLE_EQ(sliced->messages_per_spike, mapping->messages_per_spike);
 }
 
 TEST(ChipMappingTest, TooLargeNetworksNameTheLimit) {
-  const HardwareProfile& profile = DefaultLoihi2Profile();
+  const HardwareProfile profile = OneSliceProfile();
   absl::StatusOr<ChipMapping> mapping = MapNeuroPnP(342, profile);
   EXPECT_EQ(mapping.status().code(), absl::StatusCode::kResourceExhausted);
   EXPECT_TRUE(
@@ -204,7 +223,7 @@ TEST(ChipMappingTest, TooLargeNetworksNameTheLimit) {
 }
 
 TEST(ChipMappingTest, SynapseMemorySplitsAGroup) {
-  HardwareProfile profile = DefaultLoihi2Profile();
+  HardwareProfile profile = OneSliceProfile();
   profile.chip.synapses_per_core = 1000;
   // theta' neurons have fan-in 3: 333 per core, so 12 x 60 = 720 of them take 3 cores.
   const absl::StatusOr<ChipMapping> mapping = MapNeuroPnP(60, profile);
@@ -219,7 +238,7 @@ TEST(ChipMappingTest, SynapseMemorySplitsAGroup) {
 }
 
 TEST(ChipMappingTest, LargestFittingIsConsistent) {
-  const HardwareProfile& profile = DefaultLoihi2Profile();
+  const HardwareProfile profile = OneSliceProfile();
   const int largest = LargestFittingCorrespondences(profile);
   EXPECT_EQ(largest, 341);  // theta's fan-in 12N + 2 <= 4096
   EXPECT_TRUE(MapNeuroPnP(largest, profile).ok());

@@ -61,11 +61,12 @@ struct Layout {
     return "chi";
   }
 
-  // Calls f(target) for every synapse out of neuron s (see chip_mapping.h).
+  // Calls f(target, data) for every synapse out of neuron s (see chip_mapping.h); `data` marks
+  // a synapse whose weight is data (X~, u, v, A_i, sigma'), carried by weight_slices groups.
   template <typename F>
   void ForEachTarget(int s, F&& f) const {
     if (factored && s < theta) {  // z_i gates the three s relays of correspondence i
-      for (int a = 0; a < 3; ++a) f(gated + 9 * s + a);
+      for (int a = 0; a < 3; ++a) f(gated + 9 * s + a, false);
       return;
     }
     if (factored && s < lambda) {
@@ -73,46 +74,48 @@ struct Layout {
       return;
     }
     if (s < theta) {  // z_i opens theta'_{i,*}
-      for (int d = 0; d < kPoseParameters; ++d) f(gated + kPoseParameters * s + d);
+      for (int d = 0; d < kPoseParameters; ++d) f(gated + kPoseParameters * s + d, false);
     } else if (s < gated) {  // theta_d -> theta'_{*,d}, lambda (Pi), rows (A_i)
       const int d = s - theta;
-      for (int i = 0; i < n; ++i) f(gated + kPoseParameters * i + d);
-      f(lambda);
-      for (int r = 0; r < 2 * n; ++r) f(rows + r);
+      for (int i = 0; i < n; ++i) f(gated + kPoseParameters * i + d, false);
+      f(lambda, false);
+      for (int r = 0; r < 2 * n; ++r) f(rows + r, true);
     } else if (s < lambda) {  // theta'_{i,e} -> every theta_d through sigma'
-      for (int d = 0; d < kPoseParameters; ++d) f(theta + d);
+      for (int d = 0; d < kPoseParameters; ++d) f(theta + d, true);
     } else if (s == lambda) {  // Sigma'
-      for (int d = 0; d < kPoseParameters; ++d) f(theta + d);
+      for (int d = 0; d < kPoseParameters; ++d) f(theta + d, false);
     } else if (s < residuals) {  // the two rows of correspondence i -> its residual
-      f(residuals + (s - rows) / 2);
+      f(residuals + (s - rows) / 2, false);
     } else if (s < counter) {
-      f(counter);
+      f(counter, false);
     } else if (s == chi) {  // chi invokes and suppresses every layer
-      for (int t = 0; t < chi; ++t) f(t);
+      for (int t = 0; t < chi; ++t) f(t, false);
     }
     // The inlier counter only drives the host, which polls it.
   }
 
-  // The factored pose generation: theta_d feeds s[i, d / 4] of every i, lambda and the rows;
-  // s_a feeds the two c that use it, c the two t that use it, t_a the four theta of row a.
+  // The factored pose generation: theta_d feeds s[i, d / 4] of every i (weight X~), lambda and
+  // the rows; s_a feeds the two c that use it, c the two t that use it (weights u, v, or the
+  // exact +-1 of s_1 -> c_0, s_0 -> c_1, c_1 -> t_0, c_0 -> t_1), t_a the four theta of row a
+  // (alpha X~).
   template <typename F>
   void ForEachFactoredTarget(int s, F&& f) const {
     if (s < gated) {
       const int d = s - theta;
-      for (int i = 0; i < n; ++i) f(gated + 9 * i + d / 4);
-      f(lambda);
-      for (int r = 0; r < 2 * n; ++r) f(rows + r);
+      for (int i = 0; i < n; ++i) f(gated + 9 * i + d / 4, true);
+      f(lambda, false);
+      for (int r = 0; r < 2 * n; ++r) f(rows + r, true);
       return;
     }
     const int i = (s - gated) / 9, j = (s - gated) % 9, base = gated + 9 * i;
     if (j < 6) {  // s_a -> c_b, c_a -> t_b for b != a
-      const int next = j < 3 ? 3 : 6;
+      const int next = j < 3 ? 3 : 6, a = j % 3;
       for (int b = 0; b < 3; ++b) {
-        if (b != j % 3) f(base + next + b);
+        if (b != a) f(base + next + b, a + b != 1);
       }
       return;
     }
-    for (int c = 0; c < 4; ++c) f(theta + 4 * (j - 6) + c);
+    for (int c = 0; c < 4; ++c) f(theta + 4 * (j - 6) + c, true);
   }
 
   int n;
@@ -161,12 +164,16 @@ absl::StatusOr<ChipMapping> MapNeuroPnP(int correspondences, const HardwareProfi
   mapping.correspondences = correspondences;
   mapping.neurons = layout.total;
 
+  // Fan-in counts senders (input axons); synapse memory counts every weight slice.
   std::vector<int> fan_in(static_cast<size_t>(layout.total), 0);
+  std::vector<int> synapses_in(static_cast<size_t>(layout.total), 0);
   for (int s = 0; s < layout.total; ++s) {
     int fan_out = 0;
-    layout.ForEachTarget(s, [&](int t) {
+    layout.ForEachTarget(s, [&](int t, bool data) {
+      const int synapses = data ? profile.datapath.weight_slices : 1;
       ++fan_in[static_cast<size_t>(t)];
-      ++fan_out;
+      synapses_in[static_cast<size_t>(t)] += synapses;
+      fan_out += synapses;
     });
     mapping.synapses += fan_out;
     if (fan_out > mapping.max_fan_out) {
@@ -190,14 +197,15 @@ absl::StatusOr<ChipMapping> MapNeuroPnP(int correspondences, const HardwareProfi
                          absl::StrCat("fan-in of ", layout.Name(i), " is ", f, " > limit ",
                                       chip.fan_in_per_neuron, " (chip.fan_in_per_neuron)"));
       }
-      if (f > chip.synapses_per_core) {
+      const int w = synapses_in[static_cast<size_t>(i)];
+      if (w > chip.synapses_per_core) {
         return Exhausted(
             correspondences,
-            absl::StrCat(layout.Name(i), " needs ", f, " synapses, more than a core stores (",
+            absl::StrCat(layout.Name(i), " needs ", w, " synapses, more than a core stores (",
                          chip.synapses_per_core, ", chip.synapses_per_core)"));
       }
       if (!open || mapping.per_core.back().neurons == chip.neurons_per_core ||
-          mapping.per_core.back().synapses + f > chip.synapses_per_core) {
+          mapping.per_core.back().synapses + w > chip.synapses_per_core) {
         CoreLoad core;
         core.core = static_cast<int>(mapping.per_core.size());
         core.layer = group.name;
@@ -209,7 +217,7 @@ absl::StatusOr<ChipMapping> MapNeuroPnP(int correspondences, const HardwareProfi
       }
       CoreLoad& core = mapping.per_core.back();
       ++core.neurons;
-      core.synapses += f;
+      core.synapses += w;
       core.max_fan_in = std::max(core.max_fan_in, f);
       core_of[static_cast<size_t>(i)] = core.core;
     }
@@ -241,8 +249,8 @@ absl::StatusOr<ChipMapping> MapNeuroPnP(int correspondences, const HardwareProfi
   std::vector<int> destinations;
   for (int s = 0; s < layout.total; ++s) {
     destinations.clear();
-    layout.ForEachTarget(s,
-                         [&](int t) { destinations.push_back(core_of[static_cast<size_t>(t)]); });
+    layout.ForEachTarget(
+        s, [&](int t, bool) { destinations.push_back(core_of[static_cast<size_t>(t)]); });
     if (destinations.empty()) continue;
     std::sort(destinations.begin(), destinations.end());
     destinations.erase(std::unique(destinations.begin(), destinations.end()), destinations.end());

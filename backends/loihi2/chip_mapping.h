@@ -14,7 +14,11 @@
 //   residuals -> counter    N
 //   chi -> every neuron   16N + 14
 // so a neuron's fan-in is 12N + 2 for theta, N + 1 for the inlier counter, 13 for lambda and the
-// rows, 3 for theta' and the residuals, 1 for z; chi's fan-out is every other neuron.
+// rows, 3 for theta' and the residuals, 1 for z; chi's fan-out is every other neuron. These are
+// the counts at one weight slice: with DatapathProfile::weight_slices = w, every synapse whose
+// weight is data (sigma', A_i; factored: X~, u, v, alpha X~) is stored w times (the default
+// w = 2 makes the paper's 211N + 38 synapses 379N + 38, the factored 79N + 38 135N + 38);
+// fan-in counts senders (input axons), so it does not change, synapse memory does.
 //
 // Placement policy (greedy, first fit in the order above):
 //   - Groups do not share cores: Lava's Loihi compiler partitions each Process (net object) onto
@@ -56,7 +60,7 @@ struct ChipMapping {
   int correspondences = 0;
   int cores = 0;         // cores used, = per_core.size()
   int neurons = 0;       // 16N + 15 (kPaperDense) or 13N + 15 (kFactored)
-  int64_t synapses = 0;  // 211N + 38 (kPaperDense) or 79N + 38 (kFactored)
+  int64_t synapses = 0;  // 211N + 38 (kPaperDense) or 79N + 38 (kFactored), one slice
   std::vector<CoreLoad> per_core;
   // Tiles used, and the bounding box of the mesh they span (row-major from tile 0).
   int tiles = 0;

@@ -28,6 +28,44 @@ QuantizedWeights QuantizeWeights(const std::vector<double>& values, int bits,
   return out;
 }
 
+double SlicedWeights::Value(size_t index) const {
+  double value = 0;
+  for (const QuantizedWeights& slice : slices) {
+    value += std::ldexp(static_cast<double>(slice.mantissas[index]), slice.exponent);
+  }
+  return value;
+}
+
+SlicedWeights QuantizeWeightSlices(const std::vector<double>& values, int bits, int slices,
+                                   OverflowCounts& counts) {
+  SlicedWeights out;
+  std::vector<double> residual = values;
+  for (int k = 0; k < slices; ++k) {
+    out.slices.push_back(QuantizeWeights(residual, bits, counts));
+    const QuantizedWeights& q = out.slices.back();
+    for (size_t i = 0; i < residual.size(); ++i) {
+      residual[i] -= std::ldexp(static_cast<double>(q.mantissas[i]), q.exponent);
+    }
+  }
+  return out;
+}
+
+double Multiplier::value() const { return std::ldexp(static_cast<double>(mantissa), -shift); }
+
+Multiplier NormalizedMultiplier(double value, int bits) {
+  Multiplier m;
+  // value = f 2^e with f in [0.5, 1): mantissa = round(f 2^bits), shift = bits - e.
+  int e = 0;
+  const double f = std::frexp(value, &e);
+  m.mantissa = std::llround(std::ldexp(f, bits));
+  m.shift = bits - e;
+  if (m.mantissa >= (int64_t{1} << bits)) {  // rounded up to 2^bits
+    m.mantissa >>= 1;
+    --m.shift;
+  }
+  return m;
+}
+
 int64_t Saturate(int64_t value, int bits, OverflowCounts& counts) {
   const int64_t top = MaxMagnitude(bits);
   if (value > top || value < -top) {

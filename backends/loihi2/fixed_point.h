@@ -3,6 +3,7 @@
 // operation that clips or wraps counts it, so a solve can report how often it happened.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -32,6 +33,28 @@ struct QuantizedWeights {
 QuantizedWeights QuantizeWeights(const std::vector<double>& values, int bits,
                                  OverflowCounts& counts);
 
+// A real weight group carried by several parallel synapse groups (DatapathProfile::
+// weight_slices): slice 0 is QuantizeWeights(values), slice k quantizes what slices 0..k-1 left
+// over, with its own exponent. The dendrite sums the slices' contributions, each shifted by its
+// own exponent.
+struct SlicedWeights {
+  std::vector<QuantizedWeights> slices;
+  size_t size() const { return slices.empty() ? 0 : slices.front().mantissas.size(); }
+  // The real value the slices represent (for tests and diagnostics).
+  double Value(size_t index) const;
+};
+SlicedWeights QuantizeWeightSlices(const std::vector<double>& values, int bits, int slices,
+                                   OverflowCounts& counts);
+
+// A real multiplier of a neuron program as mantissa * 2^-shift, rounded to nearest, with the
+// mantissa in [2^(bits-1), 2^bits) (value > 0, bits >= 1).
+struct Multiplier {
+  int64_t mantissa = 0;
+  int shift = 0;
+  double value() const;
+};
+Multiplier NormalizedMultiplier(double value, int bits);
+
 // The largest magnitude a signed `bits`-bit state holds.
 inline int64_t MaxMagnitude(int bits) { return (int64_t{1} << (bits - 1)) - 1; }
 
@@ -49,6 +72,28 @@ int64_t Wrap(int64_t value, int bits, OverflowCounts& counts);
 inline int64_t ShiftBy(int64_t value, int shift) {
   if (shift >= 0) return value * (int64_t{1} << shift);
   return (value + (int64_t{1} << (-shift - 1))) >> -shift;
+}
+
+// The dendritic input of a sliced weight group: sum over slices of (sum_j m[offset + j] x[j])
+// shifted by (slice exponent + shift), each slice's sum rounded once.
+template <typename X>
+int64_t SlicedDot(const SlicedWeights& w, size_t offset, const X& x, size_t count, int shift) {
+  int64_t total = 0;
+  for (const QuantizedWeights& slice : w.slices) {
+    int64_t sum = 0;
+    for (size_t j = 0; j < count; ++j) sum += slice.mantissas[offset + j] * x[j];
+    total += ShiftBy(sum, slice.exponent + shift);
+  }
+  return total;
+}
+
+// One weight of a sliced group times x.
+inline int64_t SlicedProduct(const SlicedWeights& w, size_t index, int64_t x, int shift) {
+  int64_t total = 0;
+  for (const QuantizedWeights& slice : w.slices) {
+    total += ShiftBy(slice.mantissas[index] * x, slice.exponent + shift);
+  }
+  return total;
 }
 
 // 2^result_bits / sqrt(x) for x > 0 (result_bits <= 46), without division: the leading-zero count

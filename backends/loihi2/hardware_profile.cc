@@ -158,6 +158,8 @@ absl::StatusOr<HardwareProfile> ParseHardwareProfile(const std::string& json_tex
   r.Int("datapath", "accumulator_bits", &d.accumulator_bits, 2, 62);
   r.Int("datapath", "alpha_exp", &d.alpha_exp, 0, 62);
   r.Int("datapath", "beta_exp", &d.beta_exp, 0, 62);
+  r.Int("datapath", "step_mantissa_bits", &d.step_mantissa_bits, 0, 16);
+  r.Int("datapath", "weight_slices", &d.weight_slices, 1, 4);
   r.Int("datapath", "state_headroom_bits", &d.state_headroom_bits, 0, 62);
   r.Int("datapath", "rsqrt_table_entries", &d.rsqrt_table_entries, 1, 1 << 20);
   r.Int("datapath", "rsqrt_newton_steps", &d.rsqrt_newton_steps, 0, 16);

@@ -20,9 +20,19 @@ struct DatapathProfile {
   int spike_payload_bits = 24;
   // Dendritic accumulator bits; the accumulated synaptic input wraps at this width.
   int accumulator_bits = 24;
-  // Fixed-point exponents of the step sizes: alpha_bar = ceil(alpha * 2^alpha_exp).
+  // Fixed-point exponents of the step sizes in the paper's rule alpha_bar = ceil(alpha *
+  // 2^alpha_exp) (beta likewise), used when step_mantissa_bits is 0.
   int alpha_exp = 10;
   int beta_exp = 8;
+  // Significant bits of the step-size multipliers alpha and beta / M^2 of the neuron program:
+  // each is rounded to nearest with an exponent chosen per problem so that its mantissa has
+  // this many bits. 0 keeps the paper's rule above (at alpha = 0.005 it gives alpha_bar = 6, a
+  // step 17% larger than alpha).
+  int step_mantissa_bits = 8;
+  // Parallel synapse groups carrying each real weight: group k holds the 8-bit mantissas of what
+  // groups 0..k-1 left over, with its own exponent, and the dendrite sums them (about
+  // weight_slices * (weight_bits - 1) significant bits). 1 is the paper's single group.
+  int weight_slices = 2;
   // Headroom of the theta and lambda states over the norm M, in bits: the executor gives the
   // states F = state_bits - 1 - ceil(log2(M)) - state_headroom_bits fraction bits (value =
   // integer / 2^F), so that |theta| <= 2^headroom M fits (block floating point per problem).

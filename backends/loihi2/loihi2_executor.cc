@@ -45,6 +45,14 @@ std::vector<double> RowMajor(const geometry::Matrix12d& M, double scale) {
 
 }  // namespace
 
+int64_t ExtraSliceOps(SynapseLayout layout, int weight_slices, int correspondences, int gated) {
+  const int64_t extra = weight_slices - 1;
+  if (layout == SynapseLayout::kPaperDense) return extra * 144 * gated;  // sigma' of open gates
+  // X~ into s of every correspondence (12N), u and v in s -> c and c -> t (8 |z|), alpha X~
+  // in t -> theta (12 |z|); the +-1 weights of [x]_x are exact and take one group.
+  return extra * (12 * int64_t{correspondences} + 20 * int64_t{gated});
+}
+
 Loihi2Executor::Loihi2Executor(const neuropnp::NeuroPnPNetwork& network,
                                const HardwareProfile& profile, SynapseLayout layout)
     : network_(network),
@@ -56,28 +64,40 @@ Loihi2Executor::Loihi2Executor(const neuropnp::NeuroPnPNetwork& network,
       inverse_sqrt_(profile.datapath.rsqrt_table_entries, profile.datapath.rsqrt_newton_steps) {
   const neuropnp::NeuroPnPOptions& o = network.options;
   const int F = fraction_bits_;
-  alpha_bar_ = static_cast<int64_t>(std::ceil(std::ldexp(o.alpha, datapath_.alpha_exp)));
-  // The paper's beta_bar = ceil(beta 2^beta_exp), then divided by M^2 on the host.
-  const double beta =
-      std::ldexp(std::ceil(std::ldexp(o.beta, datapath_.beta_exp)), -datapath_.beta_exp);
-  beta_bar_ =
-      std::llround(std::ldexp(beta / (o.norm * o.norm), datapath_.beta_exp + kBetaExtraBits));
-  const double alpha = std::ldexp(static_cast<double>(alpha_bar_), -datapath_.alpha_exp);
+  const int bits = datapath_.weight_bits;
+  const int slices = datapath_.weight_slices;
+  const double beta_per_norm_sq = o.beta / (o.norm * o.norm);
+  if (datapath_.step_mantissa_bits > 0) {
+    alpha_ = NormalizedMultiplier(o.alpha, datapath_.step_mantissa_bits);
+    beta_ = NormalizedMultiplier(beta_per_norm_sq, datapath_.step_mantissa_bits);
+  } else {
+    // The paper's alpha_bar = ceil(alpha 2^alpha_exp) and beta_bar = ceil(beta 2^beta_exp), the
+    // latter divided by M^2 on the host with kBetaExtraBits more fraction bits.
+    alpha_ = {static_cast<int64_t>(std::ceil(std::ldexp(o.alpha, datapath_.alpha_exp))),
+              datapath_.alpha_exp};
+    const double beta =
+        std::ldexp(std::ceil(std::ldexp(o.beta, datapath_.beta_exp)), -datapath_.beta_exp);
+    beta_ = {
+        std::llround(std::ldexp(beta / (o.norm * o.norm), datapath_.beta_exp + kBetaExtraBits)),
+        datapath_.beta_exp + kBetaExtraBits};
+  }
+  const double alpha = alpha_.value();
   // ||theta||^2 reaches M^2 (and 4 M^2 with the state headroom): it gets its own fraction bits.
   norm_fraction_bits_ = datapath_.state_bits - 1 -
                         static_cast<int>(std::ceil(std::log2(std::max(o.norm * o.norm, 1.0)))) -
                         2 * datapath_.state_headroom_bits;
   norm_sq_ = std::llround(std::ldexp(o.norm * o.norm, norm_fraction_bits_));
   norm_q8_ = std::llround(std::ldexp(o.norm, kNormFractionBits));
-  std::vector<double> object, image;
+  std::vector<double> object, image, step;
   for (int i = 0; i < network.correspondences; ++i) {
     const auto index = static_cast<size_t>(i);
     if (layout_ == SynapseLayout::kPaperDense) {
-      gated_synapses_.push_back(QuantizeWeights(RowMajor(network.gated_blocks[index], alpha),
-                                                datapath_.weight_bits, overflow_));
+      gated_synapses_.push_back(QuantizeWeightSlices(RowMajor(network.gated_blocks[index], alpha),
+                                                     bits, slices, overflow_));
     }
     const Eigen::Vector4d Xh = network.data.object[index].homogeneous();
     object.insert(object.end(), Xh.data(), Xh.data() + 4);
+    for (int c = 0; c < 4; ++c) step.push_back(alpha * Xh(c));
     image.push_back(network.data.image[index].x());
     image.push_back(network.data.image[index].y());
     const geometry::DltRowPair& A = network.verification_rows[index];
@@ -85,13 +105,14 @@ Loihi2Executor::Loihi2Executor(const neuropnp::NeuroPnPNetwork& network,
     for (int r = 0; r < 2; ++r) {
       for (int e = 0; e < 12; ++e) rows[static_cast<size_t>(r * 12 + e)] = A(r, e);
     }
-    verification_rows_.push_back(QuantizeWeights(rows, datapath_.weight_bits, overflow_));
+    verification_rows_.push_back(QuantizeWeightSlices(rows, bits, slices, overflow_));
     depth_rows_.push_back(
-        QuantizeWeights({Xh(0), Xh(1), Xh(2), Xh(3)}, datapath_.weight_bits, overflow_));
+        QuantizeWeightSlices({Xh(0), Xh(1), Xh(2), Xh(3)}, bits, slices, overflow_));
   }
   if (layout_ == SynapseLayout::kFactored) {
-    object_weights_ = QuantizeWeights(object, datapath_.weight_bits, overflow_);
-    image_weights_ = QuantizeWeights(image, datapath_.weight_bits, overflow_);
+    object_weights_ = QuantizeWeightSlices(object, bits, slices, overflow_);
+    image_weights_ = QuantizeWeightSlices(image, bits, slices, overflow_);
+    step_weights_ = QuantizeWeightSlices(step, bits, slices, overflow_);
   }
   algebraic_threshold_ = std::llround(std::ldexp(network.algebraic_threshold_sq, F));
   // eps^2 as a 24-bit constant with as many fraction bits as fit.
@@ -118,40 +139,34 @@ neuropnp::NeuronCounts Loihi2Executor::neuron_counts() const {
 std::array<int64_t, 12> Loihi2Executor::SynapticInput(const std::vector<uint8_t>& gates,
                                                       const State& theta) {
   std::array<int64_t, 12> input{};
+  const int bits = datapath_.state_bits;
   for (size_t i = 0; i < gates.size(); ++i) {
     if (!gates[i]) continue;
     if (layout_ == SynapseLayout::kPaperDense) {
-      const QuantizedWeights& W = gated_synapses_[i];
-      for (size_t d = 0; d < 12; ++d) {
-        int64_t sum = 0;
-        for (size_t e = 0; e < 12; ++e) sum += W.mantissas[d * 12 + e] * theta[e];
-        input[d] += ShiftBy(sum, W.exponent);
-      }
+      for (size_t d = 0; d < 12; ++d)
+        input[d] += SlicedDot(gated_synapses_[i], d * 12, theta, 12, 0);
       continue;
     }
     // Factored: s = Theta X~, c = [x]_x s, t = [x]_x^T c, input = alpha t X~^T; each relay is a
-    // neuron state, saturating at the state width.
-    const int32_t* X = &object_weights_.mantissas[i * 4];
-    const int xe = object_weights_.exponent;
-    const int64_t u = image_weights_.mantissas[i * 2], v = image_weights_.mantissas[i * 2 + 1];
-    const int ue = image_weights_.exponent;
-    const int bits = datapath_.state_bits;
+    // neuron state, saturating at the state width. (u, v) sit at image_weights_[2i], [2i + 1].
+    const SlicedWeights& uv = image_weights_;
+    const size_t u = i * 2, v = i * 2 + 1;
     int64_t s[3];
     for (size_t a = 0; a < 3; ++a) {
-      int64_t sum = 0;
-      for (size_t c = 0; c < 4; ++c) sum += X[c] * theta[a * 4 + c];
-      s[a] = Saturate(ShiftBy(sum, xe - kRelayHeadroomBits), bits, overflow_);
+      s[a] = Saturate(SlicedDot(object_weights_, i * 4, &theta[a * 4], 4, -kRelayHeadroomBits),
+                      bits, overflow_);
     }
-    const int64_t c1 = Saturate(-s[1] + ShiftBy(v * s[2], ue), bits, overflow_);
-    const int64_t c2 = Saturate(s[0] - ShiftBy(u * s[2], ue), bits, overflow_);
-    const int64_t c3 = Saturate(ShiftBy(-v * s[0] + u * s[1], ue), bits, overflow_);
-    const int64_t t[3] = {Saturate(c2 - ShiftBy(v * c3, ue), bits, overflow_),
-                          Saturate(-c1 + ShiftBy(u * c3, ue), bits, overflow_),
-                          Saturate(ShiftBy(v * c1 - u * c2, ue), bits, overflow_)};
+    const int64_t c1 = Saturate(-s[1] + SlicedProduct(uv, v, s[2], 0), bits, overflow_);
+    const int64_t c2 = Saturate(s[0] - SlicedProduct(uv, u, s[2], 0), bits, overflow_);
+    const int64_t c3 = Saturate(SlicedDot(uv, u, std::array<int64_t, 2>{s[1], -s[0]}, 2, 0), bits,
+                                overflow_);  // u s1 - v s0
+    const int64_t t[3] = {
+        Saturate(c2 - SlicedProduct(uv, v, c3, 0), bits, overflow_),
+        Saturate(-c1 + SlicedProduct(uv, u, c3, 0), bits, overflow_),
+        Saturate(SlicedDot(uv, u, std::array<int64_t, 2>{-c2, c1}, 2, 0), bits, overflow_)};
     for (size_t a = 0; a < 3; ++a) {
       for (size_t c = 0; c < 4; ++c) {
-        input[a * 4 + c] +=
-            ShiftBy(alpha_bar_ * X[c] * t[a], xe - datapath_.alpha_exp + kRelayHeadroomBits);
+        input[a * 4 + c] += SlicedProduct(step_weights_, i * 4 + c, t[a], kRelayHeadroomBits);
       }
     }
   }
@@ -208,10 +223,11 @@ neuropnp::PoseHypothesis Loihi2Executor::Generate(const neuropnp::PoseRequest& r
   const int bits = datapath_.state_bits;
   neuropnp::PoseHypothesis result;
   result.gated = static_cast<int>(std::count(request.gates.begin(), request.gates.end(), 1));
-  const neuropnp::WorkCounts step_work =
-      layout_ == SynapseLayout::kFactored
-          ? neuropnp::FactoredGradientStepWork(neurons, result.gated)
-          : neuropnp::GradientStepWork(neurons, result.gated);
+  neuropnp::WorkCounts step_work = layout_ == SynapseLayout::kFactored
+                                       ? neuropnp::FactoredGradientStepWork(neurons, result.gated)
+                                       : neuropnp::GradientStepWork(neurons, result.gated);
+  step_work.synaptic_ops +=
+      ExtraSliceOps(layout_, datapath_.weight_slices, network_.correspondences, result.gated);
 
   State p = ToState(request.warm_start.value_or(Vector12d::Constant(o.norm / std::sqrt(12.0))));
   // Every input of a step is computed from the states the step starts with.
@@ -230,14 +246,13 @@ neuropnp::PoseHypothesis Loihi2Executor::Generate(const neuropnp::PoseRequest& r
       for (size_t d = 0; d < 12; ++d) {
         const int64_t input = Wrap(synaptic[d], datapath_.accumulator_bits, overflow_);
         const int64_t coupling =
-            ShiftBy(2 * alpha_bar_ * lambda * theta[d], -(datapath_.alpha_exp + F));
-        const int64_t bias = ShiftBy(alpha_bar_ * p[d], -datapath_.alpha_exp);
+            ShiftBy(2 * alpha_.mantissa * lambda * theta[d], -(alpha_.shift + F));
+        const int64_t bias = ShiftBy(alpha_.mantissa * p[d], -alpha_.shift);
         theta[d] = Saturate(theta[d] - input - coupling + bias, bits, overflow_);
       }
-      lambda =
-          Saturate(lambda + ShiftBy(beta_bar_ * (norm_sq - norm_sq_),
-                                    F - norm_fraction_bits_ - datapath_.beta_exp - kBetaExtraBits),
-                   bits, overflow_);
+      lambda = Saturate(lambda + ShiftBy(beta_.mantissa * (norm_sq - norm_sq_),
+                                         F - norm_fraction_bits_ - beta_.shift),
+                        bits, overflow_);
     }
     result.gradient_steps += o.gradient_steps;
     result.work += step_work.Repeated(o.gradient_steps);
@@ -259,19 +274,15 @@ neuropnp::Verdict Loihi2Executor::Verify(const Vector12d& p_real) {
   std::vector<int64_t> residual(static_cast<size_t>(n)), depth(static_cast<size_t>(n));
   int in_front = 0;
   for (size_t i = 0; i < residual.size(); ++i) {
-    const QuantizedWeights& A = verification_rows_[i];
     int64_t squares = 0;
     for (size_t r = 0; r < 2; ++r) {
-      int64_t sum = 0;
-      for (size_t e = 0; e < 12; ++e) sum += A.mantissas[r * 12 + e] * p[e];
-      const int64_t row = Wrap(ShiftBy(sum, A.exponent), datapath_.accumulator_bits, overflow_);
+      const int64_t row = Wrap(SlicedDot(verification_rows_[i], r * 12, p, 12, 0),
+                               datapath_.accumulator_bits, overflow_);
       squares += ShiftBy(row * row, -F);
     }
     residual[i] = Saturate(squares, datapath_.state_bits, overflow_);
-    const QuantizedWeights& X = depth_rows_[i];
-    int64_t w = 0;
-    for (size_t e = 0; e < 4; ++e) w += X.mantissas[e] * p[8 + e];
-    depth[i] = Wrap(ShiftBy(w, X.exponent), datapath_.accumulator_bits, overflow_);
+    depth[i] =
+        Wrap(SlicedDot(depth_rows_[i], 0, &p[8], 4, 0), datapath_.accumulator_bits, overflow_);
     in_front += depth[i] > 0 ? 1 : -1;
   }
   // The depth-weighted rule needs the cheiral sign, a majority vote of the depth neurons.
@@ -293,6 +304,8 @@ neuropnp::Verdict Loihi2Executor::Verify(const Vector12d& p_real) {
   }
   verdict.work =
       neuropnp::VerificationWork(neuron_counts(), static_cast<int>(verdict.inliers.size()));
+  // The extra slices of the theta -> rows synapses (12 per row, 2N rows).
+  verdict.work.synaptic_ops += int64_t{datapath_.weight_slices - 1} * 24 * n;
   return verdict;
 }
 

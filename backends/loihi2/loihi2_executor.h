@@ -7,7 +7,12 @@
 //     (u, v and X~ as weights);
 //   - theta and lambda as 24-bit saturating states whose fraction bits are chosen from M
 //     (DatapathProfile::state_headroom_bits);
-//   - alpha and beta as mantissas alpha_bar = ceil(alpha 2^alpha_exp), applied by shifts;
+//   - every data weight group (X~, u and v, alpha X~, the verification rows, the dense sigma')
+//     carried by DatapathProfile::weight_slices parallel 8-bit groups (the second holds the
+//     first's rounding residual), whose extra synapses and synaptic ops are counted;
+//   - alpha and beta / M^2 as neuron-program multipliers, mantissas of step_mantissa_bits bits
+//     rounded to nearest (or the paper's alpha_bar = ceil(alpha 2^alpha_exp) when it is 0),
+//     applied by shifts;
 //   - each gradient step reads the states it began with; its synaptic hops are counted as
 //     barrier-synchronized time steps by the work model (not pipelined);
 //   - the install p = M theta / ||theta|| by a division-free inverse square root;
@@ -26,6 +31,10 @@
 #include "neuropnp/network.h"
 
 namespace neuropose::backends::loihi2 {
+
+// Synaptic ops per gradient step that weight_slices > 1 adds to the work model's count (which
+// counts one synapse per weight): one more op per extra slice of every data weight that fires.
+int64_t ExtraSliceOps(SynapseLayout layout, int weight_slices, int correspondences, int gated);
 
 class Loihi2Executor final : public neuropnp::Executor {
  public:
@@ -57,20 +66,22 @@ class Loihi2Executor final : public neuropnp::Executor {
   const DatapathProfile& datapath_;
   SynapseLayout layout_;
   int fraction_bits_;
-  int64_t alpha_bar_;
-  // beta / M^2 as a mantissa with beta_exp + kBetaExtraBits fraction bits.
-  int64_t beta_bar_;
+  // alpha, and beta / M^2, as mantissa * 2^-shift.
+  Multiplier alpha_;
+  Multiplier beta_;
   int norm_fraction_bits_;  // of ||theta||^2
   int64_t norm_sq_;         // M^2 with norm_fraction_bits_
   int64_t norm_q8_;         // M with 8 fraction bits
-  // kPaperDense, per correspondence: sigma' block (144 mantissas) and its exponent.
-  std::vector<QuantizedWeights> gated_synapses_;
-  // kFactored: X~ of every correspondence (4N mantissas) and (u, v) (2N), one exponent each.
-  QuantizedWeights object_weights_;
-  QuantizedWeights image_weights_;
-  // Per correspondence: the two verification rows (24 mantissas) and the depth row X~ (4).
-  std::vector<QuantizedWeights> verification_rows_;
-  std::vector<QuantizedWeights> depth_rows_;
+  // kPaperDense, per correspondence: sigma' block (144 weights).
+  std::vector<SlicedWeights> gated_synapses_;
+  // kFactored: X~ of every correspondence (4N weights, theta -> s), (u, v) (2N, s -> c -> t)
+  // and alpha X~ (4N, t -> theta), one group each.
+  SlicedWeights object_weights_;
+  SlicedWeights image_weights_;
+  SlicedWeights step_weights_;
+  // Per correspondence: the two verification rows (24 weights) and the depth row X~ (4).
+  std::vector<SlicedWeights> verification_rows_;
+  std::vector<SlicedWeights> depth_rows_;
   int64_t algebraic_threshold_;     // eps^2 in state units
   int64_t reprojection_threshold_;  // eps^2 with reprojection_threshold_exp_ fraction bits
   int reprojection_threshold_exp_;
