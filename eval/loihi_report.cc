@@ -62,7 +62,7 @@ std::string SiPm(const MeanStd& value, const std::string& unit, bool ascii) {
                       absl::StrFormat("%.2g ", v.std / p.scale), ascii ? p.ascii : p.utf8, unit);
 }
 
-std::string Pm(const MeanStd& value, const char* format, bool ascii = false) {
+std::string Pm(const MeanStd& value, const absl::FormatSpec<double>& format, bool ascii = false) {
   const MeanStd v = Clean(value);
   return absl::StrCat(absl::StrFormat(format, v.mean), ascii ? "+/-" : "±",
                       absl::StrFormat(format, v.std));

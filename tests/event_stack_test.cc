@@ -47,7 +47,7 @@ struct Recorded {
     for (size_t i = 0; i < n; ++i) sum += data[j * n + i];
     return sum;
   }
-  friend bool operator==(const Recorded&, const Recorded&) = default;
+  bool operator==(const Recorded&) const = default;
 };
 
 struct StackRun {
