@@ -34,9 +34,11 @@ Scene DefaultScene() {
   AddBox({-0.5, -0.4, -0.6}, {0.5, 0.4, 0.6}, mesh, &landmarks);
   // Solar panels: thin plates on booms left and right of the body.
   std::vector<Eigen::Vector3d> panel;
+  // Unequal panels and an antenna on one side: no symmetry maps the landmarks onto each other,
+  // so a landmark regressor can tell them apart.
   for (const double side : {-1.0, 1.0}) {
     panel.clear();
-    const double inner = side * 0.65, outer = side * 1.7;
+    const double inner = side * 0.65, outer = side * (side < 0 ? 1.3 : 1.7);
     AddBox({std::min(inner, outer), -0.35, -0.02}, {std::max(inner, outer), 0.35, 0.02}, mesh,
            &panel);
     // The outer edge's 4 corners.
@@ -46,6 +48,11 @@ Scene DefaultScene() {
     AddBox({std::min(side * 0.5, inner), -0.04, -0.04}, {std::max(side * 0.5, inner), 0.04, 0.04},
            mesh, nullptr);
   }
+
+  // An antenna mast on the -y face, off-centre towards +z, with a dish at its tip.
+  AddBox({-0.04, -1.1, 0.3}, {0.04, -0.4, 0.38}, mesh, nullptr);
+  AddBox({-0.25, -1.14, 0.09}, {0.25, -1.1, 0.59}, mesh, nullptr);
+  landmarks.emplace_back(0.0, -1.14, 0.34);  // the dish's centre
 
   SimCamera camera;
   camera.width = 346;

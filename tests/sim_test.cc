@@ -425,25 +425,22 @@ TEST(Simulate, DefaultSceneEventsMatchItsGroundTruth) {
   EXPECT_GT(visible, 0);
   EXPECT_GT(hidden, static_cast<int>(run.truth.size()));
 
-  // Without noise, every event lies where the object is: within 2 px of the landmarks' box in
-  // the frame of its time (the landmarks span the object).
-  size_t k = 0;
+  // Without noise, every event lies where the object is: within 2 px of the box of the mesh's
+  // projection at the event's time (frames are at most 0.5 px of motion apart).
   int outside = 0;
+  int64_t box_t = -1;
+  Eigen::AlignedBox2d box;
   for (const auto& e : ev) {
-    while (k + 1 < run.truth.size() && run.truth[k].t_us < e.t_us) ++k;
-    Eigen::AlignedBox2d box;
-    for (const int dk : {-1, 0}) {
-      const size_t j = static_cast<size_t>(std::max<int64_t>(0, static_cast<int64_t>(k) + dk));
-      for (const auto& p : run.truth[j].points2d) box.extend(p);
-    }
-    if (e.t_us < run.truth[0].start_t_us + 50'000) {
-      for (const auto& p : geometry::ProjectToPixels(scene.camera.intrinsics,
-                                                     scene.trajectory.At(0), scene.landmarks)) {
+    if (e.t_us != box_t) {
+      box_t = e.t_us;
+      box.setEmpty();
+      for (const auto& p : geometry::ProjectToPixels(
+               scene.camera.intrinsics, scene.trajectory.At(e.t_us), scene.mesh.vertices)) {
         box.extend(p);
       }
+      box.extend(box.min() - Eigen::Vector2d(2, 2));
+      box.extend(box.max() + Eigen::Vector2d(2, 2));
     }
-    box.extend(box.min() - Eigen::Vector2d(2, 2));
-    box.extend(box.max() + Eigen::Vector2d(2, 2));
     if (!box.contains(Eigen::Vector2d(e.x, e.y))) ++outside;
   }
   EXPECT_EQ(outside, 0);

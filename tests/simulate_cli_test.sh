@@ -25,8 +25,8 @@ grep -qx 'skipped: 0' "$work/info.txt"
 [[ $(wc -l <"$work/a.jsonl") -eq 96 ]]
 jq -e -s 'length == 96 and .[0].t_us == 50000 and .[95].t_us == 1000000 and
   all(.[]; (.R | length) == 3 and all(.R[]; length == 3) and (.t | length) == 3 and
-    (.points2d | length) == 16 and all(.points2d[]; length == 2) and
-    (.visible | length) == 16 and all(.visible[]; type == "boolean") and
+    (.points2d | length) == 17 and all(.points2d[]; length == 2) and
+    (.visible | length) == 17 and all(.visible[]; type == "boolean") and
     .start_t_us == .t_us - 50000)' "$work/a.jsonl" >/dev/null
 
 # Same seed, same bytes; EVT 2.0 (--to) and CSV hold the same events.
