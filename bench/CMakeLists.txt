@@ -14,3 +14,8 @@ add_executable(sim_bench sim_bench.cc)
 target_link_libraries(sim_bench PRIVATE neuropose_sim benchmark::benchmark)
 target_compile_definitions(sim_bench
   PRIVATE NEUROPOSE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+
+add_executable(spose_bench spose_bench.cc)
+target_link_libraries(spose_bench PRIVATE neuropose_spose_backends neuropose_sim absl::strings
+  benchmark::benchmark)
+target_compile_definitions(spose_bench PRIVATE NEUROPOSE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")

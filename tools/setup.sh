@@ -135,6 +135,7 @@ case "$command" in
     ./build/bench/service_bench
     ./build/bench/events_bench
     ./build/bench/sim_bench
+    ./build/bench/spose_bench
     ;;
   train)
     # SPose's trainer needs Debian's libtorch: installed for this verb only. Further arguments
