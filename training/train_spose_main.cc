@@ -33,6 +33,10 @@ ABSL_FLAG(int, pool, 4, "sensor pixels per input pixel along each axis");
 ABSL_FLAG(int, threads, 2, "torch threads");
 ABSL_FLAG(uint64_t, seed, 1, "seeds the data and the initial weights");
 ABSL_FLAG(int, check_stacks, 2, "validation stacks stored with the trainer's logits");
+ABSL_FLAG(double, label_sigma, 2.0,
+          "SimCC's Gaussian label smoothing, in bins (0: one-hot cross-entropy)");
+ABSL_FLAG(double, weight_decay, 1e-4, "AdamW's decoupled weight decay");
+ABSL_FLAG(int, stack_stride, 5, "frames between the stacks taken from one trajectory");
 
 namespace neuropose::training {
 namespace {
@@ -55,13 +59,27 @@ Tensors ToTensors(const Dataset& d) {
   return t;
 }
 
+// Cross-entropy of one axis' logits [B][L][bins] against bins [B][L] (-1: no label), the targets
+// one-hot (sigma 0) or, as SimCC, Gaussians of `sigma` bins around the true bin.
+torch::Tensor AxisLoss(const torch::Tensor& logits, const torch::Tensor& bins, double sigma) {
+  const torch::Tensor z = logits.reshape({-1, logits.size(2)});
+  const torch::Tensor target = bins.reshape({-1});
+  if (sigma <= 0) {
+    return torch::nn::functional::cross_entropy(
+        z, target, torch::nn::functional::CrossEntropyFuncOptions().ignore_index(-1));
+  }
+  const torch::Tensor valid = (target >= 0).to(torch::kFloat32);
+  const torch::Tensor grid = torch::arange(z.size(1), torch::kFloat32).unsqueeze(0);
+  const torch::Tensor centre = target.clamp_min(0).to(torch::kFloat32).unsqueeze(1);
+  torch::Tensor q = torch::exp(-(grid - centre).pow(2) / (2 * sigma * sigma));
+  q = q / q.sum(1, true);
+  const torch::Tensor per_row = -(q * torch::log_softmax(z, 1)).sum(1);
+  return (per_row * valid).sum() / valid.sum().clamp_min(1);
+}
+
 torch::Tensor Loss(const std::pair<torch::Tensor, torch::Tensor>& logits, const torch::Tensor& xb,
-                   const torch::Tensor& yb) {
-  const auto ce = torch::nn::functional::CrossEntropyFuncOptions().ignore_index(-1);
-  const torch::Tensor& x = logits.first;
-  const torch::Tensor& y = logits.second;
-  return torch::nn::functional::cross_entropy(x.reshape({-1, x.size(2)}), xb.reshape({-1}), ce) +
-         torch::nn::functional::cross_entropy(y.reshape({-1, y.size(2)}), yb.reshape({-1}), ce);
+                   const torch::Tensor& yb, double sigma = 0) {
+  return AxisLoss(logits.first, xb, sigma) + AxisLoss(logits.second, yb, sigma);
 }
 
 // Mean landmark error in sensor pixels over the labelled landmarks, and the loss.
@@ -117,6 +135,7 @@ int Main(int argc, char** argv) {
   DatasetOptions train_options;
   train_options.sequences = absl::GetFlag(FLAGS_sequences);
   train_options.seed = seed;
+  train_options.stack_stride = absl::GetFlag(FLAGS_stack_stride);
   DatasetOptions validation_options = train_options;
   validation_options.sequences = absl::GetFlag(FLAGS_validation_sequences);
   validation_options.seed = seed + 1'000'000;
@@ -132,8 +151,10 @@ int Main(int argc, char** argv) {
               static_cast<long long>(validation_data.events), data_s);
 
   SPoseModule module(architecture, /*keep_weights=*/false);
-  torch::optim::Adam optimizer(module->parameters(),
-                               torch::optim::AdamOptions(absl::GetFlag(FLAGS_lr)));
+  torch::optim::AdamW optimizer(module->parameters(),
+                                torch::optim::AdamWOptions(absl::GetFlag(FLAGS_lr))
+                                    .weight_decay(absl::GetFlag(FLAGS_weight_decay)));
+  const double sigma = absl::GetFlag(FLAGS_label_sigma);
   const spose::SimccGeometry geometry{architecture.heads.split_ratio, pool};
   const int64_t n = train.inputs.size(0), batch = absl::GetFlag(FLAGS_batch);
   std::mt19937_64 rng(seed);
@@ -151,7 +172,7 @@ int Main(int argc, char** argv) {
       optimizer.zero_grad();
       const torch::Tensor loss =
           Loss(module->forward(train.inputs.index_select(0, index)),
-               train.x_bins.index_select(0, index), train.y_bins.index_select(0, index));
+               train.x_bins.index_select(0, index), train.y_bins.index_select(0, index), sigma);
       loss.backward();
       optimizer.step();
       total += loss.item<double>();
