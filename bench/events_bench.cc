@@ -105,17 +105,18 @@ const Input& InputFor(EventFormat format) {
   return inputs[static_cast<int>(format)];
 }
 
-void BM_Decode(benchmark::State& state, EventFormat format) {
-  const Input& input = InputFor(format);
-  const std::span<const uint8_t> bytes(reinterpret_cast<const uint8_t*>(input.bytes.data()),
-                                       input.bytes.size());
+// Decodes `bytes` once per iteration; sets events/s and bytes/s and returns the events decoded
+// per pass (-1 after reporting a decode error).
+int64_t DecodeRepeatedly(benchmark::State& state, EventFormat format, const std::string& input) {
+  const std::span<const uint8_t> bytes(reinterpret_cast<const uint8_t*>(input.data()),
+                                       input.size());
   int64_t events = 0;
   for (auto _ : state) {
     CountingSink sink;
     std::unique_ptr<EventDecoder> decoder = MakeDecoder(format);
     if (!decoder->DecodeAll(bytes, sink).ok()) {
       state.SkipWithError("decode failed");
-      return;
+      return -1;
     }
     events += sink.count;
   }
@@ -123,19 +124,30 @@ void BM_Decode(benchmark::State& state, EventFormat format) {
       benchmark::Counter(static_cast<double>(events), benchmark::Counter::kIsRate);
   state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) *
                           static_cast<int64_t>(bytes.size()));
+  return state.iterations() > 0 ? events / static_cast<int64_t>(state.iterations()) : 0;
+}
+
+// memcpy of the same bytes, the bound on decoding them.
+void CopyRepeatedly(benchmark::State& state, const std::string& input) {
+  std::vector<char> copy(input.size());
+  for (auto _ : state) {
+    std::memcpy(copy.data(), input.data(), input.size());
+    benchmark::DoNotOptimize(copy.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) *
+                          static_cast<int64_t>(input.size()));
+}
+
+void BM_Decode(benchmark::State& state, EventFormat format) {
+  const Input& input = InputFor(format);
+  if (DecodeRepeatedly(state, format, input.bytes) < 0) return;
   state.SetLabel(input.source);
 }
 
 void BM_Memcpy(benchmark::State& state, EventFormat format) {
   const Input& input = InputFor(format);
-  std::vector<char> copy(input.bytes.size());
-  for (auto _ : state) {
-    std::memcpy(copy.data(), input.bytes.data(), input.bytes.size());
-    benchmark::DoNotOptimize(copy.data());
-    benchmark::ClobberMemory();
-  }
-  state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) *
-                          static_cast<int64_t>(input.bytes.size()));
+  CopyRepeatedly(state, input.bytes);
   state.SetLabel(input.source);
 }
 
@@ -167,38 +179,16 @@ const std::string& Aedat4Input(Aedat4Compression compression) {
 
 void BM_DecodeAedat4(benchmark::State& state, Aedat4Compression compression) {
   const std::string& input = Aedat4Input(compression);
-  const std::span<const uint8_t> bytes(reinterpret_cast<const uint8_t*>(input.data()),
-                                       input.size());
-  int64_t events = 0;
-  for (auto _ : state) {
-    CountingSink sink;
-    std::unique_ptr<EventDecoder> decoder = MakeDecoder(EventFormat::kAedat4);
-    if (!decoder->DecodeAll(bytes, sink).ok()) {
-      state.SkipWithError("decode failed");
-      return;
-    }
-    events += sink.count;
-  }
-  state.counters["events_per_s"] =
-      benchmark::Counter(static_cast<double>(events), benchmark::Counter::kIsRate);
+  const int64_t events = DecodeRepeatedly(state, EventFormat::kAedat4, input);
+  if (events <= 0) return;
   state.counters["bytes_per_event"] =
-      static_cast<double>(bytes.size()) / static_cast<double>(events / state.iterations());
-  state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) *
-                          static_cast<int64_t>(bytes.size()));
+      static_cast<double>(input.size()) / static_cast<double>(events);
   state.SetLabel("synthetic 4M events, 1280x720");
 }
 
-// The copy rate of the same AEDAT 4 bytes, the bound on decoding them.
+// The copy rate of the same AEDAT 4 bytes.
 void BM_MemcpyAedat4(benchmark::State& state, Aedat4Compression compression) {
-  const std::string& input = Aedat4Input(compression);
-  std::vector<char> copy(input.size());
-  for (auto _ : state) {
-    std::memcpy(copy.data(), input.data(), input.size());
-    benchmark::DoNotOptimize(copy.data());
-    benchmark::ClobberMemory();
-  }
-  state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) *
-                          static_cast<int64_t>(input.size()));
+  CopyRepeatedly(state, Aedat4Input(compression));
 }
 
 // The stacking input: the real EVT 3.0 recording's events (8.8 ms, 25 M events/s) repeated 20

@@ -44,21 +44,12 @@ absl::StatusOr<events::EncoderOptions> EncoderOptionsFromFlags(events::EventForm
   if (format != events::EventFormat::kAedat4) {
     return absl::InvalidArgumentError("--compression applies to AEDAT 4 output only");
   }
-  using events::Aedat4Compression;
-  if (name == "none") {
-    options.aedat4_compression = Aedat4Compression::kNone;
-  } else if (name == "lz4") {
-    options.aedat4_compression = Aedat4Compression::kLz4;
-  } else if (name == "lz4-high") {
-    options.aedat4_compression = Aedat4Compression::kLz4High;
-  } else if (name == "zstd") {
-    options.aedat4_compression = Aedat4Compression::kZstd;
-  } else if (name == "zstd-high") {
-    options.aedat4_compression = Aedat4Compression::kZstdHigh;
-  } else {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "unknown --compression '", name, "'; known: none, lz4, lz4-high, zstd, zstd-high"));
+  absl::StatusOr<events::Aedat4Compression> compression = events::ParseAedat4Compression(name);
+  if (!compression.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("unknown --compression: ", compression.status().message()));
   }
+  options.aedat4_compression = *compression;
   return options;
 }
 

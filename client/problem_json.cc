@@ -10,12 +10,6 @@ using nlohmann::json;
 
 absl::Status Invalid(const std::string& message) { return absl::InvalidArgumentError(message); }
 
-json MatrixToJson(const Eigen::Matrix3d& M) {
-  json rows = json::array();
-  for (int r = 0; r < 3; ++r) rows.push_back({M(r, 0), M(r, 1), M(r, 2)});
-  return rows;
-}
-
 }  // namespace
 
 json ParseLine(const std::string& line) {
@@ -78,7 +72,7 @@ json ResultToJson(const json& id, const backends::SolveResult& result) {
   json out = {{"id", id},
               {"ok", true},
               {"backend", result.backend},
-              {"R", MatrixToJson(result.pose.R)},
+              {"R", io::NumberRows(result.pose.R)},
               {"t", {result.pose.t.x(), result.pose.t.y(), result.pose.t.z()}},
               {"quaternion", {q.w(), q.x(), q.y(), q.z()}},
               {"inliers", result.inliers},

@@ -1,10 +1,21 @@
 #include "events/event_encoder.h"
 
+#include "absl/strings/str_cat.h"
 #include "events/aedat4_events.h"
 #include "events/csv_events.h"
 #include "events/raw_encoders.h"
 
 namespace neuropose::events {
+
+absl::StatusOr<Aedat4Compression> ParseAedat4Compression(absl::string_view name) {
+  if (name == "none") return Aedat4Compression::kNone;
+  if (name == "lz4") return Aedat4Compression::kLz4;
+  if (name == "lz4-high") return Aedat4Compression::kLz4High;
+  if (name == "zstd") return Aedat4Compression::kZstd;
+  if (name == "zstd-high") return Aedat4Compression::kZstdHigh;
+  return absl::InvalidArgumentError(absl::StrCat(
+      "'", name, "' is not an AEDAT 4 compression (none, lz4, lz4-high, zstd, zstd-high)"));
+}
 
 std::unique_ptr<EventEncoder> MakeEncoder(EventFormat format, const EncoderOptions& options) {
   switch (format) {

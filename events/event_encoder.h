@@ -9,6 +9,8 @@
 #include <string>
 
 #include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "events/event.h"
 #include "events/event_decoder.h"
 
@@ -17,6 +19,9 @@ namespace neuropose::events {
 // How an AEDAT 4 file's packets are compressed (the IOHeader's CompressionType, same values):
 // as they are, as LZ4 frames, or as zstd frames; the _HIGH kinds at a higher level.
 enum class Aedat4Compression { kNone = 0, kLz4 = 1, kLz4High = 2, kZstd = 3, kZstdHigh = 4 };
+// "none", "lz4", "lz4-high", "zstd", "zstd-high" (the CLI's spelling); INVALID_ARGUMENT
+// listing them for anything else.
+absl::StatusOr<Aedat4Compression> ParseAedat4Compression(absl::string_view name);
 
 struct EncoderOptions {
   // Written to the header; events must lie inside it when known (RAW formats: within

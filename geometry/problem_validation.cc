@@ -29,6 +29,26 @@ bool IsValidDistortionLength(size_t n) {
 
 }  // namespace
 
+absl::Status ValidateCamera(const CameraIntrinsics& camera) {
+  const Eigen::Matrix3d& K = camera.K;
+  if (!K.allFinite()) return absl::InvalidArgumentError("K is not finite");
+  if (K(1, 0) != 0 || K(2, 0) != 0 || K(2, 1) != 0 || K(2, 2) != 1) {
+    return absl::InvalidArgumentError("K must be upper triangular with K[2][2] = 1");
+  }
+  if (!(K(0, 0) > 0) || !(K(1, 1) > 0)) {
+    return absl::InvalidArgumentError("K is singular: focal lengths fx and fy must be positive");
+  }
+  const auto& dist = camera.distortion;
+  if (!IsValidDistortionLength(dist.size())) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("distortion must have 0, 4, 5, 8, 12 or 14 coefficients, got ", dist.size()));
+  }
+  for (double d : dist) {
+    if (!std::isfinite(d)) return absl::InvalidArgumentError("distortion is not finite");
+  }
+  return absl::OkStatus();
+}
+
 absl::Status ValidateProblem(const PnPProblem& problem) {
   const size_t n = problem.points2d.size();
   if (n != problem.points3d.size()) {
@@ -50,22 +70,7 @@ absl::Status ValidateProblem(const PnPProblem& problem) {
   if (!std::isfinite(problem.threshold_px) || problem.threshold_px <= 0) {
     return absl::InvalidArgumentError("threshold must be a positive finite number of pixels");
   }
-  const Eigen::Matrix3d& K = problem.camera.K;
-  if (!K.allFinite()) return absl::InvalidArgumentError("K is not finite");
-  if (K(1, 0) != 0 || K(2, 0) != 0 || K(2, 1) != 0 || K(2, 2) != 1) {
-    return absl::InvalidArgumentError("K must be upper triangular with K[2][2] = 1");
-  }
-  if (!(K(0, 0) > 0) || !(K(1, 1) > 0)) {
-    return absl::InvalidArgumentError("K is singular: focal lengths fx and fy must be positive");
-  }
-  const auto& dist = problem.camera.distortion;
-  if (!IsValidDistortionLength(dist.size())) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("distortion must have 0, 4, 5, 8, 12 or 14 coefficients, got ", dist.size()));
-  }
-  for (double d : dist) {
-    if (!std::isfinite(d)) return absl::InvalidArgumentError("distortion is not finite");
-  }
+  if (absl::Status camera = ValidateCamera(problem.camera); !camera.ok()) return camera;
   const Eigen::Vector3d spread = CentredSingularValues(problem.points3d);
   if (!(spread(0) > 0) || spread(1) < kDegenerateSpreadRatio * spread(0)) {
     return absl::InvalidArgumentError("3D points are collinear or coincident");

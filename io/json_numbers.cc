@@ -32,4 +32,14 @@ absl::StatusOr<Eigen::MatrixXd> ReadNumberRows(const nlohmann::json& value,
   return matrix;
 }
 
+nlohmann::json NumberRows(const Eigen::MatrixXd& matrix) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (Eigen::Index r = 0; r < matrix.rows(); ++r) {
+    nlohmann::json row = nlohmann::json::array();
+    for (Eigen::Index c = 0; c < matrix.cols(); ++c) row.push_back(matrix(r, c));
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
 }  // namespace neuropose::io

@@ -17,4 +17,7 @@ namespace neuropose::io {
 absl::StatusOr<Eigen::MatrixXd> ReadNumberRows(const nlohmann::json& value,
                                                const std::string& field, int rows, int cols);
 
+// The inverse: a matrix as an array of rows, e.g. R as [[r00, r01, r02], ...].
+nlohmann::json NumberRows(const Eigen::MatrixXd& matrix);
+
 }  // namespace neuropose::io

@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "geometry/camera.h"
+#include "io/json_numbers.h"
 
 namespace neuropose::sim {
 namespace {
@@ -33,15 +34,24 @@ std::vector<Eigen::Vector3d> MotionProbes(const Scene& scene) {
   return probes;
 }
 
-// Largest image displacement of the probes in front of the camera (ideal pinhole pixels).
-double MaxImageMotion(const Eigen::Matrix3d& K, const geometry::Pose& a, const geometry::Pose& b,
-                      const std::vector<Eigen::Vector3d>& probes) {
+// The probes' homogeneous ideal pinhole images K (R X + t).
+std::vector<Eigen::Vector3d> ProbeImages(const Eigen::Matrix3d& K, const geometry::Pose& pose,
+                                         const std::vector<Eigen::Vector3d>& probes) {
+  std::vector<Eigen::Vector3d> images;
+  images.reserve(probes.size());
+  for (const Eigen::Vector3d& X : probes) images.push_back(K * (pose.R * X + pose.t));
+  return images;
+}
+
+// Largest image displacement, in pixels, of the probes in front of the camera in both poses:
+// `from` their images at the current pose, `to` the candidate next pose.
+double MaxImageMotion(const std::vector<Eigen::Vector3d>& from, const Eigen::Matrix3d& K,
+                      const geometry::Pose& to, const std::vector<Eigen::Vector3d>& probes) {
   double largest = 0;
-  for (const Eigen::Vector3d& X : probes) {
-    const Eigen::Vector3d xa = K * (a.R * X + a.t);
-    const Eigen::Vector3d xb = K * (b.R * X + b.t);
-    if (xa.z() <= 0 || xb.z() <= 0) continue;
-    largest = std::max(largest, (xa.hnormalized() - xb.hnormalized()).norm());
+  for (size_t i = 0; i < probes.size(); ++i) {
+    const Eigen::Vector3d xb = K * (to.R * probes[i] + to.t);
+    if (from[i].z() <= 0 || xb.z() <= 0) continue;
+    largest = std::max(largest, (from[i].hnormalized() - xb.hnormalized()).norm());
   }
   return largest;
 }
@@ -63,10 +73,6 @@ absl::Status ValidateSimulationOptions(const SimulationOptions& o) {
 }
 
 nlohmann::json TruthToJson(const TruthRecord& record) {
-  nlohmann::json R = nlohmann::json::array();
-  for (int r = 0; r < 3; ++r) {
-    R.push_back({record.pose.R(r, 0), record.pose.R(r, 1), record.pose.R(r, 2)});
-  }
   nlohmann::json points = nlohmann::json::array();
   for (const Eigen::Vector2d& p : record.points2d) points.push_back({p.x(), p.y()});
   nlohmann::json visible = nlohmann::json::array();
@@ -74,7 +80,7 @@ nlohmann::json TruthToJson(const TruthRecord& record) {
   return {{"stack", record.stack},
           {"start_t_us", record.start_t_us},
           {"t_us", record.t_us},
-          {"R", R},
+          {"R", io::NumberRows(record.pose.R)},
           {"t", {record.pose.t.x(), record.pose.t.y(), record.pose.t.z()}},
           {"points2d", points},
           {"visible", visible}};
@@ -131,7 +137,7 @@ absl::StatusOr<SimulationStats> Simulate(const Scene& scene, const SimulationOpt
       record.start_t_us = t - static_cast<int64_t>(options.frames) * options.frame_us;
       record.pose = pose;
       record.points2d = geometry::ProjectToPixels(scene.camera.intrinsics, pose, scene.landmarks);
-      record.visible = renderer->Visible(pose, scene.landmarks);
+      record.visible = renderer->Visible(pose, scene.landmarks, record.points2d);
       truth(record);
       ++stats.truth_records;
       ++next_stack;
@@ -142,8 +148,9 @@ absl::StatusOr<SimulationStats> Simulate(const Scene& scene, const SimulationOpt
     const int64_t limit = std::min({t + options.max_frame_interval_us, stack_end(next_stack), end});
     int64_t next = limit;
     geometry::Pose next_pose = trajectory.At(next);
+    const std::vector<Eigen::Vector3d> current = ProbeImages(K, pose, probes);
     for (int attempt = 0; attempt < 8 && next - t > options.min_frame_interval_us; ++attempt) {
-      const double motion = MaxImageMotion(K, pose, next_pose, probes);
+      const double motion = MaxImageMotion(current, K, next_pose, probes);
       if (motion <= options.max_pixel_step) break;
       const double scale = 0.9 * options.max_pixel_step / motion;
       next = t + std::max<int64_t>(options.min_frame_interval_us,

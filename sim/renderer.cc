@@ -8,7 +8,6 @@
 #include <opencv2/imgproc.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "geometry/camera.h"
 
 namespace neuropose::sim {
 namespace {
@@ -201,10 +200,9 @@ void Renderer::Render(const geometry::Pose& pose, std::vector<float>& intensity)
 }
 
 std::vector<uint8_t> Renderer::Visible(const geometry::Pose& pose,
-                                       const std::vector<Eigen::Vector3d>& points) const {
+                                       const std::vector<Eigen::Vector3d>& points,
+                                       const std::vector<Eigen::Vector2d>& pixels) const {
   std::vector<uint8_t> visible(points.size(), 0);
-  const std::vector<Eigen::Vector2d> pixels =
-      geometry::ProjectToPixels(camera_.intrinsics, pose, points);
   const int sw = canvas_w_ * ss_;
   const int sh = canvas_h_ * ss_;
   for (size_t n = 0; n < points.size(); ++n) {

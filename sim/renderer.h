@@ -50,9 +50,11 @@ class Renderer {
   void Render(const geometry::Pose& pose, std::vector<float>& intensity);
 
   // For the pose of the last Render(): whether each object point is in front of the camera,
-  // projects inside the sensor, and is not hidden behind the rendered surface.
+  // projects inside the sensor, and is not hidden behind the rendered surface. `pixels` are the
+  // points' projections under that pose (geometry::ProjectToPixels), which callers already have.
   std::vector<uint8_t> Visible(const geometry::Pose& pose,
-                               const std::vector<Eigen::Vector3d>& points) const;
+                               const std::vector<Eigen::Vector3d>& points,
+                               const std::vector<Eigen::Vector2d>& pixels) const;
 
   // Triangles rasterized by the last Render() (in front of the near plane and not degenerate).
   int64_t triangles_drawn() const { return triangles_drawn_; }

@@ -1,10 +1,12 @@
 #include "sim/scene_files.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
+#include "geometry/problem_validation.h"
 #include "io/json_numbers.h"
 #include "io/text_file.h"
 
@@ -57,28 +59,21 @@ absl::StatusOr<SimCamera> ParseCameraJson(const nlohmann::json& doc) {
   camera.height = *height;
   absl::StatusOr<Eigen::Matrix3d> K = Matrix3(doc, "K");
   if (!K.ok()) return K.status();
-  const Eigen::Matrix3d& k = *K;
-  if (k(1, 0) != 0 || k(2, 0) != 0 || k(2, 1) != 0 || k(2, 2) != 1 || !(k(0, 0) > 0) ||
-      !(k(1, 1) > 0)) {
-    return absl::InvalidArgumentError(
-        "\"K\" must be [[fx, s, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0");
-  }
-  camera.intrinsics.K = k;
+  camera.intrinsics.K = *K;
   if (doc.contains("dist") && !doc["dist"].is_null()) {
     const nlohmann::json& dist = doc["dist"];
-    const size_t n = dist.is_array() ? dist.size() : 0;
-    if (!dist.is_array() || (n != 0 && n != 4 && n != 5 && n != 8 && n != 12 && n != 14)) {
-      return absl::InvalidArgumentError(
-          "\"dist\" must be an array of 4, 5, 8, 12 or 14 OpenCV coefficients");
-    }
+    if (!dist.is_array()) return absl::InvalidArgumentError("\"dist\" must be an array");
     for (const nlohmann::json& c : dist) {
       if (!c.is_number()) return absl::InvalidArgumentError("\"dist\" must hold numbers");
       camera.intrinsics.distortion.push_back(c.get<double>());
     }
-    bool any = false;
-    for (const double c : camera.intrinsics.distortion) any = any || c != 0;
-    if (!any) camera.intrinsics.distortion.clear();
   }
+  // The same camera rules as a PnP problem's (K's shape, OpenCV's distortion lengths).
+  if (absl::Status valid = geometry::ValidateCamera(camera.intrinsics); !valid.ok()) {
+    return valid;
+  }
+  std::vector<double>& dist = camera.intrinsics.distortion;
+  if (std::all_of(dist.begin(), dist.end(), [](double c) { return c == 0; })) dist.clear();
   return camera;
 }
 
@@ -128,12 +123,8 @@ absl::StatusOr<PoseTrajectory> ParseTrajectoryJsonl(absl::string_view text) {
 }
 
 nlohmann::json KeyframeToJson(const PoseKeyframe& keyframe) {
-  nlohmann::json R = nlohmann::json::array();
-  for (int r = 0; r < 3; ++r) {
-    R.push_back({keyframe.pose.R(r, 0), keyframe.pose.R(r, 1), keyframe.pose.R(r, 2)});
-  }
   return {{"t_us", keyframe.t_us},
-          {"R", R},
+          {"R", io::NumberRows(keyframe.pose.R)},
           {"t", {keyframe.pose.t.x(), keyframe.pose.t.y(), keyframe.pose.t.z()}}};
 }
 

@@ -7,19 +7,6 @@
 namespace neuropose::spose {
 namespace {
 
-ConvLayer ZeroConv(std::string name, int in, int out, int kernel, int stride) {
-  ConvLayer conv;
-  conv.name = std::move(name);
-  conv.in_channels = in;
-  conv.out_channels = out;
-  conv.kernel = kernel;
-  conv.stride = stride;
-  conv.padding = kernel / 2;
-  conv.weights.assign(conv.weight_count(), 0.f);
-  conv.bias.assign(static_cast<size_t>(out), 0.f);
-  return conv;
-}
-
 SPoseNetwork Input(const ArchitectureOptions& o) {
   SPoseNetwork net;
   net.input_height = o.input_height;
@@ -45,6 +32,19 @@ void AddHeads(const ArchitectureOptions& o, int channels, SPoseNetwork& net) {
 }
 
 }  // namespace
+
+ConvLayer ZeroConv(std::string name, int in, int out, int kernel, int stride) {
+  ConvLayer conv;
+  conv.name = std::move(name);
+  conv.in_channels = in;
+  conv.out_channels = out;
+  conv.kernel = kernel;
+  conv.stride = stride;
+  conv.padding = kernel / 2;
+  conv.weights.assign(conv.weight_count(), 0.f);
+  conv.bias.assign(static_cast<size_t>(out), 0.f);
+  return conv;
+}
 
 SPoseNetwork SewResNet50SPose(const ArchitectureOptions& o) {
   SPoseNetwork net = Input(o);

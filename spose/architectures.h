@@ -2,6 +2,8 @@
 // SEW-ResNet-50 and the small default sized for real time on one CPU core.
 #pragma once
 
+#include <string>
+
 #include "spose/network.h"
 
 namespace neuropose::spose {
@@ -15,6 +17,9 @@ struct ArchitectureOptions {
   int frames = 5;
   Connect connect = Connect::kAdd;
 };
+
+// A convolution with "same" padding (kernel / 2) and zero weights and biases.
+ConvLayer ZeroConv(std::string name, int in, int out, int kernel, int stride);
 
 // The paper's backbone (SEW-ResNet-50, Fang et al. 2021, on ResNet-50's layout): a 7x7 stride-2
 // stem of 64 channels and max pooling, then bottleneck blocks (1x1, 3x3, 1x1 with 4x expansion)

@@ -92,22 +92,15 @@ absl::Status WalkShapes(const SPoseNetwork& network, Visit visit) {
 
 }  // namespace
 
-int SPoseNetwork::feature_height() const {
-  int h = stem.OutputSize(input_height);
-  if (stem_max_pool) h = MaxPoolSize(h);
+// One axis of the final feature map: the stem, its pooling, the blocks' main paths, the final
+// convolution (the shortcut only ever matches the main path).
+int SPoseNetwork::FeatureSize(int input) const {
+  int size = stem.OutputSize(input);
+  if (stem_max_pool) size = MaxPoolSize(size);
   for (const SewBlock& block : blocks) {
-    for (const ConvLayer& conv : block.main) h = conv.OutputSize(h);
+    for (const ConvLayer& conv : block.main) size = conv.OutputSize(size);
   }
-  return final_conv.OutputSize(h);
-}
-
-int SPoseNetwork::feature_width() const {
-  int w = stem.OutputSize(input_width);
-  if (stem_max_pool) w = MaxPoolSize(w);
-  for (const SewBlock& block : blocks) {
-    for (const ConvLayer& conv : block.main) w = conv.OutputSize(w);
-  }
-  return final_conv.OutputSize(w);
+  return final_conv.OutputSize(size);
 }
 
 absl::Status ValidateNetwork(const SPoseNetwork& network) {

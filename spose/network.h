@@ -82,8 +82,9 @@ struct SPoseNetwork {
   SimccHeads heads;
 
   // Feature map size after the final convolution.
-  int feature_height() const;
-  int feature_width() const;
+  int feature_height() const { return FeatureSize(input_height); }
+  int feature_width() const { return FeatureSize(input_width); }
+  int FeatureSize(int input) const;
 };
 
 // OK when every layer's shapes chain and every weight array has its size; INVALID_ARGUMENT

@@ -337,23 +337,8 @@ TEST(Aedat4RealFile, Evt3SampleThroughAedat4MatchesTheReference) {
     ASSERT_TRUE(decoded.ok()) << decoded.status();
     EXPECT_EQ(decoded->format, EventFormat::kAedat4);
     EXPECT_EQ(decoded->sensor, (SensorSize{1280, 720}));
-    ASSERT_EQ(again.events.size(), 219596u);
-    int64_t sum_x = 0, sum_y = 0, on = 0;
-    for (const CdEvent& e : again.events) {
-      sum_x += e.x;
-      sum_y += e.y;
-      on += e.polarity;
-    }
-    EXPECT_EQ(sum_x, 159113225);
-    EXPECT_EQ(sum_y, 85638051);
-    EXPECT_EQ(on, 115532);
+    ASSERT_NO_FATAL_FAILURE(test_data::ExpectEvt3SampleEvents(again.events));
     EXPECT_EQ(decoded->stats.on_events, 115532);
-    const std::vector<CdEvent> first_ten = {{11718656, 874, 200, 0},  {11718656, 806, 200, 1},
-                                            {11718656, 882, 201, 0},  {11718656, 1085, 201, 1},
-                                            {11718656, 1235, 201, 1}, {11718656, 801, 203, 0},
-                                            {11718656, 201, 203, 1},  {11718656, 559, 203, 1},
-                                            {11718656, 958, 203, 1},  {11718656, 250, 202, 0}};
-    EXPECT_TRUE(std::equal(first_ten.begin(), first_ten.end(), again.events.begin()));
     EXPECT_TRUE(again.events == original.events);
     EXPECT_TRUE(again.triggers == original.triggers);
     EXPECT_EQ(decoded->stats.skipped_total(), 0);

@@ -94,24 +94,9 @@ TEST(EventsRealFile, Evt3SampleMatchesTheReference) {
   ASSERT_TRUE(file.ok()) << file.status();
   EXPECT_EQ(file->format, EventFormat::kEvt3);
   EXPECT_EQ(file->sensor, (SensorSize{1280, 720}));
-  ASSERT_EQ(sink.events.size(), 219596u);
+  ASSERT_NO_FATAL_FAILURE(test_data::ExpectEvt3SampleEvents(sink.events));
   EXPECT_EQ(file->stats.events, 219596);
-  int64_t sum_x = 0, sum_y = 0, on = 0;
-  for (const CdEvent& e : sink.events) {
-    sum_x += e.x;
-    sum_y += e.y;
-    on += e.polarity;
-  }
-  EXPECT_EQ(sum_x, 159113225);
-  EXPECT_EQ(sum_y, 85638051);
-  EXPECT_EQ(on, 115532);
   EXPECT_EQ(file->stats.on_events, 115532);
-  const std::vector<CdEvent> first_ten = {{11718656, 874, 200, 0},  {11718656, 806, 200, 1},
-                                          {11718656, 882, 201, 0},  {11718656, 1085, 201, 1},
-                                          {11718656, 1235, 201, 1}, {11718656, 801, 203, 0},
-                                          {11718656, 201, 203, 1},  {11718656, 559, 203, 1},
-                                          {11718656, 958, 203, 1},  {11718656, 250, 202, 0}};
-  EXPECT_TRUE(std::equal(first_ten.begin(), first_ten.end(), sink.events.begin()));
   // The TIME_HIGH wrap rule: time never goes back (a TIME_LOW-decrease rule would jump).
   for (size_t i = 1; i < sink.events.size(); ++i) {
     ASSERT_LE(sink.events[i - 1].t_us, sink.events[i].t_us) << "event " << i;

@@ -230,7 +230,9 @@ TEST(Renderer, VisibilityFollowsDepthSensorAndCamera) {
       {30, 0, 0},        // outside the sensor
       {0, 0, -20},       // behind the camera
   };
-  EXPECT_EQ(renderer->Visible(pose, points), (std::vector<uint8_t>{1, 0, 1, 0, 0}));
+  EXPECT_EQ(
+      renderer->Visible(pose, points, geometry::ProjectToPixels(camera.intrinsics, pose, points)),
+      (std::vector<uint8_t>{1, 0, 1, 0, 0}));
 }
 
 TEST(Renderer, DistortedImagesPutThingsWhereProjectPointsDoes) {

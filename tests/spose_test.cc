@@ -1,6 +1,7 @@
 // SPose as described in spose/network.h, run by the cpu executor: IAF semantics, SEW
 // connections, the event-driven convolution against im2col and against a from-the-definition
 // reference written here, SimCC coordinates, and validation.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -24,15 +25,8 @@ using backends::cpu::ConvMode;
 using backends::cpu::SPoseCpuExecutor;
 
 ConvLayer Conv(std::string name, int in, int out, int kernel, int stride, float weight = 0) {
-  ConvLayer conv;
-  conv.name = std::move(name);
-  conv.in_channels = in;
-  conv.out_channels = out;
-  conv.kernel = kernel;
-  conv.stride = stride;
-  conv.padding = kernel / 2;
-  conv.weights.assign(conv.weight_count(), weight);
-  conv.bias.assign(static_cast<size_t>(out), 0.f);
+  ConvLayer conv = ZeroConv(std::move(name), in, out, kernel, stride);
+  std::fill(conv.weights.begin(), conv.weights.end(), weight);
   return conv;
 }
 
@@ -276,24 +270,22 @@ struct Reference {
       }
       s = Fire(potentials[&net.final_conv], Conv(net.final_conv, s, h, w, oh, ow));
       const int F = oh * ow;
-      for (int l = 0; l < hd.landmarks; ++l) {
-        for (int bin = 0; bin < hd.x_bins; ++bin) {
-          float sum = hd.x_bias[static_cast<size_t>(bin)];
-          for (int f = 0; f < F; ++f) {
-            sum += hd.x_weights[static_cast<size_t>(bin) * F + f] *
-                   s[static_cast<size_t>(f) * hd.landmarks + l];
+      // One head: logits[l][bin] += bias[bin] + sum_f weights[bin][f] s[f][l].
+      const auto head = [&](int bins, const std::vector<float>& weights,
+                            const std::vector<float>& bias, std::vector<float>& logits) {
+        for (int l = 0; l < hd.landmarks; ++l) {
+          for (int bin = 0; bin < bins; ++bin) {
+            float sum = bias[static_cast<size_t>(bin)];
+            for (int f = 0; f < F; ++f) {
+              sum += weights[static_cast<size_t>(bin) * F + f] *
+                     s[static_cast<size_t>(f) * hd.landmarks + l];
+            }
+            logits[static_cast<size_t>(l) * bins + bin] += sum;
           }
-          xl[static_cast<size_t>(l) * hd.x_bins + bin] += sum;
         }
-        for (int bin = 0; bin < hd.y_bins; ++bin) {
-          float sum = hd.y_bias[static_cast<size_t>(bin)];
-          for (int f = 0; f < F; ++f) {
-            sum += hd.y_weights[static_cast<size_t>(bin) * F + f] *
-                   s[static_cast<size_t>(f) * hd.landmarks + l];
-          }
-          yl[static_cast<size_t>(l) * hd.y_bins + bin] += sum;
-        }
-      }
+      };
+      head(hd.x_bins, hd.x_weights, hd.x_bias, xl);
+      head(hd.y_bins, hd.y_weights, hd.y_bias, yl);
     }
     return {xl, yl};
   }

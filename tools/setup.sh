@@ -28,16 +28,17 @@ readonly COMMAND_PACKAGES=(
   kubectl:kubernetes-client node:nodejs npm:npm systemd-analyze:systemd
 )
 
-install_missing_packages() {
-  local missing=()
-  for package in "${PACKAGES[@]}"; do
-    dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" ||
-      missing+=("$package")
+# Installs (apt) those of the given packages that are not installed, plus any given as
+# extra arguments after "--" unconditionally (already resolved as missing).
+apt_install_missing() {
+  local missing=() package
+  while [ $# -gt 0 ] && [ "$1" != "--" ]; do
+    dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed" ||
+      missing+=("$1")
+    shift
   done
-  local entry
-  for entry in "${COMMAND_PACKAGES[@]}"; do
-    command -v "${entry%%:*}" >/dev/null || missing+=("${entry#*:}")
-  done
+  [ $# -gt 0 ] && shift
+  missing+=("$@")
   [ ${#missing[@]} -eq 0 ] && return 0
   echo "setup: installing ${missing[*]}" >&2
   local sudo=""
@@ -46,19 +47,12 @@ install_missing_packages() {
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
 }
 
-# Packages only one verb needs (fuzz: clang; train: libtorch).
-install_verb_packages() {
-  local missing=() package
-  for package in "$@"; do
-    dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" ||
-      missing+=("$package")
+install_missing_packages() {
+  local by_command=() entry
+  for entry in "${COMMAND_PACKAGES[@]}"; do
+    command -v "${entry%%:*}" >/dev/null || by_command+=("${entry#*:}")
   done
-  [ ${#missing[@]} -eq 0 ] && return 0
-  echo "setup: installing ${missing[*]}" >&2
-  local sudo=""
-  [ "$(id -u)" -eq 0 ] || sudo="sudo"
-  $sudo apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  apt_install_missing "${PACKAGES[@]}" -- "${by_command[@]}"
 }
 
 # Two cores and 24 GiB is the reference machine; more jobs only thrash there.
@@ -140,7 +134,7 @@ case "$command" in
   train)
     # SPose's trainer needs Debian's libtorch: installed for this verb only. Further arguments
     # go to the trainer (e.g. --out models/builtin --epochs 20).
-    install_verb_packages libtorch-dev
+    apt_install_missing libtorch-dev
     cmake -S . -B build-train -G Ninja -DCMAKE_BUILD_TYPE=Release -DNEUROPOSE_WERROR=ON \
       -DNEUROPOSE_TRAINING=ON -DNEUROPOSE_BUILD_BENCHMARKS=OFF >/dev/null
     cmake --build build-train -j "$JOBS" --target neuropose_train_spose
@@ -152,7 +146,7 @@ case "$command" in
     ;;
   fuzz)
     # libFuzzer needs clang and its runtime: installed for this verb only.
-    install_verb_packages clang libclang-rt-14-dev
+    apt_install_missing clang libclang-rt-14-dev
     # Coverage, ASan and UBSan over the events library (NEUROPOSE_FUZZ, CMakeLists.txt); only
     # the fuzzers and the seed writer are built.
     CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \

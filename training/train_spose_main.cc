@@ -14,6 +14,7 @@
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
 #include "absl/strings/str_cat.h"
+#include "io/json_numbers.h"
 #include "sim/default_scene.h"
 #include "spose/architectures.h"
 #include "spose/model_file.h"
@@ -194,13 +195,9 @@ int Main(int argc, char** argv) {
 
   spose::SPoseModel model{module->Export(), nlohmann::json::object()};
   model.metadata["object"] = "the simulator's built-in scene (sim/default_scene.h)";
-  model.metadata["camera"] = {
-      {"width", scene.camera.width},
-      {"height", scene.camera.height},
-      {"K",
-       {{scene.camera.intrinsics.K(0, 0), 0, scene.camera.intrinsics.K(0, 2)},
-        {0, scene.camera.intrinsics.K(1, 1), scene.camera.intrinsics.K(1, 2)},
-        {0, 0, 1}}}};
+  model.metadata["camera"] = {{"width", scene.camera.width},
+                              {"height", scene.camera.height},
+                              {"K", io::NumberRows(scene.camera.intrinsics.K)}};
   nlohmann::json landmarks = nlohmann::json::array();
   for (const Eigen::Vector3d& X : scene.landmarks) landmarks.push_back({X.x(), X.y(), X.z()});
   model.metadata["points3d"] = landmarks;
