@@ -23,11 +23,13 @@
 #include "eval/pnp_experiment.h"
 #include "eval/report.h"
 #include "pipeline/pose_model.h"
-#include "sim/default_scene.h"
+#include "sim/object_catalog.h"
 
 ABSL_FLAG(
     std::string, dataset, "",
-    "FRESH ground truth JSON (e.g. ../shared/data/fresh/satty-4-far.json) to add as an object");
+    "eval pnp: FRESH ground truth JSON (e.g. ../shared/data/fresh/satty-4-far.json) to add as "
+    "an object; pose, eval pipeline: the reference file of a model trained on one (default: "
+    "its file under ../shared/data)");
 ABSL_FLAG(std::string, json, "", "Write the table as JSON to this file");
 ABSL_FLAG(std::string, plot, "",
           "Draw AUC, rotation and translation error vs outliers to this PNG");
@@ -130,8 +132,11 @@ int RunEvalPipeline() {
   std::string models_dir = absl::GetFlag(FLAGS_models_dir);
   if (models_dir.empty()) models_dir = pipeline::DefaultModelsDirectory();
   absl::StatusOr<pipeline::PoseModel> model =
-      pipeline::FindPoseModel(absl::GetFlag(FLAGS_model), models_dir);
+      pipeline::FindPoseModel(absl::GetFlag(FLAGS_model), models_dir, absl::GetFlag(FLAGS_dataset));
   if (!model.ok()) return Fail(std::string(model.status().message()));
+  // The held-out sequences are the model's object moving as its training data did.
+  absl::StatusOr<sim::SimObject> object = sim::LoadSimObject(model->scene, model->dataset);
+  if (!object.ok()) return Fail(std::string(object.status().message()));
   eval::PipelineExperimentOptions options;
   options.solvers =
       absl::StrSplit(MethodsOr(absl::StrJoin(options.solvers, ",")), ',', absl::SkipEmpty());
@@ -142,10 +147,8 @@ int RunEvalPipeline() {
   if (options.sequences < 1 || options.stride < 1) {
     return Fail("--sequences and --stride must be >= 1");
   }
-  // Only the built-in object's scene needs no files; models of ../shared data objects are
-  // evaluated with their dataset (not yet shipped).
   absl::StatusOr<eval::PipelineReport> report =
-      eval::RunPipelineExperiment(*model, sim::DefaultScene(), options);
+      eval::RunPipelineExperiment(*model, *object, options);
   if (!report.ok()) return Fail(std::string(report.status().message()));
   std::fputs(eval::PipelineTable(*report).c_str(), stdout);
   if (const std::string path = absl::GetFlag(FLAGS_json); !path.empty()) {

@@ -30,6 +30,7 @@ ABSL_FLAG(std::string, models_dir, "",
           "pose: where model names are looked up (default: $NEUROPOSE_MODELS_DIR, else the "
           "source tree's models/)");
 ABSL_FLAG(std::string, solver, "neuropnp", "pose: neuropnp or opencv-epnp");
+ABSL_DECLARE_FLAG(std::string, dataset);  // eval_command.cc's
 ABSL_FLAG(double, min_confidence, 0,
           "pose, eval pipeline: landmarks below this SimCC confidence are not given to PnP");
 ABSL_DECLARE_FLAG(std::string, backend);
@@ -71,7 +72,7 @@ int RunPose(const std::vector<std::string>& args) {
   std::string models_dir = absl::GetFlag(FLAGS_models_dir);
   if (models_dir.empty()) models_dir = pipeline::DefaultModelsDirectory();
   absl::StatusOr<pipeline::PoseModel> model =
-      pipeline::FindPoseModel(absl::GetFlag(FLAGS_model), models_dir);
+      pipeline::FindPoseModel(absl::GetFlag(FLAGS_model), models_dir, absl::GetFlag(FLAGS_dataset));
   if (!model.ok()) return Fail(std::string(model.status().message()));
 
   const std::string backend = absl::GetFlag(FLAGS_backend);

@@ -35,15 +35,15 @@ cv::Mat SumImage(const events::EventStack& stack) {
 }  // namespace
 
 absl::StatusOr<PipelineReport> RunPipelineExperiment(const pipeline::PoseModel& model,
-                                                     const sim::Scene& scene,
+                                                     const sim::SimObject& object,
                                                      const PipelineExperimentOptions& options) {
-  if (scene.landmarks.size() != model.points3d.size()) {
+  if (object.landmarks.size() != model.points3d.size()) {
     return absl::InvalidArgumentError(absl::StrCat("model ", model.name, " has ",
-                                                   model.points3d.size(), " landmarks, the scene ",
-                                                   scene.landmarks.size()));
+                                                   model.points3d.size(), " landmarks, the object ",
+                                                   object.landmarks.size()));
   }
-  for (size_t i = 0; i < scene.landmarks.size(); ++i) {
-    if ((scene.landmarks[i] - model.points3d[i]).norm() > 1e-6) {
+  for (size_t i = 0; i < object.landmarks.size(); ++i) {
+    if ((object.landmarks[i] - model.points3d[i]).norm() > 1e-6) {
       return absl::InvalidArgumentError(absl::StrCat(
           "model ", model.name, " was not trained on this scene (landmark ", i, " differs)"));
     }
@@ -67,10 +67,10 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(const pipeline::PoseModel& 
   double spose_ms = 0;
   std::mt19937_64 rng(options.seed);
   std::uniform_real_distribution<double> unit(0, 1);
-  const sim::RandomMotionOptions motion{.duration_us = options.sequence_us};
+  sim::RandomMotionOptions motion = object.motion;
+  motion.duration_us = options.sequence_us;
   for (int s = 0; s < options.sequences; ++s) {
-    sim::Scene sequence{scene.mesh, scene.landmarks, scene.camera,
-                        sim::RandomTrajectory(scene.camera, motion, rng)};
+    const sim::Scene sequence = object.Along(sim::RandomTrajectory(object.camera, motion, rng));
     sim::SimulationOptions sim_options;
     sim_options.frame_us = model.frame_us;
     sim_options.frames = network.frames;

@@ -13,7 +13,7 @@
 #include "absl/status/statusor.h"
 #include "eval/statistics.h"
 #include "pipeline/pose_model.h"
-#include "sim/scene.h"
+#include "sim/object_catalog.h"
 
 namespace neuropose::eval {
 
@@ -57,10 +57,11 @@ struct PipelineReport {
   std::vector<ExampleStack> examples;
 };
 
-// INVALID_ARGUMENT when `scene` is not the model's object (its landmarks differ from the
-// model's 3D points) or a solver name is unknown.
+// The sequences follow `object`'s random motion (sim/object_catalog.h), each
+// options.sequence_us long. INVALID_ARGUMENT when `object` is not the model's (its landmarks
+// differ from the model's 3D points) or a solver name is unknown.
 absl::StatusOr<PipelineReport> RunPipelineExperiment(const pipeline::PoseModel& model,
-                                                     const sim::Scene& scene,
+                                                     const sim::SimObject& object,
                                                      const PipelineExperimentOptions& options);
 
 std::string PipelineTable(const PipelineReport& report);

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "absl/strings/str_cat.h"
+#include "sim/object_catalog.h"
 #include "sim/scene_files.h"
 
 namespace neuropose::pipeline {
@@ -14,9 +15,35 @@ absl::Status Invalid(const std::string& directory, absl::string_view what) {
   return absl::InvalidArgumentError(absl::StrCat("model ", directory, ": ", what));
 }
 
+// The landmarks of a model trained on reference data, from that data's file.
+absl::StatusOr<std::vector<Eigen::Vector3d>> LandmarksFromDataset(PoseModel& model,
+                                                                  const std::string& dataset) {
+  const nlohmann::json& meta = model.spose.metadata;
+  const auto file = meta.find("dataset");
+  if (!file->is_string() || sim::DatasetFileOf(model.scene).empty()) {
+    return Invalid(model.directory,
+                   "\"dataset\" must name the file of a \"scene\" read from reference data");
+  }
+  const std::string path =
+      dataset.empty()
+          ? (std::filesystem::path(sim::SharedDataDirectory()) / file->get<std::string>()).string()
+          : dataset;
+  absl::StatusOr<sim::SimObject> object = sim::LoadSimObject(model.scene, path);
+  if (absl::IsNotFound(object.status())) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("model ", model.name, " reads its landmarks from ", path,
+                     ", which is missing (reference data, not shipped): pass --dataset PATH or set "
+                     "NEUROPOSE_SHARED_DATA"));
+  }
+  if (!object.ok()) return Invalid(model.directory, object.status().message());
+  model.dataset = path;
+  return std::move(object->landmarks);
+}
+
 }  // namespace
 
-absl::StatusOr<PoseModel> LoadPoseModel(const std::string& directory, std::string name) {
+absl::StatusOr<PoseModel> LoadPoseModel(const std::string& directory, std::string name,
+                                        const std::string& dataset) {
   absl::StatusOr<spose::SPoseModel> loaded = spose::LoadModel(directory);
   if (!loaded.ok()) return loaded.status();
   PoseModel model;
@@ -25,6 +52,13 @@ absl::StatusOr<PoseModel> LoadPoseModel(const std::string& directory, std::strin
   model.spose = *std::move(loaded);
   const nlohmann::json& meta = model.spose.metadata;
   if (auto it = meta.find("object"); it != meta.end() && it->is_string()) model.object = *it;
+  if (auto it = meta.find("scene"); it != meta.end()) {
+    const std::vector<std::string> names = sim::SimObjectNames();
+    if (!it->is_string() || std::find(names.begin(), names.end(), *it) == names.end()) {
+      return Invalid(directory, "\"scene\" must be builtin, fresh or mustard");
+    }
+    model.scene = *it;
+  }
 
   if (auto it = meta.find("frame_us"); it != meta.end()) {
     if (!it->is_number_integer() || it->get<int64_t>() <= 0) {
@@ -39,7 +73,13 @@ absl::StatusOr<PoseModel> LoadPoseModel(const std::string& directory, std::strin
   model.sensor_height = camera->height;
   model.camera = camera->intrinsics;
   // The metadata object itself has the landmark file's shape ({"points3d": [...]}).
-  absl::StatusOr<std::vector<Eigen::Vector3d>> points = sim::ParseLandmarksJson(meta);
+  absl::StatusOr<std::vector<Eigen::Vector3d>> points;
+  if (meta.contains("dataset")) {
+    points = LandmarksFromDataset(model, dataset);
+    if (!points.ok()) return points.status();
+  } else {
+    points = sim::ParseLandmarksJson(meta);
+  }
   const spose::SPoseNetwork& net = model.spose.network;
   if (!points.ok() || points->size() != static_cast<size_t>(net.heads.landmarks)) {
     return Invalid(directory,
@@ -67,12 +107,13 @@ std::string DefaultModelsDirectory() {
 }
 
 absl::StatusOr<PoseModel> FindPoseModel(const std::string& name_or_path,
-                                        const std::string& models_directory) {
+                                        const std::string& models_directory,
+                                        const std::string& dataset) {
   if (name_or_path.empty()) return absl::InvalidArgumentError("no model named");
   if (name_or_path.find('/') != std::string::npos) {
     std::filesystem::path path = std::filesystem::path(name_or_path).lexically_normal();
     if (path.filename().empty()) path = path.parent_path();  // "models/builtin/"
-    return LoadPoseModel(name_or_path, path.filename().string());
+    return LoadPoseModel(name_or_path, path.filename().string(), dataset);
   }
   const std::string directory = (std::filesystem::path(models_directory) / name_or_path).string();
   if (!std::filesystem::exists(std::filesystem::path(directory) / "model.json")) {
@@ -84,7 +125,7 @@ absl::StatusOr<PoseModel> FindPoseModel(const std::string& name_or_path,
                                             known.empty() ? " (none there)" : " (there: ", known,
                                             known.empty() ? "" : ")"));
   }
-  return LoadPoseModel(directory, name_or_path);
+  return LoadPoseModel(directory, name_or_path, dataset);
 }
 
 std::vector<std::string> ListPoseModels(const std::string& models_directory) {

@@ -2,7 +2,10 @@
 // was trained for and the landmarks' 3D coordinates), read from a model directory
 // (spose/model_file.h) whose metadata holds
 //   "camera": the simulator's camera shape (sim/scene_files.h: width, height, K, optional dist),
-//   "points3d": [[X, Y, Z], ...]   one per landmark, in the object's frame and unit,
+//   "points3d": [[X, Y, Z], ...]   one per landmark, in the object's frame and unit, or, for an
+//               object of the reference data, "dataset": its file relative to the shared data
+//               directory (sim/object_catalog.h), which the landmarks are read from,
+//   "scene": the object's name in sim/object_catalog.h (optional: builtin),
 //   "frame_us": γ of the training stacks (optional: the paper's 10 ms),
 //   "object": "what the model was trained on" (optional).
 #pragma once
@@ -20,9 +23,11 @@
 namespace neuropose::pipeline {
 
 struct PoseModel {
-  std::string name;       // as served and reported, e.g. "builtin"
-  std::string directory;  // where it was read from
-  std::string object;     // the metadata's "object", or empty
+  std::string name;               // as served and reported, e.g. "builtin"
+  std::string directory;          // where it was read from
+  std::string object;             // the metadata's "object", or empty
+  std::string scene = "builtin";  // sim/object_catalog.h's name of the object
+  std::string dataset;            // the reference file the landmarks were read from, or empty
   spose::SPoseModel spose;
   geometry::CameraIntrinsics camera;
   int sensor_width = 0, sensor_height = 0;
@@ -31,9 +36,12 @@ struct PoseModel {
 };
 
 // Reads `directory` (spose::LoadModel) and checks the metadata above against the network: one
-// 3D point per landmark, a sensor that the network's input covers. NOT_FOUND when the model is
-// missing, INVALID_ARGUMENT naming what is wrong otherwise.
-absl::StatusOr<PoseModel> LoadPoseModel(const std::string& directory, std::string name);
+// 3D point per landmark, a sensor that the network's input covers. `dataset`, when not empty,
+// replaces the default path of a model's reference file. NOT_FOUND when the model is missing,
+// FAILED_PRECONDITION naming the file when its reference data is, INVALID_ARGUMENT naming what
+// is wrong otherwise.
+absl::StatusOr<PoseModel> LoadPoseModel(const std::string& directory, std::string name,
+                                        const std::string& dataset = "");
 
 // The models directory: $NEUROPOSE_MODELS_DIR when set, else the source tree's models/ as
 // configured at build time.
@@ -41,7 +49,8 @@ std::string DefaultModelsDirectory();
 
 // A model by name (a directory under `models_directory`) or by path (a name with a '/').
 absl::StatusOr<PoseModel> FindPoseModel(const std::string& name_or_path,
-                                        const std::string& models_directory);
+                                        const std::string& models_directory,
+                                        const std::string& dataset = "");
 
 // The names of the models under `models_directory` (directories holding a model.json), sorted.
 std::vector<std::string> ListPoseModels(const std::string& models_directory);

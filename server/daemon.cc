@@ -94,7 +94,8 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
   daemon->queue_ = *std::move(queue);
   daemon->metrics_ = std::make_unique<ServiceMetrics>(daemon->queue_.get());
   absl::StatusOr<ServedModels> models = LoadServedModels(
-      config.models_dir.empty() ? pipeline::DefaultModelsDirectory() : config.models_dir);
+      config.models_dir.empty() ? pipeline::DefaultModelsDirectory() : config.models_dir,
+      &daemon->unavailable_models_);
   if (!models.ok()) return models.status();
   daemon->service_ = std::make_unique<PoseServiceImpl>(config, daemon->queue_.get(),
                                                        daemon->metrics_.get(), *std::move(models));

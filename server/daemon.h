@@ -5,6 +5,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <grpcpp/grpcpp.h>
 #include <prometheus/exposer.h>
@@ -34,6 +35,8 @@ class Daemon {
   const std::string& health_address() const { return health_address_; }
   // The SPose models served, comma-separated ("" when none).
   std::string model_names() const;
+  // The models found but not served, each with why (their reference data is missing).
+  const std::vector<std::string>& unavailable_models() const { return unavailable_models_; }
 
   // Graceful shutdown: health NOT_SERVING, no new calls, accepted work finishes (queued jobs
   // still waiting after the drain deadline get UNAVAILABLE), open streams end with UNAVAILABLE
@@ -60,6 +63,7 @@ class Daemon {
   std::unique_ptr<prometheus::Exposer> exposer_;
   std::string address_;
   std::string metrics_address_;
+  std::vector<std::string> unavailable_models_;
   std::string health_address_;
   std::mutex shutdown_mu_;
   std::condition_variable shutdown_cv_;

@@ -10,10 +10,15 @@
 
 namespace neuropose::server {
 
-absl::StatusOr<ServedModels> LoadServedModels(const std::string& directory) {
+absl::StatusOr<ServedModels> LoadServedModels(const std::string& directory,
+                                              std::vector<std::string>* unavailable) {
   ServedModels models;
   for (const std::string& name : pipeline::ListPoseModels(directory)) {
     absl::StatusOr<pipeline::PoseModel> model = pipeline::FindPoseModel(name, directory);
+    if (absl::IsFailedPrecondition(model.status())) {
+      if (unavailable != nullptr) unavailable->push_back(std::string(model.status().message()));
+      continue;
+    }
     if (!model.ok()) return model.status();
     models.emplace(name, pipeline::SPoseExecutorPool::Create(
                              std::make_shared<const pipeline::PoseModel>(*std::move(model))));

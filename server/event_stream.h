@@ -24,8 +24,11 @@ namespace neuropose::server {
 using ServedModels = std::map<std::string, std::shared_ptr<pipeline::SPoseExecutorPool>>;
 
 // Every model under `directory` (pipeline::ListPoseModels). A directory that does not exist
-// serves none; a model that does not load is an error naming it.
-absl::StatusOr<ServedModels> LoadServedModels(const std::string& directory);
+// serves none; a model whose reference data is missing (e.g. a FRESH model on a machine without
+// ../shared/data) is not served and named in `unavailable` with the reason; any other model
+// that does not load is an error naming it.
+absl::StatusOr<ServedModels> LoadServedModels(const std::string& directory,
+                                              std::vector<std::string>* unavailable = nullptr);
 
 // A completed stack, copied out of the stacker (whose stacks live only during its callback).
 struct StackCopy {

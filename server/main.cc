@@ -134,6 +134,9 @@ int main(int argc, char** argv) {
   std::printf("neuroposed: models %s\n", (*daemon)->model_names().empty()
                                              ? "none (no event input)"
                                              : (*daemon)->model_names().c_str());
+  for (const std::string& reason : (*daemon)->unavailable_models()) {
+    std::printf("neuroposed: not serving: %s\n", reason.c_str());
+  }
   if (!(*daemon)->health_address().empty()) {
     std::printf("neuroposed: health on %s\n", (*daemon)->health_address().c_str());
   }

@@ -1,5 +1,7 @@
 #include "sim/random_trajectory.h"
 
+#include <cmath>
+
 #include <Eigen/Geometry>
 
 #include "geometry/se3.h"
@@ -10,9 +12,17 @@ PoseTrajectory RandomTrajectory(const SimCamera& camera, const RandomMotionOptio
                                 std::mt19937_64& rng) {
   std::uniform_real_distribution<double> unit(0, 1);
   std::normal_distribution<double> normal;
-  const Eigen::Quaterniond q(normal(rng), normal(rng), normal(rng), normal(rng));
   geometry::Pose start;
-  start.R = q.normalized().toRotationMatrix();
+  if (o.start_attitudes.empty()) {
+    const Eigen::Quaterniond q(normal(rng), normal(rng), normal(rng), normal(rng));
+    start.R = q.normalized().toRotationMatrix();
+  } else {
+    std::uniform_int_distribution<size_t> pick(0, o.start_attitudes.size() - 1);
+    const Eigen::Matrix3d& anchor = o.start_attitudes[pick(rng)];
+    const Eigen::Vector3d axis(normal(rng), normal(rng), normal(rng));
+    const double angle = o.attitude_spread_deg * M_PI / 180 * unit(rng);
+    start.R = anchor * Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
+  }
   const double z = o.min_depth + (o.max_depth - o.min_depth) * unit(rng);
   const Eigen::Matrix3d& K = camera.intrinsics.K;
   const double u = camera.width * (0.2 + 0.6 * unit(rng));

@@ -1,10 +1,14 @@
 // Random object motion in front of a camera, for training and held-out evaluation data: a
-// random attitude, a position whose centre projects within the middle 60% of the image at a
-// depth in [min_depth, max_depth], then a constant screw motion over the duration.
+// random attitude (over SO(3) or near given ones), a position whose centre projects within the
+// middle 60% of the image at a depth in [min_depth, max_depth], then a constant screw motion over
+// the duration.
 #pragma once
 
 #include <cstdint>
 #include <random>
+#include <vector>
+
+#include <Eigen/Core>
 
 #include "sim/pose_trajectory.h"
 #include "sim/scene.h"
@@ -16,6 +20,11 @@ struct RandomMotionOptions {
   double min_depth = 4.5, max_depth = 7.0;  // in the mesh's unit
   double max_angular_rate = 2.0;            // rad/s
   double max_speed = 1.0;                   // units/s, mostly across the view
+  // When not empty, the starting attitude is one of these (uniformly chosen) turned by an angle
+  // uniform in [0, attitude_spread_deg] about a uniform axis (a mission's attitudes, e.g. the
+  // FRESH annotations); otherwise uniform over SO(3).
+  std::vector<Eigen::Matrix3d> start_attitudes;
+  double attitude_spread_deg = 0;
 };
 
 // Draws from `rng` in a fixed order, so a seed gives the same trajectory everywhere.

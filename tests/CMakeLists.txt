@@ -43,6 +43,9 @@ add_test(NAME pose_cli_test
     $<TARGET_FILE:neuroposed>)
 set_tests_properties(pose_cli_test PROPERTIES TIMEOUT 300)
 neuropose_test(event_stream_test event_stream_test.cc)
+# Objects by name and models whose landmarks stay in the reference data.
+neuropose_test(object_catalog_test object_catalog_test.cc)
+target_link_libraries(object_catalog_test PRIVATE neuropose_server neuropose_sim)
 target_link_libraries(event_stream_test PRIVATE neuropose_server neuropose_sim)
 neuropose_test(daemon_test daemon_test.cc)
 target_link_libraries(daemon_test PRIVATE neuropose_server neuropose_wire neuropose_client_lib absl::strings)

@@ -12,7 +12,7 @@
 
 namespace neuropose::training {
 
-Dataset SimulateDataset(const sim::Scene& scene, const spose::SPoseNetwork& network,
+Dataset SimulateDataset(const sim::SimObject& object, const spose::SPoseNetwork& network,
                         const DatasetOptions& o) {
   Dataset data;
   data.frames = network.frames;
@@ -23,14 +23,9 @@ Dataset SimulateDataset(const sim::Scene& scene, const spose::SPoseNetwork& netw
   std::uniform_real_distribution<double> unit(0, 1);
   const spose::SimccGeometry geometry{network.heads.split_ratio, network.input_pool};
   std::vector<float> hwc;
-  const sim::RandomMotionOptions motion{.duration_us = o.sequence_us,
-                                        .min_depth = o.min_depth,
-                                        .max_depth = o.max_depth,
-                                        .max_angular_rate = o.max_angular_rate,
-                                        .max_speed = o.max_speed};
   for (int s = 0; s < o.sequences; ++s) {
-    sim::Scene sequence{scene.mesh, scene.landmarks, scene.camera,
-                        sim::RandomTrajectory(scene.camera, motion, rng)};
+    const sim::Scene sequence =
+        object.Along(sim::RandomTrajectory(object.camera, object.motion, rng));
     sim::SimulationOptions options;
     options.frames = network.frames;
     options.stride = o.stack_stride;

@@ -6,19 +6,14 @@
 #include <cstdint>
 #include <vector>
 
-#include "sim/scene.h"
+#include "sim/object_catalog.h"
 #include "spose/network.h"
 
 namespace neuropose::training {
 
 struct DatasetOptions {
   int sequences = 100;
-  int64_t sequence_us = 300'000;  // each random trajectory's length
-  int stack_stride = 2;           // frames between the stacks taken from a sequence
-  // Object depth range, in the mesh's unit, and the largest rates of the random motion.
-  double min_depth = 4.5, max_depth = 7.0;
-  double max_angular_rate = 2.0;   // rad/s
-  double max_speed = 1.0;          // units/s, across the view
+  int stack_stride = 2;            // frames between the stacks taken from a sequence
   double max_shot_noise_hz = 2.0;  // per sequence, uniform in [0, this]
   uint64_t seed = 1;
 };
@@ -35,9 +30,9 @@ struct Dataset {
   int64_t events = 0;
 };
 
-// `scene` gives the mesh, landmarks and camera (its trajectory is ignored); `network` the input
-// size, pooling, frames and bins.
-Dataset SimulateDataset(const sim::Scene& scene, const spose::SPoseNetwork& network,
+// `object` gives the mesh, landmarks, camera and the random motion (trajectory length, depths,
+// rates, attitudes); `network` the input size, pooling, frames and bins.
+Dataset SimulateDataset(const sim::SimObject& object, const spose::SPoseNetwork& network,
                         const DatasetOptions& options);
 
 }  // namespace neuropose::training

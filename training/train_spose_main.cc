@@ -16,8 +16,8 @@
 #include "absl/flags/parse.h"
 #include "absl/strings/str_cat.h"
 #include "io/json_numbers.h"
-#include "sim/default_scene.h"
 #include "sim/event_simulator.h"
+#include "sim/object_catalog.h"
 #include "spose/architectures.h"
 #include "spose/model_file.h"
 #include "spose/simcc.h"
@@ -26,14 +26,17 @@
 #include "training/spose_module.h"
 
 ABSL_FLAG(std::string, out, "", "the model directory to write");
-ABSL_FLAG(std::string, scene, "builtin", "the object: builtin (the simulator's built-in scene)");
+ABSL_FLAG(std::string, scene, "builtin",
+          "the object (sim/object_catalog.h): builtin, fresh or mustard");
+ABSL_FLAG(std::string, dataset, "",
+          "the file fresh or mustard is read from (default: its file under ../shared/data)");
 ABSL_FLAG(int, sequences, 400, "random training trajectories of 0.3 s");
 ABSL_FLAG(int, validation_sequences, 40, "random validation trajectories (another seed)");
 ABSL_FLAG(int, epochs, 20, "passes over the training stacks");
 ABSL_FLAG(int, batch, 16, "stacks per optimizer step");
 ABSL_FLAG(double, lr, 2e-3, "Adam's learning rate");
 ABSL_FLAG(int, width, 16, "the small architecture's base width");
-ABSL_FLAG(int, pool, 4, "sensor pixels per input pixel along each axis");
+ABSL_FLAG(int, pool, 0, "sensor pixels per input pixel along each axis (0: 4, fresh 8)");
 ABSL_FLAG(int, threads, 2, "torch threads");
 ABSL_FLAG(uint64_t, seed, 1, "seeds the data and the initial weights");
 ABSL_FLAG(int, check_stacks, 2, "validation stacks stored with the trainer's logits");
@@ -139,17 +142,27 @@ Validation Validate(SPoseModule& module, const Tensors& v, const spose::SimccGeo
 
 // Writes the model directory: the quantized weights, the metadata and the check set (validation
 // stacks with non-zero inputs, stored sparsely, with the trainer's logits).
-absl::Status WriteModel(SPoseModule& module, const sim::Scene& scene,
+absl::Status WriteModel(SPoseModule& module, const sim::SimObject& object,
                         const nlohmann::json& training, const Tensors& validation, int check_stacks,
                         const std::string& out) {
   spose::SPoseModel model{module->Export(), nlohmann::json::object()};
-  model.metadata["object"] = "the simulator's built-in scene (sim/default_scene.h)";
-  model.metadata["camera"] = {{"width", scene.camera.width},
-                              {"height", scene.camera.height},
-                              {"K", io::NumberRows(scene.camera.intrinsics.K)}};
-  nlohmann::json landmarks = nlohmann::json::array();
-  for (const Eigen::Vector3d& X : scene.landmarks) landmarks.push_back({X.x(), X.y(), X.z()});
-  model.metadata["points3d"] = landmarks;
+  model.metadata["object"] = object.description;
+  model.metadata["scene"] = object.name;
+  model.metadata["camera"] = {{"width", object.camera.width},
+                              {"height", object.camera.height},
+                              {"K", io::NumberRows(object.camera.intrinsics.K)}};
+  if (!object.camera.intrinsics.distortion.empty()) {
+    model.metadata["camera"]["dist"] = object.camera.intrinsics.distortion;
+  }
+  if (object.dataset.empty()) {
+    nlohmann::json landmarks = nlohmann::json::array();
+    for (const Eigen::Vector3d& X : object.landmarks) landmarks.push_back({X.x(), X.y(), X.z()});
+    model.metadata["points3d"] = landmarks;
+  } else {
+    // The landmarks stay in the reference data: the model names the file (relative to the
+    // shared data directory) and is loaded with it (pipeline/pose_model.h).
+    model.metadata["dataset"] = sim::DatasetFileOf(object.name);
+  }
   model.metadata["frame_us"] = sim::SimulationOptions{}.frame_us;  // γ of the training stacks
   model.metadata["training"] = training;
   nlohmann::json check = nlohmann::json::array();
@@ -184,23 +197,30 @@ int Main(int argc, char** argv) {
   const std::vector<char*> args = absl::ParseCommandLine(argc, argv);
   const std::string out = absl::GetFlag(FLAGS_out);
   const int output_stride = absl::GetFlag(FLAGS_output_stride);
-  if (out.empty() || args.size() > 1 || absl::GetFlag(FLAGS_scene) != "builtin" ||
-      (output_stride != 4 && output_stride != 8)) {
+  if (out.empty() || args.size() > 1 || (output_stride != 4 && output_stride != 8)) {
     std::fprintf(stderr,
-                 "usage: neuropose_train_spose --out DIR [--scene builtin] [--output_stride 4|8] "
-                 "[flags]\n");
+                 "usage: neuropose_train_spose --out DIR [--scene builtin|fresh|mustard] "
+                 "[--dataset FILE] [--output_stride 4|8] [flags]\n");
+    return 1;
+  }
+  absl::StatusOr<sim::SimObject> object =
+      sim::LoadSimObject(absl::GetFlag(FLAGS_scene), absl::GetFlag(FLAGS_dataset));
+  if (!object.ok()) {
+    std::fprintf(stderr, "neuropose_train_spose: %s\n",
+                 std::string(object.status().message()).c_str());
     return 1;
   }
   torch::set_num_threads(absl::GetFlag(FLAGS_threads));
   const uint64_t seed = absl::GetFlag(FLAGS_seed);
   torch::manual_seed(seed);
-  const sim::Scene scene = sim::DefaultScene();
-  const int pool = absl::GetFlag(FLAGS_pool);
+  // FRESH's 800 x 720 sensor pooled by 8 gives about the input the others get by 4.
+  const int pool = absl::GetFlag(FLAGS_pool) > 0 ? absl::GetFlag(FLAGS_pool)
+                                                 : (object->camera.width > 640 ? 8 : 4);
   const spose::SPoseNetwork architecture =
-      spose::SmallSPose({.input_height = (scene.camera.height + pool - 1) / pool,
-                         .input_width = (scene.camera.width + pool - 1) / pool,
+      spose::SmallSPose({.input_height = (object->camera.height + pool - 1) / pool,
+                         .input_width = (object->camera.width + pool - 1) / pool,
                          .input_pool = pool,
-                         .landmarks = static_cast<int>(scene.landmarks.size())},
+                         .landmarks = static_cast<int>(object->landmarks.size())},
                         absl::GetFlag(FLAGS_width), output_stride);
 
   const auto start = std::chrono::steady_clock::now();
@@ -211,8 +231,11 @@ int Main(int argc, char** argv) {
   DatasetOptions validation_options = train_options;
   validation_options.sequences = absl::GetFlag(FLAGS_validation_sequences);
   validation_options.seed = seed + 1'000'000;
-  const Dataset train_data = SimulateDataset(scene, architecture, train_options);
-  const Dataset validation_data = SimulateDataset(scene, architecture, validation_options);
+  std::printf("object: %s (%s), %dx%d pooled by %d, %zu landmarks\n", object->name.c_str(),
+              object->dataset.empty() ? "built in" : object->dataset.c_str(), object->camera.width,
+              object->camera.height, pool, object->landmarks.size());
+  const Dataset train_data = SimulateDataset(*object, architecture, train_options);
+  const Dataset validation_data = SimulateDataset(*object, architecture, validation_options);
   const Tensors train = ToTensors(train_data), validation = ToTensors(validation_data);
   const double data_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -287,7 +310,7 @@ int Main(int argc, char** argv) {
           {"command", command},   {"seed", seed},
           {"training_stacks", n}, {"validation_stacks", validation.inputs.size(0)},
           {"epoch_kept", epoch},  {"history", history}};
-      if (absl::Status status = WriteModel(module, scene, training, validation,
+      if (absl::Status status = WriteModel(module, *object, training, validation,
                                            absl::GetFlag(FLAGS_check_stacks), out);
           !status.ok()) {
         std::fprintf(stderr, "neuropose_train_spose: %s\n", std::string(status.message()).c_str());
