@@ -1,5 +1,6 @@
 // neuropose eval pnp: the paper's validation experiment (its Figs. 3-4).
 // neuropose eval loihi: the paper's Loihi 2 experiment (its Fig. 6), single-threaded.
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <functional>
@@ -33,6 +34,9 @@ ABSL_FLAG(
 ABSL_FLAG(std::string, json, "", "Write the table as JSON to this file");
 ABSL_FLAG(std::string, plot, "",
           "Draw AUC, rotation and translation error vs outliers to this PNG");
+ABSL_FLAG(std::string, compare, "auto",
+          "eval pipeline: other models of the same object run on the same stacks, comma-separated "
+          "(auto: MODEL-relu, the ReLU comparison network, when there is one; \"\": none)");
 ABSL_FLAG(int, sequences, 20, "eval pipeline: held-out simulated sequences of 0.3 s");
 ABSL_FLAG(int, runs, 10, "Runs per outlier ratio (the paper: 10)");
 ABSL_FLAG(int, instances, 20, "PnP instances per object (the paper: 20)");
@@ -134,6 +138,23 @@ int RunEvalPipeline() {
   absl::StatusOr<pipeline::PoseModel> model =
       pipeline::FindPoseModel(absl::GetFlag(FLAGS_model), models_dir, absl::GetFlag(FLAGS_dataset));
   if (!model.ok()) return Fail(std::string(model.status().message()));
+  std::vector<pipeline::PoseModel> others;
+  std::vector<std::string> compare =
+      absl::StrSplit(absl::GetFlag(FLAGS_compare), ',', absl::SkipEmpty());
+  if (compare.size() == 1 && compare.front() == "auto") {
+    compare.clear();
+    const std::vector<std::string> known = pipeline::ListPoseModels(models_dir);
+    const std::string relu = model->name + "-relu";
+    if (std::find(known.begin(), known.end(), relu) != known.end()) compare.push_back(relu);
+  }
+  for (const std::string& name : compare) {
+    absl::StatusOr<pipeline::PoseModel> other =
+        pipeline::FindPoseModel(name, models_dir, absl::GetFlag(FLAGS_dataset));
+    if (!other.ok()) return Fail(std::string(other.status().message()));
+    others.push_back(*std::move(other));
+  }
+  std::vector<const pipeline::PoseModel*> models = {&*model};
+  for (const pipeline::PoseModel& other : others) models.push_back(&other);
   // The held-out sequences are the model's object moving as its training data did.
   absl::StatusOr<sim::SimObject> object = sim::LoadSimObject(model->scene, model->dataset);
   if (!object.ok()) return Fail(std::string(object.status().message()));
@@ -148,7 +169,7 @@ int RunEvalPipeline() {
     return Fail("--sequences and --stride must be >= 1");
   }
   absl::StatusOr<eval::PipelineReport> report =
-      eval::RunPipelineExperiment(*model, *object, options);
+      eval::RunPipelineExperiment(models, *object, options);
   if (!report.ok()) return Fail(std::string(report.status().message()));
   std::fputs(eval::PipelineTable(*report).c_str(), stdout);
   if (const std::string path = absl::GetFlag(FLAGS_json); !path.empty()) {

@@ -34,18 +34,26 @@ cv::Mat SumImage(const events::EventStack& stack) {
 
 }  // namespace
 
-absl::StatusOr<PipelineReport> RunPipelineExperiment(const pipeline::PoseModel& model,
+absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline::PoseModel*> models,
                                                      const sim::SimObject& object,
                                                      const PipelineExperimentOptions& options) {
-  if (object.landmarks.size() != model.points3d.size()) {
-    return absl::InvalidArgumentError(absl::StrCat("model ", model.name, " has ",
-                                                   model.points3d.size(), " landmarks, the object ",
-                                                   object.landmarks.size()));
-  }
-  for (size_t i = 0; i < object.landmarks.size(); ++i) {
-    if ((object.landmarks[i] - model.points3d[i]).norm() > 1e-6) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "model ", model.name, " was not trained on this scene (landmark ", i, " differs)"));
+  if (models.empty()) return absl::InvalidArgumentError("no model to evaluate");
+  for (const pipeline::PoseModel* model : models) {
+    if (object.landmarks.size() != model->points3d.size()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("model ", model->name, " has ", model->points3d.size(),
+                       " landmarks, the object ", object.landmarks.size()));
+    }
+    for (size_t i = 0; i < object.landmarks.size(); ++i) {
+      if ((object.landmarks[i] - model->points3d[i]).norm() > 1e-6) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "model ", model->name, " was not trained on this object (landmark ", i, " differs)"));
+      }
+    }
+    if (model->frame_us != models.front()->frame_us ||
+        model->spose.network.frames != models.front()->spose.network.frames) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("model ", model->name, " takes other stacks than ", models.front()->name));
     }
   }
   std::vector<std::unique_ptr<backends::PoseBackend>> solvers;
@@ -55,16 +63,26 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(const pipeline::PoseModel& 
     if (!solver.ok()) return solver.status();
     solvers.push_back(*std::move(solver));
   }
-  const spose::SPoseNetwork& network = model.spose.network;
-  backends::cpu::SPoseCpuExecutor executor(network);
+  // Per model: its executor and what its stacks gave.
+  struct Tally {
+    std::unique_ptr<backends::cpu::SPoseCpuExecutor> executor;
+    std::vector<double> landmark_errors;
+    std::vector<std::vector<double>> rotation, translation, relative;
+    std::vector<int> solved;
+    double ms = 0;
+  };
+  std::vector<Tally> tallies(models.size());
+  for (size_t k = 0; k < models.size(); ++k) {
+    tallies[k].executor =
+        std::make_unique<backends::cpu::SPoseCpuExecutor>(models[k]->spose.network);
+    tallies[k].rotation.resize(solvers.size());
+    tallies[k].translation.resize(solvers.size());
+    tallies[k].relative.resize(solvers.size());
+    tallies[k].solved.assign(solvers.size(), 0);
+  }
   PipelineReport report;
-  report.model = model.name;
   report.sequences = options.sequences;
-  std::vector<double> landmark_errors, distances;
-  std::vector<std::vector<double>> rotation(solvers.size()), translation(solvers.size()),
-      relative(solvers.size());
-  std::vector<int> solved(solvers.size(), 0);
-  double spose_ms = 0;
+  std::vector<double> distances;
   std::mt19937_64 rng(options.seed);
   std::uniform_real_distribution<double> unit(0, 1);
   sim::RandomMotionOptions motion = object.motion;
@@ -72,8 +90,8 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(const pipeline::PoseModel& 
   for (int s = 0; s < options.sequences; ++s) {
     const sim::Scene sequence = object.Along(sim::RandomTrajectory(object.camera, motion, rng));
     sim::SimulationOptions sim_options;
-    sim_options.frame_us = model.frame_us;
-    sim_options.frames = network.frames;
+    sim_options.frame_us = models.front()->frame_us;
+    sim_options.frames = models.front()->spose.network.frames;
     sim_options.stride = options.stride;
     sim_options.contrast.seed = rng();
     sim_options.contrast.shot_noise_rate_hz = options.max_shot_noise_hz * unit(rng);
@@ -81,71 +99,84 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(const pipeline::PoseModel& 
     absl::StatusOr<sim::SimulationStats> stats = sim::SimulateStacks(
         sequence, sim_options, [&](const events::EventStack& stack, const sim::TruthRecord& t) {
           if (stack.events == 0 || !failure.ok()) return;
-          const backends::Stopwatch watch;
-          absl::StatusOr<spose::SPoseOutput> out = executor.Run(stack);
-          if (!out.ok()) {
-            failure = out.status();
-            return;
-          }
-          spose_ms += watch.ElapsedMs();
           ++report.stacks;
           distances.push_back(t.pose.t.norm());
-          for (size_t l = 0; l < t.points2d.size(); ++l) {
-            const Eigen::Vector2d& p = t.points2d[l];
-            if (p.x() < 0 || p.y() < 0 || p.x() >= stack.width || p.y() >= stack.height) continue;
-            landmark_errors.push_back((out->landmarks[l].point - p).norm());
-          }
-          if (static_cast<int>(report.examples.size()) < options.example_stacks &&
-              report.stacks % 7 == 1) {
-            ExampleStack example;
-            example.image = SumImage(stack);
-            for (size_t l = 0; l < t.points2d.size(); ++l) {
-              example.truth.emplace_back(t.points2d[l].x(), t.points2d[l].y());
-              example.predicted.emplace_back(out->landmarks[l].point.x(),
-                                             out->landmarks[l].point.y());
+          for (size_t k = 0; k < models.size(); ++k) {
+            Tally& tally = tallies[k];
+            const backends::Stopwatch watch;
+            absl::StatusOr<spose::SPoseOutput> out = tally.executor->Run(stack);
+            if (!out.ok()) {
+              failure = out.status();
+              return;
             }
-            report.examples.push_back(std::move(example));
-          }
-          pipeline::StackPoseOptions pose_options;
-          pose_options.threshold_px = options.threshold_px;
-          pose_options.min_confidence = options.min_confidence;
-          absl::StatusOr<pipeline::LandmarkProblem> problem =
-              pipeline::ProblemFromLandmarks(model, out->landmarks, pose_options);
-          if (!problem.ok()) return;
-          for (size_t m = 0; m < solvers.size(); ++m) {
-            absl::StatusOr<backends::SolveResult> result =
-                solvers[m]->Solve(problem->problem, static_cast<uint64_t>(report.stacks));
-            if (!result.ok()) continue;
-            ++solved[m];
-            rotation[m].push_back(geometry::RotationErrorDeg(result->pose.R, t.pose.R));
-            translation[m].push_back(geometry::TranslationError(result->pose.t, t.pose.t));
-            relative[m].push_back(geometry::RelativeTranslationError(result->pose.t, t.pose.t));
+            tally.ms += watch.ElapsedMs();
+            for (size_t l = 0; l < t.points2d.size(); ++l) {
+              const Eigen::Vector2d& p = t.points2d[l];
+              if (p.x() < 0 || p.y() < 0 || p.x() >= stack.width || p.y() >= stack.height) {
+                continue;
+              }
+              tally.landmark_errors.push_back((out->landmarks[l].point - p).norm());
+            }
+            if (k == 0 && static_cast<int>(report.examples.size()) < options.example_stacks &&
+                report.stacks % 7 == 1) {
+              ExampleStack example;
+              example.image = SumImage(stack);
+              for (size_t l = 0; l < t.points2d.size(); ++l) {
+                example.truth.emplace_back(t.points2d[l].x(), t.points2d[l].y());
+                example.predicted.emplace_back(out->landmarks[l].point.x(),
+                                               out->landmarks[l].point.y());
+              }
+              report.examples.push_back(std::move(example));
+            }
+            pipeline::StackPoseOptions pose_options;
+            pose_options.threshold_px = options.threshold_px;
+            pose_options.min_confidence = options.min_confidence;
+            absl::StatusOr<pipeline::LandmarkProblem> problem =
+                pipeline::ProblemFromLandmarks(*models[k], out->landmarks, pose_options);
+            if (!problem.ok()) continue;
+            for (size_t m = 0; m < solvers.size(); ++m) {
+              absl::StatusOr<backends::SolveResult> result =
+                  solvers[m]->Solve(problem->problem, static_cast<uint64_t>(report.stacks));
+              if (!result.ok()) continue;
+              ++tally.solved[m];
+              tally.rotation[m].push_back(geometry::RotationErrorDeg(result->pose.R, t.pose.R));
+              tally.translation[m].push_back(geometry::TranslationError(result->pose.t, t.pose.t));
+              tally.relative[m].push_back(
+                  geometry::RelativeTranslationError(result->pose.t, t.pose.t));
+            }
           }
         });
     if (!stats.ok()) return stats.status();
     if (!failure.ok()) return failure;
   }
-  report.landmark_error_px = Summarize(landmark_errors);
-  report.median_landmark_error_px = Median(landmark_errors);
-  report.within_5px =
-      landmark_errors.empty()
-          ? 0
-          : static_cast<double>(std::count_if(landmark_errors.begin(), landmark_errors.end(),
-                                              [](double e) { return e < 5; })) /
-                static_cast<double>(landmark_errors.size());
   report.mean_distance = Summarize(distances).mean;
-  report.spose_ms = report.stacks > 0 ? spose_ms / report.stacks : 0;
-  for (size_t m = 0; m < solvers.size(); ++m) {
-    SolverSummary summary;
-    summary.solver = options.solvers[m];
-    summary.stacks = report.stacks;
-    summary.solved = solved[m];
-    summary.rotation_deg = Summarize(rotation[m]);
-    summary.translation = Summarize(translation[m]);
-    summary.relative_translation = Summarize(relative[m]);
-    summary.median_rotation_deg = Median(rotation[m]);
-    summary.median_relative_translation = Median(relative[m]);
-    report.solvers.push_back(summary);
+  for (size_t k = 0; k < models.size(); ++k) {
+    const Tally& tally = tallies[k];
+    ModelSummary summary;
+    summary.model = models[k]->name;
+    summary.neuron = models[k]->spose.network.neuron == spose::Neuron::kRelu ? "relu" : "iaf";
+    const std::vector<double>& errors = tally.landmark_errors;
+    summary.landmark_error_px = Summarize(errors);
+    summary.median_landmark_error_px = Median(errors);
+    summary.within_5px = errors.empty()
+                             ? 0
+                             : static_cast<double>(std::count_if(errors.begin(), errors.end(),
+                                                                 [](double e) { return e < 5; })) /
+                                   static_cast<double>(errors.size());
+    summary.spose_ms = report.stacks > 0 ? tally.ms / report.stacks : 0;
+    for (size_t m = 0; m < solvers.size(); ++m) {
+      SolverSummary solver;
+      solver.solver = options.solvers[m];
+      solver.stacks = report.stacks;
+      solver.solved = tally.solved[m];
+      solver.rotation_deg = Summarize(tally.rotation[m]);
+      solver.translation = Summarize(tally.translation[m]);
+      solver.relative_translation = Summarize(tally.relative[m]);
+      solver.median_rotation_deg = Median(tally.rotation[m]);
+      solver.median_relative_translation = Median(tally.relative[m]);
+      summary.solvers.push_back(solver);
+    }
+    report.models.push_back(std::move(summary));
   }
   return report;
 }
@@ -153,54 +184,65 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(const pipeline::PoseModel& 
 std::string PipelineTable(const PipelineReport& r) {
   std::vector<std::vector<std::string>> rows = {
       {"pipeline", "solved", "rotation (deg)", "median", "translation", "rel. transl.", "median"}};
-  for (const SolverSummary& s : r.solvers) {
-    const std::string name = s.solver == "cpu"      ? "SPose + NeuroPnP (cpu)"
-                             : s.solver == "loihi2" ? "SPose + NeuroPnP (loihi2)"
-                                                    : absl::StrCat("SPose + ", s.solver, "-RANSAC");
-    rows.push_back({name, absl::StrFormat("%d/%d", s.solved, s.stacks),
-                    absl::StrFormat("%.2f ± %.2f", s.rotation_deg.mean, s.rotation_deg.std),
-                    absl::StrFormat("%.2f", s.median_rotation_deg),
-                    absl::StrFormat("%.3f ± %.3f", s.translation.mean, s.translation.std),
-                    absl::StrFormat("%.1f%%", 100 * s.relative_translation.mean),
-                    absl::StrFormat("%.1f%%", 100 * s.median_relative_translation)});
+  std::string header = absl::StrCat(r.stacks, " held-out stacks from ", r.sequences,
+                                    " simulated sequences (mean distance ",
+                                    absl::StrFormat("%.2f", r.mean_distance), ")\n");
+  for (const ModelSummary& model : r.models) {
+    const std::string network = model.neuron == "relu" ? "ReLU" : "SPose";
+    absl::StrAppend(
+        &header, network, " model ", model.model, ": landmark error ",
+        absl::StrFormat("%.2f ± %.2f px (median %.2f px, %.1f%% within 5 px); %.2f ms/stack\n",
+                        model.landmark_error_px.mean, model.landmark_error_px.std,
+                        model.median_landmark_error_px, 100 * model.within_5px, model.spose_ms));
+    for (const SolverSummary& s : model.solvers) {
+      const std::string solver = s.solver == "cpu"      ? "NeuroPnP (cpu)"
+                                 : s.solver == "loihi2" ? "NeuroPnP (loihi2)"
+                                                        : absl::StrCat(s.solver, "-RANSAC");
+      rows.push_back({absl::StrCat(network, " ", model.model, " + ", solver),
+                      absl::StrFormat("%d/%d", s.solved, s.stacks),
+                      absl::StrFormat("%.2f ± %.2f", s.rotation_deg.mean, s.rotation_deg.std),
+                      absl::StrFormat("%.2f", s.median_rotation_deg),
+                      absl::StrFormat("%.3f ± %.3f", s.translation.mean, s.translation.std),
+                      absl::StrFormat("%.1f%%", 100 * s.relative_translation.mean),
+                      absl::StrFormat("%.1f%%", 100 * s.median_relative_translation)});
+    }
   }
-  return absl::StrCat(
-      "model ", r.model, ": ", r.stacks, " held-out stacks from ", r.sequences,
-      " simulated sequences (mean distance ", absl::StrFormat("%.2f", r.mean_distance),
-      ")\nlandmark error: ",
-      absl::StrFormat("%.2f ± %.2f px (median %.2f px, %.1f%% within 5 px); SPose %.2f ms/stack",
-                      r.landmark_error_px.mean, r.landmark_error_px.std, r.median_landmark_error_px,
-                      100 * r.within_5px, r.spose_ms),
-      "\n", report_util::FormatColumns(rows));
+  return absl::StrCat(header, report_util::FormatColumns(rows));
 }
 
 nlohmann::json PipelineJson(const PipelineReport& r) {
-  nlohmann::json solvers = nlohmann::json::array();
-  for (const SolverSummary& s : r.solvers) {
-    solvers.push_back({{"solver", s.solver},
-                       {"stacks", s.stacks},
-                       {"solved", s.solved},
-                       {"rotation_deg",
-                        {{"mean", s.rotation_deg.mean},
-                         {"std", s.rotation_deg.std},
-                         {"median", s.median_rotation_deg}}},
-                       {"translation", {{"mean", s.translation.mean}, {"std", s.translation.std}}},
-                       {"relative_translation",
-                        {{"mean", s.relative_translation.mean},
-                         {"std", s.relative_translation.std},
-                         {"median", s.median_relative_translation}}}});
+  nlohmann::json models = nlohmann::json::array();
+  for (const ModelSummary& model : r.models) {
+    nlohmann::json solvers = nlohmann::json::array();
+    for (const SolverSummary& s : model.solvers) {
+      solvers.push_back(
+          {{"solver", s.solver},
+           {"stacks", s.stacks},
+           {"solved", s.solved},
+           {"rotation_deg",
+            {{"mean", s.rotation_deg.mean},
+             {"std", s.rotation_deg.std},
+             {"median", s.median_rotation_deg}}},
+           {"translation", {{"mean", s.translation.mean}, {"std", s.translation.std}}},
+           {"relative_translation",
+            {{"mean", s.relative_translation.mean},
+             {"std", s.relative_translation.std},
+             {"median", s.median_relative_translation}}}});
+    }
+    models.push_back({{"model", model.model},
+                      {"neuron", model.neuron},
+                      {"landmark_error_px",
+                       {{"mean", model.landmark_error_px.mean},
+                        {"std", model.landmark_error_px.std},
+                        {"median", model.median_landmark_error_px},
+                        {"within_5px", model.within_5px}}},
+                      {"ms_per_stack", model.spose_ms},
+                      {"solvers", solvers}});
   }
-  return {{"model", r.model},
-          {"sequences", r.sequences},
+  return {{"sequences", r.sequences},
           {"stacks", r.stacks},
           {"mean_distance", r.mean_distance},
-          {"landmark_error_px",
-           {{"mean", r.landmark_error_px.mean},
-            {"std", r.landmark_error_px.std},
-            {"median", r.median_landmark_error_px},
-            {"within_5px", r.within_5px}}},
-          {"spose_ms_per_stack", r.spose_ms},
-          {"solvers", solvers}};
+          {"models", models}};
 }
 
 cv::Mat PipelinePlot(const PipelineReport& r) {
@@ -227,7 +269,7 @@ cv::Mat PipelinePlot(const PipelineReport& r) {
     big.copyTo(canvas(cv::Rect(static_cast<int>(i % columns) * w * scale,
                                static_cast<int>(i / columns) * h * scale, w * scale, h * scale)));
   }
-  report_util::Text(canvas, "green: truth, red: SPose", cv::Point(8, 20), 0.6, 1,
+  report_util::Text(canvas, "green: truth, red: predicted", cv::Point(8, 20), 0.6, 1,
                     cv::Scalar(255, 255, 255));
   return canvas;
 }

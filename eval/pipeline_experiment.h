@@ -1,6 +1,8 @@
 // The two-stage pipeline's evaluation (the paper's Table 1, on data nobody tuned on): simulated
 // sequences of the model's object along random trajectories drawn from seeds the trainer never
 // uses, each stack through SPose (cpu) and then each PnP solver, against the simulator's truth.
+// Other models of the same object (e.g. the ReLU comparison network, spose/network.h) can run on
+// the very same stacks.
 #pragma once
 
 #include <cstdint>
@@ -45,22 +47,29 @@ struct ExampleStack {
   std::vector<cv::Point2d> truth, predicted;
 };
 
-struct PipelineReport {
+// One landmark model's figures, and each solver's on its landmarks.
+struct ModelSummary {
   std::string model;
-  int sequences = 0, stacks = 0;
-  double mean_distance = 0;  // object distance, mean over stacks (translation's scale)
+  std::string neuron;  // "iaf" (SPose) or "relu" (the non-spiking comparison)
   // Landmark error in sensor pixels, over landmarks inside the image.
   MeanStd landmark_error_px;
   double median_landmark_error_px = 0, within_5px = 0;
-  double spose_ms = 0;  // mean cpu SPose time per stack
+  double spose_ms = 0;  // mean cpu time per stack
   std::vector<SolverSummary> solvers;
-  std::vector<ExampleStack> examples;
+};
+
+struct PipelineReport {
+  int sequences = 0, stacks = 0;
+  double mean_distance = 0;            // object distance, mean over stacks (translation's scale)
+  std::vector<ModelSummary> models;    // in the order given
+  std::vector<ExampleStack> examples;  // the first model's landmarks
 };
 
 // The sequences follow `object`'s random motion (sim/object_catalog.h), each
-// options.sequence_us long. INVALID_ARGUMENT when `object` is not the model's (its landmarks
-// differ from the model's 3D points) or a solver name is unknown.
-absl::StatusOr<PipelineReport> RunPipelineExperiment(const pipeline::PoseModel& model,
+// options.sequence_us long, stacked with the first model's γ. INVALID_ARGUMENT when `models` is
+// empty, when `object` is not a model's (its landmarks differ from the model's 3D points), when
+// the models differ in frames or γ, or when a solver name is unknown.
+absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline::PoseModel*> models,
                                                      const sim::SimObject& object,
                                                      const PipelineExperimentOptions& options);
 

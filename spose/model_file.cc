@@ -128,6 +128,14 @@ absl::Status ArchitectureFromJson(const nlohmann::json& doc, SPoseNetwork& net) 
         Read(doc, "stem_max_pool", "model", net.stem_max_pool)}) {
     if (!s.ok()) return s;
   }
+  // Optional (models before the ReLU variant are spiking).
+  if (doc.contains("neuron")) {
+    const nlohmann::json& neuron = doc["neuron"];
+    if (!neuron.is_string() || (neuron != "iaf" && neuron != "relu")) {
+      return absl::InvalidArgumentError("model: \"neuron\" must be \"iaf\" or \"relu\"");
+    }
+    net.neuron = neuron == "relu" ? Neuron::kRelu : Neuron::kIntegrateAndFire;
+  }
   if (absl::Status s = ConvFromJson(doc["stem"], "stem", net.stem); !s.ok()) return s;
   if (!doc.contains("blocks") || !doc["blocks"].is_array()) {
     return absl::InvalidArgumentError("model: \"blocks\" must be an array");
@@ -187,6 +195,7 @@ absl::Status SaveModel(const SPoseModel& model, const std::string& directory) {
                   {"scale", net.input_scale},
                   {"frames", net.frames}};
   doc["threshold"] = net.threshold;
+  doc["neuron"] = net.neuron == Neuron::kRelu ? "relu" : "iaf";
   doc["stem"] = ConvToJson(net.stem);
   doc["stem_max_pool"] = net.stem_max_pool;
   doc["blocks"] = nlohmann::json::array();

@@ -6,6 +6,7 @@
 // model.json:
 //   {"format": "neuropose-spose-1",
 //    "input": {"height", "width", "pool", "scale", "frames"}, "threshold",
+//    "neuron": "iaf"|"relu" (optional: iaf),
 //    "stem": CONV, "stem_max_pool": bool,
 //    "blocks": [{"name", "connect": "add"|"iand", "main": [CONV, ...], "downsample": CONV|null}],
 //    "final": CONV, "heads": {"landmarks", "x_bins", "y_bins", "split_ratio"},

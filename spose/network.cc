@@ -70,6 +70,10 @@ absl::Status WalkShapes(const SPoseNetwork& network, Visit visit) {
                        "x", main.channels, ", shortcut ", shortcut.height, "x", shortcut.width, "x",
                        shortcut.channels, (block.has_downsample ? "" : " (no downsample)")));
     }
+    if (network.neuron == Neuron::kRelu && block.connect != Connect::kAdd) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("block '", block.name, "': a ReLU network connects blocks by ADD only"));
+    }
     shape = main;
   }
   if (absl::Status s = CheckConv(network.final_conv, shape, out); !s.ok()) return s;

@@ -19,6 +19,12 @@
 // the prediction (the paper takes the last frame's output).
 // Input: each stack frame's [2][H][W] counts (OFF, ON) sum-pooled by input_pool x input_pool
 // and multiplied by input_scale. Layout of every tensor here: channels-last [y][x][c].
+//
+// The ReLU variant (neuron = kRelu) is the same backbone as a plain, non-spiking network, the
+// paper's frame-based comparison: every IAF becomes a ReLU, SEW ADD a residual sum (IAND has no
+// ReLU meaning and is refused), the stem's max pooling a max over real values, and the network
+// runs once on the stack's J frames summed (an event-count image) instead of stepping them; the
+// heads read the final ReLU's activations. It runs on the cpu executor only.
 #pragma once
 
 #include <cstdint>
@@ -47,6 +53,7 @@ struct ConvLayer {
 };
 
 enum class Connect { kAdd, kIand };
+enum class Neuron { kIntegrateAndFire, kRelu };
 
 struct SewBlock {
   std::string name;
@@ -72,6 +79,7 @@ struct SPoseNetwork {
   float input_scale = 1.0f;
   int frames = 5;          // J
   float threshold = 1.0f;  // θ of every IAF neuron
+  Neuron neuron = Neuron::kIntegrateAndFire;
 
   ConvLayer stem;  // 2 input channels, followed by an IAF layer
   // SEW-ResNet's 3x3, stride 2, padding 1 max pooling after the stem: on spikes, an OR.

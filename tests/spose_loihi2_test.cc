@@ -97,6 +97,11 @@ TEST(SPoseLoihi2, RefusesWhatTheIntegerDatapathCannotRepresent) {
   ASSERT_TRUE(loihi.ok());
   Stack wrong(4, 24, 31);
   EXPECT_EQ((*loihi)->Run(wrong.view).status().code(), absl::StatusCode::kInvalidArgument);
+  // The ReLU comparison network is not spiking: cpu only.
+  net.neuron = Neuron::kRelu;
+  loihi = SPoseLoihi2Executor::Create(net);
+  EXPECT_EQ(loihi.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(loihi.status().message().find("ReLU"), std::string::npos) << loihi.status();
 }
 
 TEST(SPoseChipMapping, SmallNetworkPlacesEveryPopulation) {

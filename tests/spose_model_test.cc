@@ -1,8 +1,9 @@
 // The shipped SPose models (models/*/ with a check.json): the C++ cpu executor, both
 // convolution modes, and the loihi2 executor's integer datapath reproduce the trainer's logits
 // on the trainer's stored stacks exactly (quantized weights and integer counts make every sum
-// exact in float32, and nothing wraps or saturates in 24 bits). Skips when no
-// model is shipped; $NEUROPOSE_SPOSE_MODELS points elsewhere (e.g. a fresh training run).
+// exact in float32, and nothing wraps or saturates in 24 bits); the ReLU comparison model's
+// float logits to 1e-4 of the largest, on cpu only. Skips when no model is shipped;
+// $NEUROPOSE_SPOSE_MODELS points elsewhere (e.g. a fresh training run).
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -48,11 +49,16 @@ TEST(SPoseModels, ExecutorsReproduceTheTrainersLogits) {
         network, backends::cpu::ConvMode::kEventDriven));
     executors.push_back(std::make_unique<backends::cpu::SPoseCpuExecutor>(
         network, backends::cpu::ConvMode::kDenseIm2col));
+    const bool relu = network.neuron == Neuron::kRelu;
     absl::StatusOr<std::unique_ptr<backends::loihi2::SPoseLoihi2Executor>> loihi =
         backends::loihi2::SPoseLoihi2Executor::Create(network);
-    ASSERT_TRUE(loihi.ok()) << loihi.status();
-    EXPECT_EQ((*loihi)->requantized(), 0) << dir << ": QAT weights lie on the 8-bit grid";
-    executors.push_back(*std::move(loihi));
+    if (relu) {
+      EXPECT_FALSE(loihi.ok()) << dir << ": a ReLU network has no loihi2 execution";
+    } else {
+      ASSERT_TRUE(loihi.ok()) << loihi.status();
+      EXPECT_EQ((*loihi)->requantized(), 0) << dir << ": QAT weights lie on the 8-bit grid";
+      executors.push_back(*std::move(loihi));
+    }
     for (const std::unique_ptr<SPoseExecutor>& executor : executors) {
       for (const nlohmann::json& check : checks) {
         std::vector<float> data(static_cast<size_t>(J) * 2 * H * W, 0.f);
@@ -71,13 +77,23 @@ TEST(SPoseModels, ExecutorsReproduceTheTrainersLogits) {
         const std::vector<float> x = check["x_logits"].get<std::vector<float>>();
         const std::vector<float> y = check["y_logits"].get<std::vector<float>>();
         ASSERT_EQ(out->x_logits.size(), x.size());
-        double worst = 0;
-        for (size_t i = 0; i < x.size(); ++i)
+        double worst = 0, largest = 0;
+        for (size_t i = 0; i < x.size(); ++i) {
           worst = std::max(worst, double(std::abs(out->x_logits[i] - x[i])));
-        for (size_t i = 0; i < y.size(); ++i)
+          largest = std::max(largest, double(std::abs(x[i])));
+        }
+        for (size_t i = 0; i < y.size(); ++i) {
           worst = std::max(worst, double(std::abs(out->y_logits[i] - y[i])));
-        EXPECT_EQ(worst, 0.0) << dir << " on " << executor->name()
-                              << ": largest logit difference (exact by construction)";
+          largest = std::max(largest, double(std::abs(y[i])));
+        }
+        if (relu) {
+          // Float weights and real activations: torch and the executor sum in other orders.
+          EXPECT_LE(worst, 1e-4 * std::max(largest, 1.0))
+              << dir << " on " << executor->name() << ": largest logit difference";
+        } else {
+          EXPECT_EQ(worst, 0.0) << dir << " on " << executor->name()
+                                << ": largest logit difference (exact by construction)";
+        }
         if (out->chip) {
           EXPECT_EQ(out->chip->saturations, 0) << dir;
           EXPECT_EQ(out->chip->wraps, 0) << dir;

@@ -119,6 +119,11 @@ struct Reference {
     return out;
   }
   std::vector<float> Fire(std::vector<float>& v, const std::vector<float>& current) {
+    if (net.neuron == Neuron::kRelu) {
+      std::vector<float> a(current.size());
+      for (size_t i = 0; i < a.size(); ++i) a[i] = std::max(current[i], 0.f);
+      return a;
+    }
     if (v.empty()) v.assign(current.size(), 0.f);
     std::vector<float> s(current.size());
     for (size_t i = 0; i < v.size(); ++i) {
@@ -134,13 +139,17 @@ struct Reference {
     std::vector<float> xl(static_cast<size_t>(hd.landmarks) * hd.x_bins, 0.f);
     std::vector<float> yl(static_cast<size_t>(hd.landmarks) * hd.y_bins, 0.f);
     const int p = net.input_pool;
-    for (int j = 0; j < stack.view.frames; ++j) {
+    // ReLU: one pass on the frames summed.
+    const bool relu = net.neuron == Neuron::kRelu;
+    for (int j = 0; j < (relu ? 1 : stack.view.frames); ++j) {
       int h = net.input_height, w = net.input_width, oh, ow;
       std::vector<float> in(static_cast<size_t>(h) * w * 2, 0.f);
-      for (int c = 0; c < 2; ++c) {
-        for (int y = 0; y < stack.view.height; ++y) {
-          for (int x = 0; x < stack.view.width; ++x) {
-            in[(static_cast<size_t>(y / p) * w + x / p) * 2 + c] += stack.at(j, c, y, x);
+      for (int f = relu ? 0 : j; f < (relu ? stack.view.frames : j + 1); ++f) {
+        for (int c = 0; c < 2; ++c) {
+          for (int y = 0; y < stack.view.height; ++y) {
+            for (int x = 0; x < stack.view.width; ++x) {
+              in[(static_cast<size_t>(y / p) * w + x / p) * 2 + c] += stack.at(f, c, y, x);
+            }
           }
         }
       }
@@ -239,6 +248,40 @@ TEST(SPose, EventDrivenIm2colAndTheDefinitionAgreeExactly) {
       EXPECT_EQ(a->work.time_steps, 5);
     }
   }
+}
+
+// The non-spiking comparison: the same backbone with ReLUs, one pass on the summed frames.
+TEST(SPose, ReluVariantRunsOnceOnTheSummedFramesAsDefined) {
+  for (uint32_t seed = 1; seed <= 3; ++seed) {
+    SPoseNetwork net = RandomNetwork(seed, Connect::kAdd, /*max_pool=*/seed == 3);
+    net.neuron = Neuron::kRelu;
+    ASSERT_TRUE(ValidateNetwork(net).ok()) << ValidateNetwork(net);
+    Stack stack = RandomStack(seed + 100, 24, 31);
+    SPoseCpuExecutor event_driven(net, ConvMode::kEventDriven);
+    SPoseCpuExecutor dense(net, ConvMode::kDenseIm2col);
+    absl::StatusOr<SPoseOutput> a = event_driven.Run(stack.view);
+    absl::StatusOr<SPoseOutput> b = dense.Run(stack.view);
+    ASSERT_TRUE(a.ok()) << a.status();
+    ASSERT_TRUE(b.ok()) << b.status();
+    const auto [x, y] = Reference{net}.Run(stack);
+    // Real-valued activations: the three sum in different orders.
+    float scale = 1;
+    for (const float v : x) scale = std::max(scale, std::abs(v));
+    for (size_t i = 0; i < x.size(); ++i) {
+      EXPECT_NEAR(a->x_logits[i], x[i], 1e-5 * scale) << i;
+      EXPECT_NEAR(b->x_logits[i], x[i], 1e-5 * scale) << i;
+    }
+    for (size_t i = 0; i < y.size(); ++i) EXPECT_NEAR(a->y_logits[i], y[i], 1e-5 * scale) << i;
+    // Not the spiking network's answer, and one step instead of J.
+    SPoseNetwork spiking = net;
+    spiking.neuron = Neuron::kIntegrateAndFire;
+    EXPECT_NE(SPoseCpuExecutor(spiking).Run(stack.view)->x_logits, a->x_logits);
+    EXPECT_EQ(a->work.time_steps, 1);
+    EXPECT_EQ(a->work.spikes, 0);
+  }
+  SPoseNetwork iand = RandomNetwork(1, Connect::kIand);
+  iand.neuron = Neuron::kRelu;
+  EXPECT_EQ(ValidateNetwork(iand).code(), absl::StatusCode::kInvalidArgument);
 }
 
 TEST(SPose, EventDrivenWorkIsExactlyTheFanOutOfActiveInputs) {
@@ -375,6 +418,14 @@ TEST(SPoseModelFile, SavesAndLoadsTheSameNetwork) {
   Stack stack = RandomStack(9, 24, 32);
   SPoseCpuExecutor ea(a), eb(b);
   EXPECT_EQ(ea.Run(stack.view)->x_logits, eb.Run(stack.view)->x_logits);
+  EXPECT_EQ(b.neuron, Neuron::kIntegrateAndFire);
+  // The neuron kind survives the round trip (a ReLU network needs ADD blocks).
+  SPoseModel relu{RandomNetwork(3, Connect::kAdd), {}};
+  relu.network.neuron = Neuron::kRelu;
+  ASSERT_TRUE(SaveModel(relu, dir).ok());
+  absl::StatusOr<SPoseModel> relu_loaded = LoadModel(dir);
+  ASSERT_TRUE(relu_loaded.ok()) << relu_loaded.status();
+  EXPECT_EQ(relu_loaded->network.neuron, Neuron::kRelu);
 }
 
 TEST(SPoseModelFile, BadFilesGetClearErrors) {

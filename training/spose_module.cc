@@ -105,13 +105,37 @@ SPoseModuleImpl::SPoseModuleImpl(const spose::SPoseNetwork& architecture, bool k
   }
 }
 
+torch::Tensor SPoseModuleImpl::Weights(const torch::Tensor& w) const {
+  return architecture_.neuron == spose::Neuron::kRelu ? w : FakeQuantize(w);
+}
+
+torch::Tensor SPoseModuleImpl::Bias(const torch::Tensor& b, const torch::Tensor& w) const {
+  return architecture_.neuron == spose::Neuron::kRelu ? b : FakeQuantizeBias(b, w);
+}
+
 torch::Tensor SPoseModuleImpl::RunConv(const Conv& conv, const torch::Tensor& input) const {
   const torch::Tensor& w = conv.conv->weight;
-  return torch::conv2d(input, FakeQuantize(w), FakeQuantizeBias(conv.conv->bias, w),
-                       conv.layer->stride, conv.layer->padding);
+  return torch::conv2d(input, Weights(w), Bias(conv.conv->bias, w), conv.layer->stride,
+                       conv.layer->padding);
+}
+
+std::pair<torch::Tensor, torch::Tensor> SPoseModuleImpl::ForwardRelu(const torch::Tensor& inputs) {
+  torch::Tensor s = torch::relu(RunConv(stem_, inputs.sum(1)));
+  if (architecture_.stem_max_pool) s = torch::max_pool2d(s, 3, 2, 1);
+  for (size_t b = 0; b < blocks_.size(); ++b) {
+    torch::Tensor main = s;
+    for (const Conv& conv : blocks_[b]) main = torch::relu(RunConv(conv, main));
+    const torch::Tensor shortcut =
+        downsamples_[b].layer != nullptr ? torch::relu(RunConv(downsamples_[b], s)) : s;
+    s = main + shortcut;
+  }
+  s = torch::relu(RunConv(final_, s));
+  const torch::Tensor flat = s.reshape({inputs.size(0), architecture_.heads.landmarks, -1});
+  return {head_x_->forward(flat), head_y_->forward(flat)};
 }
 
 std::pair<torch::Tensor, torch::Tensor> SPoseModuleImpl::forward(const torch::Tensor& inputs) {
+  if (architecture_.neuron == spose::Neuron::kRelu) return ForwardRelu(inputs);
   const double theta = architecture_.threshold;
   const int64_t B = inputs.size(0), J = inputs.size(1);
   const int L = architecture_.heads.landmarks;
@@ -157,8 +181,8 @@ spose::SPoseNetwork SPoseModuleImpl::Export() const {
   };
   const auto conv = [&](const Conv& from, spose::ConvLayer& to) {
     const torch::Tensor& w = from.conv->weight;
-    copy(FakeQuantize(w).permute({0, 2, 3, 1}), to.weights);  // back to [out][ky][kx][in]
-    copy(FakeQuantizeBias(from.conv->bias, w), to.bias);
+    copy(Weights(w).permute({0, 2, 3, 1}), to.weights);  // back to [out][ky][kx][in]
+    copy(Bias(from.conv->bias, w), to.bias);
   };
   conv(stem_, out.stem);
   for (size_t b = 0; b < blocks_.size(); ++b) {
@@ -166,10 +190,10 @@ spose::SPoseNetwork SPoseModuleImpl::Export() const {
     if (downsamples_[b].layer != nullptr) conv(downsamples_[b], out.blocks[b].downsample);
   }
   conv(final_, out.final_conv);
-  copy(FakeQuantize(head_x_->weight), out.heads.x_weights);
-  copy(FakeQuantizeBias(head_x_->bias, head_x_->weight), out.heads.x_bias);
-  copy(FakeQuantize(head_y_->weight), out.heads.y_weights);
-  copy(FakeQuantizeBias(head_y_->bias, head_y_->weight), out.heads.y_bias);
+  copy(Weights(head_x_->weight), out.heads.x_weights);
+  copy(Bias(head_x_->bias, head_x_->weight), out.heads.x_bias);
+  copy(Weights(head_y_->weight), out.heads.y_weights);
+  copy(Bias(head_y_->bias, head_y_->weight), out.heads.y_bias);
   return out;
 }
 

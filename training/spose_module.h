@@ -4,7 +4,9 @@
 // SEW ADD/IAND, the stem's OR max pooling, heads integrating over the frames; and 8-bit
 // quantization-aware training (spose/weight_quantization.h's rule; biases on the layer's grid).
 // With quantized weights and integer input counts every sum is exact in float32, so the
-// exported network gives the executors' outputs bit for bit.
+// exported network gives the executors' outputs bit for bit. The ReLU variant (spose::Neuron::
+// kRelu) runs once on the frames summed, in float (no quantization: it stands for a
+// conventional network on a GPU or CPU), and matches the cpu executor to float rounding.
 #pragma once
 
 #include <vector>
@@ -33,6 +35,10 @@ class SPoseModuleImpl : public torch::nn::Module {
     torch::nn::Conv2d conv{nullptr};
   };
   torch::Tensor RunConv(const Conv& conv, const torch::Tensor& input) const;
+  std::pair<torch::Tensor, torch::Tensor> ForwardRelu(const torch::Tensor& inputs);
+  // The weights as run: 8-bit fake-quantized for spiking networks, as they are for ReLU.
+  torch::Tensor Weights(const torch::Tensor& w) const;
+  torch::Tensor Bias(const torch::Tensor& b, const torch::Tensor& w) const;
 
   spose::SPoseNetwork architecture_;
   Conv stem_;

@@ -36,6 +36,9 @@ ABSL_FLAG(int, epochs, 20, "passes over the training stacks");
 ABSL_FLAG(int, batch, 16, "stacks per optimizer step");
 ABSL_FLAG(double, lr, 2e-3, "Adam's learning rate");
 ABSL_FLAG(int, width, 16, "the small architecture's base width");
+ABSL_FLAG(std::string, neuron, "iaf",
+          "iaf (SPose) or relu (the same backbone as a plain network: the paper's non-spiking "
+          "comparison)");
 ABSL_FLAG(int, pool, 0, "sensor pixels per input pixel along each axis (0: 4, fresh 8)");
 ABSL_FLAG(int, threads, 2, "torch threads");
 ABSL_FLAG(uint64_t, seed, 1, "seeds the data and the initial weights");
@@ -216,12 +219,18 @@ int Main(int argc, char** argv) {
   // FRESH's 800 x 720 sensor pooled by 8 gives about the input the others get by 4.
   const int pool = absl::GetFlag(FLAGS_pool) > 0 ? absl::GetFlag(FLAGS_pool)
                                                  : (object->camera.width > 640 ? 8 : 4);
-  const spose::SPoseNetwork architecture =
+  const std::string neuron = absl::GetFlag(FLAGS_neuron);
+  if (neuron != "iaf" && neuron != "relu") {
+    std::fprintf(stderr, "neuropose_train_spose: --neuron must be iaf or relu\n");
+    return 1;
+  }
+  spose::SPoseNetwork architecture =
       spose::SmallSPose({.input_height = (object->camera.height + pool - 1) / pool,
                          .input_width = (object->camera.width + pool - 1) / pool,
                          .input_pool = pool,
                          .landmarks = static_cast<int>(object->landmarks.size())},
                         absl::GetFlag(FLAGS_width), output_stride);
+  if (neuron == "relu") architecture.neuron = spose::Neuron::kRelu;
 
   const auto start = std::chrono::steady_clock::now();
   DatasetOptions train_options;

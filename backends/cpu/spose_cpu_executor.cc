@@ -104,6 +104,10 @@ void SPoseCpuExecutor::Accumulate(Layer& layer, const std::vector<float>& input,
 
 void SPoseCpuExecutor::Step(Layer& layer, const std::vector<float>& input) {
   Accumulate(layer, input, current_);
+  if (network_.neuron == spose::Neuron::kRelu) {
+    for (size_t i = 0; i < current_.size(); ++i) layer.spikes[i] = std::max(current_[i], 0.f);
+    return;
+  }
   const float threshold = network_.threshold;
   for (size_t i = 0; i < current_.size(); ++i) {
     float v = layer.potential[i] + current_[i];
@@ -134,8 +138,14 @@ absl::StatusOr<spose::SPoseOutput> SPoseCpuExecutor::Run(const events::EventStac
   spose::LayerActivity head_activity{"heads",
                                      int64_t{heads.landmarks} * (heads.x_bins + heads.y_bins)};
 
-  for (int j = 0; j < stack.frames; ++j) {
+  const bool relu = network_.neuron == spose::Neuron::kRelu;
+  const int steps = relu ? 1 : stack.frames;
+  for (int j = 0; j < steps; ++j) {
     spose::PoolFrame(stack, j, pool, network_.input_scale, input_);
+    for (int f = 1; relu && f < stack.frames; ++f) {
+      spose::PoolFrame(stack, f, pool, network_.input_scale, frame_);
+      for (size_t i = 0; i < input_.size(); ++i) input_[i] += frame_[i];
+    }
     Step(layers_[wiring_.stem], input_);
     const std::vector<float>* activity = &layers_[wiring_.stem].spikes;
     if (network_.stem_max_pool) {
@@ -148,7 +158,7 @@ absl::StatusOr<spose::SPoseOutput> SPoseCpuExecutor::Run(const events::EventStac
           return layers_[index].spikes;
         });
     Step(layers_[wiring_.final], *activity);
-    // Heads: integrate W s + b over the frames.
+    // Heads: integrate W s + b over the frames (s binary spikes, or ReLU activations).
     const std::vector<float>& spikes = layers_[wiring_.final].spikes;
     const int L = heads.landmarks;
     const size_t features = spikes.size() / static_cast<size_t>(L);
@@ -158,12 +168,13 @@ absl::StatusOr<spose::SPoseOutput> SPoseCpuExecutor::Run(const events::EventStac
       for (int b = 0; b < heads.x_bins; ++b) x[b] += heads.x_bias[static_cast<size_t>(b)];
       for (int b = 0; b < heads.y_bins; ++b) y[b] += heads.y_bias[static_cast<size_t>(b)];
       for (size_t f = 0; f < features; ++f) {
-        if (spikes[f * static_cast<size_t>(L) + static_cast<size_t>(l)] == 0) continue;
+        const float s = spikes[f * static_cast<size_t>(L) + static_cast<size_t>(l)];
+        if (s == 0) continue;
         ++head_activity.input_active;
         const float* wx = head_x_.data() + f * static_cast<size_t>(heads.x_bins);
         const float* wy = head_y_.data() + f * static_cast<size_t>(heads.y_bins);
-        for (int b = 0; b < heads.x_bins; ++b) x[b] += wx[b];
-        for (int b = 0; b < heads.y_bins; ++b) y[b] += wy[b];
+        for (int b = 0; b < heads.x_bins; ++b) x[b] += s * wx[b];
+        for (int b = 0; b < heads.y_bins; ++b) y[b] += s * wy[b];
         head_activity.synaptic_ops += heads.x_bins + heads.y_bins;
       }
     }
@@ -174,12 +185,12 @@ absl::StatusOr<spose::SPoseOutput> SPoseCpuExecutor::Run(const events::EventStac
     output.layers.push_back(layer.activity);
     output.work.synaptic_ops += layer.activity.synaptic_ops;
     output.work.spikes += layer.activity.spikes;
-    output.work.neuron_updates_active += layer.activity.neurons * stack.frames;
+    output.work.neuron_updates_active += layer.activity.neurons * steps;
   }
   output.layers.push_back(head_activity);
   output.work.synaptic_ops += head_activity.synaptic_ops;
-  output.work.neuron_updates_active += head_activity.neurons * stack.frames;
-  output.work.time_steps = stack.frames;
+  output.work.neuron_updates_active += head_activity.neurons * steps;
+  output.work.time_steps = steps;
   output.landmarks = spose::DecodeSimcc(output.x_logits, output.y_logits, heads.landmarks,
                                         {heads.split_ratio, pool});
   return output;

@@ -3,6 +3,8 @@
 // reaches, so the work is proportional to the spikes) or, for comparison, dense
 // (ConvMode::kDenseIm2col: im2col and one Eigen GEMM per layer and frame, the same arithmetic
 // whatever the spikes). Both give the same spikes up to float rounding at the threshold.
+// A ReLU network (spose::Neuron::kRelu) runs once on the stack's frames summed, its activations
+// real-valued: the event-driven mode then skips only the zero activations.
 #pragma once
 
 #include <string_view>
@@ -31,13 +33,14 @@ class SPoseCpuExecutor final : public spose::SPoseExecutor {
     const spose::ConvLayer* conv = nullptr;
     int in_h = 0, in_w = 0, out_h = 0, out_w = 0;
     std::vector<float> scatter_weights;  // [in][ky][kx][out]: one input's fan-out contiguous
-    std::vector<float> potential;        // IAF membrane, [y][x][c]
-    std::vector<float> spikes;           // this frame's output spikes, [y][x][c]
+    std::vector<float> potential;        // IAF membrane, [y][x][c] (unused by ReLU)
+    std::vector<float> spikes;           // this frame's output spikes (ReLU: activations)
     spose::LayerActivity activity;
   };
 
   int AddLayer(const spose::ConvLayer& conv, int in_h, int in_w);
-  // Runs layer `index` on `input` ([in_h][in_w][in]) for one frame: synaptic input, IAF.
+  // Runs layer `index` on `input` ([in_h][in_w][in]) for one frame: synaptic input, then IAF
+  // (or ReLU).
   void Step(Layer& layer, const std::vector<float>& input);
   void Accumulate(Layer& layer, const std::vector<float>& input, std::vector<float>& current);
   // The stem's spikes max-pooled (an OR over 3x3, stride 2) into pooled_.
@@ -49,6 +52,7 @@ class SPoseCpuExecutor final : public spose::SPoseExecutor {
   spose::Wiring<float> wiring_;           // stem, blocks and final as indices into layers_
   std::vector<float> head_x_, head_y_;    // [features][bins]: one spike's fan-out contiguous
   std::vector<float> input_;              // the pooled frame, [y][x][2]
+  std::vector<float> frame_;              // ReLU: one pooled frame, summed into input_
   std::vector<float> pooled_;             // the stem's max-pooled spikes
   std::vector<float> current_, columns_;  // scratch
 };

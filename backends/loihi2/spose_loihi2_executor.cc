@@ -55,6 +55,10 @@ absl::StatusOr<std::unique_ptr<SPoseLoihi2Executor>> SPoseLoihi2Executor::Create
 }
 
 absl::Status SPoseLoihi2Executor::Build() {
+  if (network_.neuron != spose::Neuron::kIntegrateAndFire) {
+    return absl::InvalidArgumentError(
+        "loihi2 runs spiking networks: this SPose is the ReLU comparison network (cpu only)");
+  }
   absl::StatusOr<SPoseChipReport> report = MapSPose(network_, profile_);
   if (!report.ok()) return report.status();
   report_ = *std::move(report);
