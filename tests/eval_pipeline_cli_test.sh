@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# `neuropose eval pipeline` on the shipped models: the table, JSON and plot it promises, the
+# comparison models on the very same stacks (a model compared with itself must give identical
+# figures; MODEL-relu, when shipped, joins by default as the ReLU network), and clear errors
+# for unknown models and for a model whose reference data is not where it says.
+#   eval_pipeline_cli_test.sh NEUROPOSE MODELS_DIR
+set -euo pipefail
+readonly cli="$1" models="$2"
+# shellcheck source=cli_test_lib.sh
+source "$(dirname "$0")/cli_test_lib.sh"
+
+run() { "$cli" eval pipeline --models-dir "$models" --sequences 1 --stride 10 "$@"; }
+
+run --model builtin --compare builtin --json "$work/self.json" --plot "$work/self.png" \
+  >"$work/self.txt" 2>"$work/err" || fail "eval pipeline: $(cat "$work/err")"
+grep -q "SPose builtin + NeuroPnP (cpu)" "$work/self.txt" || fail "$(cat "$work/self.txt")"
+[ -s "$work/self.png" ] || fail "no plot"
+jq -e '.stacks > 0 and (.models | length) == 2 and
+  ([.models[].solvers[].solver] == ["cpu", "opencv-epnp", "cpu", "opencv-epnp"]) and
+  (.models[0].landmark_error_px == .models[1].landmark_error_px) and
+  (.models[0].solvers[0].rotation_deg == .models[1].solvers[0].rotation_deg) and
+  (.models[0].landmark_error_px.mean > 0) and .models[0].neuron == "iaf"' \
+  "$work/self.json" >/dev/null || fail "unexpected report: $(head -c 800 "$work/self.json")"
+
+if [ -f "$models/builtin-relu/model.json" ]; then
+  run --model builtin --json "$work/relu.json" >/dev/null 2>"$work/err" ||
+    fail "eval pipeline with the ReLU model: $(cat "$work/err")"
+  jq -e '(.models | length) == 2 and .models[1].model == "builtin-relu" and
+    .models[1].neuron == "relu" and .models[1].landmark_error_px.mean > 0' \
+    "$work/relu.json" >/dev/null || fail "no ReLU row: $(head -c 800 "$work/relu.json")"
+fi
+
+expect_exit 1 run --model builtin --compare no-such-model
+grep -q "no model 'no-such-model'" "$work/err" || fail "$(cat "$work/err")"
+[ "$(wc -l <"$work/err")" -eq 1 ] || fail "expected one line: $(cat "$work/err")"
+if [ -f "$models/fresh/model.json" ]; then
+  expect_exit 1 run --model fresh --dataset "$work/absent.json"
+  grep -q "absent.json.*--dataset" "$work/err" || fail "$(cat "$work/err")"
+  # Models of different objects cannot share stacks.
+  if [ -d "$(dirname "$0")/../../shared/data/fresh" ]; then
+    expect_exit 1 run --model builtin --compare fresh
+  fi
+fi
+echo "eval_pipeline_cli_test: ok"
