@@ -32,6 +32,8 @@ struct ChipFigures {
   int cores = 0;
   // Networks of this size that fit one chip together (the daemon's queue can pack them).
   int problems_per_chip = 0;
+  // Hypothesis lanes the solve was priced on (copies of the network working at once).
+  int lanes = 1;
   // Jobs that shared the chip in this run (the daemon packs small ones); static energy is this
   // job's share.
   int jobs_on_chip = 1;

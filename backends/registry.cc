@@ -21,7 +21,7 @@ absl::StatusOr<std::unique_ptr<PoseBackend>> MakeBackend(std::string_view name,
     neuropnp::NeuroPnPOptions options = config.loihi2;
     options.refine_with_epnp = config.refine_with_epnp;
     return std::make_unique<loihi2::Loihi2Backend>(options, loihi2::DefaultLoihi2Profile(),
-                                                   config.loihi2_layout);
+                                                   config.loihi2_layout, config.loihi2_lanes);
   }
   const opencv::RansacSettings settings{.iterations = config.ransac_iterations,
                                         .confidence = config.ransac_confidence,

@@ -20,6 +20,7 @@ struct BackendConfig {
   // For `loihi2`: the paper's Loihi settings (M 10, K 10, G 50) and the built-in profile.
   neuropnp::NeuroPnPOptions loihi2 = loihi2::Loihi2PaperOptions();
   loihi2::SynapseLayout loihi2_layout = loihi2::SynapseLayout::kFactored;
+  int loihi2_lanes = 1;  // hypothesis lanes (0: as many as fit); see loihi2::Loihi2Backend
   // For the OpenCV baselines: RANSAC iterations (L) and confidence of adaptive stopping.
   int ransac_iterations = 100;
   double ransac_confidence = 0.99;

@@ -18,6 +18,9 @@ ABSL_FLAG(double, beta, 0.1, "NeuroPnP lambda step size");
 ABSL_FLAG(double, norm, 0, "NeuroPnP norm constraint M; 0 = the backend's own (cpu 1, loihi2 10)");
 ABSL_FLAG(std::string, loihi2_layout, "factored",
           "loihi2 pose-generation synapse: factored (beyond the paper) or paper (dense sigma')");
+ABSL_FLAG(int, loihi2_lanes, 1,
+          "loihi2 hypothesis lanes: copies of the network on the chip's spare cores taking "
+          "hypotheses at once (1: the paper's sequential schedule; 0: as many as fit)");
 ABSL_FLAG(bool, halting, false, "NeuroPnP: end inner/outer loops once the dynamics converge");
 ABSL_FLAG(bool, adaptive, false, "NeuroPnP: stop hypothesizing at --confidence");
 ABSL_FLAG(double, confidence, 0.99, "Confidence of adaptive stopping (NeuroPnP and OpenCV)");
@@ -91,6 +94,10 @@ absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags() {
     config.loihi2_layout = backends::loihi2::SynapseLayout::kPaperDense;
   } else if (layout != "factored") {
     return absl::InvalidArgumentError("--loihi2_layout must be factored or paper");
+  }
+  config.loihi2_lanes = absl::GetFlag(FLAGS_loihi2_lanes);
+  if (config.loihi2_lanes < 0) {
+    return absl::InvalidArgumentError("--loihi2_lanes must be >= 0 (0: as many as fit)");
   }
   if (const int hypotheses = absl::GetFlag(FLAGS_hypotheses); hypotheses > 0) {
     config.ransac_iterations = hypotheses;

@@ -97,6 +97,7 @@ json ResultToJson(const json& id, const backends::SolveResult& result) {
                    {"source", c.source},
                    {"cores", c.cores},
                    {"problems_per_chip", c.problems_per_chip},
+                   {"lanes", c.lanes},
                    {"time_steps", c.time_steps},
                    {"chip_time_s", c.chip_time_s},
                    {"dynamic_energy_j", c.dynamic_energy_j},

@@ -219,6 +219,7 @@ nlohmann::json ResultLine(const v1::PoseResult& result) {
                    {"source", "modeled"},
                    {"cores", c.cores()},
                    {"problems_per_chip", c.problems_per_chip()},
+                   {"lanes", c.lanes()},
                    {"time_steps", c.time_steps()},
                    {"chip_time_s", c.chip_time_s()},
                    {"dynamic_energy_j", c.dynamic_energy_j()},

@@ -163,6 +163,7 @@ void SummarizeMethod(const LoihiExperimentConfig& config, LoihiMethodResult& res
         sum_energy += r.chip->dynamic_energy_j;
         ++chip_solves;
         result.mean_cores += r.chip->cores;
+        result.mean_lanes += r.chip->lanes;
         result.mean_time_steps += static_cast<double>(r.chip->time_steps);
         result.mean_static_energy_j += r.chip->static_energy_j;
         result.saturations += r.chip->saturations;
@@ -188,6 +189,7 @@ void SummarizeMethod(const LoihiExperimentConfig& config, LoihiMethodResult& res
   }
   if (chip_solves > 0) {
     result.mean_cores /= chip_solves;
+    result.mean_lanes /= chip_solves;
     result.mean_time_steps /= chip_solves;
     result.mean_static_energy_j /= chip_solves;
   }

@@ -136,6 +136,7 @@ struct LoihiMethodResult {
   std::string host_energy_source;  // CpuEnergyMeter's source, verbatim
   // Chip extras (on_chip only), means per successful solve and totals.
   double mean_cores = 0;
+  double mean_lanes = 0;  // hypothesis lanes (backends/loihi2/chip_mapping.h)
   double mean_time_steps = 0;
   double mean_static_energy_j = 0;
   int64_t saturations = 0;

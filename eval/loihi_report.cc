@@ -212,7 +212,8 @@ std::string FormatLoihiTable(const LoihiReport& report) {
                       "    runtime, power, energy: modeled by the chip energy and latency model, "
                       "profile ",
                       m.profile, " (chip time; dynamic power and energy)\n");
-      absl::StrAppend(&out, "    chip: ", absl::StrFormat("%.1f", m.mean_cores), " cores, ",
+      absl::StrAppend(&out, "    chip: ", absl::StrFormat("%.1f", m.mean_cores), " cores (",
+                      absl::StrFormat("%.0f", m.mean_lanes), " hypothesis lanes), ",
                       absl::StrFormat("%.0f", m.mean_time_steps), " time steps and ",
                       Si(m.mean_static_energy_j, "J", false),
                       " static energy per solve (not in the power); ", m.saturations,
@@ -276,6 +277,7 @@ nlohmann::json LoihiReportToJson(const LoihiReport& report) {
         {"first_failure", m.first_failure}};
     if (m.on_chip) {
       method["chip"] = {{"cores", number(m.mean_cores)},
+                        {"lanes", number(m.mean_lanes)},
                         {"time_steps", number(m.mean_time_steps)},
                         {"static_energy_j", number(m.mean_static_energy_j)},
                         {"saturations", m.saturations},

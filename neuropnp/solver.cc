@@ -29,13 +29,15 @@ bool Better(const Verdict& verdict, const Candidate& best) {
 // Verifies a generated hypothesis and books the work of its sampling, pose generation and
 // verification phases.
 Verdict VerifyAndAccount(Executor& executor, const NeuronCounts& neurons,
-                         const PoseHypothesis& hypothesis, NeuroPnPResult& result) {
+                         const PoseHypothesis& hypothesis, NeuroPnPResult& result, int64_t& steps) {
   result.inverse_iterations += hypothesis.inverse_iterations;
   result.gradient_steps += hypothesis.gradient_steps;
-  result.work += SamplingWork(neurons, hypothesis.gated);
+  const WorkCounts sampling = SamplingWork(neurons, hypothesis.gated);
+  result.work += sampling;
   result.work += hypothesis.work;
   Verdict verdict = executor.Verify(hypothesis.p);
   result.work += verdict.work;
+  steps += sampling.time_steps + hypothesis.work.time_steps + verdict.work.time_steps;
   return verdict;
 }
 
@@ -82,7 +84,8 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
     for (const PoseHypothesis& hypothesis : hypotheses) {
       if (result.hypotheses >= hypothesis_budget) break;
       ++result.hypotheses;
-      Verdict verdict = VerifyAndAccount(executor, neurons, hypothesis, result);
+      Verdict verdict = VerifyAndAccount(executor, neurons, hypothesis, result,
+                                         result.hypothesis_steps.emplace_back(0));
       if (Better(verdict, best)) {
         best = {hypothesis.p, std::move(verdict.inliers), verdict.truncated_cost, true};
         if (options.adaptive_hypotheses) {
@@ -106,7 +109,8 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
       request.warm_start = best.p;
       const PoseHypothesis hypothesis = executor.GeneratePoses({&request, 1}).front();
       ++result.local_optimization_rounds;
-      Verdict verdict = VerifyAndAccount(executor, neurons, hypothesis, result);
+      Verdict verdict =
+          VerifyAndAccount(executor, neurons, hypothesis, result, result.local_optimization_steps);
       const bool grew = verdict.inliers.size() > best.inliers.size();
       if (!Better(verdict, best)) break;
       best = {hypothesis.p, std::move(verdict.inliers), verdict.truncated_cost, true};

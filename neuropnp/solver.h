@@ -24,6 +24,12 @@ struct NeuroPnPResult {
   // True when the final pose came from EPnP on the inliers.
   bool refined = false;
   WorkCounts work;
+  // Time steps of each hypothesize-and-verify round (its sampling, pose generation and
+  // verification), in draw order, and of the local optimization rounds after them (each starts
+  // from the best so far, so they run one after another): what a schedule that runs several
+  // hypotheses at once is priced from (backends/loihi2/hypothesis_lanes.h).
+  std::vector<int64_t> hypothesis_steps;
+  int64_t local_optimization_steps = 0;
 };
 
 // Hypotheses needed so that, with probability `confidence`, one sample held no outlier and

@@ -130,6 +130,7 @@ void FillResult(const scheduler::JobOutcome& outcome, double total_ms, v1::PoseR
     chip.set_wraps(static_cast<uint64_t>(c.wraps));
     chip.set_weight_clips(static_cast<uint64_t>(c.weight_clips));
     chip.set_jobs_on_chip(static_cast<uint32_t>(c.jobs_on_chip));
+    chip.set_lanes(static_cast<uint32_t>(c.lanes));
   }
 }
 

@@ -8,6 +8,8 @@
 #include "backends/cpu/cpu_executor.h"
 #include "backends/loihi2/chip_mapping.h"
 #include "backends/loihi2/fixed_point.h"
+#include "backends/loihi2/hypothesis_lanes.h"
+#include "backends/loihi2/loihi2_backend.h"
 #include "backends/loihi2/loihi2_options.h"
 #include "eval/loihi_experiment.h"
 #include "geometry/metrics.h"
@@ -203,6 +205,100 @@ TEST(Loihi2Executor, SameSeedSameResult) {
   EXPECT_EQ(ra.p, rb.p);
   EXPECT_EQ(ra.inliers, rb.inliers);
   EXPECT_EQ(ra.work, rb.work);
+}
+
+// Hypothesis lanes: copies of the network, each on cores of its own.
+TEST(HypothesisLanes, MappingScalesWithTheLanesAndNamesTheLimit) {
+  const HardwareProfile& profile = DefaultLoihi2Profile();
+  const ChipMapping one = MapNeuroPnP(15, profile, SynapseLayout::kFactored).value();
+  const ChipMapping five = MapNeuroPnP(15, profile, SynapseLayout::kFactored, 5).value();
+  EXPECT_EQ(five.lanes, 5);
+  EXPECT_EQ(five.cores, 5 * one.cores);
+  EXPECT_EQ(five.neurons, 5 * one.neurons);
+  EXPECT_EQ(five.synapses, 5 * one.synapses);
+  EXPECT_NEAR(five.busiest_neuron_share, one.busiest_neuron_share / 5, 1e-12);
+  EXPECT_NEAR(five.busiest_synapse_share, one.busiest_synapse_share / 5, 1e-12);
+  EXPECT_GE(five.tiles, one.tiles);
+  const int most = MaxHypothesisLanes(15, profile, SynapseLayout::kFactored);
+  EXPECT_EQ(most, ProblemsPerChip(15, profile, SynapseLayout::kFactored));
+  EXPECT_GE(most, 10);
+  const absl::Status beyond = MapNeuroPnP(15, profile, SynapseLayout::kFactored, most + 1).status();
+  EXPECT_EQ(beyond.code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(beyond.message().find("hypothesis lanes"), std::string::npos) << beyond;
+  EXPECT_EQ(MapNeuroPnP(15, profile, SynapseLayout::kFactored, 0).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST(HypothesisLanes, RoundsOfLanesTakeTheLongestHypothesisEach) {
+  const HardwareProfile profile;
+  const auto instance = SatelliteInstance(0.3, 1.0, 26, 3.0);
+  neuropnp::NeuroPnPOptions options;
+  options.hypotheses = 20;
+  options.inverse_iterations = 3;
+  options.gradient_steps = 20;
+  options.local_optimization = true;
+  const auto network = neuropnp::BuildNetwork(instance.problem, options).value();
+  Loihi2Executor executor(network, profile);
+  const auto result = neuropnp::SolveNeuroPnP(network, instance.problem, executor).value();
+  ASSERT_EQ(result.hypothesis_steps.size(), 20u);
+  int64_t sum = result.local_optimization_steps;
+  for (const int64_t steps : result.hypothesis_steps) sum += steps;
+  EXPECT_EQ(sum, result.work.time_steps);  // every step is a round's or local optimization's
+  const int neurons = executor.neuron_counts().total();
+  EXPECT_EQ(LanedWork(result, 1, neurons), result.work);
+  // A fixed schedule: every hypothesis takes as long, so 8 lanes need ceil(20 / 8) = 3 rounds.
+  const int64_t per_hypothesis = result.hypothesis_steps.front();
+  const neuropnp::WorkCounts laned = LanedWork(result, 8, neurons);
+  EXPECT_EQ(laned.time_steps, 3 * per_hypothesis + result.local_optimization_steps);
+  EXPECT_EQ(laned.synaptic_ops, result.work.synaptic_ops);
+  EXPECT_EQ(laned.spikes, result.work.spikes);
+  EXPECT_EQ(laned.neuron_updates_active, result.work.neuron_updates_active);
+  EXPECT_EQ(laned.neuron_updates_active + laned.neuron_updates_inactive,
+            laned.time_steps * 8 * neurons);
+}
+
+TEST(HypothesisLanes, BackendPricesTheSameSolveFasterOnSpareCores) {
+  const auto instance = SatelliteInstance(0.3, 1.0, 26, 3.0);
+  const HardwareProfile& profile = DefaultLoihi2Profile();
+  const neuropnp::NeuroPnPOptions options = Loihi2PaperOptions(profile);  // L 100
+  const SolveResult one = Loihi2Backend(options, profile).Solve(instance.problem, 4).value();
+  const SolveResult ten = Loihi2Backend(options, profile, SynapseLayout::kFactored, 10)
+                              .Solve(instance.problem, 4)
+                              .value();
+  const SolveResult fill = Loihi2Backend(options, profile, SynapseLayout::kFactored, 0)
+                               .Solve(instance.problem, 4)
+                               .value();
+  ASSERT_TRUE(one.chip && ten.chip && fill.chip);
+  // The same hypotheses, so the same answer.
+  EXPECT_EQ(ten.inliers, one.inliers);
+  EXPECT_EQ(ten.pose.R, one.pose.R);
+  EXPECT_EQ(one.chip->lanes, 1);
+  EXPECT_EQ(ten.chip->lanes, 10);
+  EXPECT_EQ(fill.chip->lanes, MaxHypothesisLanes(15, profile, SynapseLayout::kFactored));
+  EXPECT_EQ(ten.chip->cores, 10 * one.chip->cores);
+  // 10 rounds instead of 100: a tenth of the steps; the barrier spans more tiles, so a little
+  // more than a tenth of the time.
+  EXPECT_EQ(ten.chip->time_steps * 10, one.chip->time_steps);
+  EXPECT_LT(ten.chip->chip_time_s, one.chip->chip_time_s / 8);
+  EXPECT_GT(ten.chip->chip_time_s, one.chip->chip_time_s / 10 * 0.99);
+  // The same events; the idle lanes' neurons are serviced too.
+  EXPECT_GE(ten.chip->dynamic_energy_j, one.chip->dynamic_energy_j * 0.99);
+  EXPECT_LT(ten.chip->dynamic_energy_j, one.chip->dynamic_energy_j * 1.5);
+  EXPECT_LT(fill.chip->chip_time_s, ten.chip->chip_time_s);
+  EXPECT_EQ(ten.chip->problems_per_chip, one.chip->problems_per_chip / 10);
+  // An adaptive stop mid-round is not a schedule of lanes.
+  neuropnp::NeuroPnPOptions adaptive = options;
+  adaptive.adaptive_hypotheses = true;
+  EXPECT_EQ(Loihi2Backend(adaptive, profile, SynapseLayout::kFactored, 10)
+                .Solve(instance.problem, 4)
+                .status()
+                .code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(Loihi2Backend(options, profile, SynapseLayout::kFactored, 16)
+                .Solve(instance.problem, 4)
+                .status()
+                .code(),
+            absl::StatusCode::kResourceExhausted);
 }
 
 // The paper's Loihi experiment, hypothesis by hypothesis: loihi2 and float cpu at the same

@@ -17,6 +17,7 @@ add_library(neuropose_loihi2
   hardware_profile.cc
   loihi2_options.cc
   chip_mapping.cc
+  hypothesis_lanes.cc
   energy_model.cc
   fixed_point.cc
   loihi2_executor.cc

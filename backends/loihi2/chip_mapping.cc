@@ -134,12 +134,16 @@ absl::Status Exhausted(int correspondences, const std::string& what) {
 }  // namespace
 
 absl::StatusOr<ChipMapping> MapNeuroPnP(int correspondences, const HardwareProfile& profile,
-                                        SynapseLayout synapse_layout) {
+                                        SynapseLayout synapse_layout, int lanes) {
   const ChipLimits& chip = profile.chip;
   if (correspondences < 1) {
     return absl::InvalidArgumentError(
         absl::StrCat("a NeuroPnP network needs N >= 1 correspondences, got ", correspondences));
   }
+  if (lanes < 1) {
+    return absl::InvalidArgumentError(absl::StrCat("hypothesis lanes must be >= 1, got ", lanes));
+  }
+  const std::string for_lanes = lanes > 1 ? absl::StrCat(" for ", lanes, " hypothesis lanes") : "";
   if (chip.cores_per_chip < 1 || chip.neurons_per_core < 1 || chip.synapses_per_core < 1 ||
       chip.fan_in_per_neuron < 1 || chip.cores_per_tile < 1 || chip.mesh_width_tiles < 1) {
     return absl::InvalidArgumentError(
@@ -147,10 +151,10 @@ absl::StatusOr<ChipMapping> MapNeuroPnP(int correspondences, const HardwareProfi
   }
   // Cheap chip-level check first, so that a huge N is refused before anything is allocated.
   const bool factored = synapse_layout == SynapseLayout::kFactored;
-  const int64_t neurons64 = (factored ? 13 : 16) * int64_t{correspondences} + 15;
+  const int64_t neurons64 = ((factored ? 13 : 16) * int64_t{correspondences} + 15) * lanes;
   if (neurons64 > chip.neurons_per_chip) {
-    return Exhausted(correspondences, absl::StrCat("needs ", neurons64, " neurons, the chip has ",
-                                                   chip.neurons_per_chip));
+    return Exhausted(correspondences, absl::StrCat("needs ", neurons64, " neurons", for_lanes,
+                                                   ", the chip has ", chip.neurons_per_chip));
   }
   const Layout layout(correspondences, synapse_layout);
   const neuropnp::NeuronCounts counts = factored ? neuropnp::CountNeuronsFactored(correspondences)
@@ -162,7 +166,8 @@ absl::StatusOr<ChipMapping> MapNeuroPnP(int correspondences, const HardwareProfi
   ChipMapping mapping;
   mapping.profile = profile.name;
   mapping.correspondences = correspondences;
-  mapping.neurons = layout.total;
+  mapping.lanes = lanes;
+  mapping.neurons = layout.total * lanes;
 
   // Fan-in counts senders (input axons); synapse memory counts every weight slice.
   std::vector<int> fan_in(static_cast<size_t>(layout.total), 0);
@@ -175,62 +180,66 @@ absl::StatusOr<ChipMapping> MapNeuroPnP(int correspondences, const HardwareProfi
       synapses_in[static_cast<size_t>(t)] += synapses;
       fan_out += synapses;
     });
-    mapping.synapses += fan_out;
+    mapping.synapses += int64_t{fan_out} * lanes;
     if (fan_out > mapping.max_fan_out) {
       mapping.max_fan_out = fan_out;
       mapping.max_fan_out_neuron = layout.Name(s);
     }
   }
 
-  // Greedy first fit, a fresh core for each group.
-  std::vector<int> core_of(static_cast<size_t>(layout.total), 0);
-  for (const Layout::Group& group : layout.Groups()) {
-    bool open = false;
-    for (int i = group.begin; i < group.end; ++i) {
-      const int f = fan_in[static_cast<size_t>(i)];
-      if (f > mapping.max_fan_in) {
-        mapping.max_fan_in = f;
-        mapping.max_fan_in_neuron = layout.Name(i);
+  // Greedy first fit, a fresh core for each group; the lanes one after the other.
+  std::vector<int> core_of(static_cast<size_t>(layout.total) * lanes, 0);
+  for (int lane = 0; lane < lanes; ++lane) {
+    for (const Layout::Group& group : layout.Groups()) {
+      bool open = false;
+      for (int i = group.begin; i < group.end; ++i) {
+        const int f = fan_in[static_cast<size_t>(i)];
+        if (f > mapping.max_fan_in) {
+          mapping.max_fan_in = f;
+          mapping.max_fan_in_neuron = layout.Name(i);
+        }
+        if (f > chip.fan_in_per_neuron) {
+          return Exhausted(correspondences,
+                           absl::StrCat("fan-in of ", layout.Name(i), " is ", f, " > limit ",
+                                        chip.fan_in_per_neuron, " (chip.fan_in_per_neuron)"));
+        }
+        const int w = synapses_in[static_cast<size_t>(i)];
+        if (w > chip.synapses_per_core) {
+          return Exhausted(
+              correspondences,
+              absl::StrCat(layout.Name(i), " needs ", w, " synapses, more than a core stores (",
+                           chip.synapses_per_core, ", chip.synapses_per_core)"));
+        }
+        if (!open || mapping.per_core.back().neurons == chip.neurons_per_core ||
+            mapping.per_core.back().synapses + w > chip.synapses_per_core) {
+          CoreLoad core;
+          core.core = static_cast<int>(mapping.per_core.size());
+          core.layer = lanes > 1 ? absl::StrCat("lane ", lane, " ", group.name) : group.name;
+          core.tile = core.core / chip.cores_per_tile;
+          core.tile_x = core.tile % chip.mesh_width_tiles;
+          core.tile_y = core.tile / chip.mesh_width_tiles;
+          mapping.per_core.push_back(std::move(core));
+          open = true;
+        }
+        CoreLoad& core = mapping.per_core.back();
+        ++core.neurons;
+        core.synapses += w;
+        core.max_fan_in = std::max(core.max_fan_in, f);
+        core_of[static_cast<size_t>(lane) * layout.total + i] = core.core;
       }
-      if (f > chip.fan_in_per_neuron) {
-        return Exhausted(correspondences,
-                         absl::StrCat("fan-in of ", layout.Name(i), " is ", f, " > limit ",
-                                      chip.fan_in_per_neuron, " (chip.fan_in_per_neuron)"));
-      }
-      const int w = synapses_in[static_cast<size_t>(i)];
-      if (w > chip.synapses_per_core) {
-        return Exhausted(
-            correspondences,
-            absl::StrCat(layout.Name(i), " needs ", w, " synapses, more than a core stores (",
-                         chip.synapses_per_core, ", chip.synapses_per_core)"));
-      }
-      if (!open || mapping.per_core.back().neurons == chip.neurons_per_core ||
-          mapping.per_core.back().synapses + w > chip.synapses_per_core) {
-        CoreLoad core;
-        core.core = static_cast<int>(mapping.per_core.size());
-        core.layer = group.name;
-        core.tile = core.core / chip.cores_per_tile;
-        core.tile_x = core.tile % chip.mesh_width_tiles;
-        core.tile_y = core.tile / chip.mesh_width_tiles;
-        mapping.per_core.push_back(std::move(core));
-        open = true;
-      }
-      CoreLoad& core = mapping.per_core.back();
-      ++core.neurons;
-      core.synapses += w;
-      core.max_fan_in = std::max(core.max_fan_in, f);
-      core_of[static_cast<size_t>(i)] = core.core;
     }
   }
   mapping.cores = static_cast<int>(mapping.per_core.size());
   if (mapping.cores > chip.cores_per_chip) {
-    return Exhausted(correspondences, absl::StrCat("needs ", mapping.cores, " cores, the chip has ",
-                                                   chip.cores_per_chip, " (chip.cores_per_chip)"));
+    return Exhausted(correspondences,
+                     absl::StrCat("needs ", mapping.cores, " cores", for_lanes, ", the chip has ",
+                                  chip.cores_per_chip, " (chip.cores_per_chip)"));
   }
   if (mapping.synapses > chip.synapses_per_chip) {
-    return Exhausted(correspondences,
-                     absl::StrCat("needs ", mapping.synapses, " synapses, the chip has ",
-                                  chip.synapses_per_chip, " (chip.synapses_per_chip)"));
+    return Exhausted(
+        correspondences,
+        absl::StrCat("needs ", mapping.synapses, " synapses", for_lanes, ", the chip has ",
+                     chip.synapses_per_chip, " (chip.synapses_per_chip)"));
   }
 
   mapping.tiles = CeilDiv(mapping.cores, chip.cores_per_tile);
@@ -247,10 +256,12 @@ absl::StatusOr<ChipMapping> MapNeuroPnP(int correspondences, const HardwareProfi
   // Routing: one message per destination core; each travels the Manhattan path between tiles.
   int64_t senders = 0, messages = 0, hops_x = 0, hops_y = 0;
   std::vector<int> destinations;
-  for (int s = 0; s < layout.total; ++s) {
+  for (int64_t s = 0; s < int64_t{layout.total} * lanes; ++s) {
     destinations.clear();
-    layout.ForEachTarget(
-        s, [&](int t, bool) { destinations.push_back(core_of[static_cast<size_t>(t)]); });
+    const int64_t base = s - s % layout.total;  // the lane's first neuron
+    layout.ForEachTarget(static_cast<int>(s % layout.total), [&](int t, bool) {
+      destinations.push_back(core_of[static_cast<size_t>(base + t)]);
+    });
     if (destinations.empty()) continue;
     std::sort(destinations.begin(), destinations.end());
     destinations.erase(std::unique(destinations.begin(), destinations.end()), destinations.end());
@@ -304,6 +315,15 @@ int ProblemsPerChip(int correspondences, const HardwareProfile& profile, Synapse
   const int64_t by_neurons = chip.neurons_per_chip / mapping->neurons;
   const int64_t by_synapses = chip.synapses_per_chip / mapping->synapses;
   return static_cast<int>(std::min({by_cores, by_neurons, by_synapses}));
+}
+
+int MaxHypothesisLanes(int correspondences, const HardwareProfile& profile, SynapseLayout layout) {
+  // Lanes place like independent networks (cores of their own), so at most ProblemsPerChip fit;
+  // the mapping confirms it (tile boundaries do not matter to the limits).
+  for (int lanes = ProblemsPerChip(correspondences, profile, layout); lanes > 0; --lanes) {
+    if (MapNeuroPnP(correspondences, profile, layout, lanes).ok()) return lanes;
+  }
+  return 0;
 }
 
 }  // namespace neuropose::backends::loihi2

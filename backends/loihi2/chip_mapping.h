@@ -31,6 +31,11 @@
 //   - A neuron whose fan-in exceeds fan_in_per_neuron, or whose synapses alone exceed a core's
 //     memory, cannot be placed at all.
 // Fitting is monotone in N: every fan-in, group size and core count grows with N.
+//
+// Hypothesis lanes: `lanes` copies of the whole network, each on cores of its own (placed one
+// after the other), generate and verify that many hypotheses at once on the chip's spare cores.
+// The counts above are per lane; neurons, synapses and cores scale with the lanes, the busiest
+// core's shares shrink with them.
 #pragma once
 
 #include <cstdint>
@@ -58,9 +63,10 @@ struct CoreLoad {
 struct ChipMapping {
   std::string profile;  // HardwareProfile::name the mapping was made for
   int correspondences = 0;
+  int lanes = 1;         // copies of the network (hypothesis lanes)
   int cores = 0;         // cores used, = per_core.size()
-  int neurons = 0;       // 16N + 15 (kPaperDense) or 13N + 15 (kFactored)
-  int64_t synapses = 0;  // 211N + 38 (kPaperDense) or 79N + 38 (kFactored), one slice
+  int neurons = 0;       // 16N + 15 (kPaperDense) or 13N + 15 (kFactored), times lanes
+  int64_t synapses = 0;  // 211N + 38 (kPaperDense) or 79N + 38 (kFactored), one slice, x lanes
   std::vector<CoreLoad> per_core;
   // Tiles used, and the bounding box of the mesh they span (row-major from tile 0).
   int tiles = 0;
@@ -83,11 +89,16 @@ struct ChipMapping {
   double hops_north_south_per_spike = 0;
 };
 
-// Places the network for `correspondences` (>= 1, else INVALID_ARGUMENT) under profile.chip.
-// RESOURCE_EXHAUSTED naming the limit broken, e.g. "fan-in of theta[0] is 4106 > limit 4096",
-// "needs 131 cores, the chip has 120".
+// Places the network for `correspondences` (>= 1, else INVALID_ARGUMENT), `lanes` times (>= 1),
+// under profile.chip. RESOURCE_EXHAUSTED naming the limit broken, e.g. "fan-in of theta[0] is
+// 4106 > limit 4096", "needs 131 cores, the chip has 120".
 absl::StatusOr<ChipMapping> MapNeuroPnP(int correspondences, const HardwareProfile& profile,
-                                        SynapseLayout layout = SynapseLayout::kPaperDense);
+                                        SynapseLayout layout = SynapseLayout::kPaperDense,
+                                        int lanes = 1);
+
+// The most hypothesis lanes of size N that fit one chip (0 when one does not fit).
+int MaxHypothesisLanes(int correspondences, const HardwareProfile& profile,
+                       SynapseLayout layout = SynapseLayout::kPaperDense);
 
 // The largest N whose network fits one chip (0 when not even N = 1 does).
 int LargestFittingCorrespondences(const HardwareProfile& profile,

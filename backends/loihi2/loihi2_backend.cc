@@ -1,7 +1,10 @@
 #include "backends/loihi2/loihi2_backend.h"
 
+#include <algorithm>
+
 #include "backends/loihi2/chip_mapping.h"
 #include "backends/loihi2/energy_model.h"
+#include "backends/loihi2/hypothesis_lanes.h"
 #include "backends/loihi2/loihi2_executor.h"
 #include "backends/neuropnp_result.h"
 #include "neuropnp/network.h"
@@ -21,11 +24,24 @@ absl::StatusOr<SolveResult> Loihi2Backend::Solve(const geometry::PnPProblem& pro
         "the loihi2 backend does not model halting or the spectral step (--halting, "
         "--spectral_step, --fast): use them with cpu");
   }
+  // On a chip the lanes' hypotheses finish together: an adaptive stop mid-round is not a schedule
+  // the lanes can run.
+  if (lanes_ != 1 && options_.adaptive_hypotheses) {
+    return absl::InvalidArgumentError(
+        "the loihi2 backend prices adaptive hypotheses on one lane only (--loihi2_lanes 1)");
+  }
+  if (lanes_ < 0) return absl::InvalidArgumentError("hypothesis lanes must be >= 0 (0: auto)");
   neuropnp::NeuroPnPOptions options = options_;
   options.seed = seed;
   absl::StatusOr<neuropnp::NeuroPnPNetwork> network = neuropnp::BuildNetwork(problem, options);
   if (!network.ok()) return network.status();
-  absl::StatusOr<ChipMapping> mapping = MapNeuroPnP(network->correspondences, profile_, layout_);
+  int lanes = lanes_;
+  if (lanes == 0) {
+    lanes = std::min(options.hypotheses,
+                     std::max(1, MaxHypothesisLanes(network->correspondences, profile_, layout_)));
+  }
+  absl::StatusOr<ChipMapping> mapping =
+      MapNeuroPnP(network->correspondences, profile_, layout_, lanes);
   if (!mapping.ok()) return mapping.status();
   Loihi2Executor executor(*network, profile_, layout_);
   absl::StatusOr<neuropnp::NeuroPnPResult> solved =
@@ -34,21 +50,23 @@ absl::StatusOr<SolveResult> Loihi2Backend::Solve(const geometry::PnPProblem& pro
 
   SolveResult result =
       FromNeuroPnP(std::string(name()), *std::move(solved), executor.neuron_counts().total());
-  const ChipCost cost = ModelCost(solved->work, *mapping, profile_);
+  const ChipCost cost =
+      ModelCost(LanedWork(*solved, lanes, executor.neuron_counts().total()), *mapping, profile_);
   const OverflowCounts& overflow = executor.overflow();
-  result.chip =
-      ChipFigures{.profile = profile_.name,
-                  .source = cost.source,
-                  .cores = cost.cores,
-                  .problems_per_chip = ProblemsPerChip(network->correspondences, profile_, layout_),
-                  .time_steps = cost.time_steps,
-                  .chip_time_s = cost.time_s,
-                  .dynamic_energy_j = cost.dynamic_energy_j,
-                  .static_energy_j = cost.static_energy_j,
-                  .dynamic_power_w = cost.dynamic_power_w,
-                  .saturations = overflow.state_saturations,
-                  .wraps = overflow.accumulator_wraps,
-                  .weight_clips = overflow.weight_clips};
+  result.chip = ChipFigures{
+      .profile = profile_.name,
+      .source = cost.source,
+      .cores = cost.cores,
+      .problems_per_chip = ProblemsPerChip(network->correspondences, profile_, layout_) / lanes,
+      .lanes = lanes,
+      .time_steps = cost.time_steps,
+      .chip_time_s = cost.time_s,
+      .dynamic_energy_j = cost.dynamic_energy_j,
+      .static_energy_j = cost.static_energy_j,
+      .dynamic_power_w = cost.dynamic_power_w,
+      .saturations = overflow.state_saturations,
+      .wraps = overflow.accumulator_wraps,
+      .weight_clips = overflow.weight_clips};
   result.compute_ms = stopwatch.ElapsedMs();
   return result;
 }

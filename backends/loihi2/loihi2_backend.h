@@ -11,15 +11,17 @@ namespace neuropose::backends::loihi2 {
 
 class Loihi2Backend final : public PoseBackend {
  public:
-  // `profile` must outlive the backend.
+  // `profile` must outlive the backend. `lanes`: hypothesis lanes (chip_mapping.h) the solve is
+  // priced on; 0 = as many as fit the chip with the problem (at most L), 1 = the paper's
+  // sequential schedule, which leaves the spare cores to other problems (the daemon packs them).
   Loihi2Backend(neuropnp::NeuroPnPOptions options, const HardwareProfile& profile,
-                SynapseLayout layout = SynapseLayout::kFactored)
-      : options_(options), profile_(profile), layout_(layout) {}
+                SynapseLayout layout = SynapseLayout::kFactored, int lanes = 1)
+      : options_(options), profile_(profile), layout_(layout), lanes_(lanes) {}
 
   std::string_view name() const override { return "loihi2"; }
   // INVALID_ARGUMENT for bad input, or for options it does not model (a shift mu != 0,
-  // halting, the spectral step); RESOURCE_EXHAUSTED,
-  // naming the limit, when the network does not fit one chip.
+  // halting, the spectral step, adaptive hypotheses on more than one lane); RESOURCE_EXHAUSTED,
+  // naming the limit, when the network (its lanes) does not fit one chip.
   absl::StatusOr<SolveResult> Solve(const geometry::PnPProblem& problem,
                                     uint64_t seed) const override;
 
@@ -27,6 +29,7 @@ class Loihi2Backend final : public PoseBackend {
   neuropnp::NeuroPnPOptions options_;
   const HardwareProfile& profile_;
   SynapseLayout layout_;
+  int lanes_;
 };
 
 }  // namespace neuropose::backends::loihi2
