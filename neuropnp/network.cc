@@ -141,4 +141,25 @@ WorkCounts VerificationWork(const NeuronCounts& neurons, int inliers) {
   return work;
 }
 
+WorkCounts InnerHaltCheckWork(const NeuronCounts& neurons, int unsettled) {
+  WorkCounts work = OneStep(neurons, kPoseParameters + 1 + neurons.orchestration);
+  work.spikes = unsettled;
+  work.synaptic_ops = unsettled;
+  return work;
+}
+
+WorkCounts OuterHaltCheckWork(const NeuronCounts& neurons) {
+  WorkCounts work = OneStep(neurons, kPoseParameters + neurons.orchestration);
+  work.spikes = kPoseParameters;
+  work.synaptic_ops = kPoseParameters;
+  return work;
+}
+
+int HaltCheckInterval(int gradient_steps) {
+  for (int interval = 16; interval > 1; --interval) {
+    if (gradient_steps % interval == 0) return interval;
+  }
+  return 1;
+}
+
 }  // namespace neuropose::neuropnp

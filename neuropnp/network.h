@@ -112,5 +112,15 @@ WorkCounts SamplingWork(const NeuronCounts& neurons, int gated);
 WorkCounts GradientStepWork(const NeuronCounts& neurons, int gated);
 WorkCounts InstallBiasWork(const NeuronCounts& neurons);
 WorkCounts VerificationWork(const NeuronCounts& neurons, int inliers);
+// Halting (NeuroPnPOptions::halt_on_convergence) on a chip: every HaltCheckInterval steps one
+// time step in which the theta neurons and lambda that have not settled flag it to chi
+// (`unsettled` spikes, one synapse each), which ends the inner loop when none does; and at an
+// install, one step in which the 12 theta neurons send p_d * p'_d to chi for the outer test.
+WorkCounts InnerHaltCheckWork(const NeuronCounts& neurons, int unsettled);
+WorkCounts OuterHaltCheckWork(const NeuronCounts& neurons);
+
+// Halting is checked every HaltCheckInterval(G) gradient steps: the largest interval <= 16 that
+// divides G (so that batched executors step whole blocks on one shared grid).
+int HaltCheckInterval(int gradient_steps);
 
 }  // namespace neuropose::neuropnp

@@ -132,12 +132,13 @@ TEST(Cli, UsageErrorsAreOneLineAndExitOne) {
 }
 
 TEST(Cli, Loihi2RefusesOptionsItDoesNotModel) {
-  const CliRun run = RunCli("solve --backend loihi2 --halting", GoodLine("h") + "\n");
+  const CliRun run = RunCli("solve --backend loihi2 --spectral_step", GoodLine("h") + "\n");
   EXPECT_EQ(run.exit_code, 3);
   const auto lines = Lines(run.out);
   ASSERT_EQ(lines.size(), 1u);
   EXPECT_FALSE(lines[0]["ok"]);
-  EXPECT_NE(lines[0]["error"].get<std::string>().find("does not model halting"), std::string::npos);
+  EXPECT_NE(lines[0]["error"].get<std::string>().find("does not model the spectral step"),
+            std::string::npos);
 }
 
 TEST(Cli, DemoPrintsEveryBackend) {

@@ -207,6 +207,35 @@ TEST(Loihi2Executor, SameSeedSameResult) {
   EXPECT_EQ(ra.work, rb.work);
 }
 
+// Halting in integers: the inner loop ends once theta and the norm have settled, the outer once
+// p stops turning; each check is a booked time step.
+TEST(Loihi2Executor, HaltingEndsSettledLoopsAndBooksItsChecks) {
+  const HardwareProfile profile;
+  const auto instance = SatelliteInstance(0.2, 0.5, 31, 3.0);
+  neuropnp::NeuroPnPOptions options;
+  options.hypotheses = 10;
+  options.inverse_iterations = 20;
+  options.gradient_steps = 400;
+  options.norm = 10;
+  options.seed = 5;
+  const auto fixed_net = neuropnp::BuildNetwork(instance.problem, options).value();
+  options.halt_on_convergence = true;
+  const auto halting_net = neuropnp::BuildNetwork(instance.problem, options).value();
+  Loihi2Executor fixed(fixed_net, profile), halting(halting_net, profile);
+  const auto a = neuropnp::SolveNeuroPnP(fixed_net, instance.problem, fixed).value();
+  const auto b = neuropnp::SolveNeuroPnP(halting_net, instance.problem, halting).value();
+  EXPECT_EQ(a.gradient_steps, 10 * 20 * 400);
+  EXPECT_LT(b.gradient_steps, a.gradient_steps / 2);
+  EXPECT_LT(b.work.time_steps, a.work.time_steps / 2);
+  // Checks are steps of their own: more steps than the gradient steps' hops alone account for.
+  int64_t hops = 0;
+  for (const int64_t steps : b.hypothesis_steps) hops += steps;
+  EXPECT_GT(hops, b.gradient_steps * neuropnp::kFactoredHopsPerStep + 10 * (1 + 2));
+  // Settled loops give the same consensus.
+  EXPECT_EQ(b.inliers, a.inliers);
+  EXPECT_LT(geometry::RotationErrorDeg(b.pose.R, a.pose.R), 0.5);
+}
+
 // Hypothesis lanes: copies of the network, each on cores of its own.
 TEST(HypothesisLanes, MappingScalesWithTheLanesAndNamesTheLimit) {
   const HardwareProfile& profile = DefaultLoihi2Profile();

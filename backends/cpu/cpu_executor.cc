@@ -14,15 +14,9 @@ namespace {
 using geometry::Matrix12d;
 using geometry::Vector12d;
 
-// Halting is checked at block boundaries only, to keep the stepping loop branch-free: every
-// interval steps, the largest interval <= 16 that divides G. Dividing G keeps every lane's inner
-// loops starting on one shared grid, so lane groups always step whole blocks.
-int HaltCheckInterval(int gradient_steps) {
-  for (int interval = 16; interval > 1; --interval) {
-    if (gradient_steps % interval == 0) return interval;
-  }
-  return 1;
-}
+// Halting is checked at block boundaries only (neuropnp::HaltCheckInterval), to keep the stepping
+// loop branch-free.
+using neuropnp::HaltCheckInterval;
 
 // A uniform double in [0, 1) from the generator's 53 high bits: unlike
 // std::uniform_real_distribution, the same on every standard library.

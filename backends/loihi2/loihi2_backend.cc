@@ -18,11 +18,11 @@ absl::StatusOr<SolveResult> Loihi2Backend::Solve(const geometry::PnPProblem& pro
   if (options_.shift != 0) {
     return absl::InvalidArgumentError("the loihi2 backend models the shift mu = 0 only");
   }
-  // The paper's Loihi schedule is fixed; running these silently as no-ops would mislead.
-  if (options_.halt_on_convergence || options_.scale_step_to_spectrum) {
+  // Running this silently as a no-op would mislead.
+  if (options_.scale_step_to_spectrum) {
     return absl::InvalidArgumentError(
-        "the loihi2 backend does not model halting or the spectral step (--halting, "
-        "--spectral_step, --fast): use them with cpu");
+        "the loihi2 backend does not model the spectral step (--spectral_step, --fast): use it "
+        "with cpu");
   }
   // On a chip the lanes' hypotheses finish together: an adaptive stop mid-round is not a schedule
   // the lanes can run.

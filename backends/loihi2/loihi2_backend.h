@@ -20,7 +20,7 @@ class Loihi2Backend final : public PoseBackend {
 
   std::string_view name() const override { return "loihi2"; }
   // INVALID_ARGUMENT for bad input, or for options it does not model (a shift mu != 0,
-  // halting, the spectral step, adaptive hypotheses on more than one lane); RESOURCE_EXHAUSTED,
+  // the spectral step, adaptive hypotheses on more than one lane); RESOURCE_EXHAUSTED,
   // naming the limit, when the network (its lanes) does not fit one chip.
   absl::StatusOr<SolveResult> Solve(const geometry::PnPProblem& problem,
                                     uint64_t seed) const override;

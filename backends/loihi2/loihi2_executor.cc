@@ -88,6 +88,8 @@ Loihi2Executor::Loihi2Executor(const neuropnp::NeuroPnPNetwork& network,
                         2 * datapath_.state_headroom_bits;
   norm_sq_ = std::llround(std::ldexp(o.norm * o.norm, norm_fraction_bits_));
   norm_q8_ = std::llround(std::ldexp(o.norm, kNormFractionBits));
+  settled_change_ = std::llround(std::ldexp(o.inner_tolerance * alpha * o.norm, fraction_bits_));
+  settled_norm_error_ = std::llround(o.norm_tolerance * static_cast<double>(norm_sq_));
   std::vector<double> object, image, step;
   for (int i = 0; i < network.correspondences; ++i) {
     const auto index = static_cast<size_t>(i);
@@ -233,8 +235,12 @@ neuropnp::PoseHypothesis Loihi2Executor::Generate(const neuropnp::PoseRequest& r
   // Every input of a step is computed from the states the step starts with.
   State theta = p;
   int64_t lambda = 0;
+  const bool halting = o.halt_on_convergence;
+  const int check_interval = neuropnp::HaltCheckInterval(o.gradient_steps);
   for (int k = 0; k < o.inverse_iterations; ++k) {
+    int steps = 0;
     for (int g = 0; g < o.gradient_steps; ++g) {
+      const State before = theta;
       // The gated synapse into theta and the squares into lambda.
       const std::array<int64_t, 12> synaptic = SynapticInput(request.gates, theta);
       int64_t norm_sq = 0;
@@ -253,14 +259,38 @@ neuropnp::PoseHypothesis Loihi2Executor::Generate(const neuropnp::PoseRequest& r
       lambda = Saturate(lambda + ShiftBy(beta_.mantissa * (norm_sq - norm_sq_),
                                          F - norm_fraction_bits_ - beta_.shift),
                         bits, overflow_);
+      ++steps;
+      if (halting && steps % check_interval == 0) {
+        // Each theta whose step moved it more than the settled change flags chi, and lambda
+        // while its input (the norm error of the state the step began with) is not settled.
+        int unsettled = std::abs(norm_sq - norm_sq_) >= settled_norm_error_ ? 1 : 0;
+        for (size_t d = 0; d < 12; ++d)
+          unsettled += std::abs(theta[d] - before[d]) >= settled_change_;
+        result.work += neuropnp::InnerHaltCheckWork(neurons, unsettled);
+        if (unsettled == 0) break;
+      }
     }
-    result.gradient_steps += o.gradient_steps;
-    result.work += step_work.Repeated(o.gradient_steps);
+    result.gradient_steps += steps;
+    result.work += step_work.Repeated(steps);
     const State next = Install(theta);
     if (std::all_of(next.begin(), next.end(), [](int64_t v) { return v == 0; })) break;
+    bool outer_settled = false;
+    if (halting) {
+      // 1 - |p . p'| / M^2 < outer_tolerance, the products summed as ||theta||^2 is.
+      int64_t dot = 0;
+      for (size_t d = 0; d < 12; ++d) {
+        dot += Saturate(ShiftBy(p[d] * next[d], norm_fraction_bits_ - 2 * F),
+                        datapath_.spike_payload_bits, overflow_);
+      }
+      dot = Wrap(dot, datapath_.accumulator_bits, overflow_);
+      result.work += neuropnp::OuterHaltCheckWork(neurons);
+      outer_settled = static_cast<double>(norm_sq_ - std::abs(dot)) <
+                      o.outer_tolerance * static_cast<double>(norm_sq_);
+    }
     p = theta = next;
     ++result.inverse_iterations;
     result.work += neuropnp::InstallBiasWork(neurons);
+    if (outer_settled) break;
   }
   result.p = FromState(p);
   return result;

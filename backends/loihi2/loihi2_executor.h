@@ -17,7 +17,13 @@
 //     barrier-synchronized time steps by the work model (not pipelined);
 //   - the install p = M theta / ||theta|| by a division-free inverse square root;
 //   - the sampling layer from per-neuron xorshift32 generators, compared against q 2^24.
-// Halting is not modeled (the paper's Loihi schedule is fixed); the shift mu must be 0.
+//   - halting (options.halt_on_convergence, beyond the paper's fixed schedule): the cpu
+//     executor's tests in integers, every neuropnp::HaltCheckInterval steps |theta(t+1) -
+//     theta(t)| against inner_tolerance alpha M and | ||theta||^2 - M^2 | against
+//     norm_tolerance M^2, at an install 1 - |p . p'| / M^2 against outer_tolerance; each check
+//     is booked as a time step (neuropnp::InnerHaltCheckWork, OuterHaltCheckWork). The 13
+//     synapses the flags take into chi are not in the chip mapping (< 1% of its synapses).
+// The shift mu must be 0.
 #pragma once
 
 #include <array>
@@ -72,6 +78,9 @@ class Loihi2Executor final : public neuropnp::Executor {
   int norm_fraction_bits_;  // of ||theta||^2
   int64_t norm_sq_;         // M^2 with norm_fraction_bits_
   int64_t norm_q8_;         // M with 8 fraction bits
+  // Halting limits: the settled change of a theta (state units) and norm error (as norm_sq_).
+  int64_t settled_change_;
+  int64_t settled_norm_error_;
   // kPaperDense, per correspondence: sigma' block (144 weights).
   std::vector<SlicedWeights> gated_synapses_;
   // kFactored: X~ of every correspondence (4N weights, theta -> s), (u, v) (2N, s -> c -> t)
