@@ -44,7 +44,7 @@ add_test(NAME pose_cli_test
 set_tests_properties(pose_cli_test PROPERTIES TIMEOUT 300)
 add_test(NAME eval_pipeline_cli_test
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/eval_pipeline_cli_test.sh $<TARGET_FILE:neuropose>
-    ${PROJECT_SOURCE_DIR}/models)
+    ${PROJECT_SOURCE_DIR}/models ${PROJECT_SOURCE_DIR}/../shared/data)
 set_tests_properties(eval_pipeline_cli_test PROPERTIES TIMEOUT 300)
 neuropose_test(event_stream_test event_stream_test.cc)
 # Objects by name and models whose landmarks stay in the reference data.

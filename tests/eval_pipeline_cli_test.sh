@@ -3,9 +3,9 @@
 # comparison models on the very same stacks (a model compared with itself must give identical
 # figures; MODEL-relu, when shipped, joins by default as the ReLU network), and clear errors
 # for unknown models and for a model whose reference data is not where it says.
-#   eval_pipeline_cli_test.sh NEUROPOSE MODELS_DIR
+#   eval_pipeline_cli_test.sh NEUROPOSE MODELS_DIR [SHARED_DATA_DIR]
 set -euo pipefail
-readonly cli="$1" models="$2"
+readonly cli="$1" models="$2" shared="${3:-}"
 # shellcheck source=cli_test_lib.sh
 source "$(dirname "$0")/cli_test_lib.sh"
 
@@ -36,9 +36,20 @@ grep -q "no model 'no-such-model'" "$work/err" || fail "$(cat "$work/err")"
 if [ -f "$models/fresh/model.json" ]; then
   expect_exit 1 run --model fresh --dataset "$work/absent.json"
   grep -q "absent.json.*--dataset" "$work/err" || fail "$(cat "$work/err")"
-  # Models of different objects cannot share stacks.
-  if [ -d "$(dirname "$0")/../../shared/data/fresh" ]; then
-    expect_exit 1 run --model builtin --compare fresh
+  fresh_file="$shared/fresh/satty-4-far.json"
+  if [ -n "$shared" ] && [ -f "$fresh_file" ]; then
+    # Models of different objects cannot share stacks.
+    expect_exit 1 run --model builtin --compare fresh --dataset "$fresh_file"
+    # The shipped FRESH model still gives poses on a held-out FRESH-like sequence (the seeds are
+    # fixed, so this is deterministic; the bound is loose: a regression guard, not the figure).
+    run --model fresh --dataset "$fresh_file" --json "$work/fresh.json" >/dev/null 2>"$work/err" ||
+      fail "eval pipeline --model fresh: $(cat "$work/err")"
+    jq -e '.models[0].solvers[0].solved == .stacks and
+      .models[0].solvers[0].rotation_deg.median < 15 and
+      .models[0].solvers[0].relative_translation.median < 0.1' "$work/fresh.json" >/dev/null ||
+      fail "fresh model: $(jq -c '.models[0].solvers' "$work/fresh.json")"
+  else
+    echo "eval_pipeline_cli_test: FRESH data absent, its accuracy check skipped"
   fi
 fi
 echo "eval_pipeline_cli_test: ok"

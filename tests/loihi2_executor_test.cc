@@ -21,6 +21,15 @@ namespace {
 
 using testing::SatelliteInstance;
 
+// A short schedule: L hypotheses of K inverse iterations of G gradient steps.
+neuropnp::NeuroPnPOptions Schedule(int hypotheses, int inverse_iterations, int gradient_steps) {
+  neuropnp::NeuroPnPOptions options;
+  options.hypotheses = hypotheses;
+  options.inverse_iterations = inverse_iterations;
+  options.gradient_steps = gradient_steps;
+  return options;
+}
+
 TEST(FixedPoint, QuantizeSharesOneExponentAndKeepsTheLargestValue) {
   OverflowCounts counts;
   const QuantizedWeights q = QuantizeWeights({0.18, -0.05, 0.001, 0.0}, 8, counts);
@@ -180,10 +189,7 @@ TEST(Loihi2Executor, OverflowIsCountedAndReported) {
   HardwareProfile profile;
   profile.datapath.state_headroom_bits = -6;  // leave theta no room above 2^-6 M
   const auto instance = SatelliteInstance(0.3, 0.0, 25);
-  neuropnp::NeuroPnPOptions options;
-  options.hypotheses = 3;
-  options.inverse_iterations = 2;
-  options.gradient_steps = 20;
+  neuropnp::NeuroPnPOptions options = Schedule(3, 2, 20);
   const auto network = neuropnp::BuildNetwork(instance.problem, options).value();
   Loihi2Executor executor(network, profile);
   (void)neuropnp::SolveNeuroPnP(network, instance.problem, executor);
@@ -193,10 +199,7 @@ TEST(Loihi2Executor, OverflowIsCountedAndReported) {
 TEST(Loihi2Executor, SameSeedSameResult) {
   const HardwareProfile profile;
   const auto instance = SatelliteInstance(0.3, 1.0, 26, 3.0);
-  neuropnp::NeuroPnPOptions options;
-  options.hypotheses = 10;
-  options.inverse_iterations = 5;
-  options.gradient_steps = 50;
+  neuropnp::NeuroPnPOptions options = Schedule(10, 5, 50);
   options.seed = 9;
   const auto network = neuropnp::BuildNetwork(instance.problem, options).value();
   Loihi2Executor a(network, profile), b(network, profile);
@@ -212,10 +215,7 @@ TEST(Loihi2Executor, SameSeedSameResult) {
 TEST(Loihi2Executor, HaltingEndsSettledLoopsAndBooksItsChecks) {
   const HardwareProfile profile;
   const auto instance = SatelliteInstance(0.2, 0.5, 31, 3.0);
-  neuropnp::NeuroPnPOptions options;
-  options.hypotheses = 10;
-  options.inverse_iterations = 20;
-  options.gradient_steps = 400;
+  neuropnp::NeuroPnPOptions options = Schedule(10, 20, 400);
   options.norm = 10;
   options.seed = 5;
   const auto fixed_net = neuropnp::BuildNetwork(instance.problem, options).value();
@@ -261,10 +261,7 @@ TEST(HypothesisLanes, MappingScalesWithTheLanesAndNamesTheLimit) {
 TEST(HypothesisLanes, RoundsOfLanesTakeTheLongestHypothesisEach) {
   const HardwareProfile profile;
   const auto instance = SatelliteInstance(0.3, 1.0, 26, 3.0);
-  neuropnp::NeuroPnPOptions options;
-  options.hypotheses = 20;
-  options.inverse_iterations = 3;
-  options.gradient_steps = 20;
+  neuropnp::NeuroPnPOptions options = Schedule(20, 3, 20);
   options.local_optimization = true;
   const auto network = neuropnp::BuildNetwork(instance.problem, options).value();
   Loihi2Executor executor(network, profile);
