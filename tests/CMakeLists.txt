@@ -8,6 +8,12 @@ function(neuropose_test name)
     PROPERTIES ENVIRONMENT "NEUROPOSE_SHARED_DATA=${PROJECT_SOURCE_DIR}/../shared/data")
 endfunction()
 
+# tests/NAME.sh run with ARGN, stopped after TIMEOUT seconds.
+function(neuropose_script_test name timeout)
+  add_test(NAME ${name} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/${name}.sh ${ARGN})
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${timeout})
+endfunction()
+
 set(NEUROPOSE_TEST_LIBS neuropose_backends neuropose_eval)
 neuropose_test(geometry_test geometry_test.cc)
 neuropose_test(neuropnp_test neuropnp_test.cc)
@@ -29,42 +35,33 @@ target_link_libraries(events_test PRIVATE neuropose_events)
 # AEDAT 4; builds packets by hand with the generated flatbuffers (neuropose_aedat4_schema).
 neuropose_test(aedat4_test aedat4_test.cc)
 target_link_libraries(aedat4_test PRIVATE neuropose_events neuropose_aedat4_schema)
-add_test(NAME events_cli_test
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/events_cli_test.sh $<TARGET_FILE:neuropose>
-    ${PROJECT_SOURCE_DIR}/../shared/data)
-set_tests_properties(events_cli_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
+neuropose_script_test(events_cli_test 120 $<TARGET_FILE:neuropose>
+  ${PROJECT_SOURCE_DIR}/../shared/data)
+set_tests_properties(events_cli_test PROPERTIES SKIP_RETURN_CODE 77)
 
 neuropose_test(access_queue_test access_queue_test.cc)
 target_link_libraries(access_queue_test PRIVATE neuropose_scheduler)
 
 # Events to poses on the command line and through the daemon, with the shipped models/builtin.
-add_test(NAME pose_cli_test
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/pose_cli_test.sh $<TARGET_FILE:neuropose>
-    $<TARGET_FILE:neuroposed>)
-set_tests_properties(pose_cli_test PROPERTIES TIMEOUT 300)
-add_test(NAME eval_pipeline_cli_test
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/eval_pipeline_cli_test.sh $<TARGET_FILE:neuropose>
-    ${PROJECT_SOURCE_DIR}/models ${PROJECT_SOURCE_DIR}/../shared/data)
-set_tests_properties(eval_pipeline_cli_test PROPERTIES TIMEOUT 300)
+neuropose_script_test(pose_cli_test 300 $<TARGET_FILE:neuropose>
+  $<TARGET_FILE:neuroposed>)
+neuropose_script_test(eval_pipeline_cli_test 300 $<TARGET_FILE:neuropose>
+  ${PROJECT_SOURCE_DIR}/models ${PROJECT_SOURCE_DIR}/../shared/data)
 neuropose_test(event_stream_test event_stream_test.cc)
+target_link_libraries(event_stream_test PRIVATE neuropose_server neuropose_sim)
 # Objects by name and models whose landmarks stay in the reference data.
 neuropose_test(object_catalog_test object_catalog_test.cc)
 target_link_libraries(object_catalog_test PRIVATE neuropose_server neuropose_sim)
-target_link_libraries(event_stream_test PRIVATE neuropose_server neuropose_sim)
 neuropose_test(daemon_test daemon_test.cc)
 target_link_libraries(daemon_test PRIVATE neuropose_server neuropose_wire neuropose_client_lib absl::strings)
 target_compile_definitions(daemon_test PRIVATE NEUROPOSE_CLI="$<TARGET_FILE:neuropose>")
 add_dependencies(daemon_test neuropose)
 
-add_test(NAME prometheus_scrape_test
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/prometheus_scrape_test.sh $<TARGET_FILE:neuroposed>
-    $<TARGET_FILE:neuropose>)
-set_tests_properties(prometheus_scrape_test PROPERTIES TIMEOUT 120)
+neuropose_script_test(prometheus_scrape_test 120 $<TARGET_FILE:neuroposed>
+  $<TARGET_FILE:neuropose>)
 
-add_test(NAME neuroposed_process_test
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/neuroposed_process_test.sh $<TARGET_FILE:neuroposed>
-    $<TARGET_FILE:neuropose> ${PROJECT_SOURCE_DIR}/server/neuroposed.json)
-set_tests_properties(neuroposed_process_test PROPERTIES TIMEOUT 120)
+neuropose_script_test(neuroposed_process_test 120 $<TARGET_FILE:neuroposed>
+  $<TARGET_FILE:neuropose> ${PROJECT_SOURCE_DIR}/server/neuroposed.json)
 
 neuropose_test(event_stack_test event_stack_test.cc)
 target_link_libraries(event_stack_test PRIVATE neuropose_events)
@@ -84,10 +81,8 @@ set_tests_properties(fuzz_replay_test PROPERTIES TIMEOUT 60
 
 neuropose_test(sim_test sim_test.cc)
 target_link_libraries(sim_test PRIVATE neuropose_sim neuropose_io nlohmann_json::nlohmann_json)
-add_test(NAME simulate_cli_test
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/simulate_cli_test.sh $<TARGET_FILE:neuropose>
-    ${PROJECT_SOURCE_DIR}/../shared/data)
-set_tests_properties(simulate_cli_test PROPERTIES TIMEOUT 300)
+neuropose_script_test(simulate_cli_test 300 $<TARGET_FILE:neuropose>
+  ${PROJECT_SOURCE_DIR}/../shared/data)
 
 # SPose's tests need none of the PnP backends.
 set(NEUROPOSE_TEST_LIBS neuropose_spose_backends)

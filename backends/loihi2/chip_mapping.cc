@@ -318,12 +318,9 @@ int ProblemsPerChip(int correspondences, const HardwareProfile& profile, Synapse
 }
 
 int MaxHypothesisLanes(int correspondences, const HardwareProfile& profile, SynapseLayout layout) {
-  // Lanes place like independent networks (cores of their own), so at most ProblemsPerChip fit;
-  // the mapping confirms it (tile boundaries do not matter to the limits).
-  for (int lanes = ProblemsPerChip(correspondences, profile, layout); lanes > 0; --lanes) {
-    if (MapNeuroPnP(correspondences, profile, layout, lanes).ok()) return lanes;
-  }
-  return 0;
+  // Lanes place like independent networks: cores, neurons and synapses all scale with the lanes
+  // and tile boundaries do not enter the limits, so exactly ProblemsPerChip fit.
+  return ProblemsPerChip(correspondences, profile, layout);
 }
 
 }  // namespace neuropose::backends::loihi2

@@ -237,10 +237,11 @@ neuropnp::PoseHypothesis Loihi2Executor::Generate(const neuropnp::PoseRequest& r
   int64_t lambda = 0;
   const bool halting = o.halt_on_convergence;
   const int check_interval = neuropnp::HaltCheckInterval(o.gradient_steps);
+  State before{};  // theta before a step that ends at a halting check
   for (int k = 0; k < o.inverse_iterations; ++k) {
     int steps = 0;
     for (int g = 0; g < o.gradient_steps; ++g) {
-      const State before = theta;
+      if (halting && (steps + 1) % check_interval == 0) before = theta;
       // The gated synapse into theta and the squares into lambda.
       const std::array<int64_t, 12> synaptic = SynapticInput(request.gates, theta);
       int64_t norm_sq = 0;
