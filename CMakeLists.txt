@@ -50,8 +50,12 @@ if(NEUROPOSE_ARCH)
   target_compile_options(neuropose_build_flags INTERFACE -march=${NEUROPOSE_ARCH})
 endif()
 if(NEUROPOSE_SANITIZE)
+  # -Wnull-dereference follows the optimizer's paths, which the sanitizers' checks change:
+  # under -fsanitize=thread GCC 12 reports paths that cannot run (in nlohmann::json, gRPC). The
+  # release build keeps the warning; the sanitizers check the dereferences at run time.
   target_compile_options(neuropose_build_flags INTERFACE
-    -fsanitize=${NEUROPOSE_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+    -fsanitize=${NEUROPOSE_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all
+    -Wno-null-dereference)
   target_link_options(neuropose_build_flags INTERFACE -fsanitize=${NEUROPOSE_SANITIZE})
 endif()
 target_include_directories(neuropose_build_flags INTERFACE ${PROJECT_SOURCE_DIR})

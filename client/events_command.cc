@@ -18,10 +18,11 @@
 #include "events/event_encoder.h"
 #include "events/event_file.h"
 #include "events/event_stack.h"
+#include "io/output_file.h"
 
 ABSL_FLAG(double, start_ms, 0,
-          "events stack: draw the first stack starting at or after this many ms past the first "
-          "frame's start");
+          "events stack: draw the first stack with events starting at or after this many ms past "
+          "the first frame's start");
 
 namespace neuropose::client {
 namespace {
@@ -76,6 +77,7 @@ int RunInfo(const std::string& path) {
   }
   if (file->format == events::EventFormat::kEvt2 || file->format == events::EventFormat::kEvt3) {
     std::printf("time_wraps: %lld\n", static_cast<long long>(s.time_wraps));
+    std::printf("time_steps_back: %lld\n", static_cast<long long>(s.time_steps_back));
     std::string words;
     for (int type = 0; type < 16; ++type) {
       if (s.word_types[type] == 0) continue;
@@ -109,20 +111,20 @@ int RunConvert(const std::string& path) {
   absl::StatusOr<events::EncoderOptions> encoder_options =
       EncoderOptionsFromFlags(*format, input->sensor);
   if (!encoder_options.ok()) return Fail(std::string(encoder_options.status().message()));
-  std::ofstream out(out_path, std::ios::binary | std::ios::trunc);
-  if (!out) return Fail("cannot write " + out_path);
+  if (absl::Status distinct = io::CheckOutputsAreDistinct({{"input", path}}, {{"--out", out_path}});
+      !distinct.ok()) {
+    return Fail(std::string(distinct.message()));
+  }
+  absl::StatusOr<std::unique_ptr<io::OutputFile>> out = io::OutputFile::Open(out_path);
+  if (!out.ok()) return Fail(std::string(out.status().message()));
   std::unique_ptr<events::EventEncoder> encoder = events::MakeEncoder(*format, *encoder_options);
-  events::EncodingSink sink(*encoder, out);
+  events::EncodingSink sink(*encoder, (*out)->stream());
   absl::StatusOr<events::DecodedFile> file = events::DecodeFile(path, sink);
   absl::Status status = file.ok() ? sink.Finish() : file.status();
   if (status.ok() && !sink.status().ok()) status = sink.status();
-  out.close();
-  if (status.ok() && !out) status = absl::DataLossError("write failed");
-  if (!status.ok()) {
-    std::error_code ignored;
-    std::filesystem::remove(out_path, ignored);
-    return Fail(std::string(status.message()));
-  }
+  if (status.ok()) status = (*out)->Commit();
+  // On failure the output's destructor removes only its temporary file.
+  if (!status.ok()) return Fail(std::string(status.message()));
   std::printf("%s: %lld events, %lld triggers (%lld dropped) -> %s (%s)\n", path.c_str(),
               static_cast<long long>(file->stats.events),
               static_cast<long long>(file->stats.triggers),
@@ -151,6 +153,10 @@ class UntilDone : public events::EventSink {
 int RunStack(const std::string& path) {
   const std::string out_path = absl::GetFlag(FLAGS_out);
   if (out_path.empty()) return Fail(kEventsUsage);
+  if (absl::Status distinct = io::CheckOutputsAreDistinct({{"input", path}}, {{"--out", out_path}});
+      !distinct.ok()) {
+    return Fail(std::string(distinct.message()));
+  }
   const double window_ms = absl::GetFlag(FLAGS_window_ms);
   const int frames = absl::GetFlag(FLAGS_frames);
   const double start_ms = absl::GetFlag(FLAGS_start_ms);
@@ -175,22 +181,25 @@ int RunStack(const std::string& path) {
   absl::Status drawn;
   std::string summary;
   events::EventStacker* stacker_ptr = nullptr;
-  events::EventStacker stacker(options, [&](const events::EventStack& stack) {
-    if (done || stack.start_t_us - *stacker_ptr->origin_us() < start_offset_us) return;
-    done = true;
-    const cv::Mat image = DrawStack(stack);
-    drawn = WriteImage(image, out_path);
-    int64_t on = 0;
-    for (int j = 0; j < stack.frames; ++j) {
-      const std::span<const float> f = stack.frame(j);
-      for (size_t i = stack.plane_size(); i < f.size(); ++i) on += static_cast<int64_t>(f[i]);
-    }
-    summary = absl::StrCat(path, ": stack ", stack.index, " t_us ", stack.start_t_us, "..",
-                           stack.end_t_us, " (", stack.frames, " frames of ",
-                           static_cast<double>(frame_us) / 1000.0, " ms, ", stack.events,
-                           " events, ", on, " ON) -> ", out_path, " (", image.cols, "x", image.rows,
-                           ", full brightness at ", SaturationCount(stack, 99.0), " events)");
-  });
+  events::EventStacker stacker(
+      options,
+      [&](const events::EventStack& stack) {
+        if (done || stack.start_t_us - *stacker_ptr->origin_us() < start_offset_us) return;
+        done = true;
+        const cv::Mat image = DrawStack(stack);
+        drawn = WriteImage(image, out_path);
+        int64_t on = 0;
+        for (int j = 0; j < stack.frames; ++j) {
+          const std::span<const float> f = stack.frame(j);
+          for (size_t i = stack.plane_size(); i < f.size(); ++i) on += static_cast<int64_t>(f[i]);
+        }
+        summary = absl::StrCat(
+            path, ": stack ", stack.index, " t_us ", stack.start_t_us, "..", stack.end_t_us, " (",
+            stack.frames, " frames of ", static_cast<double>(frame_us) / 1000.0, " ms, ",
+            stack.events, " events, ", on, " ON) -> ", out_path, " (", image.cols, "x", image.rows,
+            ", full brightness at ", SaturationCount(stack, 99.0), " events)");
+      },
+      [](const events::QuietStacks&) {});  // stacks without events are not drawn
   stacker_ptr = &stacker;
   UntilDone sink(stacker, done);
   absl::StatusOr<events::DecodedFile> file = events::DecodeFile(path, sink);

@@ -1,6 +1,9 @@
 // neuropose: solve robust PnP problems with NeuroPnP and classical baselines.
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <exception>
 #include <string>
 #include <vector>
 
@@ -29,6 +32,20 @@ constexpr char kUsage[] =
     "  backends --server ADDR  the daemon's backend pools\n"
     "Flags: --helpfull lists them all.";
 
+int Dispatch(const std::string& command, const std::vector<std::string>& args) {
+  if (command == "solve") return neuropose::client::RunSolve(args);
+  if (command == "demo") return neuropose::client::RunDemo(args);
+  if (command == "eval") return neuropose::client::RunEval(args);
+  if (command == "events") return neuropose::client::RunEvents(args);
+  if (command == "simulate") return neuropose::client::RunSimulate(args);
+  if (command == "pose") return neuropose::client::RunPose(args);
+  if (command == "stream") return neuropose::client::RunStream(args);
+  if (command == "health") return neuropose::client::RunHealth(args);
+  if (command == "backends") return neuropose::client::RunBackends(args);
+  std::fprintf(stderr, "neuropose: unknown command '%s'\n%s\n", command.c_str(), kUsage);
+  return neuropose::client::kExitUsage;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -54,15 +71,25 @@ int main(int argc, char** argv) {
   }
   const std::string command = args.front();
   args.erase(args.begin());
-  if (command == "solve") return neuropose::client::RunSolve(args);
-  if (command == "demo") return neuropose::client::RunDemo(args);
-  if (command == "eval") return neuropose::client::RunEval(args);
-  if (command == "events") return neuropose::client::RunEvents(args);
-  if (command == "simulate") return neuropose::client::RunSimulate(args);
-  if (command == "pose") return neuropose::client::RunPose(args);
-  if (command == "stream") return neuropose::client::RunStream(args);
-  if (command == "health") return neuropose::client::RunHealth(args);
-  if (command == "backends") return neuropose::client::RunBackends(args);
-  std::fprintf(stderr, "neuropose: unknown command '%s'\n%s\n", command.c_str(), kUsage);
-  return neuropose::client::kExitUsage;
+  int code = 0;
+  // A last line of defence: every command turns bad input into a message itself, and a test
+  // checks that this never fires on the bad-input corpus.
+  try {
+    code = Dispatch(command, args);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "neuropose: internal error (uncaught exception): %s\n", e.what());
+    return neuropose::client::kExitUsage;
+  } catch (...) {
+    std::fprintf(stderr, "neuropose: internal error (uncaught exception)\n");
+    return neuropose::client::kExitUsage;
+  }
+  // Output that never arrived is a failure, whatever the command thought (a full disk, a
+  // closed pipe).
+  errno = 0;
+  if (std::fflush(stdout) != 0 || std::ferror(stdout)) {
+    std::fprintf(stderr, "neuropose: writing standard output failed%s%s\n", errno != 0 ? ": " : "",
+                 errno != 0 ? std::strerror(errno) : "");
+    return neuropose::client::kExitUsage;
+  }
+  return code;
 }

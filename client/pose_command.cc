@@ -146,26 +146,43 @@ int RunPose(const std::vector<std::string>& args) {
   options.seed = absl::GetFlag(FLAGS_seed);
   absl::Status failure;
   int64_t unsolved = 0;
-  events::EventStacker stacker(stack_options, [&](const events::EventStack& stack) {
-    if (!failure.ok()) return;
-    absl::StatusOr<pipeline::StackPose> pose =
-        pipeline::EstimateStackPose(*model, *executor, **solver, stack, options);
-    if (!pose.ok()) {
-      failure = pose.status();
-      return;
-    }
-    if (!pose->solve.ok()) ++unsolved;
-    nlohmann::json line = StackPoseToJson(*pose, executor->name());
-    if (const auto t = truth.find(pose->t_us); t != truth.end() && pose->solve.ok()) {
-      const geometry::Pose& p = pose->solve->pose;
-      rotation_errors.push_back(geometry::RotationErrorDeg(p.R, t->second.R));
-      relative_errors.push_back(geometry::RelativeTranslationError(p.t, t->second.t));
-      line["error"] = {{"rotation_deg", rotation_errors.back()},
-                       {"translation", geometry::TranslationError(p.t, t->second.t)},
-                       {"relative_translation", relative_errors.back()}};
-    }
-    std::cout << line.dump() << "\n";
-  });
+  events::EventStacker stacker(
+      stack_options,
+      [&](const events::EventStack& stack) {
+        if (!failure.ok()) return;
+        absl::StatusOr<pipeline::StackPose> pose =
+            pipeline::EstimateStackPose(*model, *executor, **solver, stack, options);
+        if (!pose.ok()) {
+          failure = pose.status();
+          return;
+        }
+        if (!pose->solve.ok()) ++unsolved;
+        nlohmann::json line = StackPoseToJson(*pose, executor->name());
+        if (const auto t = truth.find(pose->t_us); t != truth.end() && pose->solve.ok()) {
+          const geometry::Pose& p = pose->solve->pose;
+          rotation_errors.push_back(geometry::RotationErrorDeg(p.R, t->second.R));
+          relative_errors.push_back(geometry::RelativeTranslationError(p.t, t->second.t));
+          line["error"] = {{"rotation_deg", rotation_errors.back()},
+                           {"translation", geometry::TranslationError(p.t, t->second.t)},
+                           {"relative_translation", relative_errors.back()}};
+        }
+        std::cout << line.dump() << "\n";
+      },
+      [&](const events::QuietStacks& run) {
+        // A quiet spell is one line however long it is (a gap in time costs nothing).
+        unsolved += run.count();
+        const nlohmann::json line = {
+            {"stack", run.first_index},
+            {"last_stack", run.last_index},
+            {"start_t_us", run.start_t_us},
+            {"t_us", run.end_t_us},
+            {"events", 0},
+            {"ok", false},
+            {"error", absl::StrCat(run.count() == 1 ? "the stack has"
+                                                    : absl::StrCat(run.count(), " stacks have"),
+                                   " no events: no pose")}};
+        std::cout << line.dump() << "\n";
+      });
   absl::StatusOr<events::DecodedFile> decoded = events::DecodeFile(path, stacker);
   if (!decoded.ok()) return Fail(std::string(decoded.status().message()));
   stacker.Finish();

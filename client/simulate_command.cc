@@ -16,6 +16,7 @@
 #include "client/event_flags.h"
 #include "events/event_encoder.h"
 #include "events/event_file.h"
+#include "io/output_file.h"
 #include "sim/default_scene.h"
 #include "sim/event_simulator.h"
 #include "sim/scene_files.h"
@@ -110,34 +111,6 @@ absl::StatusOr<sim::SimulationOptions> OptionsFromFlags() {
   return options;
 }
 
-// Writes truth records as JSON Lines; the first write error sticks.
-class TruthWriter {
- public:
-  explicit TruthWriter(const std::string& path) : path_(path) {
-    if (!path.empty()) out_.open(path, std::ios::trunc);
-  }
-  bool opened() const { return path_.empty() || out_.is_open(); }
-  void Write(const sim::TruthRecord& record) {
-    if (path_.empty()) return;
-    out_ << sim::TruthToJson(record).dump() << '\n';
-  }
-  bool Close() {
-    if (path_.empty()) return true;
-    out_.close();
-    return static_cast<bool>(out_);
-  }
-
- private:
-  std::string path_;
-  std::ofstream out_;
-};
-
-void RemoveQuietly(const std::string& path) {
-  if (path.empty()) return;
-  std::error_code ignored;
-  std::filesystem::remove(path, ignored);
-}
-
 }  // namespace
 
 int RunSimulate(const std::vector<std::string>& args) {
@@ -157,28 +130,37 @@ int RunSimulate(const std::vector<std::string>& args) {
   absl::StatusOr<events::EncoderOptions> encoder_options =
       EncoderOptionsFromFlags(*format, {scene->camera.width, scene->camera.height});
   if (!encoder_options.ok()) return Fail(std::string(encoder_options.status().message()));
-  std::ofstream out(out_path, std::ios::binary | std::ios::trunc);
-  if (!out) return Fail("cannot write " + out_path);
   const std::string truth_path = absl::GetFlag(FLAGS_truth);
-  TruthWriter truth(truth_path);
-  if (!truth.opened()) {
-    RemoveQuietly(out_path);
-    return Fail("cannot write " + truth_path);
+  const std::vector<std::pair<std::string, std::string>> inputs = {
+      {"--mesh", absl::GetFlag(FLAGS_mesh)},
+      {"--landmarks", absl::GetFlag(FLAGS_landmarks)},
+      {"--trajectory", absl::GetFlag(FLAGS_trajectory)},
+      {"--camera", absl::GetFlag(FLAGS_camera)}};
+  if (absl::Status distinct =
+          io::CheckOutputsAreDistinct(inputs, {{"--out", out_path}, {"--truth", truth_path}});
+      !distinct.ok()) {
+    return Fail(std::string(distinct.message()));
+  }
+  absl::StatusOr<std::unique_ptr<io::OutputFile>> out = io::OutputFile::Open(out_path);
+  if (!out.ok()) return Fail(std::string(out.status().message()));
+  std::unique_ptr<io::OutputFile> truth;
+  if (!truth_path.empty()) {
+    absl::StatusOr<std::unique_ptr<io::OutputFile>> opened =
+        io::OutputFile::Open(truth_path, /*binary=*/false);
+    if (!opened.ok()) return Fail(std::string(opened.status().message()));
+    truth = *std::move(opened);
   }
   std::unique_ptr<events::EventEncoder> encoder = events::MakeEncoder(*format, *encoder_options);
-  events::EncodingSink sink(*encoder, out);
+  events::EncodingSink sink(*encoder, (*out)->stream());
   absl::StatusOr<sim::SimulationStats> stats =
-      sim::Simulate(*scene, *options, sink, [&](const sim::TruthRecord& r) { truth.Write(r); });
+      sim::Simulate(*scene, *options, sink, [&](const sim::TruthRecord& r) {
+        if (truth != nullptr) truth->stream() << sim::TruthToJson(r).dump() << '\n';
+      });
   absl::Status status = stats.ok() ? sink.Finish() : stats.status();
-  out.close();
-  if (status.ok() && !out) status = absl::DataLossError("writing " + out_path + " failed");
-  if (!truth.Close() && status.ok())
-    status = absl::DataLossError("writing " + truth_path + " failed");
-  if (!status.ok()) {
-    RemoveQuietly(out_path);
-    RemoveQuietly(truth_path);
-    return Fail(std::string(status.message()));
-  }
+  // Both outputs are complete before either is moved into place.
+  if (status.ok()) status = (*out)->Commit();
+  if (status.ok() && truth != nullptr) status = truth->Commit();
+  if (!status.ok()) return Fail(std::string(status.message()));
   const sim::PoseTrajectory& trajectory = scene->trajectory;
   const double seconds = static_cast<double>(trajectory.end_us() - trajectory.start_us()) * 1e-6;
   std::printf("scene: %s, %dx%d, %zu triangles, %zu landmarks\n",

@@ -3,11 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <exception>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+
+#include "io/output_file.h"
 
 namespace neuropose::client {
 
@@ -61,16 +64,23 @@ absl::Status WriteImage(const cv::Mat& image, const std::string& path) {
     return absl::InvalidArgumentError("cannot write " + path +
                                       ": no image format for that name (use .png)");
   }
-  bool written = false;
+  const size_t dot = path.rfind('.');
+  std::vector<uchar> encoded;
   try {
-    written = cv::imwrite(path, image);
+    if (dot == std::string::npos || !cv::imencode(path.substr(dot), image, encoded)) {
+      return absl::InvalidArgumentError("cannot encode an image for " + path);
+    }
   } catch (const std::exception& e) {
     std::string what = e.what();
     std::replace(what.begin(), what.end(), '\n', ' ');
     return absl::InvalidArgumentError("cannot write " + path + ": " + what);
   }
-  if (!written) return absl::DataLossError("cannot write " + path);
-  return absl::OkStatus();
+  // Through a temporary file: a failed write leaves whatever `path` was.
+  absl::StatusOr<std::unique_ptr<io::OutputFile>> out = io::OutputFile::Open(path);
+  if (!out.ok()) return out.status();
+  (*out)->stream().write(reinterpret_cast<const char*>(encoded.data()),
+                         static_cast<std::streamsize>(encoded.size()));
+  return (*out)->Commit();
 }
 
 }  // namespace neuropose::client

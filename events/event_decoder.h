@@ -56,8 +56,12 @@ struct DecodeStats {
   int64_t triggers = 0;      // trigger events handed to the sink
   int64_t first_t_us = 0;    // first and last CD event's time (0 when there is none)
   int64_t last_t_us = 0;
-  int64_t time_wraps = 0;  // times the format's time counter wrapped (TIME_HIGH went back)
-  int64_t lines = 0;       // CSV: text lines read
+  // RAW formats: times the format's time counter wrapped (TIME_HIGH went back by more than half
+  // its range, as at a wrap), and times it stepped back by less (a time that goes back: the
+  // events keep the earlier times, and a stacker drops them as late).
+  int64_t time_wraps = 0;
+  int64_t time_steps_back = 0;
+  int64_t lines = 0;  // CSV: text lines read
   // RAW formats: words seen of each 4-bit type (the type is the word's top nibble).
   std::array<int64_t, 16> word_types{};
   std::array<int64_t, kSkipReasonCount> skipped{};

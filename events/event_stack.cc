@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 
 namespace neuropose::events {
 namespace {
@@ -21,22 +22,32 @@ int64_t FloorDiv(int64_t a, int64_t b) {
 }  // namespace
 
 absl::Status ValidateStackOptions(const StackOptions& options) {
-  if (options.frame_us <= 0) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("frame length must be positive, got ", options.frame_us, " us"));
+  if (options.frame_us <= 0 || options.frame_us > kMaxFrameUs) {
+    return absl::InvalidArgumentError(absl::StrCat("frame length must be 1..", kMaxFrameUs,
+                                                   " us, got ", options.frame_us, " us"));
   }
   if (options.frames < 1 || options.frames > kMaxFrames) {
     return absl::InvalidArgumentError(
         absl::StrCat("frames per stack must be 1..", kMaxFrames, ", got ", options.frames));
   }
-  if (options.stride < 1) {
+  if (options.stride < 1 || options.stride > kMaxStride) {
     return absl::InvalidArgumentError(
-        absl::StrCat("stride must be at least 1 frame, got ", options.stride));
+        absl::StrCat("stride must be 1..", kMaxStride, " frames, got ", options.stride));
   }
   if (options.sensor.width < 0 || options.sensor.height < 0 ||
       (options.sensor.width > 0) != (options.sensor.height > 0)) {
     return absl::InvalidArgumentError(
         absl::StrCat("bad sensor size ", options.sensor.width, "x", options.sensor.height));
+  }
+  if (options.sensor.known()) {
+    if (absl::Status sensor = ValidateStackSensor(options.sensor, options.frames); !sensor.ok()) {
+      return sensor;
+    }
+  }
+  if (options.origin_us.has_value() &&
+      (*options.origin_us < kMinEventTimeUs || *options.origin_us > kMaxEventTimeUs)) {
+    return absl::InvalidArgumentError(absl::StrCat("origin ", *options.origin_us, " us is outside ",
+                                                   kMinEventTimeUs, "..", kMaxEventTimeUs, " us"));
   }
   if (!(options.max_count >= 0)) {
     return absl::InvalidArgumentError("max_count must be 0 (no cap) or positive");
@@ -44,9 +55,30 @@ absl::Status ValidateStackOptions(const StackOptions& options) {
   return absl::OkStatus();
 }
 
-EventStacker::EventStacker(const StackOptions& options, StackConsumer consumer)
+absl::Status ValidateStackSensor(SensorSize sensor, int frames) {
+  if (sensor.width < 1 || sensor.height < 1 || sensor.width > kMaxSensorSide ||
+      sensor.height > kMaxSensorSide) {
+    return absl::InvalidArgumentError(absl::StrCat("bad sensor size ", sensor.width, "x",
+                                                   sensor.height, ": each side must be 1..",
+                                                   kMaxSensorSide, " pixels"));
+  }
+  // 2·J frames of 2·H·W floats; every factor is bounded, so the product fits in 64 bits.
+  const int64_t bytes = int64_t{2} * frames * EventStack::kChannels * sensor.width * sensor.height *
+                        static_cast<int64_t>(sizeof(float));
+  if (bytes > kMaxStackerBytes) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "stacks of %d frames at %dx%d need a %.1f GiB frame buffer, over the limit of %d GiB",
+        frames, sensor.width, sensor.height, static_cast<double>(bytes) / (1 << 30),
+        static_cast<int>(kMaxStackerBytes >> 30)));
+  }
+  return absl::OkStatus();
+}
+
+EventStacker::EventStacker(const StackOptions& options, StackConsumer consumer,
+                           QuietStacksConsumer quiet)
     : options_(options),
       consumer_(std::move(consumer)),
+      quiet_(std::move(quiet)),
       status_(ValidateStackOptions(options)),
       cap_(options.max_count > 0 ? options.max_count : std::numeric_limits<float>::infinity()) {
   if (!status_.ok()) return;
@@ -71,6 +103,7 @@ absl::Status EventStacker::SetSensor(SensorSize sensor) {
   if (stats_.events > 0) {
     return absl::FailedPreconditionError("the sensor size came after the first event");
   }
+  if (absl::Status valid = ValidateStackSensor(sensor, options_.frames); !valid.ok()) return valid;
   width_ = sensor.width;
   height_ = sensor.height;
   options_.sensor = sensor;
@@ -78,6 +111,7 @@ absl::Status EventStacker::SetSensor(SensorSize sensor) {
   frame_floats_ = EventStack::kChannels * plane_;
   buffer_.assign(static_cast<size_t>(capacity_) * frame_floats_, 0.0f);
   slot_events_.assign(static_cast<size_t>(capacity_), 0);
+  slot_cells_.assign(static_cast<size_t>(capacity_), {});
   if (options_.origin_us.has_value() && !started_) Start(*options_.origin_us);
   return absl::OkStatus();
 }
@@ -96,7 +130,9 @@ void EventStacker::Start(int64_t origin_us) {
   cur_start_ = origin_;
   cur_end_ = origin_ + options_.frame_us;
   cur_count_ = 0;
+  last_nonempty_ = -1;
   cur_ = buffer_.data();
+  cur_cells_ = &slot_cells_[0];
   slot_events_[0] = 0;
 }
 
@@ -121,10 +157,15 @@ void EventStacker::OnEvents(std::span<const CdEvent> events) {
   int64_t outside = 0;
   int64_t count = cur_count_;
   float* frame = cur_;
+  std::vector<uint32_t>* cells = cur_cells_;
   int64_t start = cur_start_;
   int64_t end = cur_end_;
   for (const CdEvent& e : events) {
     if (e.t_us >= end) [[unlikely]] {
+      if (e.t_us > kMaxEventTimeUs || e.t_us < kMinEventTimeUs) {
+        ++stats_.out_of_range_time;
+        continue;
+      }
       cur_count_ = count;
       if (!started_) {
         Start(FloorDiv(e.t_us, options_.frame_us) * options_.frame_us);
@@ -133,6 +174,7 @@ void EventStacker::OnEvents(std::span<const CdEvent> events) {
       }
       count = cur_count_;
       frame = cur_;
+      cells = cur_cells_;
       start = cur_start_;
       end = cur_end_;
     }
@@ -144,7 +186,9 @@ void EventStacker::OnEvents(std::span<const CdEvent> events) {
       ++outside;
       continue;
     }
-    float& cell = frame[(e.polarity != 0 ? plane : 0) + static_cast<size_t>(e.y) * width + e.x];
+    const size_t at = (e.polarity != 0 ? plane : 0) + static_cast<size_t>(e.y) * width + e.x;
+    float& cell = frame[at];
+    if (cell == 0.0f) cells->push_back(static_cast<uint32_t>(at));
     cell = std::min(cell + 1.0f, cap);
     ++count;
   }
@@ -158,6 +202,7 @@ void EventStacker::OnTriggers(std::span<const TriggerEvent> triggers) {
 }
 
 void EventStacker::AdvanceTo(int64_t t_us) {
+  t_us = std::min(t_us, kMaxEventTimeUs);
   if (!status_.ok() || finished_ || !started_ || t_us < cur_end_) return;
   AdvanceFramesTo(t_us);
 }
@@ -171,12 +216,82 @@ void EventStacker::Finish() {
 }
 
 void EventStacker::AdvanceFramesTo(int64_t t_us) {
-  while (t_us >= cur_end_) CompleteFrame();
+  // t_us and origin_ lie in [-2^62, 2^62]: the difference fits.
+  const int64_t target = (t_us - origin_) / options_.frame_us;  // the frame holding t_us
+  while (current_ < target) {
+    // Once the frame in progress is empty and no stack still to come holds a frame with
+    // events, every frame up to `target` is empty: skip them. Reached within J + 1 frames.
+    if (quiet_ && cur_count_ == 0 && next_stack_ * options_.stride > last_nonempty_) {
+      SkipQuietFramesTo(target);
+      return;
+    }
+    CompleteFrame();
+  }
+}
+
+void EventStacker::SkipQuietFramesTo(int64_t frame) {
+  const int64_t J = options_.frames;
+  const int64_t stride = options_.stride;
+  stats_.frames += frame - current_;
+  // Stacks whose last frame, k·stride + J - 1, is before `frame` are complete.
+  if (frame >= J) {
+    const int64_t last = (frame - J) / stride;
+    if (last >= next_stack_) {
+      QuietStacks run;
+      run.first_index = next_stack_;
+      run.last_index = last;
+      run.start_t_us = origin_ + next_stack_ * stride * options_.frame_us;
+      run.end_t_us = origin_ + (last * stride + J) * options_.frame_us;
+      stats_.stacks += run.count();
+      next_stack_ = last + 1;
+      quiet_(run);
+    }
+  }
+  // The frames kept for the next stack (fewer than J) and the new frame in progress are all
+  // empty: lay them out from slot 0.
+  const int64_t keep_from = std::min(next_stack_ * stride, frame);
+  base_ = keep_from;
+  current_ = frame;
+  for (int64_t slot = 0; slot <= frame - keep_from; ++slot) ClearSlot(static_cast<size_t>(slot));
+  cur_start_ = origin_ + frame * options_.frame_us;
+  cur_end_ = cur_start_ + options_.frame_us;
+  cur_count_ = 0;
+  const size_t slot = static_cast<size_t>(current_ - base_);
+  cur_ = Slot(slot);
+  cur_cells_ = &slot_cells_[slot];
+}
+
+void EventStacker::ClearSlot(size_t slot) {
+  if (slot_events_[slot] == 0) return;
+  float* data = Slot(slot);
+  std::vector<uint32_t>& cells = slot_cells_[slot];
+  if (cells.size() < frame_floats_ / 16) {
+    for (const uint32_t cell : cells) data[cell] = 0.0f;
+  } else {
+    std::memset(data, 0, frame_floats_ * sizeof(float));
+  }
+  cells.clear();
+  slot_events_[slot] = 0;
+}
+
+void EventStacker::CopySlot(size_t from, size_t to) {
+  ClearSlot(to);
+  const std::vector<uint32_t>& cells = slot_cells_[from];
+  const float* src = Slot(from);
+  float* dst = Slot(to);
+  if (cells.size() < frame_floats_ / 16) {
+    for (const uint32_t cell : cells) dst[cell] = src[cell];
+  } else {
+    std::memcpy(dst, src, frame_floats_ * sizeof(float));
+  }
+  slot_cells_[to] = cells;
+  slot_events_[to] = slot_events_[from];
 }
 
 void EventStacker::CompleteFrame() {
   const int64_t slot = current_ - base_;
   slot_events_[static_cast<size_t>(slot)] = cur_count_;
+  if (cur_count_ > 0) last_nonempty_ = current_;
   stats_.counted += cur_count_;
   ++stats_.frames;
   if (current_ == next_stack_ * options_.stride + options_.frames - 1) EmitStack();
@@ -187,11 +302,9 @@ void EventStacker::CompleteFrame() {
   cur_count_ = 0;
   if (current_ - base_ == capacity_) Compact();
   const size_t next = static_cast<size_t>(current_ - base_);
-  cur_ = buffer_.data() + next * frame_floats_;
-  if (slot_events_[next] != 0) {
-    std::memset(cur_, 0, frame_floats_ * sizeof(float));
-    slot_events_[next] = 0;
-  }
+  ClearSlot(next);
+  cur_ = Slot(next);
+  cur_cells_ = &slot_cells_[next];
 }
 
 void EventStacker::EmitStack() {
@@ -206,6 +319,8 @@ void EventStacker::EmitStack() {
   stack.width = width_;
   stack.frame_events =
       std::span<const int64_t>(slot_events_).subspan(slot, static_cast<size_t>(options_.frames));
+  stack.frame_cells = std::span<const std::vector<uint32_t>>(slot_cells_)
+                          .subspan(slot, static_cast<size_t>(options_.frames));
   for (int64_t n : stack.frame_events) stack.events += n;
   stack.data = std::span<const float>(buffer_).subspan(
       slot * frame_floats_, static_cast<size_t>(options_.frames) * frame_floats_);
@@ -223,13 +338,11 @@ void EventStacker::Compact() {
   for (size_t dst = 0; dst < kept; ++dst) {
     const size_t src = dst + shift;
     if (src == dst) continue;
-    float* to = buffer_.data() + dst * frame_floats_;
     if (slot_events_[src] != 0) {
-      std::memcpy(to, buffer_.data() + src * frame_floats_, frame_floats_ * sizeof(float));
-    } else if (slot_events_[dst] != 0) {
-      std::memset(to, 0, frame_floats_ * sizeof(float));
+      CopySlot(src, dst);
+    } else {
+      ClearSlot(dst);
     }
-    slot_events_[dst] = slot_events_[src];
   }
   base_ = keep_from;
 }

@@ -20,18 +20,30 @@
 // Completion: a frame is complete once an event at or after its end arrives, or AdvanceTo()
 // passes its end; frames without events are complete (empty) frames all the same, so time
 // advances through quiet spells and a stack of empty frames is still handed over. A stack is
-// handed to the consumer as soon as its last frame is complete. Finish() ends the stream and
+// handed to the consumer as soon as its last frame is complete.
+//
+// Quiet spells: with a QuietStacksConsumer, a run of consecutive stacks that hold no event is
+// handed over as one QuietStacks (first and last index), and a jump in time costs O(J) work
+// whatever its size (the empty frames are skipped arithmetically, not stepped). Without one,
+// each empty stack is handed to the StackConsumer and a gap costs work linear in its frames:
+// only for streams of bounded duration (the simulator, training). Finish() ends the stream and
 // discards the frame in progress (only complete frames are ever stacked: a partial frame would
 // look like a quiet scene); call AdvanceTo(end) first when the stream is known to reach `end`.
 //
 // Out of order: events within the frame in progress may come in any order. An event older than
 // the frame in progress (its frame has already been completed, or it lies before an explicit
-// origin) is dropped and counted in stats().late_events; an event outside the sensor is dropped
-// and counted in stats().outside_sensor. Triggers are counted and otherwise ignored.
+// origin: time went back) is dropped and counted in stats().late_events; an event outside the
+// sensor is dropped and counted in stats().outside_sensor; an event outside kMinEventTimeUs..
+// kMaxEventTimeUs (-73,000..146,000 years) is dropped and counted in stats().out_of_range_time,
+// which keeps every frame and stack time, and every difference of two, below 2^63. Triggers are
+// counted and otherwise ignored.
 //
 // State is per stream and events are taken one at a time, so any split of the same events into
 // batches (a live stream in small pieces, a file in 1 MiB chunks) gives bit-identical stacks.
-// Memory: 2·J frames of 2·H·W floats (J = 5 at 1280 x 720: 74 MB), allocated once.
+// Memory: 2·J frames of 2·H·W floats (J = 5 at 1280 x 720: 74 MB), allocated once, at most
+// kMaxStackerBytes; plus, per frame, the list of its cells with a nonzero count (at most one
+// entry per event), so that a sparse stack can be copied and cleared in time linear in its
+// events rather than its pixels.
 #pragma once
 
 #include <cstdint>
@@ -45,10 +57,21 @@
 
 namespace neuropose::events {
 
+// Events outside these times are dropped (see "Out of order").
+inline constexpr int64_t kMinEventTimeUs = -(int64_t{1} << 61);
+inline constexpr int64_t kMaxEventTimeUs = int64_t{1} << 62;
+// Bounds that keep every time computation below 2^63 and a bad header or flag from asking for
+// more memory than a machine has: γ at most an hour, the stride at most 2^20 frames, a sensor
+// side at most 2^16 pixels, and the stacker's frame buffer at most 4 GiB.
+inline constexpr int64_t kMaxFrameUs = int64_t{3'600'000'000};
+inline constexpr int kMaxStride = 1 << 20;
+inline constexpr int kMaxSensorSide = 1 << 16;
+inline constexpr int64_t kMaxStackerBytes = int64_t{4} << 30;
+
 struct StackOptions {
-  int64_t frame_us = 10'000;  // γ, µs per frame
+  int64_t frame_us = 10'000;  // γ, µs per frame, 1..kMaxFrameUs
   int frames = 5;             // J, frames per stack
-  int stride = 1;             // frames from one stack's start to the next's, >= 1
+  int stride = 1;             // frames from one stack's start to the next's, 1..kMaxStride
   // Unknown: set it with EventStacker::SetSensor (e.g. from the file header or the decoder's
   // sensor()) before the first event.
   SensorSize sensor;
@@ -56,8 +79,11 @@ struct StackOptions {
   float max_count = 0;               // > 0: counts saturate at this value; 0: raw counts
 };
 
-// OK, or INVALID_ARGUMENT naming the bad option.
+// OK, or INVALID_ARGUMENT naming the bad option (with the limit it breaks).
 absl::Status ValidateStackOptions(const StackOptions& options);
+// OK, or INVALID_ARGUMENT when a side is not 1..kMaxSensorSide or the stacker's buffer for
+// `frames` per stack would exceed kMaxStackerBytes.
+absl::Status ValidateStackSensor(SensorSize sensor, int frames);
 
 // One stack, valid only during the consumer's call (copy `data` to keep it).
 struct EventStack {
@@ -70,6 +96,9 @@ struct EventStack {
   int64_t events = 0;                     // events counted into the stack's frames
   std::span<const float> data;            // [J][2][H][W]
   std::span<const int64_t> frame_events;  // events per frame, J entries
+  // Per frame (J entries), the cells of its [2][H][W] block with a nonzero count, each once, in
+  // no particular order: a sparse stack is read in time linear in its events.
+  std::span<const std::vector<uint32_t>> frame_cells;
 
   static constexpr int kChannels = 2;
   static constexpr int kOff = 0;
@@ -90,6 +119,7 @@ struct StackStats {
   int64_t events = 0;             // CD events received
   int64_t counted = 0;            // of which counted into complete frames
   int64_t late_events = 0;        // dropped: older than the frame in progress
+  int64_t out_of_range_time = 0;  // dropped: outside kMinEventTimeUs..kMaxEventTimeUs
   int64_t outside_sensor = 0;     // dropped: pixel outside the sensor
   int64_t unfinished_events = 0;  // in the frame in progress at Finish (discarded)
   int64_t frames = 0;             // complete frames
@@ -97,12 +127,26 @@ struct StackStats {
   int64_t triggers = 0;           // trigger events received (ignored)
 };
 
+// A run of consecutive stacks without events: stacks first_index..last_index, covering
+// [start_t_us, end_t_us) (the first one's start to the last one's end).
+struct QuietStacks {
+  int64_t first_index = 0;
+  int64_t last_index = 0;
+  int64_t start_t_us = 0;
+  int64_t end_t_us = 0;
+  int64_t count() const { return last_index - first_index + 1; }
+};
+
 using StackConsumer = std::function<void(const EventStack&)>;
+using QuietStacksConsumer = std::function<void(const QuietStacks&)>;
 
 class EventStacker : public EventSink {
  public:
-  // Invalid options put the stacker in error (status()); it then ignores everything.
-  EventStacker(const StackOptions& options, StackConsumer consumer);
+  // Invalid options put the stacker in error (status()); it then ignores everything. With
+  // `quiet`, runs of stacks without events go there as one call each (see "Quiet spells");
+  // stacks with events go to `consumer`.
+  EventStacker(const StackOptions& options, StackConsumer consumer,
+               QuietStacksConsumer quiet = nullptr);
 
   void OnEvents(std::span<const CdEvent> events) override;
   void OnTriggers(std::span<const TriggerEvent> triggers) override;
@@ -131,12 +175,20 @@ class EventStacker : public EventSink {
   void CompleteFrame();
   // Completes frames until the frame in progress contains `t_us` (t_us >= its start).
   void AdvanceFramesTo(int64_t t_us);
+  // With every frame still needed empty: completes frames up to (not including) `frame`
+  // without stepping them, handing their stacks over as one QuietStacks.
+  void SkipQuietFramesTo(int64_t frame);
   void EmitStack();
   // Makes room in the buffer for frame `current_` (dropping frames no later stack needs).
   void Compact();
+  float* Slot(size_t slot) { return buffer_.data() + slot * frame_floats_; }
+  // Zeroes a slot's frame (by its cell list when that is cheaper than a memset).
+  void ClearSlot(size_t slot);
+  void CopySlot(size_t from, size_t to);
 
   StackOptions options_;
   StackConsumer consumer_;
+  QuietStacksConsumer quiet_;
   absl::Status status_;
   StackStats stats_;
   float cap_;  // +inf without a cap
@@ -155,9 +207,12 @@ class EventStacker : public EventSink {
   int64_t cur_start_ = 0;        // the frame in progress: [cur_start_, cur_end_)
   int64_t cur_end_ = INT64_MIN;  // before the start: every event takes the slow path
   int64_t cur_count_ = 0;
-  float* cur_ = nullptr;              // the frame in progress's [2][H][W] block
-  std::vector<float> buffer_;         // capacity_ frames
-  std::vector<int64_t> slot_events_;  // events per slot (0: the slot is all zeros)
+  int64_t last_nonempty_ = -1;                     // the latest complete frame that had events
+  float* cur_ = nullptr;                           // the frame in progress's [2][H][W] block
+  std::vector<uint32_t>* cur_cells_ = nullptr;     // its nonzero cells
+  std::vector<float> buffer_;                      // capacity_ frames
+  std::vector<int64_t> slot_events_;               // events per slot (0: the slot is all zeros)
+  std::vector<std::vector<uint32_t>> slot_cells_;  // nonzero cells per slot
 };
 
 }  // namespace neuropose::events

@@ -7,6 +7,8 @@
 namespace neuropose::events {
 namespace {
 
+constexpr uint32_t kHalfTimeHighRange = uint32_t{1} << 27;  // TIME_HIGH's range / 2
+
 class Evt2Decoder final : public RawDecoder {
  public:
   explicit Evt2Decoder(const DecoderOptions& options) : RawDecoder(4, "2.0", options) {}
@@ -62,7 +64,15 @@ void Evt2Decoder::DecodeWords(const uint8_t* data, size_t words, EventSink& sink
     switch (type) {
       case 0x8: {
         const uint32_t high = word & 0x0FFFFFFF;
-        if (have_time_ && high < time_high_) ++stats_.time_wraps;
+        if (have_time_ && high < time_high_) {
+          // A wrap goes from near the top of the range to near 0; a shorter step back is not
+          // one (counting it as one would jump time forward by a whole period).
+          if (time_high_ - high > kHalfTimeHighRange) {
+            ++stats_.time_wraps;
+          } else {
+            ++stats_.time_steps_back;
+          }
+        }
         time_high_ = high;
         have_time_ = true;
         // Unsigned: garbage input with absurdly many wraps wraps around, it is not UB.

@@ -8,6 +8,8 @@
 namespace neuropose::events {
 namespace {
 
+constexpr uint32_t kHalfTimeHighRange = uint32_t{1} << 11;  // TIME_HIGH's range / 2
+
 // wraps * 2^24 + high * 2^12 + low, in unsigned arithmetic: garbage input with absurdly many
 // wraps wraps around, it is not UB.
 int64_t TimeOf(int64_t wraps, uint32_t high, uint32_t low) {
@@ -140,7 +142,15 @@ void Evt3Decoder::DecodeWords(const uint8_t* data, size_t words, EventSink& sink
         break;
       case 0x8: {
         const uint32_t high = word & 0xFFF;
-        if (have_time_ && high < time_high_) ++stats_.time_wraps;
+        if (have_time_ && high < time_high_) {
+          // A wrap goes from near the top of the range to near 0; a shorter step back is not
+          // one (counting it as one would jump time forward by a whole period).
+          if (time_high_ - high > kHalfTimeHighRange) {
+            ++stats_.time_wraps;
+          } else {
+            ++stats_.time_steps_back;
+          }
+        }
         time_high_ = high;
         if (have_time == 0) {
           have_time = 1;

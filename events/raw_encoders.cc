@@ -22,7 +22,8 @@ void PutWord16(uint32_t word, std::string& out) {
 }
 
 // The TIME_HIGH sequence of a RAW stream: `bits` of time high, wrapping; a decoder counts a
-// wrap whenever TIME_HIGH goes back.
+// wrap when TIME_HIGH goes back by more than half its range, so each wrap is written as the
+// range's last value, then 0, as a camera that writes TIME_HIGH all the time does.
 class TimeHighWriter {
  public:
   explicit TimeHighWriter(int bits) : bits_(bits), max_((int64_t{1} << bits) - 1) {}
@@ -47,7 +48,7 @@ class TimeHighWriter {
       return absl::InvalidArgumentError("event times jump too far to encode");
     }
     while (period_ < period) {
-      if (high_ == 0) emit(max_);
+      if (high_ != max_) emit(max_);
       emit(0);
       high_ = 0;
       ++period_;

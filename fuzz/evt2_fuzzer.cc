@@ -44,6 +44,8 @@ NEUROPOSE_FUZZ_TARGET(FuzzEvt2) {
       .coordinate_range = 2048,
       // A CD event's 6 time bits may go back within one TIME_HIGH (64 µs).
       .max_time_back = 63,
+      // A TIME_HIGH step back short of a wrap: at most half of 2^28 steps of 64 µs.
+      .time_step_back_us = int64_t{1} << 33,
       .max_trigger_id = 31,
       .options = neuropose::fuzz::RawOptions,
       .check_stats = neuropose::fuzz::CheckEvt2Stats,

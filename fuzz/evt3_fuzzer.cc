@@ -47,6 +47,8 @@ NEUROPOSE_FUZZ_TARGET(FuzzEvt3) {
       .coordinate_range = 2048,
       // TIME_LOW (12 bits) may go back within one TIME_HIGH (4096 µs).
       .max_time_back = 4095,
+      // A TIME_HIGH step back short of a wrap: at most half of 2^12 steps of 4096 µs.
+      .time_step_back_us = int64_t{1} << 23,
       .max_trigger_id = 15,
       .options = neuropose::fuzz::RawOptions,
       .check_stats = neuropose::fuzz::CheckEvt3Stats,

@@ -70,7 +70,8 @@ std::string Describe(const SensorSize& sensor) {
 bool StatsEqual(const DecodeStats& a, const DecodeStats& b) {
   return a.bytes == b.bytes && a.header_bytes == b.header_bytes && a.events == b.events &&
          a.on_events == b.on_events && a.triggers == b.triggers && a.first_t_us == b.first_t_us &&
-         a.last_t_us == b.last_t_us && a.time_wraps == b.time_wraps && a.lines == b.lines &&
+         a.last_t_us == b.last_t_us && a.time_wraps == b.time_wraps &&
+         a.time_steps_back == b.time_steps_back && a.lines == b.lines &&
          a.word_types == b.word_types && a.skipped == b.skipped &&
          a.trailing_bytes == b.trailing_bytes;
 }
@@ -204,11 +205,14 @@ void CheckDecoded(const ReaderRules& rules, const Decoded& d, std::span<const ui
   // Times in stream order (events and triggers merged): never back by more than the format
   // allows.
   if (rules.max_time_back >= 0) {
+    const int64_t max_back =
+        rules.max_time_back +
+        std::min<int64_t>(s.time_steps_back, int64_t{1} << 20) * rules.time_step_back_us;
     int64_t latest = INT64_MIN;
     size_t next_trigger = 0;
     const auto check = [&](int64_t t, const char* what, size_t index) {
       NEUROPOSE_FUZZ_CHECK(t >= 0, absl::StrCat(what, " ", index, " at negative time ", t));
-      NEUROPOSE_FUZZ_CHECK(latest == INT64_MIN || t >= latest - rules.max_time_back,
+      NEUROPOSE_FUZZ_CHECK(latest == INT64_MIN || t >= latest - max_back,
                            absl::StrCat(what, " ", index, " at ", t, " after one at ", latest));
       latest = std::max(latest, t);
     };
@@ -246,8 +250,10 @@ void CheckDecoded(const ReaderRules& rules, const Decoded& d, std::span<const ui
 }
 
 // Encodes the decoded stream into `target` and decodes it again: the same events (and, in the
-// reader's own format, the same triggers).
+// reader's own format, the same triggers). A RAW stream whose time went back (a TIME_HIGH step
+// back short of a wrap) has no RAW encoding, which keeps time in order: CSV only.
 void CheckRoundTrip(const ReaderRules& rules, const Decoded& d, EventFormat target) {
+  if (d.stats.time_steps_back > 0 && target != EventFormat::kCsv) return;
   const bool same_format = target == rules.format;
   const bool with_triggers = same_format && target != EventFormat::kCsv;
   events::EncoderOptions encoder_options;

@@ -68,6 +68,9 @@ struct ReaderRules {
   size_t word_bytes = 0;          // RAW: bytes a word; 0 for CSV
   uint32_t coordinate_range = 0;  // x and y are below this when the sensor is unknown
   int64_t max_time_back = -1;     // how far a time may go back in the stream; -1: no order
+  // RAW: how far one TIME_HIGH step back short of a wrap (stats.time_steps_back) can take time
+  // back: half of TIME_HIGH's range. Each such step adds this much to max_time_back.
+  int64_t time_step_back_us = 0;
   int max_trigger_id = 0;
   // The decoder options for an input (derived from its first bytes).
   events::DecoderOptions (*options)(std::span<const uint8_t> input) = nullptr;

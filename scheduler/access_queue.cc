@@ -359,6 +359,7 @@ void AccessQueue::WorkerLoop(Pool* pool) {
       batch.push_back(std::move(more));
     }
     ++pool->busy;
+    pool->running += static_cast<int>(batch.size());
     running_ += static_cast<int>(batch.size());
     // A pool that just became saturated makes its fallback jobs eligible for cpu.
     if (pool->busy == pool->config.workers) work_cv_.notify_all();
@@ -374,11 +375,13 @@ void AccessQueue::WorkerLoop(Pool* pool) {
       } else {
         outcome = RunJob(*pool, *job, packed);
       }
-      // Counted before the caller hears of it, so a result in hand is always in the figures.
+      // Counted before the caller hears of it, so a result in hand is always in the figures
+      // (and a job answered is no longer running, though its worker may still be busy).
       {
         std::lock_guard stats(mu_);
         pool->busy_seconds += outcome.compute_ms / 1e3;
         if (!outcome.pool.empty()) ++pool->completed;
+        --pool->running;
       }
       job->done(std::move(outcome));
       job.reset();
@@ -489,6 +492,7 @@ std::vector<PoolState> AccessQueue::Pools() const {
                                .settings = pool->config.settings,
                                .capacity = pool->config.workers,
                                .busy = pool->busy,
+                               .running = pool->running,
                                .queued = pool->queued,
                                .draining = draining_,
                                .busy_seconds = pool->busy_seconds,

@@ -112,8 +112,9 @@ struct PoolState {
   std::string kind;
   std::string settings;
   int capacity = 0;
-  int busy = 0;
-  int queued = 0;  // jobs waiting that name this pool
+  int busy = 0;     // workers running a batch
+  int running = 0;  // jobs taken by a worker whose caller has not yet been answered
+  int queued = 0;   // jobs waiting that name this pool
   bool draining = false;
   double busy_seconds = 0;  // cumulative worker-seconds spent running jobs
   int64_t completed = 0;    // jobs run (started and finished), whatever their status
@@ -178,6 +179,7 @@ class AccessQueue {
   struct Pool {
     PoolConfig config;
     int busy = 0;
+    int running = 0;  // PoolState::running
     int queued = 0;
     double busy_seconds = 0;
     int64_t completed = 0;

@@ -1,5 +1,6 @@
 add_library(neuropose_server
   client_identity.cc
+  stack_memory.cc
   daemon.cc
   daemon_config.cc
   event_stream.cc

@@ -16,6 +16,8 @@ namespace neuropose::server {
 namespace {
 
 constexpr char kServiceName[] = "neuropose.v1.PoseService";
+constexpr int kMetricsThreads = 8;
+constexpr int kMetricsRequestTimeoutMs = 2000;
 
 std::string KindOf(const std::string& name) {
   if (name == "cpu") return "neuropnp-cpu";
@@ -102,7 +104,12 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
 
   if (!config.metrics_listen.empty()) {
     try {
-      daemon->exposer_ = std::make_unique<prometheus::Exposer>(config.metrics_listen, 2);
+      // civetweb serves one connection per thread: a client that sends half a request holds
+      // its thread until request_timeout_ms. More threads and a short timeout keep a few such
+      // clients from blocking the scrape (a scrape itself takes milliseconds).
+      daemon->exposer_ = std::make_unique<prometheus::Exposer>(std::vector<std::string>{
+          "listening_ports", config.metrics_listen, "num_threads", std::to_string(kMetricsThreads),
+          "request_timeout_ms", std::to_string(kMetricsRequestTimeoutMs)});
     } catch (const std::exception& e) {
       return absl::UnavailableError(
           absl::StrCat("cannot serve metrics on ", config.metrics_listen, ": ", e.what()));

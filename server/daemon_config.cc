@@ -148,10 +148,21 @@ absl::StatusOr<DaemonConfig> ParseDocument(const std::string& json_text,
                             config.default_timeout_ms));
   }
   if (auto streams = doc.find("streams"); streams != doc.end()) {
-    RETURN_IF_ERROR(OnlyKeys(*streams, "streams", {"max_in_flight", "max_streams"}));
+    RETURN_IF_ERROR(
+        OnlyKeys(*streams, "streams",
+                 {"max_in_flight", "max_streams", "max_streams_per_client", "idle_timeout_ms",
+                  "max_stack_mib_per_stream", "max_stack_mib_per_client"}));
     RETURN_IF_ERROR(
         ReadInt(*streams, "max_in_flight", "streams.", 1, 1024, config.stream_max_in_flight));
     RETURN_IF_ERROR(ReadInt(*streams, "max_streams", "streams.", 1, 1 << 16, config.max_streams));
+    RETURN_IF_ERROR(ReadInt(*streams, "max_streams_per_client", "streams.", 1, 1 << 16,
+                            config.max_streams_per_client));
+    RETURN_IF_ERROR(ReadInt(*streams, "idle_timeout_ms", "streams.", 0, 24 * 3600 * 1000,
+                            config.stream_idle_timeout_ms));
+    RETURN_IF_ERROR(ReadInt(*streams, "max_stack_mib_per_stream", "streams.", 1, 1 << 20,
+                            config.max_stack_mib_per_stream));
+    RETURN_IF_ERROR(ReadInt(*streams, "max_stack_mib_per_client", "streams.", 1, 1 << 20,
+                            config.max_stack_mib_per_client));
   }
   if (auto limits = doc.find("limits"); limits != doc.end()) {
     RETURN_IF_ERROR(OnlyKeys(*limits, "limits", {"max_message_bytes", "max_points"}));

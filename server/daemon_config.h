@@ -43,9 +43,17 @@ struct DaemonConfig {
   int priority_levels = 3;
   int default_priority = 2;
   int default_timeout_ms = 30000;  // applies when the caller sets no shorter deadline
-  // Streams.
+  // Streams, and what one client may hold of them, so that no client can take what the others
+  // need (README, "Budgets per client").
   int stream_max_in_flight = 8;  // frames read but not yet answered, per stream
   int max_streams = 256;
+  int max_streams_per_client = 32;  // an eighth of max_streams by default
+  // A stream that sends no frame for this long, with nothing in flight, is ended (its slot
+  // freed); 0: never.
+  int stream_idle_timeout_ms = 60000;
+  // Event stacks waiting for a backend (sparse copies: bytes follow the events).
+  int max_stack_mib_per_stream = 64;
+  int max_stack_mib_per_client = 256;
   // Limits on input.
   int max_message_bytes = 4 << 20;
   int max_points = 4096;

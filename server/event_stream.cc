@@ -26,40 +26,43 @@ absl::StatusOr<ServedModels> LoadServedModels(const std::string& directory,
   return models;
 }
 
-namespace {
+void EventStream::OnQuiet(const events::QuietStacks& run) {
+  std::vector<Completed>& completed = completed_.completed;
+  if (!completed.empty() && completed.back().stack == nullptr &&
+      completed.back().last_index + 1 == run.first_index) {
+    completed.back().last_index = run.last_index;
+    completed.back().end_t_us = run.end_t_us;
+  } else {
+    completed.push_back({nullptr, run.first_index, run.last_index, run.start_t_us, run.end_t_us});
+  }
+}
 
-// Stacks live only during the stacker's callback: keep a copy.
-void CopyStack(const events::EventStack& stack, EventStream::Fed& into, int& copies) {
+void EventStream::OnStack(const events::EventStack& stack) {
   if (stack.events == 0) {
-    if (!into.completed.empty() && into.completed.back().stack == nullptr &&
-        into.completed.back().last_index + 1 == stack.index) {
-      into.completed.back().last_index = stack.index;
-      into.completed.back().end_t_us = stack.end_t_us;
-    } else {
-      into.completed.push_back(
-          {nullptr, stack.index, stack.index, stack.start_t_us, stack.end_t_us});
-    }
+    OnQuiet({stack.index, stack.index, stack.start_t_us, stack.end_t_us});
     return;
   }
-  if (copies >= EventStream::kMaxStacksPerChunk) {
-    ++into.dropped;
+  if (copies_ >= kMaxStacksPerChunk) {
+    ++completed_.dropped;
     return;
   }
-  ++copies;
-  auto copy = std::make_shared<StackCopy>();
-  copy->data.assign(stack.data.begin(), stack.data.end());
-  copy->frame_events.assign(stack.frame_events.begin(), stack.frame_events.end());
-  copy->stack = stack;
-  copy->stack.data = copy->data;
-  copy->stack.frame_events = copy->frame_events;
-  into.completed.push_back(
+  ++copies_;
+  auto copy = std::make_shared<SparseStack>(stack);
+  absl::StatusOr<std::unique_ptr<StackMemoryLedger::Charge>> charge =
+      ledger_->Take(client_, held_, copy->bytes());
+  if (!charge.ok()) {
+    ++completed_.over_budget;
+    completed_.budget = charge.status();
+    return;
+  }
+  copy->charge = *std::move(charge);
+  completed_.completed.push_back(
       {std::move(copy), stack.index, stack.index, stack.start_t_us, stack.end_t_us});
 }
 
-}  // namespace
-
-absl::StatusOr<std::unique_ptr<EventStream>> EventStream::Create(const v1::EventChunk& first,
-                                                                 const ServedModels& models) {
+absl::StatusOr<std::unique_ptr<EventStream>> EventStream::Create(
+    const v1::EventChunk& first, const ServedModels& models,
+    std::shared_ptr<StackMemoryLedger> ledger, std::string client) {
   const auto found = models.find(first.model());
   if (found == models.end()) {
     std::vector<std::string> names;
@@ -71,6 +74,9 @@ absl::StatusOr<std::unique_ptr<EventStream>> EventStream::Create(const v1::Event
   }
   std::unique_ptr<EventStream> stream(new EventStream());
   stream->served_ = found->second;
+  stream->held_ = ledger->NewStream();
+  stream->ledger_ = std::move(ledger);
+  stream->client_ = std::move(client);
   const pipeline::PoseModel& model = stream->model();
   events::StackOptions options;
   options.frame_us = model.frame_us;
@@ -80,8 +86,8 @@ absl::StatusOr<std::unique_ptr<EventStream>> EventStream::Create(const v1::Event
   if (absl::Status valid = events::ValidateStackOptions(options); !valid.ok()) return valid;
   EventStream* raw = stream.get();
   stream->stacker_ = std::make_unique<events::EventStacker>(
-      options,
-      [raw](const events::EventStack& stack) { CopyStack(stack, raw->completed_, raw->copies_); });
+      options, [raw](const events::EventStack& stack) { raw->OnStack(stack); },
+      [raw](const events::QuietStacks& run) { raw->OnQuiet(run); });
   return stream;
 }
 
@@ -94,6 +100,8 @@ absl::StatusOr<EventStream::Fed> EventStream::Feed(const v1::EventChunk& chunk) 
   }
   completed_ = Fed();
   copies_ = 0;
+  const int64_t late_before = stacker_->stats().late_events;
+  const int64_t events_before = stacker_->stats().events;
   if (chunk.has_packed()) {
     const v1::PackedEvents& p = chunk.packed();
     const int n = p.t_us_size();
@@ -137,6 +145,8 @@ absl::StatusOr<EventStream::Fed> EventStream::Feed(const v1::EventChunk& chunk) 
   } else {
     return absl::InvalidArgumentError("events: a chunk needs raw bytes or packed events");
   }
+  completed_.late_events = stacker_->stats().late_events - late_before;
+  completed_.chunk_events = stacker_->stats().events - events_before;
   return std::move(completed_);
 }
 
@@ -148,7 +158,9 @@ scheduler::FrontStage MakeSPoseFrontStage(std::shared_ptr<StackJobState> state,
     const backends::Stopwatch watch;
     absl::StatusOr<pipeline::SPoseExecutorPool::Lease> executor = state->served->Acquire(pool);
     if (!executor.ok()) return executor.status();
-    absl::StatusOr<spose::SPoseOutput> output = (*executor)->Run(state->stack->stack);
+    // Dense only here, on the worker, and only while SPose runs.
+    std::vector<float> dense;
+    absl::StatusOr<spose::SPoseOutput> output = (*executor)->Run(state->stack->Dense(dense));
     if (!output.ok()) return output.status();
     state->spose_ms = watch.ElapsedMs();
     state->spose_backend = std::string((*executor)->name());
@@ -173,7 +185,7 @@ scheduler::FrontStage MakeSPoseFrontStage(std::shared_ptr<StackJobState> state,
     absl::StatusOr<pipeline::LandmarkProblem> problem = pipeline::ProblemFromLandmarks(
         state->served->model(), state->output.landmarks, state->options);
     if (!problem.ok()) return problem.status();
-    problem->problem.id = absl::StrCat("stack ", state->stack->stack.index);
+    problem->problem.id = absl::StrCat("stack ", state->stack->info().index);
     state->used = std::move(problem->used);
     result.problem = std::move(problem->problem);
     return result;

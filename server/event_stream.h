@@ -17,6 +17,7 @@
 #include "pipeline/pose_model.h"
 #include "pipeline/stack_pose.h"
 #include "scheduler/access_queue.h"
+#include "server/stack_memory.h"
 
 namespace neuropose::server {
 
@@ -30,36 +31,37 @@ using ServedModels = std::map<std::string, std::shared_ptr<pipeline::SPoseExecut
 absl::StatusOr<ServedModels> LoadServedModels(const std::string& directory,
                                               std::vector<std::string>* unavailable = nullptr);
 
-// A completed stack, copied out of the stacker (whose stacks live only during its callback).
-struct StackCopy {
-  std::vector<float> data;
-  std::vector<int64_t> frame_events;
-  events::EventStack stack;  // views data and frame_events
-};
-
 class EventStream {
  public:
   // From a stream's first chunk: INVALID_ARGUMENT for a model not served (naming those that
-  // are), or a stride of 0 after the default.
-  static absl::StatusOr<std::unique_ptr<EventStream>> Create(const v1::EventChunk& first,
-                                                             const ServedModels& models);
+  // are), or a stride of 0 after the default. The stacks the stream copies are charged to
+  // `client` in `ledger`.
+  static absl::StatusOr<std::unique_ptr<EventStream>> Create(
+      const v1::EventChunk& first, const ServedModels& models,
+      std::shared_ptr<StackMemoryLedger> ledger, std::string client);
 
   // Decodes one chunk and returns what it completed, oldest first: each stack with events (a
-  // copy of its J frames), at most kMaxStacksPerChunk of them (the rest are counted in
-  // `dropped`, so that a chunk spanning minutes cannot hold gigabytes), and each run of
-  // consecutive stacks without events as one entry (a quiet spell gets one answer, not one per
-  // stack). INVALID_ARGUMENT for
+  // sparse copy, charged to the stream's budgets), at most kMaxStacksPerChunk of them (the rest
+  // are counted in `dropped`), and each run of consecutive stacks without events as one entry
+  // (a quiet spell gets one answer, not one per stack, and costs O(1) however long it is). A
+  // stack over the stream's or the client's memory budget is counted in `over_budget`, with
+  // the budget's message in `budget`. Events older than the stack in progress (time went
+  // back) are dropped and counted in `late_events`. INVALID_ARGUMENT for
   // a chunk naming another model, packed arrays of unequal lengths, or RAW bytes that are not
   // EVT 2.0/3.0; after a decoding error every later chunk gets the same error (the stream's
   // byte position is lost), other streams are not affected.
   struct Completed {
-    std::shared_ptr<const StackCopy> stack;   // null for a run of stacks without events
-    int64_t first_index = 0, last_index = 0;  // the run's stacks (first = last for a stack)
+    std::shared_ptr<const SparseStack> stack;  // null for a run of stacks without events
+    int64_t first_index = 0, last_index = 0;   // the run's stacks (first = last for a stack)
     int64_t start_t_us = 0, end_t_us = 0;
   };
   struct Fed {
     std::vector<Completed> completed;
     int64_t dropped = 0;
+    int64_t over_budget = 0;
+    absl::Status budget;
+    int64_t late_events = 0;
+    int64_t chunk_events = 0;  // CD events the chunk carried
   };
   static constexpr int kMaxStacksPerChunk = 32;
   absl::StatusOr<Fed> Feed(const v1::EventChunk& chunk);
@@ -69,8 +71,13 @@ class EventStream {
 
  private:
   EventStream() = default;
+  void OnStack(const events::EventStack& stack);
+  void OnQuiet(const events::QuietStacks& run);
 
   std::shared_ptr<pipeline::SPoseExecutorPool> served_;
+  std::shared_ptr<StackMemoryLedger> ledger_;
+  StackMemoryLedger::StreamTotal held_;
+  std::string client_;
   std::unique_ptr<events::EventDecoder> decoder_;  // RAW input, from the first RAW chunk
   std::unique_ptr<events::EventStacker> stacker_;
   Fed completed_;
@@ -84,7 +91,7 @@ class EventStream {
 // the landmarks' PnP problem. The SPose output is kept in `output` for the result.
 struct StackJobState {
   std::shared_ptr<pipeline::SPoseExecutorPool> served;
-  std::shared_ptr<const StackCopy> stack;
+  std::shared_ptr<const SparseStack> stack;
   pipeline::StackPoseOptions options;
   // Filled by the front stage.
   spose::SPoseOutput output;

@@ -1,5 +1,7 @@
 #include "server/pose_service.h"
 
+#include <algorithm>
+#include <chrono>
 #include <map>
 #include <optional>
 #include <utility>
@@ -32,21 +34,40 @@ absl::Time DeadlineOf(const grpc::CallbackServerContext* context) {
 
 double MsSince(absl::Time start) { return absl::ToDoubleMilliseconds(absl::Now() - start); }
 
+// False when the bytes are not a `Message`.
+template <typename Message>
+bool ParseRaw(const grpc::ByteBuffer& raw, Message& message) {
+  grpc::ByteBuffer copy(raw);  // Deserialize consumes its buffer; copies share the slices
+  return grpc::SerializationTraits<Message>::Deserialize(&copy, &message).ok();
+}
+
+void SerializeRaw(const v1::PoseResult& message, grpc::ByteBuffer& out) {
+  bool own_buffer = false;
+  grpc::SerializationTraits<v1::PoseResult>::Serialize(message, &out, &own_buffer);
+}
+
 // One SolvePnP call: authenticate, admit, wait for the queue's callback, finish.
 class SolveReactor final : public grpc::ServerUnaryReactor {
  public:
   SolveReactor(PoseServiceImpl& service, grpc::CallbackServerContext* context,
-               const v1::SolveRequest* request, v1::PoseResult* response)
-      : service_(service), response_(response), start_(absl::Now()) {
-    response_->set_id(request->id());
-    response_->set_requested_backend(request->options().backend());
+               const grpc::ByteBuffer* raw_request, grpc::ByteBuffer* raw_response)
+      : service_(service), raw_response_(raw_response), start_(absl::Now()) {
     absl::StatusOr<ClientIdentity> identity = service.Authenticate(context);
     if (!identity.ok()) {
       Reject(identity.status());
       return;
     }
+    v1::SolveRequest request;
+    if (!ParseRaw(*raw_request, request)) {
+      Reject(absl::InvalidArgumentError(absl::StrCat(
+          "the request's ", raw_request->Length(),
+          " bytes are not a neuropose.v1.SolveRequest (protobuf): check the client's proto")));
+      return;
+    }
+    response_.set_id(request.id());
+    response_.set_requested_backend(request.options().backend());
     absl::StatusOr<PoseServiceImpl::Admission> admission =
-        service.Admit(*identity, *request, DeadlineOf(context));
+        service.Admit(*identity, request, DeadlineOf(context));
     if (!admission.ok()) {
       Reject(admission.status());
       return;
@@ -100,7 +121,8 @@ class SolveReactor final : public grpc::ServerUnaryReactor {
       service_.metrics().RecordJob(outcome, correspondences_);
       service_.metrics().RecordRequest("SolvePnP", outcome.pool.empty() ? kNoBackend : outcome.pool,
                                        outcome.result.status());
-      FillResult(outcome, MsSince(start_), *response_);
+      FillResult(outcome, MsSince(start_), response_);
+      SerializeRaw(response_, *raw_response_);
       status = ToGrpc(outcome.result.status());
     }
     // Last: OnDone, which deletes this, may follow at once on another thread.
@@ -108,7 +130,8 @@ class SolveReactor final : public grpc::ServerUnaryReactor {
   }
 
   PoseServiceImpl& service_;
-  v1::PoseResult* response_;
+  grpc::ByteBuffer* raw_response_;
+  v1::PoseResult response_;
   const absl::Time start_;
   int correspondences_ = 0;
   std::mutex mu_;
@@ -122,22 +145,21 @@ class SolveReactor final : public grpc::ServerUnaryReactor {
 // One StreamPoses call. Frames are numbered in arrival order and answered in that order; at most
 // stream_window() of them are read and unanswered at once, and no read is started beyond that,
 // so flow control slows a sender that outpaces the backends.
-class PoseStreamReactor final : public grpc::ServerBidiReactor<v1::PoseFrame, v1::PoseResult> {
+class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer> {
  public:
   PoseStreamReactor(PoseServiceImpl& service, grpc::CallbackServerContext* context)
       : service_(service), context_(context) {}
 
-  // Called by the method handler once the service has registered the stream.
-  void Start() {
-    absl::StatusOr<ClientIdentity> identity = service_.Authenticate(context_);
+  // Called by the method handler once the service has admitted the stream.
+  void Start(const ClientIdentity& identity) {
     std::lock_guard lock(mu_);
     if (finished_) return;  // a drain that began meanwhile already ended the call
-    if (!identity.ok()) return FinishLocked(ToGrpc(identity.status()));
     if (service_.draining()) {
       return FinishLocked(
           grpc::Status(grpc::StatusCode::UNAVAILABLE, "the daemon is draining; retry elsewhere"));
     }
-    identity_ = *identity;
+    identity_ = identity;
+    last_activity_ = absl::Now();
     StartReadLocked();
   }
 
@@ -155,9 +177,26 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<v1::PoseFrame, v1
     return TakeFinishLocked();
   }
 
+  // When the stream has waited for a frame for longer than `timeout` with nothing in flight:
+  // marks it finished and returns the status to Finish with (as Drain does).
+  std::optional<grpc::Status> TakeIdleFinish(absl::Time now, absl::Duration timeout) {
+    std::lock_guard lock(mu_);
+    if (finished_ || !reading_ || writing_ || in_flight_ > 0 || outstanding_jobs_ > 0 ||
+        now - last_activity_ < timeout) {
+      return std::nullopt;
+    }
+    finished_ = true;
+    const absl::Status idle = absl::DeadlineExceededError(absl::StrCat(
+        "no frame for ", absl::FormatDuration(now - last_activity_),
+        " (streams.idle_timeout_ms): the stream was ended to free its slot; open a new one"));
+    service_.metrics().RecordRequest("StreamPoses", kNoBackend, idle);
+    return ToGrpc(idle);
+  }
+
   void OnReadDone(bool ok) override {
     std::lock_guard lock(mu_);
     reading_ = false;
+    last_activity_ = absl::Now();
     // A frame that arrives after the call was finished (drain) is not taken: the client saw
     // the final status and resends what has no answer.
     if (finished_) return;
@@ -165,7 +204,15 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<v1::PoseFrame, v1
       reads_done_ = true;
       return MaybeFinishLocked();
     }
-    if (frame_.has_events()) {
+    frame_.Clear();
+    if (!ParseRaw(read_buffer_, frame_)) {
+      FailFrameLocked(absl::InvalidArgumentError(
+          absl::StrCat("frame ", next_index_, " of this stream (", read_buffer_.Length(),
+                       " bytes) is not a neuropose.v1.PoseFrame (protobuf); it was skipped")));
+    } else if (frame_.has_events() && frame_.has_request()) {
+      FailFrameLocked(absl::InvalidArgumentError(
+          "a frame carries either `request` or `events`, not both; it was skipped"));
+    } else if (frame_.has_events()) {
       ReadEventsLocked();
     } else {
       const uint64_t index = next_index_++;
@@ -226,6 +273,15 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<v1::PoseFrame, v1
     slot.ready = true;
   }
 
+  // A frame refused as a whole: one answer, echoing what could be read of it.
+  void FailFrameLocked(const absl::Status& status) {
+    const uint64_t index = next_index_++;
+    ++in_flight_;
+    Slot& slot = slots_[index];
+    slot.result.set_sequence(frame_.sequence());
+    FailSlotLocked(slot, status);
+  }
+
   // The checks every frame passes before its work is queued.
   absl::Status CheckFrameLocked() {
     if (cancelled_) return absl::CancelledError("the stream was cancelled");
@@ -250,8 +306,8 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<v1::PoseFrame, v1
             absl::StrCat("this stream has no model: its first event chunk was refused (",
                          events_refused_.message(), ")"));
       } else {
-        absl::StatusOr<std::unique_ptr<EventStream>> created =
-            EventStream::Create(chunk, service_.models());
+        absl::StatusOr<std::unique_ptr<EventStream>> created = EventStream::Create(
+            chunk, service_.models(), service_.stack_memory(), identity_.client);
         if (created.ok()) {
           events_ = *std::move(created);
           event_options_ = chunk.options();
@@ -266,6 +322,14 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<v1::PoseFrame, v1
       status = absl::ResourceExhaustedError(absl::StrCat(
           "this chunk completed more than ", EventStream::kMaxStacksPerChunk,
           " stacks with events; ", fed->dropped, " were dropped: send shorter chunks"));
+    } else if (fed.ok() && fed->over_budget > 0) {
+      status = absl::ResourceExhaustedError(absl::StrCat(
+          fed->over_budget, " stack(s) of this chunk were dropped: ", fed->budget.message()));
+    } else if (fed.ok() && fed->late_events > 0 && fed->late_events == fed->chunk_events) {
+      status = absl::FailedPreconditionError(absl::StrCat(
+          "all ", fed->late_events,
+          " events of this chunk are older than the stack in progress (time went back); they "
+          "were dropped"));
     }
     if (!fed.ok() || !status.ok()) {
       const uint64_t index = next_index_++;
@@ -289,7 +353,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<v1::PoseFrame, v1
       info.set_index(static_cast<uint64_t>(done.first_index));
       info.set_start_t_us(done.start_t_us);
       info.set_end_t_us(done.end_t_us);
-      if (done.stack != nullptr) info.set_events(static_cast<uint64_t>(done.stack->stack.events));
+      if (done.stack != nullptr) info.set_events(static_cast<uint64_t>(done.stack->info().events));
       if (done.stack == nullptr) {
         FailSlotLocked(
             slot, absl::FailedPreconditionError(absl::StrCat(
@@ -367,14 +431,15 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<v1::PoseFrame, v1
 
   void StartReadLocked() {
     reading_ = true;
-    StartRead(&frame_);
+    StartRead(&read_buffer_);
   }
 
   void TryWriteLocked() {
     if (writing_ || finished_ || cancelled_) return;
     auto it = slots_.find(next_write_);
     if (it == slots_.end() || !it->second.ready) return;
-    write_buffer_ = std::move(it->second.result);
+    write_buffer_.Clear();
+    SerializeRaw(it->second.result, write_buffer_);
     slots_.erase(it);
     ++next_write_;
     writing_ = true;
@@ -431,8 +496,9 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<v1::PoseFrame, v1
   grpc::CallbackServerContext* context_;
   ClientIdentity identity_;
   std::mutex mu_;
-  v1::PoseFrame frame_;
-  v1::PoseResult write_buffer_;
+  grpc::ByteBuffer read_buffer_;
+  v1::PoseFrame frame_;  // read_buffer_, parsed
+  grpc::ByteBuffer write_buffer_;
   std::unique_ptr<EventStream> events_;  // from the first event chunk
   v1::SolveOptions event_options_;
   absl::Status events_refused_;  // why the stream's first event chunk was refused
@@ -443,6 +509,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<v1::PoseFrame, v1
   int outstanding_jobs_ = 0;
   bool has_sequence_ = false;
   uint64_t last_sequence_ = 0;
+  absl::Time last_activity_;  // the last frame read, or the start
   bool reading_ = false;
   bool writing_ = false;
   bool reads_done_ = false;
@@ -458,7 +525,32 @@ PoseServiceImpl::PoseServiceImpl(const DaemonConfig& config, scheduler::AccessQu
       authenticator_(config.tokens),
       queue_(queue),
       metrics_(metrics),
-      models_(std::move(models)) {}
+      models_(std::move(models)),
+      stack_memory_(StackMemoryLedger::Create(int64_t{config.max_stack_mib_per_stream} << 20,
+                                              int64_t{config.max_stack_mib_per_client} << 20)) {
+  if (config_.stream_idle_timeout_ms > 0) {
+    // Checks a few times per timeout, at most once a second.
+    const auto period =
+        std::chrono::milliseconds(std::clamp(config_.stream_idle_timeout_ms / 4, 10, 1000));
+    reaper_ = std::thread([this, period] {
+      std::unique_lock lock(reaper_mu_);
+      while (!reaper_cv_.wait_for(lock, period, [this] { return stop_reaper_; })) {
+        lock.unlock();
+        ReapIdleStreams();
+        lock.lock();
+      }
+    });
+  }
+}
+
+PoseServiceImpl::~PoseServiceImpl() {
+  {
+    std::lock_guard lock(reaper_mu_);
+    stop_reaper_ = true;
+  }
+  reaper_cv_.notify_all();
+  if (reaper_.joinable()) reaper_.join();
+}
 
 absl::StatusOr<ClientIdentity> PoseServiceImpl::Authenticate(
     grpc::CallbackServerContext* context) const {
@@ -514,39 +606,78 @@ absl::StatusOr<PoseServiceImpl::Admission> PoseServiceImpl::Admit(const ClientId
 }
 
 grpc::ServerUnaryReactor* PoseServiceImpl::SolvePnP(grpc::CallbackServerContext* context,
-                                                    const v1::SolveRequest* request,
-                                                    v1::PoseResult* response) {
+                                                    const grpc::ByteBuffer* request,
+                                                    grpc::ByteBuffer* response) {
   return new SolveReactor(*this, context, request, response);
 }
 
-grpc::ServerBidiReactor<v1::PoseFrame, v1::PoseResult>* PoseServiceImpl::StreamPoses(
+grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* PoseServiceImpl::StreamPoses(
     grpc::CallbackServerContext* context) {
   auto* stream = new PoseStreamReactor(*this, context);
-  bool over_limit = false;
   {
     std::lock_guard lock(streams_mu_);
-    over_limit = static_cast<int>(streams_.size()) >= config_.max_streams;
     streams_.insert(stream);
   }
   open_streams_.fetch_add(1);
   metrics_->StreamOpened();
-  if (over_limit) {
-    stream->Reject(grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
-                                absl::StrCat("this daemon already serves ", config_.max_streams,
-                                             " streams (max_streams); retry later")));
+  absl::StatusOr<ClientIdentity> identity = Authenticate(context);
+  const absl::Status admitted = identity.ok() ? AdmitStream(*identity, stream) : identity.status();
+  if (!admitted.ok()) {
+    metrics_->RecordRequest("StreamPoses", kNoBackend, admitted);
+    stream->Reject(ToGrpc(admitted));
   } else {
-    stream->Start();
+    stream->Start(*identity);
   }
   return stream;
+}
+
+absl::Status PoseServiceImpl::AdmitStream(const ClientIdentity& identity,
+                                          PoseStreamReactor* stream) {
+  std::lock_guard lock(streams_mu_);
+  if (static_cast<int>(admitted_.size()) >= config_.max_streams) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "this daemon already serves ", config_.max_streams, " streams (max_streams); retry later"));
+  }
+  const int per_client = std::min(config_.max_streams_per_client, config_.max_streams);
+  int& held = client_streams_[identity.client];
+  if (held >= per_client) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("client '", identity.client.substr(0, 64), "' already has ", held,
+                     " open streams (streams.max_streams_per_client); end one first"));
+  }
+  ++held;
+  admitted_.emplace(stream, identity.client);
+  return absl::OkStatus();
 }
 
 void PoseServiceImpl::StreamEnded(PoseStreamReactor* stream) {
   {
     std::lock_guard lock(streams_mu_);
     streams_.erase(stream);
+    if (auto it = admitted_.find(stream); it != admitted_.end()) {
+      auto client = client_streams_.find(it->second);
+      if (client != client_streams_.end() && --client->second <= 0) client_streams_.erase(client);
+      admitted_.erase(it);
+    }
   }
   open_streams_.fetch_sub(1);
   metrics_->StreamClosed();
+}
+
+void PoseServiceImpl::ReapIdleStreams() {
+  const absl::Duration timeout = absl::Milliseconds(config_.stream_idle_timeout_ms);
+  const absl::Time now = absl::Now();
+  // As in BeginDrain: a stream marked finished cannot end before its Finish below.
+  std::vector<std::pair<PoseStreamReactor*, grpc::Status>> to_finish;
+  {
+    std::lock_guard lock(streams_mu_);
+    for (PoseStreamReactor* stream : streams_) {
+      if (std::optional<grpc::Status> status = stream->TakeIdleFinish(now, timeout)) {
+        to_finish.emplace_back(stream, *status);
+      }
+    }
+  }
+  for (auto& [stream, status] : to_finish) stream->Finish(status);
 }
 
 void PoseServiceImpl::BeginDrain() {

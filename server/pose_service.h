@@ -3,9 +3,13 @@
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
+#include <map>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <string>
+#include <thread>
 
 #include "neuropose/v1/pose_service.grpc.pb.h"
 #include "scheduler/access_queue.h"
@@ -19,16 +23,26 @@ namespace neuropose::server {
 
 class PoseStreamReactor;
 
-class PoseServiceImpl final : public v1::PoseService::CallbackService {
+// SolvePnP and StreamPoses take their messages as raw bytes and parse them here, so that bytes
+// that are not a SolveRequest or a PoseFrame get INVALID_ARGUMENT saying so (in band on a
+// stream, which goes on) rather than gRPC's silent end of the read.
+using PoseServiceBase = v1::PoseService::WithRawCallbackMethod_SolvePnP<
+    v1::PoseService::WithRawCallbackMethod_StreamPoses<
+        v1::PoseService::WithCallbackMethod_ListBackends<
+            v1::PoseService::WithCallbackMethod_ListModels<v1::PoseService::Service>>>>;
+
+class PoseServiceImpl final : public PoseServiceBase {
  public:
   // `queue` and `metrics` must outlive the service.
   PoseServiceImpl(const DaemonConfig& config, scheduler::AccessQueue* queue,
                   ServiceMetrics* metrics, ServedModels models = {});
+  // Stops the idle-stream reaper.
+  ~PoseServiceImpl() override;
 
   grpc::ServerUnaryReactor* SolvePnP(grpc::CallbackServerContext* context,
-                                     const v1::SolveRequest* request,
-                                     v1::PoseResult* response) override;
-  grpc::ServerBidiReactor<v1::PoseFrame, v1::PoseResult>* StreamPoses(
+                                     const grpc::ByteBuffer* request,
+                                     grpc::ByteBuffer* response) override;
+  grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* StreamPoses(
       grpc::CallbackServerContext* context) override;
   grpc::ServerUnaryReactor* ListBackends(grpc::CallbackServerContext* context,
                                          const v1::ListBackendsRequest* request,
@@ -61,6 +75,7 @@ class PoseServiceImpl final : public v1::PoseService::CallbackService {
   ServiceMetrics& metrics() { return *metrics_; }
   int stream_window() const { return config_.stream_max_in_flight; }
   bool draining() const { return draining_.load(); }
+  const std::shared_ptr<StackMemoryLedger>& stack_memory() const { return stack_memory_; }
   void StreamEnded(PoseStreamReactor* stream);
 
  private:
@@ -70,10 +85,22 @@ class PoseServiceImpl final : public v1::PoseService::CallbackService {
   scheduler::AccessQueue* queue_;
   ServiceMetrics* metrics_;
   const ServedModels models_;
+  // The admission checks of a new stream: total and per-client stream counts.
+  absl::Status AdmitStream(const ClientIdentity& identity, PoseStreamReactor* stream);
+  // Ends streams idle for longer than streams.idle_timeout_ms.
+  void ReapIdleStreams();
+
+  const std::shared_ptr<StackMemoryLedger> stack_memory_;
   std::atomic<bool> draining_{false};
   std::atomic<int> open_streams_{0};
   std::mutex streams_mu_;
   std::set<PoseStreamReactor*> streams_;
+  std::map<PoseStreamReactor*, std::string> admitted_;  // admitted streams and their client
+  std::map<std::string, int> client_streams_;           // admitted streams per client
+  std::mutex reaper_mu_;
+  std::condition_variable reaper_cv_;
+  bool stop_reaper_ = false;
+  std::thread reaper_;
 };
 
 }  // namespace neuropose::server

@@ -49,6 +49,9 @@ neuropose_script_test(eval_pipeline_cli_test 300 $<TARGET_FILE:neuropose>
   ${PROJECT_SOURCE_DIR}/models ${PROJECT_SOURCE_DIR}/../shared/data)
 neuropose_test(event_stream_test event_stream_test.cc)
 target_link_libraries(event_stream_test PRIVATE neuropose_server neuropose_sim)
+# Hostile input on the stream path: time jumps, budgets, undecodable bytes, slot hogs, slow HTTP.
+neuropose_test(stream_hardening_test stream_hardening_test.cc)
+target_link_libraries(stream_hardening_test PRIVATE neuropose_server neuropose_sim)
 # Objects by name and models whose landmarks stay in the reference data.
 neuropose_test(object_catalog_test object_catalog_test.cc)
 target_link_libraries(object_catalog_test PRIVATE neuropose_server neuropose_sim)
@@ -81,6 +84,8 @@ set_tests_properties(fuzz_replay_test PROPERTIES TIMEOUT 60
 
 neuropose_test(sim_test sim_test.cc)
 target_link_libraries(sim_test PRIVATE neuropose_sim neuropose_io nlohmann_json::nlohmann_json)
+# Files given to the CLI are never destroyed; write errors are failures.
+neuropose_script_test(cli_files_test 60 $<TARGET_FILE:neuropose>)
 neuropose_script_test(simulate_cli_test 300 $<TARGET_FILE:neuropose>
   ${PROJECT_SOURCE_DIR}/../shared/data)
 

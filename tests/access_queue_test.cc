@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <future>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -328,6 +329,23 @@ TEST(AccessQueueTest, AnyGoesToWhicheverPoolIsFree) {
   f.chip->ReleaseAll();
   f.outcomes.AwaitCount(2);
   EXPECT_NE(f.outcomes.Get("first").pool, f.outcomes.Get("second").pool);
+}
+
+// While a caller hears of its job, the worker is still busy but the job no longer runs: what
+// a stream's window counts (a snapshot of busy + queued once counted such a job twice).
+TEST(AccessQueueTest, AnsweredJobsAreNoLongerRunningWhileTheirWorkerIsBusy) {
+  Fixture f({}, 1, false);
+  std::promise<PoolState> seen;
+  ASSERT_TRUE(f.queue
+                  ->Submit(Spec("cpu", "a"), Problem("job"), 0,
+                           [&](JobOutcome) { seen.set_value(f.queue->Pools().front()); })
+                  .ok());
+  f.cpu->AwaitStarted(1);
+  EXPECT_EQ(f.queue->Pools().front().running, 1);
+  f.cpu->ReleaseAll();
+  const PoolState during = seen.get_future().get();
+  EXPECT_EQ(during.busy, 1);
+  EXPECT_EQ(during.running, 0);
 }
 
 TEST(AccessQueueTest, DrainFinishesWorkAndFailsWhatCannotStart) {

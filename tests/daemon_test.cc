@@ -584,9 +584,11 @@ TEST(DaemonTest, StreamReadsOnlyWhatItHasRoomFor) {
   int most = 0;
   for (int i = 0; i < 40; ++i) {
     // One snapshot (the frames name cpu, so the pool's own count holds them): reading the
-    // queue and the pools apart could count a job that starts in between twice.
+    // queue and the pools apart could count a job that starts in between twice. Jobs running,
+    // not workers busy: a worker is still busy while its job's answer goes out and the
+    // stream's next frame is read, which once made this count 3 (a job counted twice).
     int held = 0;
-    for (const auto& pool : daemon->queue().Pools()) held += pool.queued + pool.busy;
+    for (const auto& pool : daemon->queue().Pools()) held += pool.queued + pool.running;
     most = std::max(most, held);
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }

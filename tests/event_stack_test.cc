@@ -375,6 +375,146 @@ TEST(EventStackTest, SensorAndOptions) {
   EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
 }
 
+// With a quiet consumer, every stack with events is the same as without one, and the quiet
+// runs cover exactly the empty stacks in between, for any stride and any gaps.
+TEST(EventStackTest, QuietRunsStandForTheEmptyStacksExactly) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 40; ++trial) {
+    const int frames = 1 + static_cast<int>(rng() % 4);
+    const int stride = 1 + static_cast<int>(rng() % 6);
+    std::vector<CdEvent> events;
+    int64_t t = static_cast<int64_t>(rng() % 3000) - 1500;
+    for (int i = 0; i < 60; ++i) {
+      const uint32_t gap = rng() % 10;
+      t += gap < 6 ? rng() % 900 : gap < 9 ? rng() % 9000 : rng() % 90'000;
+      events.push_back({t, static_cast<uint16_t>(rng() % 4), static_cast<uint16_t>(rng() % 3),
+                        static_cast<uint8_t>(rng() % 2)});
+    }
+    const StackOptions options = Small(frames, stride);
+    const StackRun plain = StackAll(options, events);
+
+    std::vector<Recorded> with_events;
+    std::vector<QuietStacks> quiet;
+    EventStacker stacker(options, RecordInto(with_events),
+                         [&](const QuietStacks& run) { quiet.push_back(run); });
+    for (const CdEvent& e : events) stacker.OnEvents(std::span(&e, 1));
+    stacker.Finish();
+    ExpectSameStats(stacker.stats(), plain.stats);
+
+    // Expand the quiet runs and merge: the plain stacker's sequence, index by index.
+    std::vector<Recorded> expected_events;
+    std::vector<int64_t> expected_empty;
+    for (const Recorded& r : plain.stacks) {
+      (r.events > 0 ? expected_events.push_back(r) : expected_empty.push_back(r.index));
+    }
+    std::vector<int64_t> empty;
+    for (const Recorded& r : with_events) {
+      if (r.events == 0) empty.push_back(r.index);
+    }
+    for (const QuietStacks& run : quiet) {
+      ASSERT_LE(run.first_index, run.last_index);
+      EXPECT_EQ(run.start_t_us, *stacker.origin_us() + run.first_index * stride * 1000);
+      EXPECT_EQ(run.end_t_us, *stacker.origin_us() + (run.last_index * stride + frames) * 1000);
+      for (int64_t k = run.first_index; k <= run.last_index; ++k) empty.push_back(k);
+    }
+    std::sort(empty.begin(), empty.end());
+    EXPECT_EQ(empty, expected_empty) << "trial " << trial;
+    std::vector<Recorded> nonempty;
+    for (const Recorded& r : with_events) {
+      if (r.events > 0) nonempty.push_back(r);
+    }
+    ExpectIdentical(nonempty, expected_events);
+  }
+}
+
+// A jump of 4.6e18 us is one quiet run, not 4.6e14 frames stepped one by one; times out of
+// range are dropped and counted, and no stack time overflows.
+TEST(EventStackTest, HugeTimeJumpsCostConstantWorkAndTimesStayInRange) {
+  std::vector<Recorded> stacks;
+  std::vector<QuietStacks> quiet;
+  EventStacker stacker({.frame_us = 10'000, .frames = 5, .stride = 1, .sensor = {4, 3}},
+                       RecordInto(stacks), [&](const QuietStacks& run) { quiet.push_back(run); });
+  const std::vector<CdEvent> events = {{0, 1, 1, 1},
+                                       {4'600'000'000'000'000'000, 2, 2, 0},
+                                       {INT64_MAX, 0, 0, 1},
+                                       {INT64_MIN, 0, 0, 1},
+                                       {4'600'000'000'000'100'000, 3, 2, 1}};
+  stacker.OnEvents(events);
+  EXPECT_EQ(stacker.stats().out_of_range_time, 1);  // INT64_MAX; INT64_MIN is late
+  EXPECT_EQ(stacker.stats().late_events, 1);
+  // Frame F holds the event at 4.6e18: stacks 1..F-5 are one quiet run; F-4..F hold that
+  // event; F+1..F+5 are the second quiet run before the last event's frame, F+10.
+  constexpr int64_t F = 460'000'000'000'000;
+  ASSERT_EQ(quiet.size(), 2u);
+  EXPECT_EQ(quiet[0].first_index, 1);
+  EXPECT_EQ(quiet[0].last_index, F - 5);
+  EXPECT_EQ(quiet[0].end_t_us, F * 10'000);
+  EXPECT_EQ(quiet[1].first_index, F + 1);
+  EXPECT_EQ(quiet[1].last_index, F + 5);
+  ASSERT_EQ(stacks.size(), 6u);
+  EXPECT_EQ(stacks[0].index, 0);
+  EXPECT_EQ(stacks[0].events, 1);
+  for (size_t k = 1; k < stacks.size(); ++k) {
+    EXPECT_EQ(stacks[k].index, F - 5 + static_cast<int64_t>(k));
+    EXPECT_EQ(stacks[k].events, 1);
+    EXPECT_EQ(stacks[k].end_t_us - stacks[k].start_t_us, 50'000);
+  }
+  // Far before the first event: dropped, and the stream still starts from a safe origin.
+  EventStacker early({.sensor = {4, 3}}, nullptr, [](const QuietStacks&) {});
+  const std::vector<CdEvent> far = {{INT64_MIN + 5, 0, 0, 1}, {kMinEventTimeUs, 1, 1, 1}};
+  early.OnEvents(far);
+  EXPECT_EQ(early.stats().out_of_range_time, 1);
+  ASSERT_TRUE(early.origin_us().has_value());
+  EXPECT_LE(*early.origin_us(), kMinEventTimeUs);
+  EXPECT_GT(*early.origin_us(), kMinEventTimeUs - 10'000);
+  early.AdvanceTo(INT64_MAX);
+  EXPECT_GT(early.stats().frames, 0);
+}
+
+// Each stack lists its nonzero cells: exactly the cells with a count, once each.
+TEST(EventStackTest, FrameCellsListExactlyTheNonzeroCells) {
+  std::mt19937 rng(5);
+  std::vector<CdEvent> events;
+  for (int i = 0; i < 400; ++i) {
+    events.push_back({i * 40, static_cast<uint16_t>(rng() % 4), static_cast<uint16_t>(rng() % 3),
+                      static_cast<uint8_t>(rng() % 2)});
+  }
+  int checked = 0;
+  EventStacker stacker(Small(3, 2), [&](const EventStack& s) {
+    ASSERT_EQ(s.frame_cells.size(), 3u);
+    for (int j = 0; j < s.frames; ++j) {
+      std::vector<uint32_t> listed = s.frame_cells[static_cast<size_t>(j)];
+      std::sort(listed.begin(), listed.end());
+      std::vector<uint32_t> nonzero;
+      const std::span<const float> f = s.frame(j);
+      for (size_t c = 0; c < f.size(); ++c) {
+        if (f[c] != 0.0f) nonzero.push_back(static_cast<uint32_t>(c));
+      }
+      EXPECT_EQ(listed, nonzero) << "stack " << s.index << " frame " << j;
+    }
+    ++checked;
+  });
+  stacker.OnEvents(events);
+  EXPECT_GT(checked, 3);
+}
+
+TEST(EventStackTest, SizesFromHeadersAndFlagsAreBoundedBeforeAllocation) {
+  // A header's 2^31 x 2^31 sensor, a 20000 x 20000 one, 1000 frames of 1280 x 720.
+  EXPECT_EQ(ValidateStackSensor({1 << 30, 1 << 30}, 5).code(), absl::StatusCode::kInvalidArgument);
+  const absl::Status big = ValidateStackSensor({20000, 20000}, 5);
+  EXPECT_EQ(big.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(big.message().find("GiB"), std::string::npos) << big.message();
+  EXPECT_EQ(ValidateStackOptions({.frames = 1000, .sensor = {1280, 720}}).code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(ValidateStackOptions({.frames = 5, .sensor = {1280, 720}}).ok());
+  EXPECT_EQ(ValidateStackOptions({.frame_us = kMaxFrameUs + 1}).code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(ValidateStackOptions({.stride = kMaxStride + 1}).code(),
+            absl::StatusCode::kInvalidArgument);
+  EventStacker stacker({.sensor = {}}, nullptr);
+  EXPECT_EQ(stacker.SetSensor({1 << 20, 4}).code(), absl::StatusCode::kInvalidArgument);
+}
+
 using ::neuropose::test_data::RecordingPath;
 
 TEST(EventStackTest, RealEvt3RecordingCountsEveryEventOfItsCompleteFrames) {

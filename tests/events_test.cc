@@ -214,6 +214,40 @@ TEST(EventsRoundTrip, Evt3WithWrapsTriggersAndVectors) {
   ExpectChunkInvariance(EventFormat::kEvt3, bytes, /*byte_by_byte=*/true);
 }
 
+// A TIME_HIGH that steps back by less than half its range is time going back, not a wrap:
+// counting it as a wrap would move every later event hours (EVT 2.0) or seconds (EVT 3.0) on.
+TEST(EventsRoundTrip, ShortTimeHighStepsBackAreNotWraps) {
+  for (const EventFormat format : {EventFormat::kEvt2, EventFormat::kEvt3}) {
+    SCOPED_TRACE(std::string(FormatName(format)));
+    std::unique_ptr<EventEncoder> encoder = MakeEncoder(format, {.sensor = {64, 64}});
+    std::string bytes;
+    const std::vector<CdEvent> first = {{640'000, 3, 4, 1}};
+    ASSERT_TRUE(encoder->AddEvents(first, bytes).ok());
+    ASSERT_TRUE(encoder->Finish(bytes).ok());
+    auto append = [&](uint32_t word, int size) {
+      bytes.append(reinterpret_cast<char*>(&word), size);
+    };
+    if (format == EventFormat::kEvt2) {
+      // TIME_HIGH 5000 (t = 320,000 us), then a CD ON event at x 7, y 8, low 0.
+      append((0x8u << 28) | 5000u, 4);
+      append((0x1u << 28) | (7u << 11) | 8u, 4);
+    } else {
+      // TIME_HIGH 78 (t = 319,488 us), TIME_LOW 0, Y 8, X POS ON 7.
+      append((0x8u << 12) | 78u, 2);
+      append((0x6u << 12) | 0u, 2);
+      append((0x0u << 12) | 8u, 2);
+      append((0x2u << 12) | (1u << 11) | 7u, 2);
+    }
+    const Decoded decoded = DecodeString(format, bytes);
+    ASSERT_TRUE(decoded.status.ok()) << decoded.status;
+    EXPECT_EQ(decoded.stats.time_wraps, 0);
+    EXPECT_EQ(decoded.stats.time_steps_back, 1);
+    ASSERT_EQ(decoded.sink.events.size(), 2u);
+    EXPECT_LT(decoded.sink.events[1].t_us, decoded.sink.events[0].t_us);
+    EXPECT_GT(decoded.sink.events[1].t_us, 300'000);
+  }
+}
+
 TEST(EventsRoundTrip, Evt2WithWrapsAndTriggers) {
   const Stream stream = SyntheticStream((int64_t{1} << 34) - 3000, int64_t{1} << 34, 640, 480);
   const std::string bytes = Encode(EventFormat::kEvt2, stream, {640, 480});
