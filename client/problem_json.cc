@@ -54,7 +54,10 @@ absl::StatusOr<geometry::PnPProblem> ParseProblem(const json& doc, double defaul
   }
   problem.threshold_px = default_threshold_px;
   if (auto threshold = doc.find("threshold"); threshold != doc.end()) {
-    if (!threshold->is_number()) return Invalid("\"threshold\" must be a number of pixels");
+    if (!threshold->is_number() || !(threshold->get<double>() > 0)) {
+      // Also for --server, whose wire format reads 0 as "the daemon's default".
+      return Invalid("\"threshold\" must be a positive number of pixels");
+    }
     problem.threshold_px = threshold->get<double>();
   }
   return problem;

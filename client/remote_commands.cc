@@ -19,6 +19,7 @@
 #include "client/service_client.h"
 #include "events/event_file.h"
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "io/line_reader.h"
 #include "neuropose/v1/pose_service.grpc.pb.h"
 
 ABSL_DECLARE_FLAG(std::string, input);
@@ -47,15 +48,17 @@ nlohmann::json RpcErrorLine(const nlohmann::json& id, const grpc::Status& status
 }
 
 // The input stream of --input, or stdin; null with a message when the file cannot be read.
-std::istream* OpenInput(std::ifstream& file, const char* command) {
+std::istream* OpenInput(std::unique_ptr<std::ifstream>& file, const char* command) {
   const std::string path = absl::GetFlag(FLAGS_input);
   if (path.empty()) return &std::cin;
-  file.open(path);
-  if (!file) {
-    std::fprintf(stderr, "neuropose %s: cannot read %s\n", command, path.c_str());
+  absl::StatusOr<std::unique_ptr<std::ifstream>> opened = io::OpenInputFile(path);
+  if (!opened.ok()) {
+    std::fprintf(stderr, "neuropose %s: %s\n", command,
+                 std::string(opened.status().message()).c_str());
     return nullptr;
   }
-  return &file;
+  file = *std::move(opened);
+  return file.get();
 }
 
 bool Blank(const std::string& line) { return line.find_first_not_of(" \t\r") == std::string::npos; }
@@ -68,14 +71,16 @@ int RunRemoteSolve() {
     std::fprintf(stderr, "neuropose solve: %s\n", std::string(channel.status().message()).c_str());
     return kExitUsage;
   }
-  std::ifstream file;
+  std::unique_ptr<std::ifstream> file;
   std::istream* in = OpenInput(file, "solve");
   if (in == nullptr) return kExitUsage;
   auto stub = v1::PoseService::NewStub(*channel);
   const double threshold = absl::GetFlag(FLAGS_threshold);
   int failures = 0;
+  int unavailable = 0;
+  io::LineReader lines(*in);
   std::string line;
-  while (std::getline(*in, line)) {
+  while (lines.Next(line)) {
     if (Blank(line)) continue;
     const nlohmann::json doc = ParseLine(line);
     const nlohmann::json id = IdOf(doc);
@@ -93,11 +98,17 @@ int RunRemoteSolve() {
         out.erase("sequence");
       } else {
         out = RpcErrorLine(id, status);
+        unavailable += status.error_code() == grpc::StatusCode::UNAVAILABLE;
       }
     }
     failures += !out.value("ok", false);
     std::cout << out.dump() << "\n" << std::flush;
   }
+  if (!lines.status().ok()) {
+    std::fprintf(stderr, "neuropose solve: %s\n", std::string(lines.status().message()).c_str());
+    return kExitUsage;
+  }
+  if (unavailable > 0) return kExitUnavailable;  // the daemon could not be reached (README)
   return failures == 0 ? kExitOk : kExitSomeFailed;
 }
 
@@ -187,7 +198,7 @@ int RunStream(const std::vector<std::string>& args) {
       return kExitUsage;
     }
   }
-  std::ifstream file;
+  std::unique_ptr<std::ifstream> file;
   std::istream* in = nullptr;
   if (demo_frames <= 0 && events_path.empty()) {
     in = OpenInput(file, "stream");
@@ -253,8 +264,9 @@ int RunStream(const std::vector<std::string>& args) {
         if (!send(problem)) break;
       }
     } else {
+      io::LineReader lines(*in);
       std::string line;
-      while (std::getline(*in, line)) {
+      while (lines.Next(line)) {
         if (Blank(line)) continue;
         const nlohmann::json doc = ParseLine(line);
         absl::StatusOr<geometry::PnPProblem> problem = ParseProblem(doc, threshold);
@@ -263,6 +275,12 @@ int RunStream(const std::vector<std::string>& args) {
           continue;
         }
         if (!send(*problem)) break;
+      }
+      if (!lines.status().ok()) {
+        std::lock_guard lock(out_mu);
+        std::fprintf(stderr, "neuropose stream: %s\n",
+                     std::string(lines.status().message()).c_str());
+        decode_failed = true;
       }
     }
     stream->WritesDone();

@@ -44,9 +44,29 @@ nlohmann::json Matrix(const google::protobuf::RepeatedField<double>& values, int
 
 }  // namespace
 
+absl::Status CheckServerAddress(const std::string& server) {
+  // URIs (dns:///..., unix:...) are gRPC's to check; HOST:PORT must have a real port, which
+  // gRPC would otherwise take modulo 2^16 (99999 became 34463).
+  if (server.find(':') == std::string::npos || server.find("://") != std::string::npos ||
+      server.rfind("unix:", 0) == 0 || server.rfind("dns:", 0) == 0 ||
+      server.rfind("ipv4:", 0) == 0 || server.rfind("ipv6:", 0) == 0) {
+    return absl::OkStatus();
+  }
+  const std::string port = server.substr(server.rfind(':') + 1);
+  int value = 0;
+  if (port.empty() || port.size() > 5 ||
+      port.find_first_not_of("0123456789") != std::string::npos || (value = std::stoi(port)) < 1 ||
+      value > 65535) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--server ", server.substr(0, 256), ": the port must be 1..65535"));
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<std::shared_ptr<grpc::Channel>> ChannelFromFlags() {
   const std::string server = absl::GetFlag(FLAGS_server);
   if (server.empty()) return absl::InvalidArgumentError("--server HOST:PORT is required");
+  if (absl::Status address = CheckServerAddress(server); !address.ok()) return address;
   grpc::ChannelArguments arguments;
   arguments.SetMaxReceiveMessageSize(64 << 20);
   const int retries = absl::GetFlag(FLAGS_retries);

@@ -17,6 +17,8 @@ namespace neuropose::client {
 // A channel to --server, with TLS when --tls_ca is set (mutual TLS with --tls_cert/--tls_key).
 // INVALID_ARGUMENT when --server is empty or the TLS files cannot be read.
 absl::StatusOr<std::shared_ptr<grpc::Channel>> ChannelFromFlags();
+// OK for a gRPC target URI or a HOST:PORT whose port is 1..65535; else INVALID_ARGUMENT.
+absl::Status CheckServerAddress(const std::string& server);
 
 // Sets the call's deadline (--deadline_ms), bearer token (--token or $NEUROPOSE_TOKEN) and
 // client name (--client).

@@ -8,6 +8,7 @@
 #include "client/backend_flags.h"
 #include "client/commands.h"
 #include "client/problem_json.h"
+#include "io/line_reader.h"
 
 ABSL_FLAG(std::string, backend, "cpu", "Backend: cpu, loihi2, opencv-epnp or opencv-lm");
 ABSL_FLAG(uint64_t, seed, 0, "Seed of the hypothesis sampling; same seed, same result");
@@ -35,20 +36,21 @@ int RunSolve(const std::vector<std::string>& args) {
     return kExitUsage;
   }
   const std::string input_path = absl::GetFlag(FLAGS_input);
-  std::ifstream file;
+  std::unique_ptr<std::ifstream> file;
   if (!input_path.empty()) {
-    file.open(input_path);
-    if (!file) {
-      std::cerr << "neuropose solve: cannot read " << input_path << "\n";
+    absl::StatusOr<std::unique_ptr<std::ifstream>> opened = io::OpenInputFile(input_path);
+    if (!opened.ok()) {
+      std::cerr << "neuropose solve: " << opened.status().message() << "\n";
       return kExitUsage;
     }
+    file = *std::move(opened);
   }
-  std::istream& in = input_path.empty() ? std::cin : file;
+  io::LineReader lines(input_path.empty() ? std::cin : *file);
   const double threshold = absl::GetFlag(FLAGS_threshold);
   const uint64_t seed = absl::GetFlag(FLAGS_seed);
   int failures = 0;
   std::string line;
-  while (std::getline(in, line)) {
+  while (lines.Next(line)) {
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
     const nlohmann::json doc = ParseLine(line);
     const nlohmann::json id = IdOf(doc);
@@ -62,6 +64,10 @@ int RunSolve(const std::vector<std::string>& args) {
       std::cout << ErrorToJson(id, result.status()).dump() << "\n";
     }
     std::cout.flush();
+  }
+  if (!lines.status().ok()) {
+    std::cerr << "neuropose solve: " << lines.status().message() << "\n";
+    return kExitUsage;
   }
   return failures == 0 ? kExitOk : kExitSomeFailed;
 }

@@ -5,6 +5,7 @@
 #include <Eigen/SVD>
 
 #include "absl/strings/str_cat.h"
+#include "geometry/normalization.h"
 
 namespace neuropose::geometry {
 namespace {
@@ -13,7 +14,10 @@ namespace {
 // treated as lacking a dimension. Noise-free planar data gives ~1e-16; real objects >1e-2.
 constexpr double kDegenerateSpreadRatio = 1e-6;
 
-Eigen::Vector3d CentredSingularValues(const std::vector<Eigen::Vector3d>& points3d) {
+// Of the points without gross outliers (normalization.h): one far point must not make the rest
+// look collinear.
+Eigen::Vector3d CentredSingularValues(const std::vector<Eigen::Vector3d>& all) {
+  const std::vector<Eigen::Vector3d> points3d = WithoutGrossOutliers<3>(all);
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (const auto& X : points3d) centroid += X;
   centroid /= static_cast<double>(points3d.size());
@@ -22,6 +26,15 @@ Eigen::Vector3d CentredSingularValues(const std::vector<Eigen::Vector3d>& points
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(scatter);
   return svd.singularValues().cwiseSqrt();  // descending
 }
+
+// Magnitudes past these are not a camera or a scene but overflow waiting to happen: squares
+// and products of them stay far inside double's range.
+constexpr double kMaxImageCoordinatePx = 1e8;
+constexpr double kMaxObjectCoordinate = 1e12;
+constexpr double kMaxIntrinsic = 1e8;
+// Real calibrations (OpenCV's rational and thin-prism models included) stay within tens;
+// beyond this the model cannot be inverted over any image and the pose is noise.
+constexpr double kMaxDistortionCoefficient = 1e4;
 
 bool IsValidDistortionLength(size_t n) {
   return n == 0 || n == 4 || n == 5 || n == 8 || n == 12 || n == 14;
@@ -38,13 +51,22 @@ absl::Status ValidateCamera(const CameraIntrinsics& camera) {
   if (!(K(0, 0) > 0) || !(K(1, 1) > 0)) {
     return absl::InvalidArgumentError("K is singular: focal lengths fx and fy must be positive");
   }
+  if (K.cwiseAbs().maxCoeff() > kMaxIntrinsic) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("K has an entry beyond +-", kMaxIntrinsic, " pixels: not a camera"));
+  }
   const auto& dist = camera.distortion;
   if (!IsValidDistortionLength(dist.size())) {
     return absl::InvalidArgumentError(
         absl::StrCat("distortion must have 0, 4, 5, 8, 12 or 14 coefficients, got ", dist.size()));
   }
-  for (double d : dist) {
-    if (!std::isfinite(d)) return absl::InvalidArgumentError("distortion is not finite");
+  for (size_t i = 0; i < dist.size(); ++i) {
+    if (!std::isfinite(dist[i])) return absl::InvalidArgumentError("distortion is not finite");
+    if (std::abs(dist[i]) > kMaxDistortionCoefficient) {
+      return absl::InvalidArgumentError(absl::StrCat("distortion coefficient ", i, " is ", dist[i],
+                                                     ", beyond +-", kMaxDistortionCoefficient,
+                                                     ": not a calibration"));
+    }
   }
   return absl::OkStatus();
 }
@@ -66,6 +88,20 @@ absl::Status ValidateProblem(const PnPProblem& problem) {
     if (!problem.points3d[i].allFinite()) {
       return absl::InvalidArgumentError(absl::StrCat("points3d[", i, "] is not finite"));
     }
+    if (problem.points2d[i].cwiseAbs().maxCoeff() > kMaxImageCoordinatePx) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("points2d[", i, "] is beyond +-", kMaxImageCoordinatePx, " pixels"));
+    }
+    if (problem.points3d[i].cwiseAbs().maxCoeff() > kMaxObjectCoordinate) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("points3d[", i, "] is beyond +-", kMaxObjectCoordinate, " units"));
+    }
+  }
+  bool image_spread = false;
+  for (size_t i = 1; i < n && !image_spread; ++i)
+    image_spread = problem.points2d[i] != problem.points2d[0];
+  if (!image_spread) {
+    return absl::InvalidArgumentError("points2d all coincide: nothing to estimate a pose from");
   }
   if (!std::isfinite(problem.threshold_px) || problem.threshold_px <= 0) {
     return absl::InvalidArgumentError("threshold must be a positive finite number of pixels");

@@ -109,7 +109,9 @@ std::string DefaultModelsDirectory() {
 absl::StatusOr<PoseModel> FindPoseModel(const std::string& name_or_path,
                                         const std::string& models_directory,
                                         const std::string& dataset) {
-  if (name_or_path.empty()) return absl::InvalidArgumentError("no model named");
+  if (name_or_path.empty()) {
+    return absl::InvalidArgumentError("the model name is empty: name one (builtin, fresh, ...)");
+  }
   if (name_or_path.find('/') != std::string::npos) {
     std::filesystem::path path = std::filesystem::path(name_or_path).lexically_normal();
     if (path.filename().empty()) path = path.parent_path();  // "models/builtin/"

@@ -194,10 +194,38 @@ INSTANTIATE_TEST_SUITE_P(
                          p.points3d[i] = Eigen::Vector3d(1, 2, 3) * static_cast<double>(i);
                        }
                      },
-                     "collinear"}),
+                     "collinear"},
+        BadInputCase{"Coincident2d",
+                     [](PnPProblem& p) {
+                       for (auto& x : p.points2d) x = p.points2d[0];
+                     },
+                     "points2d all coincide"},
+        BadInputCase{"Huge2d", [](PnPProblem& p) { p.points2d[3].x() = 1e200; }, "points2d[3] is"},
+        BadInputCase{"Huge3d", [](PnPProblem& p) { p.points3d[1].y() = -1e200; }, "points3d[1] is"},
+        BadInputCase{"HugeK", [](PnPProblem& p) { p.camera.K(0, 0) = 1e300; }, "K has an entry"},
+        BadInputCase{"HugeDistortion",
+                     [](PnPProblem& p) {
+                       p.camera.distortion = {1e10, 0, 0, 0, 0};
+                     },
+                     "not a calibration"}),
     [](const ::testing::TestParamInfo<BadInputCase>& param) {
       return std::string(param.param.name);
     });
+
+// One far point (an outlier at 10^9) must not make the other points look collinear, nor set
+// the preconditioning's centroid and scale alone.
+TEST(Validation, AGrossOutlierDoesNotDecideDegeneracyOrScale) {
+  PnPProblem problem = SatelliteInstance(0.0, 0.0, 9).problem;
+  const Similarity3d clean = FitIsotropic<3>(problem.points3d);
+  problem.points3d[0] = Eigen::Vector3d(1e9, 0, 0);
+  EXPECT_TRUE(ValidateProblem(problem).ok()) << ValidateProblem(problem);
+  const Similarity3d with_outlier = FitIsotropic<3>(problem.points3d);
+  EXPECT_GT(with_outlier.scale, 0.5 * clean.scale);
+  EXPECT_LT(with_outlier.scale, 2.0 * clean.scale);
+  // Without gross outliers the fit is Hartley's, exactly.
+  PnPProblem plain = SatelliteInstance(0.0, 0.0, 9).problem;
+  EXPECT_EQ(WithoutGrossOutliers<3>(plain.points3d).size(), plain.points3d.size());
+}
 
 TEST(Validation, CoplanarPointsAreRejectedForTheDlt) {
   PnPProblem problem = SatelliteInstance(0.0, 0.0, 10).problem;

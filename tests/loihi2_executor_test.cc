@@ -1,5 +1,6 @@
 #include "backends/loihi2/loihi2_executor.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -194,6 +195,46 @@ TEST(Loihi2Executor, OverflowIsCountedAndReported) {
   Loihi2Executor executor(network, profile);
   (void)neuropnp::SolveNeuroPnP(network, instance.problem, executor);
   EXPECT_GT(executor.overflow().state_saturations, 0);
+}
+
+// A gross outlier (a 2D point at 10^6 px, a 3D point at 10^9) is clipped before the shared
+// weight exponent is chosen, so the rest keep their precision and the pose is found; a
+// threshold past the datapath's range is held at its top and accepts every correspondence,
+// as on the float backend.
+TEST(Loihi2Executor, GrossOutliersAndHugeThresholdsAreHeldInRange) {
+  const HardwareProfile profile;
+  const auto solve = [&](const eval::PnPInstance& instance) {
+    const auto network = neuropnp::BuildNetwork(instance.problem, Schedule(20, 10, 50)).value();
+    Loihi2Executor executor(network, profile);
+    auto solved = neuropnp::SolveNeuroPnP(network, instance.problem, executor);
+    return std::make_pair(std::move(solved), executor.overflow());
+  };
+  // The same correspondence as a plain outlier, 300 px off: the reference.
+  auto moderate = SatelliteInstance(0.0, 0.5, 27, 3.0);
+  moderate.problem.points2d[0] += Eigen::Vector2d(300, 300);
+  const auto [reference, reference_overflow] = solve(moderate);
+  ASSERT_TRUE(reference.ok()) << reference.status();
+  for (const bool far_3d : {false, true}) {
+    auto instance = SatelliteInstance(0.0, 0.5, 27, 3.0);
+    if (far_3d) {
+      instance.problem.points3d[0] = Eigen::Vector3d(1e9, 0, 0);
+    } else {
+      instance.problem.points2d[0] = Eigen::Vector2d(1e6, 1e6);
+    }
+    const auto [solved, overflow] = solve(instance);
+    // Before: 3 inliers and a pose 2.5x too close (2D), or no hypothesis at all (3D).
+    ASSERT_TRUE(solved.ok()) << solved.status();
+    EXPECT_GE(solved->inliers.size() + 2, reference->inliers.size()) << far_3d;
+    EXPECT_EQ(std::count(solved->inliers.begin(), solved->inliers.end(), 0), 0) << far_3d;
+    EXPECT_LT(geometry::RotationErrorDeg(solved->pose.R, instance.truth.R), 2.0) << far_3d;
+    EXPECT_GT(overflow.weight_clips, 0);
+  }
+  auto instance = SatelliteInstance(0.0, 0.5, 28, 1e9);
+  const auto network = neuropnp::BuildNetwork(instance.problem, Schedule(5, 5, 50)).value();
+  Loihi2Executor executor(network, profile);
+  const auto solved = neuropnp::SolveNeuroPnP(network, instance.problem, executor);
+  ASSERT_TRUE(solved.ok()) << solved.status();
+  EXPECT_EQ(solved->inliers.size(), instance.problem.points2d.size());
 }
 
 TEST(Loihi2Executor, SameSeedSameResult) {

@@ -3,7 +3,8 @@
 # builds, then runs what was asked.
 #   tools/setup.sh demo       build, then solve the built-in scenario with every backend
 #   tools/setup.sh test       build, then run every test (CTest)
-#   tools/setup.sh sanitize   build with ASan+UBSan in build-asan/, then run every test
+#   tools/setup.sh sanitize   build with ASan+UBSan in build-asan/, then run every test; then tsan
+#   tools/setup.sh tsan       build the concurrency tests with TSan in build-tsan/ and run them
 #   tools/setup.sh bench      build, then run the benchmarks
 #   tools/setup.sh build      build only
 #   tools/setup.sh train ARGS build the SPose trainer (libtorch) in build-train/, then train:
@@ -109,6 +110,19 @@ run_service_demo() {
   cat "$out/daemon.err"
 }
 
+# TSan for the concurrent parts: the access queue, the daemon and its event streams
+# (tests/tsan.supp says why gRPC's own internals are excluded). Only their test programs are
+# built. With debug info: the suppressions match gRPC's inlined header code by file name.
+readonly TSAN_TESTS=(access_queue_test daemon_test event_stream_test stream_hardening_test)
+run_tsan() {
+  cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DNEUROPOSE_WERROR=ON \
+    -DNEUROPOSE_SANITIZE=thread -DNEUROPOSE_BUILD_BENCHMARKS=OFF >/dev/null
+  cmake --build build-tsan -j "$JOBS" --target "${TSAN_TESTS[@]}" neuropose
+  TSAN_OPTIONS="halt_on_error=1 ignore_noninstrumented_modules=1 report_mutex_bugs=0 suppressions=$PWD/tests/tsan.supp" \
+    NEUROPOSE_TEST_TIME_SCALE=20 ctest --test-dir build-tsan --output-on-failure -j "$JOBS" \
+    -R 'AccessQueue|Daemon|EventStream|StreamHardening'
+}
+
 command="${1:-demo}"
 install_missing_packages
 case "$command" in
@@ -128,14 +142,10 @@ case "$command" in
     ASAN_OPTIONS=detect_leaks=1 NEUROPOSE_TEST_TIME_SCALE=5 \
       ctest --test-dir build-asan --output-on-failure -j "$JOBS" \
       -E '^deploy_(image|k8s|systemd)_test$'
-    # TSan for the concurrent parts: the access queue, the daemon and its event streams
-    # (tests/tsan.supp says why gRPC's own internals are excluded).
-    # With debug info: the suppressions match gRPC's inlined header code by file name.
-    build build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DNEUROPOSE_SANITIZE=thread \
-      -DNEUROPOSE_BUILD_BENCHMARKS=OFF
-    TSAN_OPTIONS="halt_on_error=1 ignore_noninstrumented_modules=1 report_mutex_bugs=0 suppressions=$PWD/tests/tsan.supp" \
-      NEUROPOSE_TEST_TIME_SCALE=20 ctest --test-dir build-tsan --output-on-failure -j "$JOBS" \
-      -R 'AccessQueue|Daemon|EventStream'
+    run_tsan
+    ;;
+  tsan)
+    run_tsan
     ;;
   bench)
     build build
@@ -190,7 +200,7 @@ case "$command" in
     done
     ;;
   *)
-    echo "usage: tools/setup.sh demo|test|sanitize|bench|build|fuzz|train" >&2
+    echo "usage: tools/setup.sh demo|test|sanitize|tsan|bench|build|fuzz|train" >&2
     exit 1
     ;;
 esac

@@ -4,8 +4,33 @@
 #include <cmath>
 #include <limits>
 
+#include "geometry/normalization.h"
+
 namespace neuropose::backends::loihi2 {
 namespace {
+
+// The largest coordinate of the points that are not gross outliers (geometry/normalization.h).
+template <int Dim>
+double CoordinateBound(const std::vector<Eigen::Matrix<double, Dim, 1>>& points) {
+  double bound = 0;
+  for (const auto& x : geometry::WithoutGrossOutliers<Dim>(points)) {
+    bound = std::max(bound, x.cwiseAbs().maxCoeff());
+  }
+  return bound;
+}
+
+template <int Dim>
+Eigen::Matrix<double, Dim, 1> ClipCoordinates(const Eigen::Matrix<double, Dim, 1>& x, double bound,
+                                              OverflowCounts& counts) {
+  Eigen::Matrix<double, Dim, 1> clipped = x;
+  for (int d = 0; d < Dim; ++d) {
+    if (std::abs(x(d)) > bound) {
+      clipped(d) = std::copysign(bound, x(d));
+      ++counts.weight_clips;
+    }
+  }
+  return clipped;
+}
 
 using geometry::Vector12d;
 
@@ -91,17 +116,25 @@ Loihi2Executor::Loihi2Executor(const neuropnp::NeuroPnPNetwork& network,
   settled_change_ = std::llround(std::ldexp(o.inner_tolerance * alpha * o.norm, fraction_bits_));
   settled_norm_error_ = std::llround(o.norm_tolerance * static_cast<double>(norm_sq_));
   std::vector<double> object, image, step;
+  const double object_bound = CoordinateBound<3>(network.data.object);
+  const double image_bound = CoordinateBound<2>(network.data.image);
   for (int i = 0; i < network.correspondences; ++i) {
     const auto index = static_cast<size_t>(i);
     if (layout_ == SynapseLayout::kPaperDense) {
       gated_synapses_.push_back(QuantizeWeightSlices(RowMajor(network.gated_blocks[index], alpha),
                                                      bits, slices, overflow_));
     }
-    const Eigen::Vector4d Xh = network.data.object[index].homogeneous();
+    // The factored layout's weights share one exponent over every correspondence: a gross
+    // outlier's far coordinate would set it and round the others to noise. Clipped to the
+    // others' range it stays off every pose, so it stays an outlier; without gross outliers
+    // nothing is clipped.
+    const Eigen::Vector4d Xh =
+        ClipCoordinates(network.data.object[index], object_bound, overflow_).homogeneous();
+    const Eigen::Vector2d x = ClipCoordinates(network.data.image[index], image_bound, overflow_);
     object.insert(object.end(), Xh.data(), Xh.data() + 4);
     for (int c = 0; c < 4; ++c) step.push_back(alpha * Xh(c));
-    image.push_back(network.data.image[index].x());
-    image.push_back(network.data.image[index].y());
+    image.push_back(x.x());
+    image.push_back(x.y());
     const geometry::DltRowPair& A = network.verification_rows[index];
     std::vector<double> rows(24);
     for (int r = 0; r < 2; ++r) {
@@ -116,13 +149,21 @@ Loihi2Executor::Loihi2Executor(const neuropnp::NeuroPnPNetwork& network,
     image_weights_ = QuantizeWeightSlices(image, bits, slices, overflow_);
     step_weights_ = QuantizeWeightSlices(step, bits, slices, overflow_);
   }
-  algebraic_threshold_ = std::llround(std::ldexp(network.algebraic_threshold_sq, F));
-  // eps^2 as a 24-bit constant with as many fraction bits as fit.
+  // A threshold past what the datapath holds is held as its largest value, which every residual
+  // it can hold passes: a huge pixel threshold accepts everything, as on the other backends
+  // (llround of a value past 2^63 would be undefined, and was a bound below every residual).
+  const double algebraic = std::ldexp(network.algebraic_threshold_sq, F);
+  const auto algebraic_cap = static_cast<double>(MaxMagnitude(datapath_.accumulator_bits));
+  if (algebraic > algebraic_cap) ++overflow_.state_saturations;
+  algebraic_threshold_ = std::llround(std::min(algebraic, algebraic_cap));
+  // eps^2 as a 24-bit constant with as many fraction bits as fit (at least none: eps^2 beyond
+  // the state's range is held at its top, which accepts every in-front correspondence).
+  const double eps_sq_cap = std::ldexp(1.0, datapath_.state_bits - 2);
+  if (network.reprojection_threshold_sq > eps_sq_cap) ++overflow_.state_saturations;
+  const double eps_sq = std::min(network.reprojection_threshold_sq, eps_sq_cap);
   reprojection_threshold_exp_ =
-      datapath_.state_bits - 2 -
-      static_cast<int>(std::ceil(std::log2(std::max(network.reprojection_threshold_sq, 1e-30))));
-  reprojection_threshold_ =
-      std::llround(std::ldexp(network.reprojection_threshold_sq, reprojection_threshold_exp_));
+      datapath_.state_bits - 2 - static_cast<int>(std::ceil(std::log2(std::max(eps_sq, 1e-30))));
+  reprojection_threshold_ = std::llround(std::ldexp(eps_sq, reprojection_threshold_exp_));
   generators_.resize(static_cast<size_t>(network.correspondences));
   for (size_t i = 0; i < generators_.size(); ++i) {
     const auto seed = static_cast<uint32_t>(SplitMix64(o.seed ^ SplitMix64(i)));
