@@ -77,8 +77,8 @@ absl::Status ApplyFlags(neuropnp::NeuroPnPOptions& o) {
   if (!(o.confidence > 0 && o.confidence < 1)) {
     return absl::InvalidArgumentError("--confidence must be in (0, 1)");
   }
-  if (!(o.alpha > 0) || !(o.beta > 0)) {
-    return absl::InvalidArgumentError("--alpha and --beta must be positive");
+  if (!(o.alpha > 0 && o.alpha <= 1) || !(o.beta > 0 && o.beta <= 100)) {
+    return absl::InvalidArgumentError("--alpha must be in (0, 1] and --beta in (0, 100]");
   }
   return absl::OkStatus();
 }

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
+#include <memory>
 #include <string>
 #include <thread>
 
@@ -17,12 +18,14 @@
 #include "backends/registry.h"
 #include "client/backend_flags.h"
 #include "client/commands.h"
+#include "client/stack_image.h"
 #include "eval/fresh_dataset.h"
 #include "eval/loihi_experiment.h"
 #include "eval/loihi_report.h"
 #include "eval/pipeline_experiment.h"
 #include "eval/pnp_experiment.h"
 #include "eval/report.h"
+#include "io/output_file.h"
 #include "pipeline/pose_model.h"
 #include "sim/object_catalog.h"
 
@@ -58,6 +61,17 @@ ABSL_DECLARE_FLAG(double, min_confidence);
 
 namespace neuropose::client {
 namespace {
+
+// A report as JSON, through a temporary file (io/output_file.h).
+absl::Status WriteJson(const std::string& path, const nlohmann::json& doc) {
+  absl::StatusOr<std::unique_ptr<io::OutputFile>> out = io::OutputFile::Open(path, false);
+  if (!out.ok()) return out.status();
+  (*out)->stream() << doc.dump(2) << "\n";
+  return (*out)->Commit();
+}
+
+// Counts past this would run for days and hold their results in memory: the paper's are 10-30.
+constexpr int kMaxCount = 10'000;
 
 int Fail(const std::string& message) {
   std::fprintf(stderr, "neuropose eval: %s\n", message.c_str());
@@ -111,17 +125,18 @@ int RunEvalLoihi(const backends::BackendConfig& config) {
   experiment.instances = absl::GetFlag(FLAGS_instances);
   experiment.trials = absl::GetFlag(FLAGS_trials);
   experiment.seed = absl::GetFlag(FLAGS_seed);
-  if (experiment.instances < 1 || experiment.trials < 1) {
-    return Fail("--instances and --trials must be >= 1");
+  if (experiment.instances < 1 || experiment.instances > kMaxCount || experiment.trials < 1 ||
+      experiment.trials > kMaxCount) {
+    return Fail(absl::StrCat("--instances and --trials must be 1..", kMaxCount));
   }
   experiment.progress = ProgressPrinter();
   absl::StatusOr<eval::LoihiReport> report = eval::RunLoihiExperiment(methods, experiment);
   if (!report.ok()) return Fail(std::string(report.status().message()));
   std::fputs(eval::FormatLoihiTable(*report).c_str(), stdout);
   if (const std::string path = absl::GetFlag(FLAGS_json); !path.empty()) {
-    std::ofstream out(path);
-    out << eval::LoihiReportToJson(*report).dump(2) << "\n";
-    if (!out) return Fail("cannot write " + path);
+    if (absl::Status written = WriteJson(path, eval::LoihiReportToJson(*report)); !written.ok()) {
+      return Fail(std::string(written.message()));
+    }
   }
   if (const std::string path = absl::GetFlag(FLAGS_plot); !path.empty()) {
     if (absl::Status status = eval::WriteLoihiPlotPng(*report, path); !status.ok()) {
@@ -173,12 +188,14 @@ int RunEvalPipeline() {
   if (!report.ok()) return Fail(std::string(report.status().message()));
   std::fputs(eval::PipelineTable(*report).c_str(), stdout);
   if (const std::string path = absl::GetFlag(FLAGS_json); !path.empty()) {
-    std::ofstream out(path);
-    out << eval::PipelineJson(*report).dump(2) << "\n";
-    if (!out) return Fail("cannot write " + path);
+    if (absl::Status written = WriteJson(path, eval::PipelineJson(*report)); !written.ok()) {
+      return Fail(std::string(written.message()));
+    }
   }
   if (const std::string path = absl::GetFlag(FLAGS_plot); !path.empty()) {
-    if (!cv::imwrite(path, eval::PipelinePlot(*report))) return Fail("cannot write " + path);
+    if (absl::Status written = WriteImage(eval::PipelinePlot(*report), path); !written.ok()) {
+      return Fail(std::string(written.message()));
+    }
   }
   return kExitOk;
 }
@@ -209,7 +226,15 @@ int RunEval(const std::vector<std::string>& args) {
 
   std::vector<eval::ExperimentObject> objects;
   const int instances = absl::GetFlag(FLAGS_instances);
-  if (instances < 1) return Fail("--instances must be >= 1");
+  if (instances < 1 || instances > kMaxCount) {
+    return Fail(absl::StrCat("--instances must be 1..", kMaxCount));
+  }
+  if (absl::GetFlag(FLAGS_runs) < 1 || absl::GetFlag(FLAGS_runs) > kMaxCount) {
+    return Fail(absl::StrCat("--runs must be 1..", kMaxCount));
+  }
+  if (absl::GetFlag(FLAGS_threads) < 0 || absl::GetFlag(FLAGS_threads) > 1024) {
+    return Fail("--threads must be 0 (one per core)..1024");
+  }
   for (const std::string& name :
        std::vector<std::string>(absl::StrSplit(absl::GetFlag(FLAGS_objects), ','))) {
     if (name.empty()) continue;
@@ -237,9 +262,10 @@ int RunEval(const std::vector<std::string>& args) {
   if (!report.ok()) return Fail(std::string(report.status().message()));
   std::fputs(eval::FormatTable(*report).c_str(), stdout);
   if (const std::string path = absl::GetFlag(FLAGS_json); !path.empty()) {
-    std::ofstream out(path);
-    out << eval::ReportToJson(*report, experiment).dump(2) << "\n";
-    if (!out) return Fail("cannot write " + path);
+    if (absl::Status written = WriteJson(path, eval::ReportToJson(*report, experiment));
+        !written.ok()) {
+      return Fail(std::string(written.message()));
+    }
   }
   if (const std::string path = absl::GetFlag(FLAGS_plot); !path.empty()) {
     if (absl::Status status = eval::WritePlotPng(*report, path); !status.ok()) {

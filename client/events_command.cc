@@ -64,13 +64,14 @@ int RunInfo(const std::string& path) {
   std::printf("off_events: %lld\n", static_cast<long long>(s.events - s.on_events));
   std::printf("triggers: %lld\n", static_cast<long long>(s.triggers));
   if (s.events > 0) {
-    const int64_t duration = s.last_t_us - s.first_t_us;
+    // In double: times from a file may be INT64_MIN and INT64_MAX, whose difference overflows.
+    const double duration_s =
+        (static_cast<double>(s.last_t_us) - static_cast<double>(s.first_t_us)) * 1e-6;
     std::printf("first_t_us: %lld\n", static_cast<long long>(s.first_t_us));
     std::printf("last_t_us: %lld\n", static_cast<long long>(s.last_t_us));
-    std::printf("duration_s: %.6f\n", static_cast<double>(duration) * 1e-6);
-    if (duration > 0) {
-      std::printf("rate_ev_per_s: %.0f\n",
-                  static_cast<double>(s.events) / (static_cast<double>(duration) * 1e-6));
+    std::printf("duration_s: %.6f\n", duration_s);
+    if (duration_s > 0) {
+      std::printf("rate_ev_per_s: %.0f\n", static_cast<double>(s.events) / duration_s);
     } else {
       std::printf("rate_ev_per_s: n/a (zero duration)\n");
     }
@@ -209,7 +210,8 @@ int RunStack(const std::string& path) {
     const events::DecodeStats& s = file->stats;
     return Fail(absl::StrCat(
         path, ": no complete stack starting ", start_ms, " ms in (", s.events, " events over ",
-        static_cast<double>(s.last_t_us - s.first_t_us) / 1000.0, " ms; a stack needs ", window_ms,
+        (static_cast<double>(s.last_t_us) - static_cast<double>(s.first_t_us)) / 1000.0,
+        " ms; a stack needs ", window_ms,
         " ms of frames, each complete once a later event arrives)"));
   }
   if (!drawn.ok()) return Fail(std::string(drawn.message()));

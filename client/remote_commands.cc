@@ -205,6 +205,28 @@ int RunStream(const std::vector<std::string>& args) {
     if (in == nullptr) return kExitUsage;
   }
   auto stub = v1::PoseService::NewStub(*channel);
+  if (!events_path.empty()) {
+    // A recording of another sensor size than the model's is refused here, as `pose` refuses
+    // it (the daemon would drop the events off the model's sensor one by one).
+    absl::StatusOr<events::FileHeaderInfo> header = events::ReadFileHeader(events_path);
+    if (header.ok() && header->sensor.known()) {
+      grpc::ClientContext list_context;
+      PrepareContext(list_context);
+      v1::ListModelsResponse models;
+      if (stub->ListModels(&list_context, v1::ListModelsRequest(), &models).ok()) {
+        for (const v1::ModelInfo& model : models.models()) {
+          if (model.name() != absl::GetFlag(FLAGS_model)) continue;
+          if (static_cast<int>(model.sensor_width()) != header->sensor.width ||
+              static_cast<int>(model.sensor_height()) != header->sensor.height) {
+            std::fprintf(stderr, "neuropose stream: %s is %dx%d; model %s was trained for %ux%u\n",
+                         events_path.c_str(), header->sensor.width, header->sensor.height,
+                         model.name().c_str(), model.sensor_width(), model.sensor_height());
+            return kExitUsage;
+          }
+        }
+      }
+    }
+  }
   grpc::ClientContext context;
   PrepareContext(context);
   auto stream = stub->StreamPoses(&context);

@@ -3,11 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <memory>
 
 #include <opencv2/imgcodecs.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "io/output_file.h"
 
 namespace neuropose::eval::report_util {
 
@@ -100,12 +102,12 @@ absl::Status WritePng(const cv::Mat& image, const std::string& path) {
   } catch (const cv::Exception& e) {
     return absl::InternalError(absl::StrCat("PNG encoding failed: ", e.what()));
   }
-  std::ofstream file(path, std::ios::binary | std::ios::trunc);
-  if (!file) return absl::UnavailableError(absl::StrCat("cannot open ", path, " for writing"));
-  file.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
-  file.close();
-  if (!file) return absl::UnavailableError(absl::StrCat("failed writing ", path));
-  return absl::OkStatus();
+  // Through a temporary file: a failed write leaves whatever `path` was.
+  absl::StatusOr<std::unique_ptr<io::OutputFile>> file = io::OutputFile::Open(path);
+  if (!file.ok()) return file.status();
+  (*file)->stream().write(reinterpret_cast<const char*>(png.data()),
+                          static_cast<std::streamsize>(png.size()));
+  return (*file)->Commit();
 }
 
 }  // namespace neuropose::eval::report_util

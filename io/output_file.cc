@@ -57,8 +57,7 @@ absl::StatusOr<std::unique_ptr<OutputFile>> OutputFile::Open(const std::string& 
     std::string pattern = absl::StrCat(path, ".tmp-XXXXXX");
     const int fd = ::mkstemp(pattern.data());
     if (fd < 0) {
-      return absl::UnavailableError(
-          absl::StrCat("cannot write ", path, ": cannot create ", pattern, ": ", ErrnoText(errno)));
+      return absl::UnavailableError(absl::StrCat("cannot write ", path, ": ", ErrnoText(errno)));
     }
     // mkstemp makes 0600: give the file the mode it would have had (the old file's, or the
     // umask's).

@@ -1,6 +1,7 @@
 #include "neuropnp/network.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "geometry/problem_validation.h"
 
@@ -38,6 +39,14 @@ absl::StatusOr<NeuroPnPNetwork> BuildNetwork(const geometry::PnPProblem& problem
       !(options.expected_sample_size > 0)) {
     return absl::InvalidArgumentError(
         "NeuroPnP needs alpha, beta, M, expected sample size > 0 and K, G, L >= 1");
+  }
+  // Finite and bounded: a step of inf diverges at once, and a schedule of 10^9 steps per
+  // hypothesis runs for days (the paper's are K 50, G 1000, L 100).
+  if (!(options.alpha <= 1) || !(options.beta <= 100) || !(options.norm <= 1e4) ||
+      options.inverse_iterations > 100'000 || options.gradient_steps > 1'000'000 ||
+      options.hypotheses > 1'000'000 || !std::isfinite(options.expected_sample_size)) {
+    return absl::InvalidArgumentError(
+        "NeuroPnP takes alpha <= 1, beta <= 100, M <= 1e4, K <= 1e5, G <= 1e6, L <= 1e6");
   }
   absl::StatusOr<geometry::NormalizedCorrespondences> data =
       geometry::NormalizeCorrespondences(problem);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <span>
+#include <string_view>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -121,9 +122,22 @@ absl::StatusOr<EventStream::Fed> EventStream::Feed(const v1::EventChunk& chunk) 
     }
     stacker_->OnEvents(packed_);
   } else if (chunk.has_raw()) {
-    const std::string& bytes = chunk.raw();
+    std::string_view bytes = chunk.raw();
     if (decoder_ == nullptr) {
-      absl::StatusOr<events::EventFormat> format = events::RawFormatFromPrefix(bytes);
+      // The header's first line names the format; it may come split over chunks ("split
+      // anywhere"), so the bytes wait here, up to a bound, until it is whole.
+      header_.append(bytes);
+      // A header line starts with '%': anything else is refused at once, not waited for.
+      if (header_.find('\n') == std::string::npos && (header_.empty() || header_[0] == '%')) {
+        if (header_.size() <= kMaxHeaderWait) return std::move(completed_);
+        failed_ = absl::InvalidArgumentError(
+            absl::StrCat("events.raw: no header line in the stream's first ", header_.size(),
+                         " bytes; RAW input starts with a '% evt 2.0' or '% evt 3.0' line"));
+        return failed_;
+      }
+      bytes = header_;
+      absl::StatusOr<events::EventFormat> format =
+          events::RawFormatFromPrefix(absl::string_view(bytes.data(), bytes.size()));
       if (!format.ok()) {
         failed_ = absl::InvalidArgumentError(absl::StrCat(
             "events.raw: the stream's first RAW chunk must start with the whole format line of "
@@ -137,6 +151,8 @@ absl::StatusOr<EventStream::Fed> EventStream::Feed(const v1::EventChunk& chunk) 
     }
     const absl::Status fed = decoder_->Feed(
         std::span(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()), *stacker_);
+    header_.clear();
+    header_.shrink_to_fit();
     if (!fed.ok()) {
       failed_ = absl::InvalidArgumentError(absl::StrCat(
           "events.raw: ", fed.message(), "; this stream's events are lost from here on"));

@@ -83,6 +83,8 @@ class EventStream {
   Fed completed_;
   int copies_ = 0;
   std::vector<events::CdEvent> packed_;
+  std::string header_;  // RAW bytes held until the header's first line is whole
+  static constexpr size_t kMaxHeaderWait = 64 << 10;
   absl::Status failed_;
 };
 

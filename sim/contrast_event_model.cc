@@ -33,18 +33,30 @@ ContrastModelOptions ContrastModelOptions::Noisy() {
 }
 
 absl::Status ValidateContrastModelOptions(const ContrastModelOptions& o) {
+  // Upper bounds far past any sensor (v2e's presets: thresholds 0.2-0.5, sigmas below 0.1,
+  // leak and shot noise below 10 Hz per pixel) and short of rates whose events alone would
+  // not fit in memory (1e9 Hz leak per pixel).
+  constexpr double kMaxThreshold = 100, kMaxSigma = 10, kMaxRateHz = 1000;
+  constexpr int64_t kMaxRefractoryUs = 10'000'000;
   if (!(std::isfinite(o.threshold_on) && o.threshold_on >= kMinThreshold) ||
-      !(std::isfinite(o.threshold_off) && o.threshold_off >= kMinThreshold)) {
+      !(std::isfinite(o.threshold_off) && o.threshold_off >= kMinThreshold) ||
+      o.threshold_on > kMaxThreshold || o.threshold_off > kMaxThreshold) {
     return absl::InvalidArgumentError(
-        absl::StrCat("contrast thresholds must be >= ", kMinThreshold));
+        absl::StrCat("contrast thresholds must be ", kMinThreshold, "..", kMaxThreshold));
   }
-  if (!NonNegativeFinite(o.threshold_sigma) || !NonNegativeFinite(o.threshold_crossing_sigma)) {
-    return absl::InvalidArgumentError("threshold sigmas must be >= 0");
+  if (!NonNegativeFinite(o.threshold_sigma) || !NonNegativeFinite(o.threshold_crossing_sigma) ||
+      o.threshold_sigma > kMaxSigma || o.threshold_crossing_sigma > kMaxSigma) {
+    return absl::InvalidArgumentError(absl::StrCat("threshold sigmas must be 0..", kMaxSigma));
   }
-  if (o.refractory_us < 0) return absl::InvalidArgumentError("refractory_us must be >= 0");
+  if (o.refractory_us < 0 || o.refractory_us > kMaxRefractoryUs) {
+    return absl::InvalidArgumentError(absl::StrCat("refractory_us must be 0..", kMaxRefractoryUs));
+  }
   if (!NonNegativeFinite(o.leak_rate_hz) || !NonNegativeFinite(o.leak_jitter) ||
-      !NonNegativeFinite(o.shot_noise_rate_hz)) {
-    return absl::InvalidArgumentError("leak and shot-noise rates must be >= 0");
+      !NonNegativeFinite(o.shot_noise_rate_hz) || o.leak_rate_hz > kMaxRateHz ||
+      o.shot_noise_rate_hz > kMaxRateHz || o.leak_jitter > kMaxSigma) {
+    return absl::InvalidArgumentError(absl::StrCat("leak and shot-noise rates must be 0..",
+                                                   kMaxRateHz, " Hz per pixel, the leak jitter 0..",
+                                                   kMaxSigma));
   }
   return absl::OkStatus();
 }

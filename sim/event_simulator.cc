@@ -60,8 +60,11 @@ double MaxImageMotion(const std::vector<Eigen::Vector3d>& from, const Eigen::Mat
 }  // namespace
 
 absl::Status ValidateSimulationOptions(const SimulationOptions& o) {
-  if (o.frame_us < 1 || o.frames < 1 || o.stride < 1) {
-    return absl::InvalidArgumentError("stack frame time, frames and stride must be >= 1");
+  if (o.frame_us < kMinFrameUs || o.frame_us > events::kMaxFrameUs || o.frames < 1 ||
+      o.frames > 1024 || o.stride < 1 || o.stride > events::kMaxStride) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("stack frames must be ", kMinFrameUs, "..", events::kMaxFrameUs,
+                     " us, frames 1..1024 and the stride 1..", events::kMaxStride));
   }
   if (!(o.max_pixel_step > 0) || !std::isfinite(o.max_pixel_step)) {
     return absl::InvalidArgumentError("max_pixel_step must be > 0");
@@ -104,6 +107,13 @@ absl::StatusOr<SimulationStats> Simulate(const Scene& scene, const SimulationOpt
   const int64_t end = trajectory.end_us();
   if (end <= start) {
     return absl::InvalidArgumentError("the trajectory spans no time: give two keyframes or more");
+  }
+  // Unsigned: a span past 2^63 us is too long too.
+  if (static_cast<uint64_t>(end) - static_cast<uint64_t>(start) >
+      static_cast<uint64_t>(kMaxSimulatedUs)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "the trajectory spans ", (static_cast<double>(end) - static_cast<double>(start)) * 1e-6,
+        " s; the simulator renders at most ", kMaxSimulatedUs / 1'000'000, " s"));
   }
   SimulationStats stats;
   stats.origin_us = FloorToGrid(start, options.frame_us);

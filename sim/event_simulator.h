@@ -28,6 +28,11 @@
 
 namespace neuropose::sim {
 
+// A stack frame shorter than this holds next to no events (the renderer steps 20 us and more).
+inline constexpr int64_t kMinFrameUs = 100;
+// The longest trajectory simulated: an hour of events is gigabytes already.
+inline constexpr int64_t kMaxSimulatedUs = int64_t{3600} * 1'000'000;
+
 struct SimulationOptions {
   ShadingOptions shading;
   ContrastModelOptions contrast;

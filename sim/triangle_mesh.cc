@@ -15,6 +15,14 @@
 namespace neuropose::sim {
 namespace {
 
+// A field quoted in an error, cut short: a bad line may be megabytes long.
+std::string Excerpt(absl::string_view field) {
+  constexpr size_t kMax = 40;
+  return field.size() <= kMax
+             ? std::string(field)
+             : absl::StrCat(field.substr(0, kMax), "... (", field.size(), " bytes)");
+}
+
 // Adds the fan of `corners` (vertex indices, already 0-based and checked) to the mesh.
 void AddPolygon(const std::vector<int>& corners, TriangleMesh& mesh) {
   for (size_t i = 1; i + 1 < corners.size(); ++i) {
@@ -34,7 +42,7 @@ absl::StatusOr<int> ObjCorner(absl::string_view corner, int vertex_count) {
   const absl::string_view index_text = corner.substr(0, corner.find('/'));
   int index = 0;
   if (!absl::SimpleAtoi(index_text, &index) || index == 0) {
-    return absl::InvalidArgumentError(absl::StrCat("bad face corner '", corner, "'"));
+    return absl::InvalidArgumentError(absl::StrCat("bad face corner '", Excerpt(corner), "'"));
   }
   const int zero_based = index > 0 ? index - 1 : vertex_count + index;
   if (zero_based < 0 || zero_based >= vertex_count) {
@@ -64,7 +72,8 @@ absl::StatusOr<TriangleMesh> ParseObj(absl::string_view text) {
       Eigen::Vector3d v;
       for (int i = 0; i < 3; ++i) {
         if (!absl::SimpleAtod(fields[static_cast<size_t>(i) + 1], &v[i]) || !std::isfinite(v[i])) {
-          return error(absl::StrCat("bad coordinate '", fields[static_cast<size_t>(i) + 1], "'"));
+          return error(
+              absl::StrCat("bad coordinate '", Excerpt(fields[static_cast<size_t>(i) + 1]), "'"));
         }
       }
       if (mesh.vertices.size() >= static_cast<size_t>(std::numeric_limits<int>::max())) {

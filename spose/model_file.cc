@@ -1,6 +1,7 @@
 #include "spose/model_file.h"
 
 #include <bit>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -65,6 +66,44 @@ std::vector<std::pair<std::string, std::vector<float>*>> Tensors(SPoseNetwork& n
 }
 
 // Floats the architecture's tensors take, in double so that absurd sizes cannot overflow.
+// Every layer's sizes within bounds before anything is sized from them (a stride of 0 would
+// divide by zero, a kernel of 2^30 would ask for exabytes).
+absl::Status CheckArchitectureBounds(const SPoseNetwork& net) {
+  constexpr int kMaxSide = 1 << 16, kMaxChannels = 1 << 14, kMaxKernel = 64, kMaxStride = 64;
+  const auto check = [&](const ConvLayer& c) -> absl::Status {
+    if (c.in_channels < 1 || c.in_channels > kMaxChannels || c.out_channels < 1 ||
+        c.out_channels > kMaxChannels || c.kernel < 1 || c.kernel > kMaxKernel || c.stride < 1 ||
+        c.stride > kMaxStride || c.padding < 0 || c.padding > kMaxKernel) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("layer '", c.name, "': channels must be 1..", kMaxChannels, ", kernel 1..",
+                       kMaxKernel, ", stride 1..", kMaxStride, ", padding 0..", kMaxKernel));
+    }
+    return absl::OkStatus();
+  };
+  if (net.input_height < 1 || net.input_height > kMaxSide || net.input_width < 1 ||
+      net.input_width > kMaxSide || net.frames < 1 || net.frames > 1024 || net.input_pool < 1 ||
+      net.input_pool > kMaxSide) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("the input must be 1..", kMaxSide, " pixels a side, frames 1..1024"));
+  }
+  if (net.heads.x_bins < 1 || net.heads.x_bins > kMaxSide * 16 || net.heads.y_bins < 1 ||
+      net.heads.y_bins > kMaxSide * 16 || net.heads.landmarks < 1 ||
+      net.heads.landmarks > kMaxChannels) {
+    return absl::InvalidArgumentError("heads: bins and landmarks out of range");
+  }
+  if (absl::Status s = check(net.stem); !s.ok()) return s;
+  if (absl::Status s = check(net.final_conv); !s.ok()) return s;
+  for (const SewBlock& b : net.blocks) {
+    for (const ConvLayer& c : b.main) {
+      if (absl::Status s = check(c); !s.ok()) return s;
+    }
+    if (b.has_downsample) {
+      if (absl::Status s = check(b.downsample); !s.ok()) return s;
+    }
+  }
+  return absl::OkStatus();
+}
+
 double FloatsNeeded(const SPoseNetwork& net) {
   const auto conv = [](const ConvLayer& c) {
     return static_cast<double>(c.out_channels) * c.kernel * c.kernel * c.in_channels +
@@ -234,6 +273,11 @@ absl::Status SaveModel(const SPoseModel& model, const std::string& directory) {
 
 absl::StatusOr<SPoseModel> LoadModel(const std::string& directory) {
   const std::string manifest_path = directory + "/model.json";
+  std::error_code kind_error;
+  if (std::filesystem::exists(manifest_path, kind_error) &&
+      !std::filesystem::is_regular_file(manifest_path, kind_error)) {
+    return absl::InvalidArgumentError(absl::StrCat(manifest_path, " is not a regular file"));
+  }
   std::ifstream manifest(manifest_path);
   if (!manifest) return absl::NotFoundError(absl::StrCat("no model at ", manifest_path));
   const nlohmann::json doc = nlohmann::json::parse(manifest, nullptr, /*allow_exceptions=*/false);
@@ -246,6 +290,7 @@ absl::StatusOr<SPoseModel> LoadModel(const std::string& directory) {
   }
   SPoseModel model;
   if (absl::Status s = ArchitectureFromJson(doc, model.network); !s.ok()) return error(s.message());
+  if (absl::Status s = CheckArchitectureBounds(model.network); !s.ok()) return error(s.message());
   // Sizes before any allocation: the architecture must need exactly the floats the file holds.
   std::error_code size_error;
   const uintmax_t file_bytes = std::filesystem::file_size(directory + "/weights.bin", size_error);
@@ -274,6 +319,11 @@ absl::StatusOr<SPoseModel> LoadModel(const std::string& directory) {
     weights.read(reinterpret_cast<char*>(values->data()),
                  static_cast<std::streamsize>(values->size() * sizeof(float)));
     if (!weights) return error(absl::StrCat("weights.bin ends inside tensor \"", name, "\""));
+    for (const float v : *values) {
+      if (!std::isfinite(v)) {
+        return error(absl::StrCat("tensor \"", name, "\" holds a value that is not finite"));
+      }
+    }
   }
   if (weights.peek() != std::char_traits<char>::eof()) {
     return error("weights.bin is longer than its tensors");

@@ -345,7 +345,7 @@ TEST(EvalLoihiCli, RefusesThreadsAndBadPaths) {
       "eval loihi --instances 1 --trials 1 --methods opencv-epnp "
       "--plot /nonexistent-dir/x.png");
   EXPECT_EQ(run.exit_code, 1) << run.out;
-  EXPECT_NE(run.out.find("cannot open"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("cannot write /nonexistent-dir/x.png"), std::string::npos) << run.out;
   run = RunCli("eval loihi --trials 0");
   EXPECT_EQ(run.exit_code, 1) << run.out;
   run = RunCli("eval nonsense");

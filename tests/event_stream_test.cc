@@ -99,17 +99,22 @@ class EventStreamTest : public ::testing::Test {
     }
     return frames;
   }
-  static std::vector<v1::PoseFrame> RawFrames(const std::string& backend, size_t chunk_bytes) {
+  // The EVT 3.0 bytes in chunks of `chunk_bytes`, the first one `first_bytes` long (0: as the
+  // others).
+  static std::vector<v1::PoseFrame> RawFrames(const std::string& backend, size_t chunk_bytes,
+                                              size_t first_bytes = 0) {
     std::unique_ptr<events::EventEncoder> encoder =
         events::MakeEncoder(events::EventFormat::kEvt3, {.sensor = {346, 260}});
     std::string bytes;
     EXPECT_TRUE(encoder->AddEvents(*events_, bytes).ok());
     EXPECT_TRUE(encoder->Finish(bytes).ok());
     std::vector<v1::PoseFrame> frames;
-    for (size_t i = 0; i < bytes.size(); i += chunk_bytes) {
+    for (size_t i = 0; i < bytes.size();) {
+      const size_t n = i == 0 && first_bytes > 0 ? first_bytes : chunk_bytes;
       v1::PoseFrame frame = Chunk(frames.size() + 1, backend);
-      frame.mutable_events()->set_raw(bytes.substr(i, chunk_bytes));
+      frame.mutable_events()->set_raw(bytes.substr(i, n));
       frames.push_back(std::move(frame));
+      i += n;
     }
     return frames;
   }
@@ -179,8 +184,10 @@ std::vector<events::CdEvent>* EventStreamTest::events_ = nullptr;
 TEST_F(EventStreamTest, RawAndPackedChunksGiveTheOfflinePipelinesPoses) {
   const std::vector<pipeline::StackPose> offline = Offline("cpu");
   ASSERT_GE(offline.size(), 3u);
-  // Chunks split anywhere: 3,001 bytes of EVT 3.0, or 997 packed events.
+  // Chunks split anywhere: 3,001 bytes of EVT 3.0 (the first one also inside the header's
+  // first line), or 997 packed events.
   EXPECT_GT(ExpectSame(Stream(RawFrames("cpu", 3001)), offline), 0);
+  EXPECT_GT(ExpectSame(Stream(RawFrames("cpu", 3001, 4)), offline), 0);
   EXPECT_GT(ExpectSame(Stream(PackedFrames("cpu", 997)), offline), 0);
 }
 
