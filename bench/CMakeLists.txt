@@ -19,3 +19,8 @@ add_executable(spose_bench spose_bench.cc)
 target_link_libraries(spose_bench PRIVATE neuropose_spose_backends neuropose_sim absl::strings
   benchmark::benchmark)
 target_compile_definitions(spose_bench PRIVATE NEUROPOSE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+
+# Not a Google Benchmark: hostile event streams against a running neuroposed (issue 19's
+# targets: the daemon's CPU for a time jump, its RSS under tiny chunks, health meanwhile).
+add_executable(stream_attacks stream_attacks.cc)
+target_link_libraries(stream_attacks PRIVATE neuropose_proto gRPC::grpc++)

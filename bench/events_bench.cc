@@ -259,6 +259,34 @@ void BM_Stack(benchmark::State& state) {
 }
 
 BENCHMARK(BM_Stack)->Unit(benchmark::kMillisecond);
+
+// Issue 19's time-jump chunk: two events 4.6e18 us apart on a FRESH-sized sensor. With quiet
+// runs the jump costs the same whatever its size (before: one loop turn per 10 ms frame, for
+// ever); the figure is the stacker's work for the chunk.
+void BM_StackTimeJump(benchmark::State& state) {
+  const StackOptions options{.frame_us = 10'000, .frames = 5, .stride = 1, .sensor = {1280, 720}};
+  int64_t quiet = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    auto stacker = std::make_unique<EventStacker>(
+        options, [](const EventStack& stack) { benchmark::DoNotOptimize(stack.data.data()); },
+        [&](const QuietStacks& run) { quiet += run.count(); });
+    const CdEvent jump[] = {{0, 1, 1, 1}, {state.range(0), 2, 2, 0}};
+    state.ResumeTiming();
+    stacker->OnEvents(jump);
+    state.PauseTiming();
+    stacker.reset();
+    state.ResumeTiming();
+  }
+  state.counters["quiet_stacks"] =
+      static_cast<double>(quiet) / static_cast<double>(state.iterations());
+}
+// Fixed iterations: each one allocates a 74 MB frame buffer outside the timing.
+BENCHMARK(BM_StackTimeJump)
+    ->Arg(1'000'000)
+    ->Arg(4'600'000'000'000'000'000)
+    ->Iterations(50)
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Decode, evt2, EventFormat::kEvt2)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Memcpy, evt2, EventFormat::kEvt2)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Decode, evt3, EventFormat::kEvt3)->Unit(benchmark::kMillisecond);

@@ -5,7 +5,10 @@
 #include <set>
 #include <utility>
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -19,6 +22,9 @@ double ThreadCpuSeconds() {
 }
 
 namespace {
+
+// The niceness of worker threads, relative to the daemon's RPC threads (0).
+constexpr int kWorkerNice = 5;
 
 double Ms(absl::Duration d) { return absl::ToDoubleMilliseconds(d); }
 
@@ -340,6 +346,11 @@ void AccessQueue::DeadlineLoop() {
 }
 
 void AccessQueue::WorkerLoop(Pool* pool) {
+  // Workers compute for seconds at a time; the RPC threads that admit work and answer health
+  // checks need milliseconds. A lower priority for workers keeps those answers prompt when the
+  // workers saturate the cores (measured: health p100 544 -> see docs/results.md). Linux's
+  // nice is per thread; failing to set it only loses that preference.
+  (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), kWorkerNice);
   std::unique_lock lock(mu_);
   while (true) {
     std::vector<std::unique_ptr<Job>> batch;

@@ -174,9 +174,11 @@ scheduler::FrontStage MakeSPoseFrontStage(std::shared_ptr<StackJobState> state,
     const backends::Stopwatch watch;
     absl::StatusOr<pipeline::SPoseExecutorPool::Lease> executor = state->served->Acquire(pool);
     if (!executor.ok()) return executor.status();
-    // Dense only here, on the worker, and only while SPose runs.
-    std::vector<float> dense;
+    // Dense only here, on the worker, in a buffer each worker thread keeps (allocating and
+    // freeing tens of MB per stack made every job page-fault and take the process's mmap lock).
+    thread_local std::vector<float> dense;
     absl::StatusOr<spose::SPoseOutput> output = (*executor)->Run(state->stack->Dense(dense));
+    state->stack->Clear(dense);
     if (!output.ok()) return output.status();
     state->spose_ms = watch.ElapsedMs();
     state->spose_backend = std::string((*executor)->name());

@@ -1,0 +1,174 @@
+// stream_attacks ADDRESS PID [MODEL]: the hostile event streams of issue 19 against a running
+// neuroposed (PID, for its CPU time and memory from /proc), with figures for its targets:
+//   time jump   one packed chunk of two events 4.6e18 us apart: the daemon's CPU time for it
+//   tiny chunks four streams, each chunk 33 events one frame apart (every chunk completes 33
+//               stacks): the daemon's RSS growth at its peak and after
+//   health      the slowest grpc.health.v1 answer while the attacks run
+// Not a Google Benchmark: the figures are about another process.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <grpcpp/grpcpp.h>
+#include <unistd.h>
+
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "neuropose/v1/pose_service.grpc.pb.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// utime + stime of `pid`, in seconds.
+double CpuSeconds(int pid) {
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+  const size_t close = text.rfind(')');
+  std::istringstream fields(text.substr(close + 2));
+  std::string field;
+  double ticks = 0;
+  for (int i = 3; i <= 15 && fields >> field; ++i) {
+    if (i == 14 || i == 15) ticks += std::stod(field);
+  }
+  return ticks / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+// VmRSS of `pid`, in MiB.
+double RssMiB(int pid) {
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  }
+  return 0;
+}
+
+neuropose::v1::PoseFrame Packed(uint64_t sequence, const std::string& model,
+                                const std::vector<int64_t>& times) {
+  neuropose::v1::PoseFrame frame;
+  frame.set_sequence(sequence);
+  frame.mutable_events()->set_model(model);
+  frame.mutable_events()->mutable_options()->set_backend("cpu");
+  neuropose::v1::PackedEvents& p = *frame.mutable_events()->mutable_packed();
+  for (size_t i = 0; i < times.size(); ++i) {
+    p.add_t_us(times[i]);
+    p.add_x(static_cast<uint32_t>(10 + i % 100));
+    p.add_y(20);
+    p.add_on(true);
+  }
+  return frame;
+}
+
+// Sends `frames` on one stream and reads every answer; the answers' count.
+int Stream(neuropose::v1::PoseService::Stub& stub,
+           const std::vector<neuropose::v1::PoseFrame>& frames, const std::string& client) {
+  grpc::ClientContext context;
+  context.AddMetadata("x-neuropose-client", client);
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(300));
+  auto stream = stub.StreamPoses(&context);
+  std::thread writer([&] {
+    for (const auto& frame : frames) {
+      if (!stream->Write(frame)) break;
+    }
+    stream->WritesDone();
+  });
+  int answers = 0;
+  neuropose::v1::PoseResult result;
+  while (stream->Read(&result)) ++answers;
+  writer.join();
+  stream->Finish();
+  return answers;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 3) {
+    std::fprintf(stderr, "usage: stream_attacks ADDRESS PID [MODEL (builtin)]\n");
+    return 1;
+  }
+  const std::string address = argv[1];
+  const int pid = std::stoi(argv[2]);
+  const std::string model = argc > 3 ? argv[3] : "builtin";
+  auto channel = grpc::CreateChannel(address, grpc::InsecureChannelCredentials());
+  auto stub = neuropose::v1::PoseService::NewStub(channel);
+  auto health = grpc::health::v1::Health::NewStub(channel);
+
+  std::atomic<bool> done{false};
+  std::atomic<double> slowest_ms{0};
+  std::atomic<int> health_failures{0};
+  std::thread prober([&] {
+    while (!done) {
+      grpc::ClientContext context;
+      context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+      grpc::health::v1::HealthCheckRequest request;
+      grpc::health::v1::HealthCheckResponse response;
+      const auto start = Clock::now();
+      if (!health->Check(&context, request, &response).ok()) ++health_failures;
+      const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+      if (ms > slowest_ms) slowest_ms = ms;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  });
+
+  // Time jump.
+  const double cpu_before = CpuSeconds(pid);
+  const auto jump_start = Clock::now();
+  const int jump_answers =
+      Stream(*stub, {Packed(1, model, {0, 4'600'000'000'000'000'000})}, "jump");
+  const double jump_wall_ms =
+      std::chrono::duration<double, std::milli>(Clock::now() - jump_start).count();
+  const double jump_cpu_ms = (CpuSeconds(pid) - cpu_before) * 1e3;
+  std::printf(
+      "time jump: %d answers in %.1f ms; daemon CPU %.1f ms (includes the stack's SPose "
+      "and solve; clock tick %ld Hz)\n",
+      jump_answers, jump_wall_ms, jump_cpu_ms, sysconf(_SC_CLK_TCK));
+
+  // Tiny chunks: 4 streams x 20 chunks of 33 events, one frame (10 ms) apart; twice, since
+  // the first round also builds the model's executors and the workers' stack buffers.
+  for (int round = 1; round <= 2; ++round) {
+    const double rss_before = RssMiB(pid);
+    std::atomic<double> rss_peak{rss_before};
+    std::atomic<bool> sampling{true};
+    std::thread sampler([&] {
+      while (sampling) {
+        rss_peak = std::max(rss_peak.load(), RssMiB(pid));
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      }
+    });
+    std::vector<std::thread> streams;
+    std::atomic<int> tiny_answers{0};
+    for (int s = 0; s < 4; ++s) {
+      streams.emplace_back([&, s] {
+        std::vector<neuropose::v1::PoseFrame> frames;
+        int64_t t = 0;
+        for (int c = 0; c < 20; ++c) {
+          std::vector<int64_t> times;
+          for (int k = 0; k < 33; ++k, t += 10'000) times.push_back(t);
+          frames.push_back(Packed(static_cast<uint64_t>(c + 1), model, times));
+        }
+        tiny_answers += Stream(*stub, frames, "tiny-" + std::to_string(s));
+      });
+    }
+    for (std::thread& t : streams) t.join();
+    sampling = false;
+    sampler.join();
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    const double rss_after = RssMiB(pid);
+    std::printf(
+        "tiny chunks, round %d: %d answers over 4 streams; daemon RSS %.1f MiB before, "
+        "peak +%.1f MiB, %+.1f MiB after\n",
+        round, tiny_answers.load(), rss_before, rss_peak - rss_before, rss_after - rss_before);
+  }
+  done = true;
+  prober.join();
+  std::printf("health: slowest answer %.1f ms, %d failed\n", slowest_ms.load(),
+              health_failures.load());
+  return 0;
+}
