@@ -11,6 +11,7 @@
 
 #include "absl/status/statusor.h"
 #include "geometry/types.h"
+#include "neuropnp/stop_condition.h"
 #include "neuropnp/work_counts.h"
 
 namespace neuropose::backends {
@@ -71,6 +72,13 @@ class PoseBackend {
   // INVALID_ARGUMENT for a malformed problem; NOT_FOUND when no pose explains any point.
   virtual absl::StatusOr<SolveResult> Solve(const geometry::PnPProblem& problem,
                                             uint64_t seed) const = 0;
+  // Solve, giving up with DEADLINE_EXCEEDED or CANCELLED once `stop` says so, checked at
+  // bounded intervals (the daemon's queue passes its job's deadline and cancellation). The
+  // default does not check: a backend whose solve is bounded and short (OpenCV's RANSAC).
+  virtual absl::StatusOr<SolveResult> SolveUntil(const geometry::PnPProblem& problem, uint64_t seed,
+                                                 const neuropnp::StopCondition& /*stop*/) const {
+    return Solve(problem, seed);
+  }
 };
 
 class Stopwatch {

@@ -66,7 +66,7 @@ int RequiredHypotheses(int correspondences, int inliers, double q, double confid
 
 absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
                                              const geometry::PnPProblem& problem,
-                                             Executor& executor) {
+                                             Executor& executor, const StopCondition& stop) {
   const NeuroPnPOptions& options = network.options;
   const NeuronCounts neurons = executor.neuron_counts();
   NeuroPnPResult result;
@@ -75,6 +75,9 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
   const int batch = std::max(1, executor.preferred_batch());
 
   while (result.hypotheses < hypothesis_budget) {
+    if (absl::Status go_on = stop.Check(result.hypotheses, hypothesis_budget); !go_on.ok()) {
+      return go_on;
+    }
     const int count = std::min(batch, hypothesis_budget - result.hypotheses);
     std::vector<PoseRequest> requests(static_cast<size_t>(count));
     for (auto& request : requests) request.gates = executor.Sample();
@@ -103,6 +106,9 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
   if (options.local_optimization) {
     for (int round = 0; round < options.local_optimization_rounds; ++round) {
       if (static_cast<int>(best.inliers.size()) < geometry::kMinCorrespondences) break;
+      if (absl::Status go_on = stop.Check(result.hypotheses, hypothesis_budget); !go_on.ok()) {
+        return go_on;
+      }
       PoseRequest request;
       request.gates.assign(static_cast<size_t>(network.correspondences), 0);
       for (int i : best.inliers) request.gates[static_cast<size_t>(i)] = 1;

@@ -8,6 +8,7 @@
 #include "geometry/types.h"
 #include "neuropnp/executor.h"
 #include "neuropnp/network.h"
+#include "neuropnp/stop_condition.h"
 
 namespace neuropose::neuropnp {
 
@@ -37,9 +38,10 @@ struct NeuroPnPResult {
 // are inliers: log(1 - confidence) / log(1 - (1-q)^(N-inliers) P[Binomial(inliers, q) >= 6]).
 int RequiredHypotheses(int correspondences, int inliers, double q, double confidence);
 
-// Runs the network's schedule on the executor. NOT_FOUND when no hypothesis had an inlier.
+// Runs the network's schedule on the executor. NOT_FOUND when no hypothesis had an inlier;
+// DEADLINE_EXCEEDED or CANCELLED when `stop` says so (checked between batches of hypotheses).
 absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
                                              const geometry::PnPProblem& problem,
-                                             Executor& executor);
+                                             Executor& executor, const StopCondition& stop = {});
 
 }  // namespace neuropose::neuropnp

@@ -1,6 +1,7 @@
 #include "scheduler/access_queue.h"
 
 #include <algorithm>
+#include <exception>
 #include <limits>
 #include <set>
 #include <utility>
@@ -216,6 +217,12 @@ bool AccessQueue::Cancel(JobId id) {
       if (cancelled) break;
     }
     if (cancelled) ++callbacks_in_flight_;
+    if (!cancelled) {
+      // Running: its solve stops at its next check and answers CANCELLED.
+      if (auto running = running_jobs_.find(id); running != running_jobs_.end()) {
+        running->second->cancelled.store(true);
+      }
+    }
   }
   if (!cancelled) return false;
   cancelled->done(NotRun(absl::CancelledError("cancelled while queued"), cancelled->admitted));
@@ -371,6 +378,7 @@ void AccessQueue::WorkerLoop(Pool* pool) {
     }
     ++pool->busy;
     pool->running += static_cast<int>(batch.size());
+    for (const std::unique_ptr<Job>& job : batch) running_jobs_[job->id] = job.get();
     running_ += static_cast<int>(batch.size());
     // A pool that just became saturated makes its fallback jobs eligible for cpu.
     if (pool->busy == pool->config.workers) work_cv_.notify_all();
@@ -393,6 +401,7 @@ void AccessQueue::WorkerLoop(Pool* pool) {
         pool->busy_seconds += outcome.compute_ms / 1e3;
         if (!outcome.pool.empty()) ++pool->completed;
         --pool->running;
+        running_jobs_.erase(job->id);
       }
       job->done(std::move(outcome));
       job.reset();
@@ -419,20 +428,31 @@ JobOutcome AccessQueue::RunJob(Pool& pool, Job& job, int jobs_on_worker) {
   double front_cpu_seconds = 0;
   std::optional<JobEnergy> front_energy;
   absl::Status front_status;
-  if (job.spec.front_stage) {
-    absl::StatusOr<FrontStageResult> front = job.spec.front_stage(pool.config.name);
-    if (front.ok()) {
-      job.problem = std::move(front->problem);
-      front_energy = std::move(front->modeled_energy);
-      if (front_energy) front_cpu_seconds = ThreadCpuSeconds() - cpu_start;
-    } else {
-      front_status = front.status();
+  // A backend that throws fails its job, not the worker: the daemon goes on serving.
+  try {
+    if (job.spec.front_stage) {
+      absl::StatusOr<FrontStageResult> front = job.spec.front_stage(pool.config.name);
+      if (front.ok()) {
+        job.problem = std::move(front->problem);
+        front_energy = std::move(front->modeled_energy);
+        if (front_energy) front_cpu_seconds = ThreadCpuSeconds() - cpu_start;
+      } else {
+        front_status = front.status();
+      }
     }
-  }
-  if (front_status.ok()) {
-    outcome.result = pool.config.backend->Solve(job.problem, job.seed);
-  } else {
-    outcome.result = front_status;
+    if (front_status.ok()) {
+      // The solve stops at the job's deadline or when its caller cancels, so a job past its
+      // deadline releases its worker.
+      outcome.result = pool.config.backend->SolveUntil(
+          job.problem, job.seed, neuropnp::StopCondition(job.spec.deadline, &job.cancelled));
+    } else {
+      outcome.result = front_status;
+    }
+  } catch (const std::exception& e) {
+    outcome.result =
+        absl::InternalError(absl::StrCat("the ", pool.config.name, " backend failed: ", e.what()));
+  } catch (...) {
+    outcome.result = absl::InternalError(absl::StrCat("the ", pool.config.name, " backend failed"));
   }
   const double cpu_seconds = ThreadCpuSeconds() - cpu_start - front_cpu_seconds;
   outcome.compute_ms = Ms(absl::Now() - start);

@@ -16,6 +16,7 @@
 // never started; callbacks run on no lock of the queue's, so they may call back into it.
 #pragma once
 
+#include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -141,7 +142,8 @@ class AccessQueue {
                                JobCallback done);
 
   // Withdraws a waiting job; its callback gets CANCELLED. False when it already started or
-  // ended (its callback then comes, or came, from the worker).
+  // ended (its callback then comes, or came, from the worker); a running job is asked to stop,
+  // and a backend that checks (SolveUntil) answers CANCELLED at its next check.
   bool Cancel(JobId id);
 
   // From now on Submit answers UNAVAILABLE; queued and running jobs go on.
@@ -167,6 +169,8 @@ class AccessQueue {
     absl::Time admitted;
     bool fallback = false;  // routed to cpu at admission
     std::string fallback_reason;
+    // Set by Cancel while the job runs: its solve stops at the next check.
+    std::atomic<bool> cancelled{false};
   };
   struct ClientQueue {
     std::deque<std::unique_ptr<Job>> jobs;
@@ -211,6 +215,7 @@ class AccessQueue {
   std::vector<std::unique_ptr<Pool>> pools_;
   std::vector<Level> levels_;
   std::map<std::string, int> queued_by_client_;
+  std::map<JobId, Job*> running_jobs_;  // taken by a worker and not yet answered
   int queued_ = 0;
   int running_ = 0;
   int callbacks_in_flight_ = 0;  // callbacks of jobs that left the queue without running

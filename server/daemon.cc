@@ -53,6 +53,13 @@ std::string HostOf(const std::string& address) {
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config) {
+  return Start(config, [](std::string_view name, const backends::BackendConfig& backend_config) {
+    return backends::MakeBackend(name, backend_config);
+  });
+}
+
+absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config,
+                                                      const BackendFactory& make_backend) {
   if (absl::Status valid = ValidateDaemonConfig(config); !valid.ok()) return valid;
   std::unique_ptr<Daemon> daemon(new Daemon(config));
 
@@ -64,7 +71,7 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
       if (pool.settings == "fast") backend_config.neuropnp = neuropnp::FastOptions();
     }
     absl::StatusOr<std::unique_ptr<backends::PoseBackend>> backend =
-        backends::MakeBackend(pool.name, backend_config);
+        make_backend(pool.name, backend_config);
     if (!backend.ok()) return backend.status();
     std::function<int(const geometry::PnPProblem&)> jobs_per_worker;
     if (pool.name == "loihi2" && pool.pack) {

@@ -3,6 +3,7 @@
 // run the daemon through this class.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -11,6 +12,7 @@
 #include <prometheus/exposer.h>
 
 #include "absl/status/statusor.h"
+#include "backends/registry.h"
 #include "scheduler/access_queue.h"
 #include "server/daemon_config.h"
 #include "server/pose_service.h"
@@ -24,6 +26,12 @@ class Daemon {
   // that do not parse), NOT_FOUND for unreadable TLS files, UNAVAILABLE when a port cannot
   // be bound.
   static absl::StatusOr<std::unique_ptr<Daemon>> Start(const DaemonConfig& config);
+  // The same with the pools' backends made by `make_backend` instead of the registry: for
+  // tests that need a backend the daemon never serves (one that hangs or throws).
+  using BackendFactory = std::function<absl::StatusOr<std::unique_ptr<backends::PoseBackend>>(
+      std::string_view name, const backends::BackendConfig& config)>;
+  static absl::StatusOr<std::unique_ptr<Daemon>> Start(const DaemonConfig& config,
+                                                       const BackendFactory& make_backend);
   // Shuts down (with the config's drain deadline) if Shutdown was not called.
   ~Daemon();
 

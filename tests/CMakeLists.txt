@@ -51,7 +51,7 @@ neuropose_test(event_stream_test event_stream_test.cc)
 target_link_libraries(event_stream_test PRIVATE neuropose_server neuropose_sim)
 # Hostile input on the stream path: time jumps, budgets, undecodable bytes, slot hogs, slow HTTP.
 neuropose_test(stream_hardening_test stream_hardening_test.cc)
-target_link_libraries(stream_hardening_test PRIVATE neuropose_server neuropose_sim)
+target_link_libraries(stream_hardening_test PRIVATE neuropose_server neuropose_sim neuropose_wire)
 # Objects by name and models whose landmarks stay in the reference data.
 neuropose_test(object_catalog_test object_catalog_test.cc)
 target_link_libraries(object_catalog_test PRIVATE neuropose_server neuropose_sim)

@@ -296,3 +296,25 @@ TEST(BadInput, AllOutliersGivesNotFoundNotACrash) {
 
 }  // namespace
 }  // namespace neuropose::neuropnp
+
+namespace neuropose::backends::cpu {
+namespace {
+
+// A solve checks its stop condition between hypotheses: a passed deadline or a cancellation
+// ends it with the matching status, after no more than the hypotheses already begun.
+TEST(StopCondition, DeadlineAndCancellationEndASolveEarly) {
+  const auto instance = neuropose::testing::SatelliteInstance(0.3, 1.0, 4, 3.0);
+  const CpuBackend backend(neuropnp::NeuroPnPOptions{});
+  const absl::StatusOr<SolveResult> late = backend.SolveUntil(
+      instance.problem, 1, neuropnp::StopCondition(absl::Now() - absl::Seconds(1), nullptr));
+  EXPECT_EQ(late.status().code(), absl::StatusCode::kDeadlineExceeded);
+  EXPECT_NE(late.status().message().find("after 0 of"), std::string::npos) << late.status();
+  const std::atomic<bool> cancelled{true};
+  const absl::StatusOr<SolveResult> gone = backend.SolveUntil(
+      instance.problem, 1, neuropnp::StopCondition(absl::InfiniteFuture(), &cancelled));
+  EXPECT_EQ(gone.status().code(), absl::StatusCode::kCancelled);
+  EXPECT_TRUE(backend.SolveUntil(instance.problem, 1, {}).ok());
+}
+
+}  // namespace
+}  // namespace neuropose::backends::cpu

@@ -1,13 +1,15 @@
 // What a hostile or broken client can send neuroposed, on a real daemon on loopback: event times
 // far apart or out of range, chunks that complete many stacks, bytes that are not protobuf,
 // frames with both inputs, idle streams, one client opening every stream, half-sent HTTP
-// requests to /metrics. Each must get a clear answer and leave the daemon serving others.
+// requests to /metrics. Each must get a clear answer and leave the daemon serving others. And
+// what a broken backend does: one that runs past its deadline, or throws.
 // GCC 12 flags gRPC 1.51's inlined async-call setup (call_op_set.h) as a possible null
 // dereference; the generic stub that sends undecodable bytes needs that setup.
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 
 #include <chrono>
 #include <filesystem>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
@@ -21,8 +23,10 @@
 #include <unistd.h>
 
 #include "neuropose/v1/pose_service.grpc.pb.h"
+#include "proto/correspondences.h"
 #include "server/daemon.h"
 #include "tests/run_command.h"
+#include "tests/test_scenes.h"
 #include "tests/test_spose_model.h"
 
 namespace neuropose::server {
@@ -369,6 +373,134 @@ TEST_F(StreamHardeningTest, HalfSentHttpRequestsDoNotBlockMetrics) {
       "curl -sf --max-time 10 http://" + daemon_->metrics_address() + "/metrics");
   EXPECT_NE(scrape.out.find("neuropose_active_streams"), std::string::npos);
   for (const int fd : held) ::close(fd);
+}
+
+}  // namespace
+}  // namespace neuropose::server
+
+namespace neuropose::server {
+namespace {
+
+// A backend that never finishes on its own: it waits for its stop condition (a test double for
+// a solve that runs far past its deadline), or one that throws.
+class StuckBackend final : public backends::PoseBackend {
+ public:
+  explicit StuckBackend(bool throws) : throws_(throws) {}
+  std::string_view name() const override { return "cpu"; }
+  absl::StatusOr<backends::SolveResult> Solve(const geometry::PnPProblem& problem,
+                                              uint64_t seed) const override {
+    return SolveUntil(problem, seed,
+                      neuropnp::StopCondition(absl::Now() + absl::Seconds(60), nullptr));
+  }
+  absl::StatusOr<backends::SolveResult> SolveUntil(
+      const geometry::PnPProblem&, uint64_t, const neuropnp::StopCondition& stop) const override {
+    if (throws_) throw std::runtime_error("boom: a bug in the backend");
+    for (int done = 0;; ++done) {
+      if (absl::Status go_on = stop.Check(done, 1'000'000); !go_on.ok()) return go_on;
+      absl::SleepFor(absl::Milliseconds(1));
+    }
+  }
+
+ private:
+  const bool throws_;
+};
+
+v1::SolveRequest SceneRequest() {
+  const eval::PnPInstance instance = neuropose::testing::SatelliteInstance(0.2, 1.0, 3, 3.0);
+  v1::SolveRequest request;
+  *request.mutable_correspondences() = CorrespondencesFromProblem(instance.problem);
+  request.mutable_options()->set_backend("cpu");
+  return request;
+}
+
+class FaultyBackendTest : public ::testing::Test {
+ protected:
+  void Start(bool throws, int timeout_ms) {
+    DaemonConfig config;
+    config.listen = "127.0.0.1:0";
+    config.metrics_listen = "";
+    config.models_dir = ::testing::TempDir() + "/no-models";
+    config.default_timeout_ms = timeout_ms;
+    config.backends = {{.name = "cpu", .workers = 1, .settings = "halting"}};
+    absl::StatusOr<std::unique_ptr<Daemon>> daemon =
+        Daemon::Start(config,
+                      [throws](std::string_view, const backends::BackendConfig&)
+                          -> absl::StatusOr<std::unique_ptr<backends::PoseBackend>> {
+                        return std::make_unique<StuckBackend>(throws);
+                      });
+    ASSERT_TRUE(daemon.ok()) << daemon.status();
+    daemon_ = *std::move(daemon);
+    stub_ = v1::PoseService::NewStub(
+        grpc::CreateChannel(daemon_->address(), grpc::InsecureChannelCredentials()));
+  }
+  grpc::Status Solve(v1::PoseResult& result, grpc::ClientContext* given = nullptr) {
+    grpc::ClientContext own;
+    grpc::ClientContext& context = given != nullptr ? *given : own;
+    context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+    return stub_->SolvePnP(&context, SceneRequest(), &result);
+  }
+  int CpuBusy() {
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    v1::ListBackendsResponse response;
+    if (!stub_->ListBackends(&context, {}, &response).ok()) return -1;
+    return static_cast<int>(response.backends(0).busy());
+  }
+  std::unique_ptr<Daemon> daemon_;
+  std::unique_ptr<v1::PoseService::Stub> stub_;
+};
+
+// The job's deadline (the daemon's default timeout, 400 ms) stops the solve: the caller gets
+// DEADLINE_EXCEEDED from the daemon, the worker is free again, and the daemon answered other
+// calls meanwhile.
+TEST_F(FaultyBackendTest, ASolvePastItsDeadlineIsStoppedAndReleasesItsWorker) {
+  Start(/*throws=*/false, 400);
+  std::thread meanwhile([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    EXPECT_EQ(CpuBusy(), 1);  // answered while the worker is stuck
+  });
+  v1::PoseResult result;
+  const grpc::Status status = Solve(result);
+  meanwhile.join();
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  EXPECT_NE(status.error_message().find("the deadline passed after"), std::string::npos)
+      << status.error_message();
+  for (int i = 0; i < 100 && CpuBusy() != 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(CpuBusy(), 0);
+  // The worker takes the next job (and stops it at its deadline too).
+  EXPECT_EQ(Solve(result).error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+}
+
+TEST_F(FaultyBackendTest, ACancelledCallStopsItsRunningSolve) {
+  Start(/*throws=*/false, 60'000);
+  grpc::ClientContext context;
+  std::thread canceller([&] {
+    for (int i = 0; i < 200 && CpuBusy() != 1; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    context.TryCancel();
+  });
+  v1::PoseResult result;
+  EXPECT_EQ(Solve(result, &context).error_code(), grpc::StatusCode::CANCELLED);
+  canceller.join();
+  int busy = 1;
+  for (int i = 0; i < 300 && (busy = CpuBusy()) != 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(busy, 0) << "the cancelled solve still holds its worker";
+}
+
+TEST_F(FaultyBackendTest, ABackendThatThrowsFailsItsJobOnly) {
+  Start(/*throws=*/true, 10'000);
+  for (int i = 0; i < 2; ++i) {
+    v1::PoseResult result;
+    const grpc::Status status = Solve(result);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INTERNAL);
+    EXPECT_NE(status.error_message().find("boom"), std::string::npos) << status.error_message();
+  }
+  EXPECT_EQ(CpuBusy(), 0);
 }
 
 }  // namespace

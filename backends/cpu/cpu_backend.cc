@@ -6,8 +6,9 @@
 
 namespace neuropose::backends::cpu {
 
-absl::StatusOr<SolveResult> CpuBackend::Solve(const geometry::PnPProblem& problem,
-                                              uint64_t seed) const {
+absl::StatusOr<SolveResult> CpuBackend::SolveUntil(const geometry::PnPProblem& problem,
+                                                   uint64_t seed,
+                                                   const neuropnp::StopCondition& stop) const {
   const Stopwatch stopwatch;
   neuropnp::NeuroPnPOptions options = options_;
   options.seed = seed;
@@ -15,7 +16,7 @@ absl::StatusOr<SolveResult> CpuBackend::Solve(const geometry::PnPProblem& proble
   if (!network.ok()) return network.status();
   CpuExecutor executor(*network, stepping_);
   absl::StatusOr<neuropnp::NeuroPnPResult> solved =
-      neuropnp::SolveNeuroPnP(*network, problem, executor);
+      neuropnp::SolveNeuroPnP(*network, problem, executor, stop);
   if (!solved.ok()) return solved.status();
   SolveResult result =
       FromNeuroPnP(std::string(name()), *std::move(solved), executor.neuron_counts().total());

@@ -14,7 +14,11 @@ class CpuBackend final : public PoseBackend {
 
   std::string_view name() const override { return "cpu"; }
   absl::StatusOr<SolveResult> Solve(const geometry::PnPProblem& problem,
-                                    uint64_t seed) const override;
+                                    uint64_t seed) const override {
+    return SolveUntil(problem, seed, {});
+  }
+  absl::StatusOr<SolveResult> SolveUntil(const geometry::PnPProblem& problem, uint64_t seed,
+                                         const neuropnp::StopCondition& stop) const override;
   const neuropnp::NeuroPnPOptions& options() const { return options_; }
 
  private:

@@ -12,8 +12,9 @@
 
 namespace neuropose::backends::loihi2 {
 
-absl::StatusOr<SolveResult> Loihi2Backend::Solve(const geometry::PnPProblem& problem,
-                                                 uint64_t seed) const {
+absl::StatusOr<SolveResult> Loihi2Backend::SolveUntil(const geometry::PnPProblem& problem,
+                                                      uint64_t seed,
+                                                      const neuropnp::StopCondition& stop) const {
   const Stopwatch stopwatch;
   if (options_.shift != 0) {
     return absl::InvalidArgumentError("the loihi2 backend models the shift mu = 0 only");
@@ -45,7 +46,7 @@ absl::StatusOr<SolveResult> Loihi2Backend::Solve(const geometry::PnPProblem& pro
   if (!mapping.ok()) return mapping.status();
   Loihi2Executor executor(*network, profile_, layout_);
   absl::StatusOr<neuropnp::NeuroPnPResult> solved =
-      neuropnp::SolveNeuroPnP(*network, problem, executor);
+      neuropnp::SolveNeuroPnP(*network, problem, executor, stop);
   if (!solved.ok()) return solved.status();
 
   SolveResult result =

@@ -23,7 +23,11 @@ class Loihi2Backend final : public PoseBackend {
   // the spectral step, adaptive hypotheses on more than one lane); RESOURCE_EXHAUSTED,
   // naming the limit, when the network (its lanes) does not fit one chip.
   absl::StatusOr<SolveResult> Solve(const geometry::PnPProblem& problem,
-                                    uint64_t seed) const override;
+                                    uint64_t seed) const override {
+    return SolveUntil(problem, seed, {});
+  }
+  absl::StatusOr<SolveResult> SolveUntil(const geometry::PnPProblem& problem, uint64_t seed,
+                                         const neuropnp::StopCondition& stop) const override;
 
  private:
   neuropnp::NeuroPnPOptions options_;
