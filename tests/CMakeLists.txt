@@ -49,6 +49,9 @@ neuropose_script_test(eval_pipeline_cli_test 300 $<TARGET_FILE:neuropose>
   ${PROJECT_SOURCE_DIR}/models ${PROJECT_SOURCE_DIR}/../shared/data)
 neuropose_test(event_stream_test event_stream_test.cc)
 target_link_libraries(event_stream_test PRIVATE neuropose_server neuropose_sim)
+# A stream's event input driven by structure-aware random chunk sequences (a fixed seed).
+neuropose_test(event_stream_fuzz_test event_stream_fuzz_test.cc)
+target_link_libraries(event_stream_fuzz_test PRIVATE neuropose_server neuropose_sim)
 # Hostile input on the stream path: time jumps, budgets, undecodable bytes, slot hogs, slow HTTP.
 neuropose_test(stream_hardening_test stream_hardening_test.cc)
 target_link_libraries(stream_hardening_test PRIVATE neuropose_server neuropose_sim neuropose_wire)
