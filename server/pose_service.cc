@@ -190,6 +190,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
         "no frame for ", absl::FormatDuration(now - last_activity_),
         " (streams.idle_timeout_ms): the stream was ended to free its slot; open a new one"));
     service_.metrics().RecordRequest("StreamPoses", kNoBackend, idle);
+    service_.metrics().BudgetRefused("idle_timeout_ms");
     return ToGrpc(idle);
   }
 
@@ -325,12 +326,17 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
     } else if (fed.ok() && fed->over_budget > 0) {
       status = absl::ResourceExhaustedError(absl::StrCat(
           fed->over_budget, " stack(s) of this chunk were dropped: ", fed->budget.message()));
+      service_.metrics().BudgetRefused(fed->budget.message().find("per_client") !=
+                                               absl::string_view::npos
+                                           ? "max_stack_mib_per_client"
+                                           : "max_stack_mib_per_stream");
     } else if (fed.ok() && fed->late_events > 0 && fed->late_events == fed->chunk_events) {
       status = absl::FailedPreconditionError(absl::StrCat(
           "all ", fed->late_events,
           " events of this chunk are older than the stack in progress (time went back); they "
           "were dropped"));
     }
+    service_.metrics().SetStackMemory(service_.stack_memory()->total_bytes());
     if (!fed.ok() || !status.ok()) {
       const uint64_t index = next_index_++;
       ++in_flight_;
@@ -421,7 +427,11 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
     service_.metrics().RecordRequest(
         "StreamPoses", outcome.pool.empty() ? kNoBackend : outcome.pool, outcome.result.status());
     FillResult(outcome, absl::ToDoubleMilliseconds(absl::Now() - slot.start), slot.result);
-    if (slot.stack) FillStackResult(*slot.stack, slot.result);
+    if (slot.stack) {
+      FillStackResult(*slot.stack, slot.result);
+      slot.stack.reset();  // its stack's bytes go back to the budgets once the job lets go too
+      service_.metrics().SetStackMemory(service_.stack_memory()->total_bytes());
+    }
     slot.ready = true;
     TryWriteLocked();
     std::optional<grpc::Status> finish = TakeFinishLocked();
@@ -624,6 +634,11 @@ grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* PoseServiceImpl::St
   const absl::Status admitted = identity.ok() ? AdmitStream(*identity, stream) : identity.status();
   if (!admitted.ok()) {
     metrics_->RecordRequest("StreamPoses", kNoBackend, admitted);
+    if (absl::IsResourceExhausted(admitted)) {
+      metrics_->BudgetRefused(admitted.message().find("per_client") != absl::string_view::npos
+                                  ? "max_streams_per_client"
+                                  : "max_streams");
+    }
     stream->Reject(ToGrpc(admitted));
   } else {
     stream->Start(*identity);

@@ -154,7 +154,24 @@ ServiceMetrics::ServiceMetrics(const scheduler::AccessQueue* queue)
                          .Help("StreamPoses calls open now")
                          .Register(*registry_)
                          .Add({});
+  budget_refusals_ = &prometheus::BuildCounter()
+                          .Name("neuropose_budget_refusals_total")
+                          .Help("streams and event stacks refused by a budget (the config key)")
+                          .Register(*registry_);
+  for (const char* budget : {"max_streams", "max_streams_per_client", "idle_timeout_ms",
+                             "max_stack_mib_per_stream", "max_stack_mib_per_client"}) {
+    budget_refusals_->Add({{"budget", budget}});  // every series exists from the start
+  }
+  stack_memory_ = &prometheus::BuildGauge()
+                       .Name("neuropose_stack_memory_bytes")
+                       .Help("bytes of event stacks held for queued jobs (sparse copies)")
+                       .Register(*registry_)
+                       .Add({});
   pools_ = std::make_shared<PoolCollector>(queue, draining_);
+}
+
+void ServiceMetrics::BudgetRefused(const std::string& budget) {
+  budget_refusals_->Add({{"budget", budget}}).Increment();
 }
 
 void ServiceMetrics::RecordRequest(const std::string& rpc, const std::string& backend,

@@ -38,6 +38,11 @@ class ServiceMetrics {
 
   void StreamOpened() { active_streams_->Increment(); }
   void StreamClosed() { active_streams_->Decrement(); }
+  // A budget refused something: `budget` is one of the config keys max_streams,
+  // max_streams_per_client, idle_timeout_ms, max_stack_mib_per_stream, max_stack_mib_per_client.
+  void BudgetRefused(const std::string& budget);
+  // Bytes of event stacks held for queued jobs, over every stream.
+  void SetStackMemory(int64_t bytes) { stack_memory_->Set(static_cast<double>(bytes)); }
   // From SIGTERM (Daemon::Shutdown) on: neuropose_draining 1, every backend_up 0.
   void SetDraining() { draining_->store(true); }
 
@@ -50,6 +55,8 @@ class ServiceMetrics {
   prometheus::Family<prometheus::Histogram>* inlier_ratio_;
   prometheus::Family<prometheus::Counter>* fallbacks_;
   prometheus::Gauge* active_streams_;
+  prometheus::Family<prometheus::Counter>* budget_refusals_;
+  prometheus::Gauge* stack_memory_;
   std::shared_ptr<std::atomic<bool>> draining_ = std::make_shared<std::atomic<bool>>(false);
   std::shared_ptr<prometheus::Collectable> pools_;
 };

@@ -603,7 +603,7 @@ TEST(DaemonTest, StreamReadsOnlyWhatItHasRoomFor) {
   for (size_t i = 0; i < sequences.size(); ++i) EXPECT_EQ(sequences[i], i + 1);
 }
 
-TEST(DaemonTest, DeadlinesAreHonoredAndExpiredJobsNeverRun) {
+TEST(DaemonTest, DeadlinesAreHonoredAndExpiredJobsNeverRunOrAreStopped) {
   DaemonConfig config = SlowCpuConfig();
   // Shorter than about two solves: the first calls run, those that must wait longer expire.
   config.default_timeout_ms = 150;
@@ -615,18 +615,22 @@ TEST(DaemonTest, DeadlinesAreHonoredAndExpiredJobsNeverRun) {
       SolveConcurrently(*daemon, request, kCalls, [](int i) { return "r" + std::to_string(i); });
   int ok = 0;
   int expired = 0;
+  int stopped = 0;  // started, then stopped at the deadline (their workers were released)
   for (const grpc::Status& status : statuses) {
     ok += status.ok();
     if (status.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED) {
       ++expired;
-      EXPECT_NE(status.error_message().find("not started"), std::string::npos)
-          << status.error_message();
+      const bool not_started = status.error_message().find("not started") != std::string::npos;
+      const bool stopped_late =
+          status.error_message().find("the deadline passed after") != std::string::npos;
+      stopped += stopped_late;
+      EXPECT_TRUE(not_started || stopped_late) << status.error_message();
     }
   }
   EXPECT_GE(ok, 1);
   EXPECT_GE(expired, 2);
   EXPECT_EQ(ok + expired, kCalls);
-  EXPECT_EQ(CompletedJobs(*daemon), ok);
+  EXPECT_EQ(CompletedJobs(*daemon), ok + stopped);
 }
 
 TEST(DaemonTest, CancellingAStreamWithdrawsItsQueuedFrames) {

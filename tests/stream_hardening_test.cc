@@ -334,12 +334,21 @@ TEST_F(StreamHardeningTest, OneClientCannotHoldEveryStreamSlot) {
 TEST_F(StreamHardeningTest, IdleStreamsAreEndedToFreeTheirSlot) {
   DaemonConfig config = Config();
   config.stream_idle_timeout_ms = 300;
+  config.metrics_listen = "127.0.0.1:0";
   Start(config);
   IdleStream idle(*stub_, "sleepy");
   const grpc::Status status = idle.End();
   EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
   EXPECT_NE(status.error_message().find("idle_timeout_ms"), std::string::npos)
       << status.error_message();
+  // Reported by budget, never by client.
+  const test_support::CommandRun scrape = test_support::RunCommand(
+      "curl -sf --max-time 10 http://" + daemon_->metrics_address() + "/metrics");
+  EXPECT_NE(scrape.out.find(R"(neuropose_budget_refusals_total{budget="idle_timeout_ms"} 1)"),
+            std::string::npos)
+      << scrape.out;
+  EXPECT_NE(scrape.out.find("neuropose_stack_memory_bytes 0"), std::string::npos);
+  EXPECT_EQ(scrape.out.find("sleepy"), std::string::npos);
 }
 
 // A TCP connection to `address` (HOST:PORT on loopback) that sends the start of a request and
