@@ -1,6 +1,7 @@
 // neuroposed end to end: a real daemon on an ephemeral loopback port, real gRPC clients.
 #include "server/daemon.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <cstdlib>
@@ -605,11 +606,22 @@ TEST(DaemonTest, StreamReadsOnlyWhatItHasRoomFor) {
 
 TEST(DaemonTest, DeadlinesAreHonoredAndExpiredJobsNeverRunOrAreStopped) {
   DaemonConfig config = SlowCpuConfig();
-  // Shorter than about two solves: the first calls run, those that must wait longer expire.
-  config.default_timeout_ms = 150;
+  const v1::SolveRequest request = SceneFrames(1, "cpu")[0].request;
+  // One solve's time on this machine as it is now (sanitizers, load): solves past their
+  // deadline are stopped, so the timeout must let the first ones finish.
+  double solve_ms = 0;
+  {
+    auto probe = StartDaemon(config);
+    ASSERT_NE(probe, nullptr);
+    v1::PoseResult result;
+    ASSERT_TRUE(Solve(*StubFor(*probe), request, &result).ok());
+    solve_ms = result.timing().compute_ms();
+  }
+  // About two and a half solves: the first calls run, the next is stopped at the deadline,
+  // those that must wait longer expire unstarted.
+  config.default_timeout_ms = std::max(50, static_cast<int>(2.5 * solve_ms));
   auto daemon = StartDaemon(config);
   ASSERT_NE(daemon, nullptr);
-  const v1::SolveRequest request = SceneFrames(1, "cpu")[0].request;
   constexpr int kCalls = 8;
   const std::vector<grpc::Status> statuses =
       SolveConcurrently(*daemon, request, kCalls, [](int i) { return "r" + std::to_string(i); });

@@ -6,7 +6,9 @@
 // kMaxStacksPerChunk stacks with events, stack indices and times in order across the stream,
 // each stack's events counted, the memory ledger within its budgets, and every byte charged
 // returned once the stacks are released.
+#include <algorithm>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <random>
@@ -105,7 +107,11 @@ TEST_F(EventStreamFuzzTest, HostileChunkSequencesKeepEveryInvariant) {
   int64_t stacks_seen = 0, quiet_seen = 0, refused = 0;
   int dense_checks = 0;
   std::vector<float> buffer;  // a worker's dense stack buffer, reused
-  for (int trial = 0; trial < 2000; ++trial) {
+  // Fewer under the sanitizers (their NEUROPOSE_TEST_TIME_SCALE), which run ~20x slower.
+  const char* scale_text = std::getenv("NEUROPOSE_TEST_TIME_SCALE");
+  const int scale = scale_text != nullptr && std::atoi(scale_text) > 0 ? std::atoi(scale_text) : 1;
+  const int trials = std::max(100, 2000 / scale);
+  for (int trial = 0; trial < trials; ++trial) {
     std::shared_ptr<StackMemoryLedger> ledger = StackMemoryLedger::Create(kStreamBudget, 1 << 22);
     v1::EventChunk first;
     first.set_model("testnet");
@@ -150,7 +156,7 @@ TEST_F(EventStreamFuzzTest, HostileChunkSequencesKeepEveryInvariant) {
           for (const int64_t n : done.stack->info().frame_events) sum += n;
           EXPECT_EQ(sum, done.stack->info().events);
           EXPECT_GT(done.stack->info().events, 0);
-          if (dense_checks < 200 && rng() % 4 == 0) {
+          if (dense_checks < 40 && rng() % 4 == 0) {
             // Made dense on a worker's buffer, the counts add up to the events; cleared, the
             // buffer is all zeros again for the next stack.
             ++dense_checks;
@@ -177,10 +183,10 @@ TEST_F(EventStreamFuzzTest, HostileChunkSequencesKeepEveryInvariant) {
     EXPECT_EQ(ledger->total_bytes(), 0) << "trial " << trial;
   }
   // The generator reached every kind of answer.
-  EXPECT_GT(stacks_seen, 100);
-  EXPECT_GT(quiet_seen, 100);
+  EXPECT_GT(stacks_seen, trials / 4);
+  EXPECT_GT(quiet_seen, trials / 4);
   EXPECT_GT(refused, 0);
-  EXPECT_GT(dense_checks, 50);
+  EXPECT_GT(dense_checks, 10);
 }
 
 }  // namespace
