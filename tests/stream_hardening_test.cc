@@ -7,6 +7,7 @@
 // dereference; the generic stub that sends undecodable bytes needs that setup.
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <stdexcept>
@@ -464,13 +465,18 @@ class FaultyBackendTest : public ::testing::Test {
 // calls meanwhile.
 TEST_F(FaultyBackendTest, ASolvePastItsDeadlineIsStoppedAndReleasesItsWorker) {
   Start(/*throws=*/false, 400);
+  std::atomic<bool> saw_stuck{false};
   std::thread meanwhile([&] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    EXPECT_EQ(CpuBusy(), 1);  // answered while the worker is stuck
+    // Answered while the worker is stuck.
+    for (int i = 0; i < 30 && !saw_stuck; ++i) {
+      saw_stuck = CpuBusy() == 1;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
   });
   v1::PoseResult result;
   const grpc::Status status = Solve(result);
   meanwhile.join();
+  EXPECT_TRUE(saw_stuck);
   EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
   EXPECT_NE(status.error_message().find("the deadline passed after"), std::string::npos)
       << status.error_message();
@@ -509,7 +515,12 @@ TEST_F(FaultyBackendTest, ABackendThatThrowsFailsItsJobOnly) {
     EXPECT_EQ(status.error_code(), grpc::StatusCode::INTERNAL);
     EXPECT_NE(status.error_message().find("boom"), std::string::npos) << status.error_message();
   }
-  EXPECT_EQ(CpuBusy(), 0);
+  // The worker is still busy while the answer goes out: wait for it to come back.
+  int busy = 1;
+  for (int i = 0; i < 300 && (busy = CpuBusy()) != 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(busy, 0);
 }
 
 }  // namespace
