@@ -72,8 +72,8 @@ int main(int argc, char** argv) {
   const std::string command = args.front();
   args.erase(args.begin());
   int code = 0;
-  // A last line of defence: every command turns bad input into a message itself, and a test
-  // checks that this never fires on the bad-input corpus.
+  // A last line of defence: every command turns bad input into a message itself; an exception
+  // that still escapes is a bug, reported in one line rather than as an abort.
   try {
     code = Dispatch(command, args);
   } catch (const std::exception& e) {

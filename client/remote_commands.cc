@@ -6,6 +6,7 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <span>
 #include <string>
@@ -189,14 +190,15 @@ int RunStream(const std::vector<std::string>& args) {
   }
   const int demo_frames = absl::GetFlag(FLAGS_demo_frames);
   const std::string events_path = absl::GetFlag(FLAGS_events);
+  // Fail early, with the file's name, rather than after the stream is open.
+  std::optional<events::FileHeaderInfo> header;
   if (!events_path.empty()) {
-    // Fail early, with the file's name, rather than after the stream is open.
-    absl::StatusOr<events::EventFormat> format = events::DetectFileFormat(events_path);
-    if (!format.ok()) {
-      std::fprintf(stderr, "neuropose stream: %s\n",
-                   std::string(format.status().message()).c_str());
+    absl::StatusOr<events::FileHeaderInfo> read = events::ReadFileHeader(events_path);
+    if (!read.ok()) {
+      std::fprintf(stderr, "neuropose stream: %s\n", std::string(read.status().message()).c_str());
       return kExitUsage;
     }
+    header = *read;
   }
   std::unique_ptr<std::ifstream> file;
   std::istream* in = nullptr;
@@ -205,24 +207,21 @@ int RunStream(const std::vector<std::string>& args) {
     if (in == nullptr) return kExitUsage;
   }
   auto stub = v1::PoseService::NewStub(*channel);
-  if (!events_path.empty()) {
-    // A recording of another sensor size than the model's is refused here, as `pose` refuses
-    // it (the daemon would drop the events off the model's sensor one by one).
-    absl::StatusOr<events::FileHeaderInfo> header = events::ReadFileHeader(events_path);
-    if (header.ok() && header->sensor.known()) {
-      grpc::ClientContext list_context;
-      PrepareContext(list_context);
-      v1::ListModelsResponse models;
-      if (stub->ListModels(&list_context, v1::ListModelsRequest(), &models).ok()) {
-        for (const v1::ModelInfo& model : models.models()) {
-          if (model.name() != absl::GetFlag(FLAGS_model)) continue;
-          if (static_cast<int>(model.sensor_width()) != header->sensor.width ||
-              static_cast<int>(model.sensor_height()) != header->sensor.height) {
-            std::fprintf(stderr, "neuropose stream: %s is %dx%d; model %s was trained for %ux%u\n",
-                         events_path.c_str(), header->sensor.width, header->sensor.height,
-                         model.name().c_str(), model.sensor_width(), model.sensor_height());
-            return kExitUsage;
-          }
+  // A recording of another sensor size than the model's is refused here, as `pose` refuses it
+  // (the daemon would drop the events off the model's sensor one by one).
+  if (header.has_value() && header->sensor.known()) {
+    grpc::ClientContext list_context;
+    PrepareContext(list_context);
+    v1::ListModelsResponse models;
+    if (stub->ListModels(&list_context, v1::ListModelsRequest(), &models).ok()) {
+      for (const v1::ModelInfo& model : models.models()) {
+        if (model.name() != absl::GetFlag(FLAGS_model)) continue;
+        if (static_cast<int>(model.sensor_width()) != header->sensor.width ||
+            static_cast<int>(model.sensor_height()) != header->sensor.height) {
+          std::fprintf(stderr, "neuropose stream: %s is %dx%d; model %s was trained for %ux%u\n",
+                       events_path.c_str(), header->sensor.width, header->sensor.height,
+                       model.name().c_str(), model.sensor_width(), model.sensor_height());
+          return kExitUsage;
         }
       }
     }

@@ -265,7 +265,7 @@ void EventStacker::ClearSlot(size_t slot) {
   if (slot_events_[slot] == 0) return;
   float* data = Slot(slot);
   std::vector<uint32_t>& cells = slot_cells_[slot];
-  if (cells.size() < frame_floats_ / 16) {
+  if (Sparse(cells)) {
     for (const uint32_t cell : cells) data[cell] = 0.0f;
   } else {
     std::memset(data, 0, frame_floats_ * sizeof(float));
@@ -279,7 +279,7 @@ void EventStacker::CopySlot(size_t from, size_t to) {
   const std::vector<uint32_t>& cells = slot_cells_[from];
   const float* src = Slot(from);
   float* dst = Slot(to);
-  if (cells.size() < frame_floats_ / 16) {
+  if (Sparse(cells)) {
     for (const uint32_t cell : cells) dst[cell] = src[cell];
   } else {
     std::memcpy(dst, src, frame_floats_ * sizeof(float));

@@ -182,6 +182,11 @@ class EventStacker : public EventSink {
   // Makes room in the buffer for frame `current_` (dropping frames no later stack needs).
   void Compact();
   float* Slot(size_t slot) { return buffer_.data() + slot * frame_floats_; }
+  // A frame with this few nonzero cells is cleared and copied cell by cell, else whole: past
+  // 1/16 of the cells a memset or memcpy is faster than the scattered writes.
+  bool Sparse(const std::vector<uint32_t>& cells) const {
+    return cells.size() < frame_floats_ / 16;
+  }
   // Zeroes a slot's frame (by its cell list when that is cheaper than a memset).
   void ClearSlot(size_t slot);
   void CopySlot(size_t from, size_t to);

@@ -1,5 +1,6 @@
 #include "geometry/problem_validation.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <Eigen/SVD>
@@ -97,10 +98,9 @@ absl::Status ValidateProblem(const PnPProblem& problem) {
           absl::StrCat("points3d[", i, "] is beyond +-", kMaxObjectCoordinate, " units"));
     }
   }
-  bool image_spread = false;
-  for (size_t i = 1; i < n && !image_spread; ++i)
-    image_spread = problem.points2d[i] != problem.points2d[0];
-  if (!image_spread) {
+  const Eigen::Vector2d& first = problem.points2d[0];
+  if (std::all_of(problem.points2d.begin(), problem.points2d.end(),
+                  [&](const Eigen::Vector2d& x) { return x == first; })) {
     return absl::InvalidArgumentError("points2d all coincide: nothing to estimate a pose from");
   }
   if (!std::isfinite(problem.threshold_px) || problem.threshold_px <= 0) {

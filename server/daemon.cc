@@ -53,9 +53,7 @@ std::string HostOf(const std::string& address) {
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config) {
-  return Start(config, [](std::string_view name, const backends::BackendConfig& backend_config) {
-    return backends::MakeBackend(name, backend_config);
-  });
+  return Start(config, backends::MakeBackend);
 }
 
 absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config,

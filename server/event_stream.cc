@@ -50,7 +50,7 @@ void EventStream::OnStack(const events::EventStack& stack) {
   ++copies_;
   auto copy = std::make_shared<SparseStack>(stack);
   absl::StatusOr<std::unique_ptr<StackMemoryLedger::Charge>> charge =
-      ledger_->Take(client_, held_, copy->bytes());
+      ledger_->Take(client_, held_, copy->bytes(), &completed_.budget_key);
   if (!charge.ok()) {
     ++completed_.over_budget;
     completed_.budget = charge.status();
@@ -126,9 +126,11 @@ absl::StatusOr<EventStream::Fed> EventStream::Feed(const v1::EventChunk& chunk) 
     if (decoder_ == nullptr) {
       // The header's first line names the format; it may come split over chunks ("split
       // anywhere"), so the bytes wait here, up to a bound, until it is whole.
+      // Only the new bytes are searched: a header sent a byte a chunk costs linear work.
+      const bool line_ends = bytes.find('\n') != std::string_view::npos;
       header_.append(bytes);
       // A header line starts with '%': anything else is refused at once, not waited for.
-      if (header_.find('\n') == std::string::npos && (header_.empty() || header_[0] == '%')) {
+      if (!line_ends && (header_.empty() || header_[0] == '%')) {
         if (header_.size() <= kMaxHeaderWait) return std::move(completed_);
         failed_ = absl::InvalidArgumentError(
             absl::StrCat("events.raw: no header line in the stream's first ", header_.size(),

@@ -60,6 +60,7 @@ class EventStream {
     int64_t dropped = 0;
     int64_t over_budget = 0;
     absl::Status budget;
+    const char* budget_key = nullptr;  // the refusing budget's config key (StackMemoryLedger)
     int64_t late_events = 0;
     int64_t chunk_events = 0;  // CD events the chunk carried
   };

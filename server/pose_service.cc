@@ -326,10 +326,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
     } else if (fed.ok() && fed->over_budget > 0) {
       status = absl::ResourceExhaustedError(absl::StrCat(
           fed->over_budget, " stack(s) of this chunk were dropped: ", fed->budget.message()));
-      service_.metrics().BudgetRefused(fed->budget.message().find("per_client") !=
-                                               absl::string_view::npos
-                                           ? "max_stack_mib_per_client"
-                                           : "max_stack_mib_per_stream");
+      service_.metrics().BudgetRefused(fed->budget_key);
     } else if (fed.ok() && fed->late_events > 0 && fed->late_events == fed->chunk_events) {
       status = absl::FailedPreconditionError(absl::StrCat(
           "all ", fed->late_events,
@@ -634,11 +631,6 @@ grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* PoseServiceImpl::St
   const absl::Status admitted = identity.ok() ? AdmitStream(*identity, stream) : identity.status();
   if (!admitted.ok()) {
     metrics_->RecordRequest("StreamPoses", kNoBackend, admitted);
-    if (absl::IsResourceExhausted(admitted)) {
-      metrics_->BudgetRefused(admitted.message().find("per_client") != absl::string_view::npos
-                                  ? "max_streams_per_client"
-                                  : "max_streams");
-    }
     stream->Reject(ToGrpc(admitted));
   } else {
     stream->Start(*identity);
@@ -650,12 +642,14 @@ absl::Status PoseServiceImpl::AdmitStream(const ClientIdentity& identity,
                                           PoseStreamReactor* stream) {
   std::lock_guard lock(streams_mu_);
   if (static_cast<int>(admitted_.size()) >= config_.max_streams) {
+    metrics_->BudgetRefused("max_streams");
     return absl::ResourceExhaustedError(absl::StrCat(
         "this daemon already serves ", config_.max_streams, " streams (max_streams); retry later"));
   }
   const int per_client = std::min(config_.max_streams_per_client, config_.max_streams);
   int& held = client_streams_[identity.client];
   if (held >= per_client) {
+    metrics_->BudgetRefused("max_streams_per_client");
     return absl::ResourceExhaustedError(
         absl::StrCat("client '", identity.client.substr(0, 64), "' already has ", held,
                      " open streams (streams.max_streams_per_client); end one first"));

@@ -22,22 +22,23 @@ StackMemoryLedger::Charge::~Charge() {
 }
 
 absl::StatusOr<std::unique_ptr<StackMemoryLedger::Charge>> StackMemoryLedger::Take(
-    const std::string& client, const StreamTotal& stream, int64_t bytes) {
+    const std::string& client, const StreamTotal& stream, int64_t bytes, const char** refused_by) {
   std::lock_guard lock(mu_);
   if (*stream + bytes > per_stream_) {
+    if (refused_by != nullptr) *refused_by = kStreamBudget;
     return absl::ResourceExhaustedError(absl::StrFormat(
         "this stream holds %.1f MiB of event stacks waiting for a backend; %.1f MiB more would "
-        "pass its budget of %.1f MiB (streams.max_stack_mib_per_stream): send events no faster "
-        "than they are solved",
-        MiB(*stream), MiB(bytes), MiB(per_stream_)));
+        "pass its budget of %.1f MiB (streams.%s): send events no faster than they are solved",
+        MiB(*stream), MiB(bytes), MiB(per_stream_), kStreamBudget));
   }
   int64_t& held = clients_[client];
   if (held + bytes > per_client_) {
     if (held == 0) clients_.erase(client);
+    if (refused_by != nullptr) *refused_by = kClientBudget;
     return absl::ResourceExhaustedError(absl::StrFormat(
         "client '%s' holds %.1f MiB of event stacks waiting for a backend over all its streams; "
-        "%.1f MiB more would pass its budget of %.1f MiB (streams.max_stack_mib_per_client)",
-        client.substr(0, 64), MiB(held), MiB(bytes), MiB(per_client_)));
+        "%.1f MiB more would pass its budget of %.1f MiB (streams.%s)",
+        client.substr(0, 64), MiB(held), MiB(bytes), MiB(per_client_), kClientBudget));
   }
   held += bytes;
   *stream += bytes;
@@ -73,19 +74,9 @@ SparseStack::SparseStack(const events::EventStack& stack)
   for (const std::vector<uint32_t>& frame : stack.frame_cells) cells += frame.size();
   cells_.reserve(cells);
   counts_.reserve(cells);
-  const bool has_cells = stack.frame_cells.size() == static_cast<size_t>(stack.frames);
   for (int j = 0; j < stack.frames; ++j) {
     const size_t offset = static_cast<size_t>(j) * stack.frame_size();
     const std::span<const float> frame = stack.frame(j);
-    if (!has_cells) {  // a stack from elsewhere than the stacker: find its cells
-      for (size_t cell = 0; cell < frame.size(); ++cell) {
-        if (frame[cell] != 0.0f) {
-          cells_.push_back(static_cast<uint32_t>(offset + cell));
-          counts_.push_back(frame[cell]);
-        }
-      }
-      continue;
-    }
     for (const uint32_t cell : stack.frame_cells[static_cast<size_t>(j)]) {
       // The stacker's buffer is at most kMaxStackerBytes: every index fits in 32 bits.
       cells_.push_back(static_cast<uint32_t>(offset + cell));

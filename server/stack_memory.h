@@ -49,10 +49,14 @@ class StackMemoryLedger : public std::enable_shared_from_this<StackMemoryLedger>
                                                    int64_t per_client_bytes);
 
   StreamTotal NewStream() { return std::make_shared<int64_t>(0); }
+  // The config keys of the two budgets.
+  static constexpr char kStreamBudget[] = "max_stack_mib_per_stream";
+  static constexpr char kClientBudget[] = "max_stack_mib_per_client";
+
   // RESOURCE_EXHAUSTED naming the budget when `bytes` more would pass the stream's or the
-  // client's.
+  // client's; `refused_by`, when given, is then set to that budget's key.
   absl::StatusOr<std::unique_ptr<Charge>> Take(const std::string& client, const StreamTotal& stream,
-                                               int64_t bytes);
+                                               int64_t bytes, const char** refused_by = nullptr);
 
   int64_t total_bytes() const;
   int64_t client_bytes(const std::string& client) const;
@@ -75,6 +79,7 @@ class StackMemoryLedger : public std::enable_shared_from_this<StackMemoryLedger>
 // their counts. Copying one costs time and memory linear in its events.
 class SparseStack {
  public:
+  // `stack` as an EventStacker hands it over: with its frames' nonzero cells listed.
   explicit SparseStack(const events::EventStack& stack);
 
   // Index, times, sizes and event counts; `data` and `frame_cells` are empty.
