@@ -62,6 +62,14 @@ target_include_directories(neuropose_build_flags INTERFACE ${PROJECT_SOURCE_DIR}
 
 enable_testing()
 
+# The API fuzzer's sources, shared by its libFuzzer target (fuzz/) and its CTest replay (tests/).
+set(NEUROPOSE_API_FUZZ_SOURCES
+  ${PROJECT_SOURCE_DIR}/fuzz/api_fuzzer.cc ${PROJECT_SOURCE_DIR}/fuzz/api_script.cc
+  ${PROJECT_SOURCE_DIR}/fuzz/api_driver.cc ${PROJECT_SOURCE_DIR}/fuzz/api_checks.cc
+  ${PROJECT_SOURCE_DIR}/fuzz/fuzz_checks.cc)
+set(NEUROPOSE_API_FUZZ_LIBS neuropose_server neuropose_eval neuropose_wire neuropose_sim
+  neuropose_events neuropose_io absl::strings)
+
 add_subdirectory(io)
 add_subdirectory(events)
 add_subdirectory(geometry)

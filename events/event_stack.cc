@@ -109,7 +109,7 @@ absl::Status EventStacker::SetSensor(SensorSize sensor) {
   options_.sensor = sensor;
   plane_ = static_cast<size_t>(width_) * static_cast<size_t>(height_);
   frame_floats_ = EventStack::kChannels * plane_;
-  buffer_.assign(static_cast<size_t>(capacity_) * frame_floats_, 0.0f);
+  buffer_ = ZeroedFloats(static_cast<size_t>(capacity_) * frame_floats_);
   slot_events_.assign(static_cast<size_t>(capacity_), 0);
   slot_cells_.assign(static_cast<size_t>(capacity_), {});
   if (options_.origin_us.has_value() && !started_) Start(*options_.origin_us);
@@ -322,8 +322,8 @@ void EventStacker::EmitStack() {
   stack.frame_cells = std::span<const std::vector<uint32_t>>(slot_cells_)
                           .subspan(slot, static_cast<size_t>(options_.frames));
   for (int64_t n : stack.frame_events) stack.events += n;
-  stack.data = std::span<const float>(buffer_).subspan(
-      slot * frame_floats_, static_cast<size_t>(options_.frames) * frame_floats_);
+  stack.data = buffer_.span().subspan(slot * frame_floats_,
+                                      static_cast<size_t>(options_.frames) * frame_floats_);
   ++next_stack_;
   ++stats_.stacks;
   if (consumer_) consumer_(stack);

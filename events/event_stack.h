@@ -40,10 +40,10 @@
 //
 // State is per stream and events are taken one at a time, so any split of the same events into
 // batches (a live stream in small pieces, a file in 1 MiB chunks) gives bit-identical stacks.
-// Memory: 2·J frames of 2·H·W floats (J = 5 at 1280 x 720: 74 MB), allocated once, at most
-// kMaxStackerBytes; plus, per frame, the list of its cells with a nonzero count (at most one
-// entry per event), so that a sparse stack can be copied and cleared in time linear in its
-// events rather than its pixels.
+// Memory: 2·J frames of 2·H·W floats (J = 5 at 1280 x 720: 74 MB), reserved once, at most
+// kMaxStackerBytes, of which only the pages events touch take memory (ZeroedFloats); plus, per
+// frame, the list of its cells with a nonzero count (at most one entry per event), so that a sparse
+// stack can be copied and cleared in time linear in its events rather than its pixels.
 #pragma once
 
 #include <cstdint>
@@ -54,6 +54,7 @@
 
 #include "absl/status/status.h"
 #include "events/event.h"
+#include "events/zeroed_floats.h"
 
 namespace neuropose::events {
 
@@ -215,7 +216,7 @@ class EventStacker : public EventSink {
   int64_t last_nonempty_ = -1;                     // the latest complete frame that had events
   float* cur_ = nullptr;                           // the frame in progress's [2][H][W] block
   std::vector<uint32_t>* cur_cells_ = nullptr;     // its nonzero cells
-  std::vector<float> buffer_;                      // capacity_ frames
+  ZeroedFloats buffer_;                            // capacity_ frames
   std::vector<int64_t> slot_events_;               // events per slot (0: the slot is all zeros)
   std::vector<std::vector<uint32_t>> slot_cells_;  // nonzero cells per slot
 };

@@ -230,6 +230,12 @@ void Daemon::Wait() {
   shutdown_cv_.wait(lock, [&] { return shut_down_; });
 }
 
+std::shared_ptr<grpc::Channel> Daemon::InProcessChannel() const {
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(config_.max_message_bytes);
+  return server_->InProcessChannel(args);
+}
+
 std::string Daemon::model_names() const {
   std::string names;
   for (const auto& [name, served] : service_->models()) {

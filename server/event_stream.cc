@@ -178,7 +178,7 @@ scheduler::FrontStage MakeSPoseFrontStage(std::shared_ptr<StackJobState> state,
     if (!executor.ok()) return executor.status();
     // Dense only here, on the worker, in a buffer each worker thread keeps (allocating and
     // freeing tens of MB per stack made every job page-fault and take the process's mmap lock).
-    thread_local std::vector<float> dense;
+    thread_local events::ZeroedFloats dense;
     absl::StatusOr<spose::SPoseOutput> output = (*executor)->Run(state->stack->Dense(dense));
     state->stack->Clear(dense);
     if (!output.ok()) return output.status();

@@ -41,9 +41,35 @@ bool ParseRaw(const grpc::ByteBuffer& raw, Message& message) {
   return grpc::SerializationTraits<Message>::Deserialize(&copy, &message).ok();
 }
 
-void SerializeRaw(const v1::PoseResult& message, grpc::ByteBuffer& out) {
+template <typename Message>
+void SerializeRaw(const Message& message, grpc::ByteBuffer& out) {
   bool own_buffer = false;
-  grpc::SerializationTraits<v1::PoseResult>::Serialize(message, &out, &own_buffer);
+  grpc::SerializationTraits<Message>::Serialize(message, &out, &own_buffer);
+}
+
+// The listings' answer: the caller's identity checked and its request parsed (INVALID_ARGUMENT
+// naming the message otherwise), then `fill` builds the response.
+template <typename Request, typename Response, typename Fill>
+grpc::ServerUnaryReactor* AnswerListing(const PoseServiceImpl& service,
+                                        grpc::CallbackServerContext* context,
+                                        const grpc::ByteBuffer* raw_request,
+                                        grpc::ByteBuffer* raw_response, Fill fill) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  absl::StatusOr<ClientIdentity> identity = service.Authenticate(context);
+  Request request;
+  if (!identity.ok()) {
+    reactor->Finish(ToGrpc(identity.status()));
+  } else if (!ParseRaw(*raw_request, request)) {
+    reactor->Finish(ToGrpc(absl::InvalidArgumentError(absl::StrCat(
+        "the request's ", raw_request->Length(), " bytes are not a ",
+        Request::descriptor()->full_name(), " (protobuf): check the client's proto"))));
+  } else {
+    Response response;
+    fill(response);
+    SerializeRaw(response, *raw_response);
+    reactor->Finish(grpc::Status::OK);
+  }
+  return reactor;
 }
 
 // One SolvePnP call: authenticate, admit, wait for the queue's callback, finish.
@@ -706,51 +732,41 @@ void PoseServiceImpl::BeginDrain() {
 }
 
 grpc::ServerUnaryReactor* PoseServiceImpl::ListBackends(grpc::CallbackServerContext* context,
-                                                        const v1::ListBackendsRequest* /*request*/,
-                                                        v1::ListBackendsResponse* response) {
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  absl::StatusOr<ClientIdentity> identity = Authenticate(context);
-  if (!identity.ok()) {
-    reactor->Finish(ToGrpc(identity.status()));
-    return reactor;
-  }
-  for (const scheduler::PoolState& pool : queue_->Pools()) {
-    v1::BackendInfo& info = *response->add_backends();
-    info.set_name(pool.name);
-    info.set_kind(pool.kind);
-    info.set_capacity(static_cast<uint32_t>(pool.capacity));
-    info.set_busy(static_cast<uint32_t>(pool.busy));
-    info.set_queue_depth(static_cast<uint32_t>(pool.queued));
-    info.set_state(pool.draining || draining_ ? v1::BackendInfo::DRAINING
-                                              : v1::BackendInfo::SERVING);
-    info.set_settings(pool.settings);
-  }
-  reactor->Finish(grpc::Status::OK);
-  return reactor;
+                                                        const grpc::ByteBuffer* request,
+                                                        grpc::ByteBuffer* response) {
+  return AnswerListing<v1::ListBackendsRequest, v1::ListBackendsResponse>(
+      *this, context, request, response, [&](v1::ListBackendsResponse& out) {
+        for (const scheduler::PoolState& pool : queue_->Pools()) {
+          v1::BackendInfo& info = *out.add_backends();
+          info.set_name(pool.name);
+          info.set_kind(pool.kind);
+          info.set_capacity(static_cast<uint32_t>(pool.capacity));
+          info.set_busy(static_cast<uint32_t>(pool.busy));
+          info.set_queue_depth(static_cast<uint32_t>(pool.queued));
+          info.set_state(pool.draining || draining_ ? v1::BackendInfo::DRAINING
+                                                    : v1::BackendInfo::SERVING);
+          info.set_settings(pool.settings);
+        }
+      });
 }
 
 grpc::ServerUnaryReactor* PoseServiceImpl::ListModels(grpc::CallbackServerContext* context,
-                                                      const v1::ListModelsRequest* /*request*/,
-                                                      v1::ListModelsResponse* response) {
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  absl::StatusOr<ClientIdentity> identity = Authenticate(context);
-  if (!identity.ok()) {
-    reactor->Finish(ToGrpc(identity.status()));
-    return reactor;
-  }
-  for (const auto& [name, served] : models_) {
-    const pipeline::PoseModel* model = &served->model();
-    v1::ModelInfo& info = *response->add_models();
-    info.set_name(name);
-    info.set_object(model->object);
-    info.set_landmarks(static_cast<uint32_t>(model->points3d.size()));
-    info.set_sensor_width(static_cast<uint32_t>(model->sensor_width));
-    info.set_sensor_height(static_cast<uint32_t>(model->sensor_height));
-    info.set_frame_us(model->frame_us);
-    info.set_frames(static_cast<uint32_t>(model->spose.network.frames));
-  }
-  reactor->Finish(grpc::Status::OK);
-  return reactor;
+                                                      const grpc::ByteBuffer* request,
+                                                      grpc::ByteBuffer* response) {
+  return AnswerListing<v1::ListModelsRequest, v1::ListModelsResponse>(
+      *this, context, request, response, [&](v1::ListModelsResponse& out) {
+        for (const auto& [name, served] : models_) {
+          const pipeline::PoseModel* model = &served->model();
+          v1::ModelInfo& info = *out.add_models();
+          info.set_name(name);
+          info.set_object(model->object);
+          info.set_landmarks(static_cast<uint32_t>(model->points3d.size()));
+          info.set_sensor_width(static_cast<uint32_t>(model->sensor_width));
+          info.set_sensor_height(static_cast<uint32_t>(model->sensor_height));
+          info.set_frame_us(model->frame_us);
+          info.set_frames(static_cast<uint32_t>(model->spose.network.frames));
+        }
+      });
 }
 
 }  // namespace neuropose::server

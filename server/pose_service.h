@@ -23,13 +23,13 @@ namespace neuropose::server {
 
 class PoseStreamReactor;
 
-// SolvePnP and StreamPoses take their messages as raw bytes and parse them here, so that bytes
-// that are not a SolveRequest or a PoseFrame get INVALID_ARGUMENT saying so (in band on a
-// stream, which goes on) rather than gRPC's silent end of the read.
+// Every method takes its messages as raw bytes and parses them here, so that bytes that are not
+// the method's message get INVALID_ARGUMENT saying so (in band on a stream, which goes on)
+// rather than gRPC's UNIMPLEMENTED without a message, or a silent end of a stream's reads.
 using PoseServiceBase = v1::PoseService::WithRawCallbackMethod_SolvePnP<
     v1::PoseService::WithRawCallbackMethod_StreamPoses<
-        v1::PoseService::WithCallbackMethod_ListBackends<
-            v1::PoseService::WithCallbackMethod_ListModels<v1::PoseService::Service>>>>;
+        v1::PoseService::WithRawCallbackMethod_ListBackends<
+            v1::PoseService::WithRawCallbackMethod_ListModels<v1::PoseService::Service>>>>;
 
 class PoseServiceImpl final : public PoseServiceBase {
  public:
@@ -45,11 +45,11 @@ class PoseServiceImpl final : public PoseServiceBase {
   grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* StreamPoses(
       grpc::CallbackServerContext* context) override;
   grpc::ServerUnaryReactor* ListBackends(grpc::CallbackServerContext* context,
-                                         const v1::ListBackendsRequest* request,
-                                         v1::ListBackendsResponse* response) override;
+                                         const grpc::ByteBuffer* request,
+                                         grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* ListModels(grpc::CallbackServerContext* context,
-                                       const v1::ListModelsRequest* request,
-                                       v1::ListModelsResponse* response) override;
+                                       const grpc::ByteBuffer* request,
+                                       grpc::ByteBuffer* response) override;
 
   // New calls get UNAVAILABLE from now on; open streams answer what they have read and end
   // with UNAVAILABLE.

@@ -85,16 +85,16 @@ SparseStack::SparseStack(const events::EventStack& stack)
   }
 }
 
-events::EventStack SparseStack::Dense(std::vector<float>& buffer) const {
+events::EventStack SparseStack::Dense(events::ZeroedFloats& buffer) const {
   const size_t size = static_cast<size_t>(info_.frames) * info_.frame_size();
-  if (buffer.size() != size) buffer.assign(size, 0.0f);
+  if (buffer.size() != size) buffer = events::ZeroedFloats(size);
   for (size_t i = 0; i < cells_.size(); ++i) buffer[cells_[i]] = counts_[i];
   events::EventStack dense = info_;
-  dense.data = buffer;
+  dense.data = buffer.span();
   return dense;
 }
 
-void SparseStack::Clear(std::vector<float>& buffer) const {
+void SparseStack::Clear(events::ZeroedFloats& buffer) const {
   if (buffer.size() != static_cast<size_t>(info_.frames) * info_.frame_size()) return;
   for (const uint32_t cell : cells_) buffer[cell] = 0.0f;
 }

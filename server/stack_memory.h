@@ -85,11 +85,12 @@ class SparseStack {
   // Index, times, sizes and event counts; `data` and `frame_cells` are empty.
   const events::EventStack& info() const { return info_; }
   // The dense [J][2][H][W] stack, in `buffer`, viewed by the returned stack. A buffer of the
-  // right size must be all zeros (as Clear leaves it); any other is resized and zeroed.
-  events::EventStack Dense(std::vector<float>& buffer) const;
+  // right size must be all zeros (as Clear leaves it); any other is replaced by a zeroed one
+  // (whose untouched pages take no memory).
+  events::EventStack Dense(events::ZeroedFloats& buffer) const;
   // Zeroes the cells Dense set, so that `buffer` can be reused without a memset of the whole
   // stack (tens of MB for a large sensor).
-  void Clear(std::vector<float>& buffer) const;
+  void Clear(events::ZeroedFloats& buffer) const;
   // What this copy holds in memory.
   int64_t bytes() const;
 

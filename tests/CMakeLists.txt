@@ -85,6 +85,16 @@ add_test(NAME fuzz_replay_test COMMAND fuzz_replay_test)
 set_tests_properties(fuzz_replay_test PROPERTIES TIMEOUT 60
   ENVIRONMENT "NEUROPOSE_SHARED_DATA=${PROJECT_SOURCE_DIR}/../shared/data")
 
+# The API fuzzer's target (fuzz/api_fuzzer.cc) on its committed corpus and on random scripts:
+# the daemon in-process, every answer checked.
+add_executable(api_fuzz_replay_test ${PROJECT_SOURCE_DIR}/fuzz/api_replay_main.cc
+  ${NEUROPOSE_API_FUZZ_SOURCES})
+target_compile_definitions(api_fuzz_replay_test PRIVATE NEUROPOSE_FUZZ_REPLAY)
+target_link_libraries(api_fuzz_replay_test PRIVATE ${NEUROPOSE_API_FUZZ_LIBS})
+add_test(NAME api_fuzz_replay_test COMMAND api_fuzz_replay_test)
+set_tests_properties(api_fuzz_replay_test PROPERTIES TIMEOUT 300
+  ENVIRONMENT "NEUROPOSE_API_CORPUS=${PROJECT_SOURCE_DIR}/fuzz/corpus/api")
+
 neuropose_test(sim_test sim_test.cc)
 target_link_libraries(sim_test PRIVATE neuropose_sim neuropose_io nlohmann_json::nlohmann_json)
 # Files given to the CLI are never destroyed; write errors are failures.

@@ -498,6 +498,38 @@ TEST(EventStackTest, FrameCellsListExactlyTheNonzeroCells) {
   EXPECT_GT(checked, 3);
 }
 
+// The process's resident memory, in bytes (VmRSS).
+int64_t ResidentBytes() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::atoll(line.c_str() + 6) * 1024;
+  }
+  return -1;
+}
+
+// A stream of a few events on a large sensor holds what they touch, not its frames' span: the
+// stacker's 2·J frames of 2·H·W floats (here 2 x 5 x 2 x 2560 x 1440 x 4 B = 295 MB) are
+// reserved, and only written pages take memory (issue 19: four streams of tiny chunks).
+TEST(EventStackTest, MemoryFollowsTheEventsNotTheSensor) {
+  if (ResidentBytes() < 0) GTEST_SKIP() << "no /proc/self/status";
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer's calloc path is not what production maps";
+#endif
+  const int64_t before = ResidentBytes();
+  int64_t stacks = 0;
+  EventStacker stacker({.frame_us = 1000, .frames = 5, .stride = 1, .sensor = {2560, 1440}},
+                       [&](const EventStack&) { ++stacks; });
+  std::vector<CdEvent> events;
+  for (int i = 0; i < 400; ++i) {
+    events.push_back({i * 250, static_cast<uint16_t>(10 + i % 100), 20, 1});
+  }
+  stacker.OnEvents(events);
+  const int64_t grown = ResidentBytes() - before;
+  EXPECT_GT(stacks, 90);
+  EXPECT_LT(grown, int64_t{16} << 20) << "resident memory grew by " << grown << " bytes";
+}
+
 TEST(EventStackTest, SizesFromHeadersAndFlagsAreBoundedBeforeAllocation) {
   // A header's 2^31 x 2^31 sensor, a 20000 x 20000 one, 1000 frames of 1280 x 720.
   EXPECT_EQ(ValidateStackSensor({1 << 30, 1 << 30}, 5).code(), absl::StatusCode::kInvalidArgument);

@@ -106,7 +106,7 @@ TEST_F(EventStreamFuzzTest, HostileChunkSequencesKeepEveryInvariant) {
   std::mt19937_64 rng(20261218);
   int64_t stacks_seen = 0, quiet_seen = 0, refused = 0;
   int dense_checks = 0;
-  std::vector<float> buffer;  // a worker's dense stack buffer, reused
+  events::ZeroedFloats buffer;  // a worker's dense stack buffer, reused
   // Fewer under the sanitizers (their NEUROPOSE_TEST_TIME_SCALE), which run ~20x slower.
   const char* scale_text = std::getenv("NEUROPOSE_TEST_TIME_SCALE");
   const int scale = scale_text != nullptr && std::atoi(scale_text) > 0 ? std::atoi(scale_text) : 1;
@@ -165,7 +165,7 @@ TEST_F(EventStreamFuzzTest, HostileChunkSequencesKeepEveryInvariant) {
             for (const float v : dense.data) total += v;
             EXPECT_EQ(total, static_cast<double>(done.stack->info().events));
             done.stack->Clear(buffer);
-            for (const float v : buffer) total += v;
+            for (const float v : buffer.span()) total += v;
             EXPECT_EQ(total, static_cast<double>(done.stack->info().events));
           }
           held.push_back(done.stack);

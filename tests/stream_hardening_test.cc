@@ -272,22 +272,27 @@ TEST_F(StreamHardeningTest, UndecodableFrameGetsAnInBandErrorAndTheStreamGoesOn)
   EXPECT_EQ(results[1].sequence(), 2u) << "the good frame after the bad one was not answered";
 }
 
+// Every unary method, the listings too (the API fuzzer found them answering UNIMPLEMENTED with
+// no message).
 TEST_F(StreamHardeningTest, UndecodableUnaryRequestGetsInvalidArgument) {
   Start(Config());
   grpc::GenericStub generic(channel_);
-  grpc::CompletionQueue cq;
-  grpc::ClientContext context;
-  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
-  auto call = generic.PrepareUnaryCall(&context, "/neuropose.v1.PoseService/SolvePnP",
-                                       BytesOf(std::string(kNotProtobuf, 3)), &cq);
-  call->StartCall();
-  grpc::ByteBuffer response;
-  grpc::Status status;
-  call->Finish(&response, &status, nullptr);
-  ASSERT_TRUE(Await(cq));
-  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_NE(status.error_message().find("not a neuropose.v1.SolveRequest"), std::string::npos)
-      << status.error_message();
+  for (const std::string method : {"SolvePnP", "ListBackends", "ListModels"}) {
+    grpc::CompletionQueue cq;
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+    auto call = generic.PrepareUnaryCall(&context, "/neuropose.v1.PoseService/" + method,
+                                         BytesOf(std::string(kNotProtobuf, 3)), &cq);
+    call->StartCall();
+    grpc::ByteBuffer response;
+    grpc::Status status;
+    call->Finish(&response, &status, nullptr);
+    ASSERT_TRUE(Await(cq));
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << method;
+    const std::string message = method == "SolvePnP" ? "SolveRequest" : method + "Request";
+    EXPECT_NE(status.error_message().find("not a neuropose.v1." + message), std::string::npos)
+        << method << ": " << status.error_message();
+  }
 }
 
 // An open stream that never sends, for the stream-slot tests.

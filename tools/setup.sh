@@ -9,8 +9,9 @@
 #   tools/setup.sh build      build only
 #   tools/setup.sh train ARGS build the SPose trainer (libtorch) in build-train/, then train:
 #                             ARGS go to neuropose_train_spose (--out DIR, --epochs N, ...)
-#   tools/setup.sh fuzz       build the event-reader fuzzers with clang in build-fuzz/, then
-#                             fuzz each for $NEUROPOSE_FUZZ_SECONDS (default 60) seconds
+#   tools/setup.sh fuzz       build the fuzzers (event readers, the API) with clang in
+#                             build-fuzz/, then fuzz each for $NEUROPOSE_FUZZ_SECONDS (default
+#                             60) seconds; $NEUROPOSE_FUZZERS picks some (e.g. api_fuzzer)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -172,23 +173,30 @@ case "$command" in
   fuzz)
     # libFuzzer needs clang and its runtime: installed for this verb only.
     apt_install_missing clang libclang-rt-14-dev
-    # Coverage, ASan and UBSan over the events library (NEUROPOSE_FUZZ, CMakeLists.txt); only
-    # the fuzzers and the seed writer are built.
+    # Coverage, ASan and UBSan over the whole tree (NEUROPOSE_FUZZ, CMakeLists.txt); only the
+    # fuzzers and the seed writer are built.
     CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
       -DNEUROPOSE_WERROR=ON -DNEUROPOSE_FUZZ=ON -DNEUROPOSE_BUILD_BENCHMARKS=OFF >/dev/null
-    fuzzers=(evt2_fuzzer evt3_fuzzer csv_fuzzer aedat4_fuzzer)
+    read -r -a fuzzers <<<"${NEUROPOSE_FUZZERS:-evt2_fuzzer evt3_fuzzer csv_fuzzer aedat4_fuzzer api_fuzzer}"
     cmake --build build-fuzz -j "$JOBS" --target "${fuzzers[@]}" make_fuzz_seeds
     # Seeds from our encoders, and the first bytes of the real recordings when they are here.
     # libFuzzer adds what it finds to the same folders, so a later run starts from there.
     seed_args=(build-fuzz/fuzz-corpus)
     [ -d ../shared/data/events ] && seed_args+=(../shared/data)
     ./build-fuzz/fuzz/make_fuzz_seeds "${seed_args[@]}"
+    # The API fuzzer starts from the committed corpus (what earlier campaigns found).
+    mkdir -p build-fuzz/fuzz-corpus/api_fuzzer
+    cp -n fuzz/corpus/api/* build-fuzz/fuzz-corpus/api_fuzzer/ 2>/dev/null || true
     for fuzzer in "${fuzzers[@]}"; do
       mkdir -p "build-fuzz/fuzz-crashes/$fuzzer" build-fuzz/fuzz-logs
       log="build-fuzz/fuzz-logs/$fuzzer.log"
+      extra=()
+      # The API fuzzer's daemon lives across inputs, so per-input leak checks would only see
+      # its caches; the soak (bench/soak.sh) watches its memory instead.
+      [ "$fuzzer" = api_fuzzer ] && extra=(-detect_leaks=0 -timeout=120)
       echo "== $fuzzer, ${NEUROPOSE_FUZZ_SECONDS:-60} s (log: $log) =="
       if ! ./build-fuzz/fuzz/"$fuzzer" -max_total_time="${NEUROPOSE_FUZZ_SECONDS:-60}" \
-        -print_final_stats=1 -artifact_prefix="build-fuzz/fuzz-crashes/$fuzzer/" \
+        -print_final_stats=1 -artifact_prefix="build-fuzz/fuzz-crashes/$fuzzer/" "${extra[@]}" \
         "build-fuzz/fuzz-corpus/$fuzzer" >"$log" 2>&1; then
         tail -n 40 "$log" >&2
         crash="$(sed -n 's/.*Test unit written to //p' "$log" | tail -n 1)"
