@@ -202,7 +202,7 @@ void PackedEventsInto(FuzzBytes& in, EventScript& state, v1::PackedEvents& packe
     // A burst: many events at a camera's pace from a few bytes (memory budgets, many stacks).
     const int n = 1000 * (1 + static_cast<int>(in.Below(300)));
     const int64_t step = 1 + in.Below(200);
-    for (int i = 0; i < n; ++i) {
+    for (int64_t i = 0; i < n; ++i) {
       state.t = SaturatingAdd(state.t, step);
       packed.add_t_us(state.t);
       packed.add_x(static_cast<uint32_t>((i * 7919) % sensor.width));

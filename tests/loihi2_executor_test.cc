@@ -61,6 +61,19 @@ TEST(FixedPoint, ShiftRoundsToNearest) {
   EXPECT_EQ(ShiftBy(-6, -2), -1);
 }
 
+// Found by the API fuzzer: an extreme problem gave a weight exponent of -106.
+TEST(FixedPoint, ShiftsPastTheWordStayDefined) {
+  EXPECT_EQ(ShiftBy(123456789, -106), 0);
+  EXPECT_EQ(ShiftBy(-123456789, -64), 0);
+  EXPECT_EQ(ShiftBy(INT64_MAX, -1), int64_t{1} << 62);
+  EXPECT_EQ(ShiftBy(int64_t{1} << 40, 30), INT64_MAX);
+  EXPECT_EQ(ShiftBy(-(int64_t{1} << 40), 30), INT64_MIN);
+  EXPECT_EQ(ShiftBy(3, 70), INT64_MAX);
+  EXPECT_EQ(ShiftBy(0, 70), 0);
+  EXPECT_EQ(ShiftBy(-3, 61), -3 * (int64_t{1} << 61));
+  EXPECT_EQ(ShiftBy(4, 61), INT64_MAX);
+}
+
 // Two 8-bit slices carry a weight group to ~15 significant bits: the second slice holds the
 // first's rounding residual with its own, 8 smaller exponent.
 TEST(FixedPoint, WeightSlicesCarryTheResidual) {
