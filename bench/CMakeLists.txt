@@ -24,3 +24,9 @@ target_compile_definitions(spose_bench PRIVATE NEUROPOSE_MODELS_DIR="${PROJECT_S
 # targets: the daemon's CPU for a time jump, its RSS under tiny chunks, health meanwhile).
 add_executable(stream_attacks stream_attacks.cc)
 target_link_libraries(stream_attacks PRIVATE neuropose_proto gRPC::grpc++)
+
+# Not a Google Benchmark: 30 minutes of mixed load with the daemons' resources sampled each
+# second (bench/soak.sh runs it behind deploy/local/cluster.sh and kills replicas mid-run).
+add_executable(soak_load soak_load.cc)
+target_link_libraries(soak_load PRIVATE neuropose_proto neuropose_wire neuropose_eval neuropose_sim
+  neuropose_events gRPC::grpc++ absl::flags absl::flags_parse absl::strings)

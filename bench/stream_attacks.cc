@@ -1,6 +1,7 @@
 // stream_attacks ADDRESS PID [MODEL]: the hostile event streams of issue 19 against a running
 // neuroposed (PID, for its CPU time and memory from /proc), with figures for its targets:
-//   time jump   one packed chunk of two events 4.6e18 us apart: the daemon's CPU time for it
+//   time jump   one packed chunk of two events 4.6e18 us apart: the daemon's CPU time for it,
+//               less that of the same chunk with the events 1 s apart
 //   tiny chunks four streams, each chunk 33 events one frame apart (every chunk completes 33
 //               stacks): the daemon's RSS growth at its peak and after
 //   health      the slowest grpc.health.v1 answer while the attacks run
@@ -9,14 +10,13 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include <grpcpp/grpcpp.h>
-#include <unistd.h>
 
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "neuropose/v1/pose_service.grpc.pb.h"
@@ -25,18 +25,19 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// utime + stime of `pid`, in seconds.
-double CpuSeconds(int pid) {
-  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
-  std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
-  const size_t close = text.rfind(')');
-  std::istringstream fields(text.substr(close + 2));
-  std::string field;
-  double ticks = 0;
-  for (int i = 3; i <= 15 && fields >> field; ++i) {
-    if (i == 14 || i == 15) ticks += std::stod(field);
+// CPU time of every thread of `pid`, in seconds, at nanosecond resolution (each task's
+// schedstat): /proc/PID/stat counts clock ticks of 10 ms, too coarse for one chunk.
+double PreciseCpuSeconds(int pid) {
+  const std::string tasks = "/proc/" + std::to_string(pid) + "/task";
+  double total = 0;
+  std::error_code error;
+  for (std::filesystem::directory_iterator it(tasks, error), end; !error && it != end;
+       it.increment(error)) {
+    std::ifstream schedstat(it->path() / "schedstat");
+    double ns = 0;
+    if (schedstat >> ns) total += ns * 1e-9;
   }
-  return ticks / static_cast<double>(sysconf(_SC_CLK_TCK));
+  return total;
 }
 
 // VmRSS of `pid`, in MiB.
@@ -117,18 +118,30 @@ int main(int argc, char** argv) {
     }
   });
 
-  // Time jump.
-  const double cpu_before = CpuSeconds(pid);
-  const auto jump_start = Clock::now();
-  const int jump_answers =
-      Stream(*stub, {Packed(1, model, {0, 4'600'000'000'000'000'000})}, "jump");
-  const double jump_wall_ms =
-      std::chrono::duration<double, std::milli>(Clock::now() - jump_start).count();
-  const double jump_cpu_ms = (CpuSeconds(pid) - cpu_before) * 1e3;
+  // Time jump: a stream of two events 4.6e18 us apart against one of two events 1 s apart. Both
+  // complete one stack with events (SPose and a solve) and a quiet run; the difference is what
+  // the jump itself costs. Interleaved, 20 of each, after one of each to warm up.
+  Stream(*stub, {Packed(1, model, {0, 1'000'000})}, "jump");
+  Stream(*stub, {Packed(1, model, {0, 4'600'000'000'000'000'000})}, "jump");
+  double jump_cpu = 0, step_cpu = 0, jump_wall_ms = 0;
+  int jump_answers = 0;
+  constexpr int kRepeats = 20;
+  for (int r = 0; r < kRepeats; ++r) {
+    double before = PreciseCpuSeconds(pid);
+    Stream(*stub, {Packed(1, model, {0, 1'000'000})}, "jump");
+    step_cpu += PreciseCpuSeconds(pid) - before;
+    before = PreciseCpuSeconds(pid);
+    const auto start = Clock::now();
+    jump_answers += Stream(*stub, {Packed(1, model, {0, 4'600'000'000'000'000'000})}, "jump");
+    jump_wall_ms += std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+    jump_cpu += PreciseCpuSeconds(pid) - before;
+  }
   std::printf(
-      "time jump: %d answers in %.1f ms; daemon CPU %.1f ms (includes the stack's SPose "
-      "and solve; clock tick %ld Hz)\n",
-      jump_answers, jump_wall_ms, jump_cpu_ms, sysconf(_SC_CLK_TCK));
+      "time jump: %.1f answers, %.1f ms wall per stream; daemon CPU per stream %.2f ms with the "
+      "4.6e18 us jump, %.2f ms with a 1 s step (both: one stack's SPose and solve): the jump "
+      "costs %+.3f ms\n",
+      static_cast<double>(jump_answers) / kRepeats, jump_wall_ms / kRepeats,
+      jump_cpu / kRepeats * 1e3, step_cpu / kRepeats * 1e3, (jump_cpu - step_cpu) / kRepeats * 1e3);
 
   // Tiny chunks: 4 streams x 20 chunks of 33 events, one frame (10 ms) apart; twice, since
   // the first round also builds the model's executors and the workers' stack buffers.
