@@ -76,7 +76,8 @@ def main():
     warm_p99 = percentile([p99[i] for i in warm if p99[i] > 0], 0.5)
     minutes = {}
     for i in after:
-        minutes.setdefault((second[i] - 1) // 60, []).append(p99[i])
+        if p99[i] > 0:  # seconds without an answer have no latency
+            minutes.setdefault((second[i] - 1) // 60, []).append(p99[i])
     worst_minute, worst = max(((m, percentile(v, 0.5)) for m, v in minutes.items()),
                               key=lambda mv: mv[1])
     print(f"answers: {ok} ok, {errors} with an error status, {lost} lost")

@@ -11,9 +11,10 @@
 //   slow reader  a stream of 16 frames sent at once, its answers read one every 250 ms
 //   cancels      unary calls and streams cancelled after a random delay
 //   vanishing    a stream on a connection of its own, dropped after 3 frames without a word
-// A frame is "lost" when its stream ended OK without answering it, or an answer names a frame
-// that was not sent; a frame of a stream that ended with an error status is counted as failed
-// (the client knows to resend it), not lost.
+// A frame is "lost" when its stream ended OK without answering it, an answer names a frame that
+// was not sent, or a correspondence frame is answered twice (an event chunk has 0..n answers); a
+// frame of a stream that ended with an error status is counted as failed (the client knows to
+// resend it), not lost.
 //
 // FILE.csv has one row per second: second, then per pid rss_mib, threads, fds, then answers
 // ok, errors, lost, p50_ms, p99_ms of the answers completed in that second (latency from the
@@ -171,11 +172,13 @@ void OneStream(const Load& load, v1::PoseService::Stub& stub, const std::string&
   context.AddMetadata("x-neuropose-client", client);
   context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
   auto stream = stub.StreamPoses(&context);
-  std::vector<Clock::time_point> sent(frames.size());
+  // Written by the writer, read by the reader: atomics (the daemon orders them, this process
+  // does not know it).
+  std::vector<std::atomic<int64_t>> sent_ns(frames.size());
   std::atomic<int> written{0};
   std::thread writer([&] {
     for (size_t i = 0; i < frames.size(); ++i) {
-      sent[i] = Clock::now();
+      sent_ns[i] = Clock::now().time_since_epoch().count();
       if (!stream->Write(frames[i])) break;
       written.fetch_add(1);
       if (gap.count() > 0) std::this_thread::sleep_for(gap);
@@ -194,8 +197,8 @@ void OneStream(const Load& load, v1::PoseService::Stub& stub, const std::string&
       continue;
     }
     ++answers[seq];
-    load.ledger->Answer(read_pause.count() > 0 ? -1.0 : MsSince(sent[seq - 1]),
-                        result.status().code() == 0);
+    const Clock::time_point sent{Clock::duration(sent_ns[seq - 1].load())};
+    load.ledger->Answer(read_pause.count() > 0 ? -1.0 : MsSince(sent), result.status().code() == 0);
     if (read_pause.count() > 0) std::this_thread::sleep_for(read_pause);
   }
   writer.join();
@@ -204,6 +207,8 @@ void OneStream(const Load& load, v1::PoseService::Stub& stub, const std::string&
   int unanswered = 0;
   if (!events) {
     for (int i = 1; i <= written.load(); ++i) unanswered += answers[i] == 0 ? 1 : 0;
+    // A request frame answered twice is as wrong as one never answered.
+    for (size_t i = 1; i < answers.size(); ++i) unknown += std::max(0, answers[i] - 1);
   }
   if (status.ok()) {
     load.ledger->Lost(unanswered + unknown);
@@ -416,6 +421,17 @@ int Run() {
   out << ",ok,errors,lost,p50_ms,p99_ms\n";
   std::map<int, Ledger::Second> seconds = ledger.TakeSeconds();
   const size_t rows = samples.empty() ? seconds.size() : samples.front().size();
+  // Streams still open at the end finish after the last sample: their answers and losses go
+  // into the last row, so that the CSV adds up to the summary.
+  if (rows > 0) {
+    Ledger::Second& last = seconds[static_cast<int>(rows) - 1];
+    for (auto it = seconds.upper_bound(static_cast<int>(rows) - 1); it != seconds.end();) {
+      last.ok += it->second.ok;
+      last.errors += it->second.errors;
+      last.lost += it->second.lost;
+      it = seconds.erase(it);
+    }
+  }
   for (size_t s = 0; s < rows; ++s) {
     out << s + 1;
     for (const auto& process : samples) {

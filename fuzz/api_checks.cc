@@ -112,11 +112,20 @@ v1::PoseResult CheckResult(const std::string& bytes, const ApiCall& call, int po
   return result;
 }
 
+// A message over the daemon's max_message_bytes (its default, 4 MiB).
+bool Oversized(const ApiCall& call) {
+  for (const std::string& m : call.messages) {
+    if (m.size() > (size_t{4} << 20)) return true;
+  }
+  return false;
+}
+
 int CorrespondenceCount(const v1::SolveRequest& request) {
   return request.correspondences().points2d_size() / 2;
 }
 
 void CheckUnary(const ApiCall& call, const CallRecord& record, const std::string& what) {
+  if (record.status.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED && Oversized(call)) return;
   CheckStatus(record.status.error_code(), record.status.error_message(), call, what);
   if (call.method == ApiMethod::kSolvePnP) {
     v1::SolveRequest request;
@@ -130,6 +139,13 @@ void CheckUnary(const ApiCall& call, const CallRecord& record, const std::string
       CheckResult(record.answers.front(), call, CorrespondenceCount(request), what);
     }
     return;
+  }
+  const bool parses = call.method == ApiMethod::kListBackends
+                          ? v1::ListBackendsRequest().ParseFromString(call.messages.front())
+                          : v1::ListModelsRequest().ParseFromString(call.messages.front());
+  if (!parses && record.status.error_code() != grpc::StatusCode::DEADLINE_EXCEEDED) {
+    NEUROPOSE_FUZZ_CHECK(record.status.error_code() == grpc::StatusCode::INVALID_ARGUMENT,
+                         absl::StrCat(what, ": undecodable request not INVALID_ARGUMENT"));
   }
   if (record.status.ok()) {
     NEUROPOSE_FUZZ_CHECK(record.answers.size() == 1, what);
@@ -146,7 +162,13 @@ void CheckUnary(const ApiCall& call, const CallRecord& record, const std::string
 void CheckStream(const ApiCall& call, const CallRecord& record, const ServiceUnderFuzz& service,
                  const std::string& what) {
   const grpc::StatusCode final_code = record.status.error_code();
-  if (record.cancelled_by_client) {
+  if (!record.status.ok()) {
+    NEUROPOSE_FUZZ_CHECK(!record.status.error_message().empty(),
+                         absl::StrCat(what, ": a final status without a message"));
+  }
+  if (final_code == grpc::StatusCode::RESOURCE_EXHAUSTED && Oversized(call)) {
+    // gRPC refuses a message over max_message_bytes and ends the call: what the client asked for.
+  } else if (record.cancelled_by_client) {
     NEUROPOSE_FUZZ_CHECK(final_code == grpc::StatusCode::CANCELLED ||
                              final_code == grpc::StatusCode::DEADLINE_EXCEEDED ||
                              final_code == grpc::StatusCode::OK,
@@ -155,9 +177,11 @@ void CheckStream(const ApiCall& call, const CallRecord& record, const ServiceUnd
     NEUROPOSE_FUZZ_CHECK(final_code == grpc::StatusCode::DEADLINE_EXCEEDED && call.deadline_ms > 0,
                          what);
   }
+  // Calls run one at a time and the daemon is idle between them, so all the stack memory is
+  // this stream's.
   NEUROPOSE_FUZZ_CHECK(
-      record.max_stack_bytes <= int64_t{ServiceUnderFuzz::kClientBudgetMib} << 20,
-      absl::StrCat(what, ": stack memory ", record.max_stack_bytes, " B over the client budget"));
+      record.max_stack_bytes <= int64_t{ServiceUnderFuzz::kStreamBudgetMib} << 20,
+      absl::StrCat(what, ": stack memory ", record.max_stack_bytes, " B over the stream budget"));
 
   // Walk the frames in order, taking each one's answers.
   size_t next = 0;
@@ -194,6 +218,7 @@ void CheckStream(const ApiCall& call, const CallRecord& record, const ServiceUnd
     }
     // An event chunk: maybe one error without a stack, then its stacks; none is possible.
     int taken = 0;
+    int with_events = 0;
     while (next < record.answers.size()) {
       v1::PoseResult result;
       NEUROPOSE_FUZZ_CHECK(result.ParseFromString(record.answers[next]), at);
@@ -212,14 +237,15 @@ void CheckStream(const ApiCall& call, const CallRecord& record, const ServiceUnd
             absl::StrCat(at, ": stack ", result.stack().index(), " (", result.stack().start_t_us(),
                          "..", result.stack().end_t_us(), " us) after stack ", last_stack_index));
         last_stack_index = static_cast<int64_t>(result.stack().index());
+        if (result.stack().events() > 0) ++with_events;
       }
       ++taken;
       ++next;
     }
-    // At most one error, kMaxStacksPerChunk stacks with events, and one run of quiet stacks
-    // before, between and after them.
-    NEUROPOSE_FUZZ_CHECK(taken <= 2 * server::EventStream::kMaxStacksPerChunk + 2,
-                         absl::StrCat(at, ": ", taken, " answers for one chunk"));
+    // At most kMaxStacksPerChunk stacks with events; runs of quiet stacks between them are
+    // bounded only by the chunk's events (a dropped stack with events still splits them).
+    NEUROPOSE_FUZZ_CHECK(with_events <= server::EventStream::kMaxStacksPerChunk,
+                         absl::StrCat(at, ": ", with_events, " stacks with events for one chunk"));
   }
   NEUROPOSE_FUZZ_CHECK(next == record.answers.size(),
                        absl::StrCat(what, ": answer ", next, " matches no frame"));

@@ -13,7 +13,8 @@
 //   - bytes that are not the method's message get INVALID_ARGUMENT;
 //   - an OK pose is a rotation (orthonormal, det +1) with a finite translation, its inliers
 //     sorted, distinct and indices of the input; stack answers come in stack order;
-//   - the daemon's stack memory stays within the client's budget.
+//   - the daemon's stack memory stays within the stream's budget (calls run one at a time);
+//   - a message over max_message_bytes may end its call with RESOURCE_EXHAUSTED.
 #pragma once
 
 #include "fuzz/api_driver.h"

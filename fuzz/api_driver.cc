@@ -156,6 +156,8 @@ ServiceUnderFuzz::ServiceUnderFuzz() {
       {.name = "opencv-lm", .workers = 1, .serves_any = false},
   };
   config.stream_max_in_flight = kStreamWindow;
+  // Jobs time out only by the client's deadline: a loaded machine must not look like one.
+  config.default_timeout_ms = (kHangSeconds + 60) * 1000;
   config.max_stack_mib_per_stream = kStreamBudgetMib;
   config.max_stack_mib_per_client = kClientBudgetMib;
   absl::StatusOr<std::unique_ptr<server::Daemon>> daemon = server::Daemon::Start(
@@ -192,6 +194,9 @@ CallRecord ServiceUnderFuzz::Run(const ApiCall& call) {
   std::mutex mu;
   std::condition_variable cv;
   bool done = false;
+  // gRPC hands `record` to its thread through code TSan cannot see; this empty critical section
+  // (the callback takes `mu` too) makes the order visible to it.
+  { std::lock_guard lock(mu); }
   stub_->UnaryCall(&context, absl::StrCat(kService, MethodName(call.method)), {}, &request,
                    &response, [&](grpc::Status status) {
                      std::lock_guard lock(mu);

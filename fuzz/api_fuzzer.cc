@@ -1,7 +1,7 @@
 // libFuzzer target for neuroposed's API: each input is read as a script of calls
 // (fuzz/api_script.h) that run against the daemon in this process (fuzz/api_driver.h); every
-// answer is checked (fuzz/api_checks.h), and after each script the daemon must hold nothing
-// (no stream, job or stack byte left behind).
+// answer is checked (fuzz/api_checks.h), and after each call the daemon must hold nothing (no
+// stream, job or stack byte left behind).
 #include <cstddef>
 #include <cstdint>
 

@@ -101,15 +101,19 @@ v1::SolveRequest MakeRequest(FuzzBytes& in, int index) {
   for (int m = 0; m < mutations; ++m) {
     switch (in.Below(11)) {
       case 0:
-        c.set_points2d(static_cast<int>(in.Below(c.points2d_size())), SpecialDouble(in));
+        if (c.points2d_size() > 0) {
+          c.set_points2d(static_cast<int>(in.Below(c.points2d_size())), SpecialDouble(in));
+        }
         break;
       case 1:
-        c.set_points3d(static_cast<int>(in.Below(c.points3d_size())), SpecialDouble(in));
+        if (c.points3d_size() > 0) {
+          c.set_points3d(static_cast<int>(in.Below(c.points3d_size())), SpecialDouble(in));
+        }
         break;
       case 2:  // counts that do not match
         if (in.OneIn(2)) {
-          c.mutable_points2d()->RemoveLast();
-        } else {
+          if (c.points2d_size() > 0) c.mutable_points2d()->RemoveLast();
+        } else if (c.points3d_size() > 0) {
           c.mutable_points3d()->RemoveLast();
         }
         break;
@@ -200,7 +204,8 @@ void PackedEventsInto(FuzzBytes& in, EventScript& state, v1::PackedEvents& packe
   const Sensor& sensor = ModelSensor();
   if (in.OneIn(24)) {
     // A burst: many events at a camera's pace from a few bytes (memory budgets, many stacks).
-    const int n = 1000 * (1 + static_cast<int>(in.Below(300)));
+    // At most 200,000: with 10-byte times that is under the 4 MiB message limit.
+    const int n = 1000 * (1 + static_cast<int>(in.Below(200)));
     const int64_t step = 1 + in.Below(200);
     for (int64_t i = 0; i < n; ++i) {
       state.t = SaturatingAdd(state.t, step);

@@ -65,6 +65,8 @@ TEST(FixedPoint, ShiftRoundsToNearest) {
 TEST(FixedPoint, ShiftsPastTheWordStayDefined) {
   EXPECT_EQ(ShiftBy(123456789, -106), 0);
   EXPECT_EQ(ShiftBy(-123456789, -64), 0);
+  EXPECT_EQ(ShiftBy(INT64_MIN, -63), -1);  // -1 exactly
+  EXPECT_EQ(ShiftBy(INT64_MIN, -64), 0);   // -1/2 rounds half up
   EXPECT_EQ(ShiftBy(INT64_MAX, -1), int64_t{1} << 62);
   EXPECT_EQ(ShiftBy(int64_t{1} << 40, 30), INT64_MAX);
   EXPECT_EQ(ShiftBy(-(int64_t{1} << 40), 30), INT64_MIN);

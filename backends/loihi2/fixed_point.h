@@ -70,7 +70,7 @@ int64_t Wrap(int64_t value, int bits, OverflowCounts& counts);
 // step, which the gradient dynamics would otherwise integrate into an offset of ~1/alpha LSB
 // along the DLT direction.
 // Shifts past the word stay defined (a weight quantized from an extreme input can carry an
-// exponent of -100): a right shift by 63 or more rounds any |value| < 2^62 to 0, and a left
+// exponent of -100): a right shift by 64 or more rounds every int64 to 0, and a left
 // shift that overflows saturates at the int64 limits, which Saturate then clips to the state.
 inline int64_t ShiftBy(int64_t value, int shift) {
   if (shift >= 0) {
@@ -80,7 +80,8 @@ inline int64_t ShiftBy(int64_t value, int shift) {
     if (value < -limit) return INT64_MIN;
     return value * (int64_t{1} << shift);
   }
-  if (shift <= -63) return 0;
+  if (shift < -63) return 0;  // |value / 2^64| <= 1/2
+  if (shift == -63) return value < -(int64_t{1} << 62) ? -1 : 0;
   const int64_t half = int64_t{1} << (-shift - 1);
   if (value > INT64_MAX - half) return (value >> -shift) + 1;
   return (value + half) >> -shift;
