@@ -1,9 +1,12 @@
 #include "io/output_file.h"
 
+#include <atomic>
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <mutex>
 #include <optional>
 
 #include <fcntl.h>
@@ -16,6 +19,60 @@ namespace neuropose::io {
 namespace {
 
 std::string ErrnoText(int error) { return std::strerror(error); }
+
+// Temporary files of outputs not yet committed, for the handler of SIGINT, SIGTERM and SIGHUP:
+// a fixed table (nothing is allocated in the handler), each slot claimed with a lock-free
+// atomic. A killed run then leaves no NAME.tmp-XXXXXX behind (SIGKILL still can).
+constexpr int kPendingSlots = 32;
+constexpr size_t kPendingPathBytes = 4096;
+enum SlotState : int { kFree = 0, kClaimed = 1, kPending = 2 };
+struct PendingTemporary {
+  std::atomic<int> state{kFree};
+  char path[kPendingPathBytes];
+};
+PendingTemporary pending_temporaries[kPendingSlots];
+
+extern "C" void RemovePendingTemporaries(int signal) {
+  for (PendingTemporary& slot : pending_temporaries) {
+    if (slot.state.load() == kPending) ::unlink(slot.path);
+  }
+  std::signal(signal, SIG_DFL);
+  std::raise(signal);  // die of the signal, as without the handler
+}
+
+// Installs the handler where the signal still has its default action (never over another's).
+void InstallCleanupHandlers() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    for (const int signal : {SIGINT, SIGTERM, SIGHUP}) {
+      struct sigaction current;
+      if (::sigaction(signal, nullptr, &current) != 0 || current.sa_handler != SIG_DFL) continue;
+      struct sigaction action = {};
+      action.sa_handler = RemovePendingTemporaries;
+      sigemptyset(&action.sa_mask);
+      ::sigaction(signal, &action, nullptr);
+    }
+  });
+}
+
+// The slot now holding `path`, or -1 (table full or path too long: not removed on a signal).
+int RegisterPending(const std::string& path) {
+  if (path.size() >= kPendingPathBytes) return -1;
+  InstallCleanupHandlers();
+  for (int i = 0; i < kPendingSlots; ++i) {
+    int expected = kFree;
+    if (pending_temporaries[i].state.compare_exchange_strong(expected, kClaimed)) {
+      std::memcpy(pending_temporaries[i].path, path.c_str(), path.size() + 1);
+      pending_temporaries[i].state.store(kPending);
+      return i;
+    }
+  }
+  return -1;
+}
+
+void UnregisterPending(int slot) {
+  if (slot >= 0) pending_temporaries[slot].state.store(kFree);
+}
 
 struct FileId {
   dev_t device;
@@ -74,6 +131,7 @@ absl::StatusOr<std::unique_ptr<OutputFile>> OutputFile::Open(const std::string& 
     temporary = std::move(pattern);
   }
   std::unique_ptr<OutputFile> file(new OutputFile(path, std::move(temporary), binary));
+  if (!file->temporary_.empty()) file->pending_slot_ = RegisterPending(file->temporary_);
   if (!file->out_.is_open()) {
     return absl::UnavailableError(absl::StrCat("cannot write ", path, ": ", ErrnoText(errno)));
   }
@@ -84,6 +142,7 @@ OutputFile::~OutputFile() {
   if (committed_ || temporary_.empty()) return;
   out_.close();
   ::unlink(temporary_.c_str());
+  UnregisterPending(pending_slot_);
 }
 
 absl::Status OutputFile::Commit() {
@@ -100,6 +159,7 @@ absl::Status OutputFile::Commit() {
         absl::StrCat("cannot move ", temporary_, " to ", path_, ": ", ErrnoText(errno)));
   }
   committed_ = true;
+  UnregisterPending(pending_slot_);
   return absl::OkStatus();
 }
 

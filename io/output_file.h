@@ -1,6 +1,7 @@
 // Files a command writes, written so that a failure never destroys anything: a regular file (or
 // a path not there yet) is written to a temporary file beside it and renamed into place only by
-// Commit(), so a failed or killed run leaves the old file as it was and no partial one; anything
+// Commit(), so a failed or killed run leaves the old file as it was and no partial one (SIGINT,
+// SIGTERM and SIGHUP remove the temporary file too, where nothing else handles them); anything
 // else (a device, a pipe) is written to directly and never removed or replaced.
 #pragma once
 
@@ -37,6 +38,7 @@ class OutputFile {
 
   std::string path_;
   std::string temporary_;  // "" when writing to a non-regular file directly
+  int pending_slot_ = -1;  // its entry in the table a signal's cleanup reads
   std::ofstream out_;
   bool committed_ = false;
 };

@@ -48,6 +48,22 @@ expect_exit 1 "$cli" simulate --out same.raw --truth same.raw
 grep -q "name the same file" err || fail "no 'same file' message: $(cat err)"
 [ ! -e same.raw ] || fail "simulate wrote same.raw although it refused"
 
+# simulate stopped by SIGTERM half-way: no partial output and no temporary file. (A run that
+# finished before the signal is fine too: its file is complete.)
+"$cli" simulate --out killed.raw --truth killed.jsonl --supersample 4 >/dev/null 2>&1 &
+sim=$!
+sleep 0.4
+kill -TERM "$sim" 2>/dev/null || true
+set +e
+wait "$sim"
+code=$?
+set -e
+if [ "$code" -ne 0 ]; then
+  [ "$code" -eq 143 ] || fail "simulate stopped by SIGTERM exited $code"
+  [ ! -e killed.raw ] && [ ! -e killed.jsonl ] || fail "a stopped simulate left a partial output"
+  if ls ./*.tmp-* >/dev/null 2>&1; then fail "a stopped simulate left $(ls ./*.tmp-*)"; fi
+fi
+
 # Write errors on stdout fail with a message.
 if [ -w /dev/full ]; then
   set +e
