@@ -140,7 +140,8 @@ ServiceUnderFuzz::ServiceUnderFuzz() {
       (std::filesystem::temp_directory_path() / absl::StrCat("neuropose-api-fuzz-", getpid()))
           .string();
   std::filesystem::remove_all(models_root_);
-  absl::StatusOr<std::string> model = server::WriteRandomSPoseModel(models_root_);
+  absl::StatusOr<std::string> model =
+      server::WriteRandomSPoseModel(models_root_, kFuzzSensorWidth, kFuzzSensorHeight);
   NEUROPOSE_FUZZ_CHECK(model.ok(),
                        absl::StrCat("writing the test model: ", model.status().ToString()));
   model_landmarks_ = static_cast<int>(sim::DefaultScene().landmarks.size());

@@ -12,7 +12,6 @@
 #include "fuzz/fuzz_bytes.h"
 #include "neuropose/v1/pose_service.pb.h"
 #include "proto/correspondences.h"
-#include "sim/default_scene.h"
 
 namespace neuropose::fuzz {
 namespace {
@@ -23,10 +22,7 @@ struct Sensor {
 };
 
 const Sensor& ModelSensor() {
-  static const Sensor sensor = [] {
-    const sim::Scene scene = sim::DefaultScene();
-    return Sensor{scene.camera.width, scene.camera.height};
-  }();
+  static const Sensor sensor{kFuzzSensorWidth, kFuzzSensorHeight};
   return sensor;
 }
 

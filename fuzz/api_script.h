@@ -12,8 +12,11 @@
 
 namespace neuropose::fuzz {
 
-// The model the fuzzed daemon serves, and its sensor (the built-in scene's camera).
+// The model the fuzzed daemon serves, and its sensor: small, so that SPose on a stack costs
+// little next to the service paths the fuzzer is after.
 inline constexpr char kFuzzModel[] = "testnet";
+inline constexpr int kFuzzSensorWidth = 64;
+inline constexpr int kFuzzSensorHeight = 48;
 
 enum class ApiMethod { kSolvePnP, kStreamPoses, kListBackends, kListModels };
 
