@@ -5,6 +5,7 @@
 
 #include <Eigen/Dense>
 
+#include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "fuzz/fuzz_checks.h"
@@ -41,7 +42,8 @@ std::string Describe(const ApiCall& call, const CallRecord& record) {
   for (const std::string& bytes : record.answers) {
     v1::PoseResult result;
     if (!result.ParseFromString(bytes)) {
-      absl::StrAppend(&out, " [not a PoseResult]");
+      absl::StrAppend(&out, " [not a PoseResult: \"", absl::CHexEscape(bytes.substr(0, 160)),
+                      "\"]");
     } else {
       absl::StrAppend(&out, " [", result.sequence(), " code ", result.status().code(),
                       result.has_stack() ? absl::StrCat(" stack ", result.stack().index()) : "",

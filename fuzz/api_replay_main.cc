@@ -1,8 +1,8 @@
 // api_fuzz_replay_test [FILE|DIR...]: runs the API fuzzer's target (fuzz/api_fuzzer.cc, built
 // with NEUROPOSE_FUZZ_REPLAY, so without libFuzzer and with any compiler) on the committed
-// corpus (NEUROPOSE_API_CORPUS, fuzz/corpus/api: inputs the campaigns found that reach new
-// code) and on random scripts from a fixed seed; with arguments, on those files instead (a crash
-// file from libFuzzer, or a directory of them). A broken invariant aborts (the test fails).
+// corpus (NEUROPOSE_API_CORPUS, fuzz/corpus/api: every input that once broke an invariant) and
+// on random scripts from a fixed seed; with arguments, on those files instead (a crash file
+// from libFuzzer, or a directory of them). A broken invariant aborts (the test fails).
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
@@ -83,7 +83,7 @@ int main(int argc, char** argv) {
   // under the sanitizers (NEUROPOSE_TEST_TIME_SCALE).
   const char* scale_text = std::getenv("NEUROPOSE_TEST_TIME_SCALE");
   const int scale = scale_text != nullptr && std::atoi(scale_text) > 0 ? std::atoi(scale_text) : 1;
-  const int random_inputs = std::max(20, 300 / scale);
+  const int random_inputs = std::max(50, 2000 / scale);
   uint64_t state = 0x9E3779B97F4A7C15ull;
   for (int i = 0; i < random_inputs; ++i) {
     state ^= state << 13;

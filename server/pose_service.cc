@@ -14,9 +14,10 @@
 namespace neuropose::server {
 namespace {
 
+// Messages made valid UTF-8 here too: clients in other languages decode them as text.
 grpc::Status ToGrpc(const absl::Status& status) {
   if (status.ok()) return grpc::Status::OK;
-  return grpc::Status(static_cast<grpc::StatusCode>(status.code()), std::string(status.message()));
+  return grpc::Status(static_cast<grpc::StatusCode>(status.code()), ValidUtf8(status.message()));
 }
 
 std::string Header(const grpc::CallbackServerContext* context, const char* name) {

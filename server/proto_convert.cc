@@ -1,6 +1,7 @@
 #include "server/proto_convert.h"
 
 #include <cmath>
+#include <cstdint>
 
 #include "absl/strings/str_cat.h"
 #include "geometry/problem_validation.h"
@@ -70,7 +71,46 @@ absl::StatusOr<geometry::PnPProblem> ProblemFromRequest(const v1::SolveRequest& 
 
 void SetStatus(const absl::Status& status, v1::PoseResult& out) {
   out.mutable_status()->set_code(static_cast<int>(status.code()));
-  out.mutable_status()->set_message(std::string(status.message()));
+  out.mutable_status()->set_message(ValidUtf8(status.message()));
+}
+
+std::string ValidUtf8(absl::string_view text) {
+  std::string out;
+  out.reserve(text.size());
+  const auto byte = [&](size_t i) { return static_cast<uint8_t>(text[i]); };
+  const auto continuation = [&](size_t i, uint8_t lo, uint8_t hi) {
+    return i < text.size() && byte(i) >= lo && byte(i) <= hi;
+  };
+  size_t i = 0;
+  while (i < text.size()) {
+    const uint8_t b = byte(i);
+    // The length of the well-formed sequence starting here (Unicode 15, table 3-7), or 0.
+    size_t n = 0;
+    if (b < 0x80) {
+      n = 1;
+    } else if (b >= 0xC2 && b <= 0xDF) {
+      n = continuation(i + 1, 0x80, 0xBF) ? 2 : 0;
+    } else if (b >= 0xE0 && b <= 0xEF) {
+      const uint8_t lo = b == 0xE0 ? 0xA0 : 0x80;
+      const uint8_t hi = b == 0xED ? 0x9F : 0xBF;  // no surrogates
+      n = continuation(i + 1, lo, hi) && continuation(i + 2, 0x80, 0xBF) ? 3 : 0;
+    } else if (b >= 0xF0 && b <= 0xF4) {
+      const uint8_t lo = b == 0xF0 ? 0x90 : 0x80;
+      const uint8_t hi = b == 0xF4 ? 0x8F : 0xBF;  // at most U+10FFFF
+      n = continuation(i + 1, lo, hi) && continuation(i + 2, 0x80, 0xBF) &&
+                  continuation(i + 3, 0x80, 0xBF)
+              ? 4
+              : 0;
+    }
+    if (n == 0) {
+      out.push_back('?');
+      ++i;
+    } else {
+      out.append(text.data() + i, n);
+      i += n;
+    }
+  }
+  return out;
 }
 
 void FillResult(const scheduler::JobOutcome& outcome, double total_ms, v1::PoseResult& out) {

@@ -1,7 +1,10 @@
 // Between the wire messages of neuropose.v1 and the library's types, with every field checked.
 #pragma once
 
+#include <string>
+
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "geometry/types.h"
 #include "neuropose/v1/pose_service.pb.h"
 #include "scheduler/access_queue.h"
@@ -22,6 +25,12 @@ absl::StatusOr<geometry::PnPProblem> ProblemFromRequest(const v1::SolveRequest& 
 // Fills the pose, inliers, backend and figures of `out` from a finished job (status OK).
 void FillResult(const scheduler::JobOutcome& outcome, double total_ms, v1::PoseResult& out);
 
+// The status, its message made valid UTF-8 (ValidUtf8): a message can quote what a client sent
+// (a RAW header line), and a proto3 string that is not UTF-8 makes the whole PoseResult
+// unparseable for every client.
 void SetStatus(const absl::Status& status, v1::PoseResult& out);
+
+// `text` with every byte that is not part of a well-formed UTF-8 sequence replaced by '?'.
+std::string ValidUtf8(absl::string_view text);
 
 }  // namespace neuropose::server

@@ -272,6 +272,39 @@ TEST_F(StreamHardeningTest, UndecodableFrameGetsAnInBandErrorAndTheStreamGoesOn)
   EXPECT_EQ(results[1].sequence(), 2u) << "the good frame after the bad one was not answered";
 }
 
+// Found by the API fuzzer: an error that quotes a client's RAW header line carried its bytes
+// into the answer, and a proto3 string that is not UTF-8 makes the whole PoseResult
+// unparseable: a typed client's read failed and its stream broke. Messages are now valid UTF-8.
+TEST_F(StreamHardeningTest, AnswersQuotingClientBytesStayParseable) {
+  Start(Config());
+  v1::PoseFrame frame;
+  frame.set_sequence(1);
+  frame.mutable_events()->set_model("testnet");
+  frame.mutable_events()->set_raw(std::string("% evt 2.\xff\xfe\x81\n% end\n", 19));
+  v1::PoseFrame next;
+  next.set_sequence(2);
+  next.mutable_events()->set_raw("more");
+  const StreamRun run = Stream({frame, next});
+  EXPECT_TRUE(run.status.ok()) << run.status.error_message();
+  ASSERT_EQ(run.results.size(), 2u);
+  EXPECT_EQ(run.results[0].status().code(), static_cast<int>(absl::StatusCode::kInvalidArgument));
+  EXPECT_NE(run.results[0].status().message().find("2.???"), std::string::npos)
+      << run.results[0].status().message();
+  EXPECT_EQ(run.results[1].sequence(), 2u);
+}
+
+TEST(ValidUtf8Test, KeepsWellFormedTextAndMarksEveryOtherByte) {
+  EXPECT_EQ(ValidUtf8("plain ascii"), "plain ascii");
+  EXPECT_EQ(ValidUtf8("\xc2\xb1 \xe2\x80\xa6 \xf0\x9f\x99\x82"),
+            "\xc2\xb1 \xe2\x80\xa6 \xf0\x9f\x99\x82");
+  EXPECT_EQ(ValidUtf8("\xff\xfe"), "??");
+  EXPECT_EQ(ValidUtf8("\xc0\xaf"), "??");            // overlong '/'
+  EXPECT_EQ(ValidUtf8("\xed\xa0\x80"), "???");       // a surrogate
+  EXPECT_EQ(ValidUtf8("\xf4\x90\x80\x80"), "????");  // past U+10FFFF
+  EXPECT_EQ(ValidUtf8("a\xe2\x80"), "a??");          // truncated
+  EXPECT_EQ(ValidUtf8(std::string("a\0b", 3)), std::string("a\0b", 3));
+}
+
 // Every unary method, the listings too (the API fuzzer found them answering UNIMPLEMENTED with
 // no message).
 TEST_F(StreamHardeningTest, UndecodableUnaryRequestGetsInvalidArgument) {
