@@ -184,7 +184,7 @@ case "$command" in
     seed_args=(build-fuzz/fuzz-corpus)
     [ -d ../shared/data/events ] && seed_args+=(../shared/data)
     ./build-fuzz/fuzz/make_fuzz_seeds "${seed_args[@]}"
-    # The API fuzzer starts from the committed corpus (what earlier campaigns found).
+    # The API fuzzer also starts from the inputs that once broke it (fuzz/corpus/api).
     mkdir -p build-fuzz/fuzz-corpus/api_fuzzer
     cp -n fuzz/corpus/api/* build-fuzz/fuzz-corpus/api_fuzzer/ 2>/dev/null || true
     for fuzzer in "${fuzzers[@]}"; do
