@@ -74,6 +74,9 @@ TEST(FixedPoint, ShiftsPastTheWordStayDefined) {
   EXPECT_EQ(ShiftBy(0, 70), 0);
   EXPECT_EQ(ShiftBy(-3, 61), -3 * (int64_t{1} << 61));
   EXPECT_EQ(ShiftBy(4, 61), INT64_MAX);
+  EXPECT_EQ(SaturatingAdd(INT64_MAX, INT64_MAX), INT64_MAX);  // two saturated slices
+  EXPECT_EQ(SaturatingAdd(INT64_MIN, -1), INT64_MIN);
+  EXPECT_EQ(SaturatingAdd(5, -7), -2);
 }
 
 // Two 8-bit slices carry a weight group to ~15 significant bits: the second slice holds the

@@ -87,6 +87,14 @@ inline int64_t ShiftBy(int64_t value, int shift) {
   return (value + half) >> -shift;
 }
 
+// a + b, held at the int64 limits: the slices' shifted sums of a saturated ShiftBy must not wrap
+// (Saturate then clips the result to the state's bits).
+inline int64_t SaturatingAdd(int64_t a, int64_t b) {
+  int64_t sum;
+  if (__builtin_add_overflow(a, b, &sum)) return b > 0 ? INT64_MAX : INT64_MIN;
+  return sum;
+}
+
 // The dendritic input of a sliced weight group: sum over slices of (sum_j m[offset + j] x[j])
 // shifted by (slice exponent + shift), each slice's sum rounded once.
 template <typename X>
@@ -95,7 +103,7 @@ int64_t SlicedDot(const SlicedWeights& w, size_t offset, const X& x, size_t coun
   for (const QuantizedWeights& slice : w.slices) {
     int64_t sum = 0;
     for (size_t j = 0; j < count; ++j) sum += slice.mantissas[offset + j] * x[j];
-    total += ShiftBy(sum, slice.exponent + shift);
+    total = SaturatingAdd(total, ShiftBy(sum, slice.exponent + shift));
   }
   return total;
 }
@@ -104,7 +112,7 @@ int64_t SlicedDot(const SlicedWeights& w, size_t offset, const X& x, size_t coun
 inline int64_t SlicedProduct(const SlicedWeights& w, size_t index, int64_t x, int shift) {
   int64_t total = 0;
   for (const QuantizedWeights& slice : w.slices) {
-    total += ShiftBy(slice.mantissas[index] * x, slice.exponent + shift);
+    total = SaturatingAdd(total, ShiftBy(slice.mantissas[index] * x, slice.exponent + shift));
   }
   return total;
 }
