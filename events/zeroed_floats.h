@@ -15,6 +15,14 @@
 
 namespace neuropose::events {
 
+#if defined(__SANITIZE_ADDRESS__)
+inline constexpr bool kAddressSanitizer = true;
+#elif defined(__has_feature)
+inline constexpr bool kAddressSanitizer = __has_feature(address_sanitizer);
+#else
+inline constexpr bool kAddressSanitizer = false;
+#endif
+
 class ZeroedFloats {
  public:
   ZeroedFloats() = default;
@@ -57,19 +65,7 @@ class ZeroedFloats {
  private:
   // Mapped from 1 MiB up (one mmap per stream or worker, never per stack); below, and in
   // AddressSanitizer builds so that its bounds checks cover the array, calloc.
-  bool Mapped() const {
-#if defined(__SANITIZE_ADDRESS__)
-    return false;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-    return false;
-#else
-    return size_ * sizeof(float) >= (size_t{1} << 20);
-#endif
-#else
-    return size_ * sizeof(float) >= (size_t{1} << 20);
-#endif
-  }
+  bool Mapped() const { return !kAddressSanitizer && size_ * sizeof(float) >= (size_t{1} << 20); }
   void Release() {
     if (data_ == nullptr) return;
     if (Mapped()) {
