@@ -15,7 +15,7 @@ namespace {
 
 constexpr char kUsage[] =
     "neuropose <command> [flags]\n"
-    "  solve      solve JSON Lines PnP problems from stdin or --input (see README)\n"
+    "  solve      solve JSON Lines PnP problems from stdin or --input (see docs/cli.md)\n"
     "  demo       solve a built-in scenario with every backend, side by side\n"
     "  eval pnp   the paper's validation experiment (AUC, rotation, translation vs outliers)\n"
     "  eval loihi the paper's Loihi 2 experiment (its Fig. 6: AUC, power, runtime; one thread)\n"

@@ -109,7 +109,7 @@ int RunRemoteSolve() {
     std::fprintf(stderr, "neuropose solve: %s\n", std::string(lines.status().message()).c_str());
     return kExitUsage;
   }
-  if (unavailable > 0) return kExitUnavailable;  // the daemon could not be reached (README)
+  if (unavailable > 0) return kExitUnavailable;  // daemon not reached (docs/cli.md, "Exit codes")
   return failures == 0 ? kExitOk : kExitSomeFailed;
 }
 

@@ -1,6 +1,6 @@
 // neuroposed's configuration: one JSON file (every key optional; the defaults work on one
-// machine and listen on loopback only), overridden by flags. Keys and meanings: README,
-// "Daemon configuration".
+// machine and listen on loopback only), overridden by flags. Keys and meanings:
+// docs/service.md, "Configuration".
 #pragma once
 
 #include <string>
@@ -44,7 +44,7 @@ struct DaemonConfig {
   int default_priority = 2;
   int default_timeout_ms = 30000;  // applies when the caller sets no shorter deadline
   // Streams, and what one client may hold of them, so that no client can take what the others
-  // need (README, "Budgets per client").
+  // need (docs/service.md, "Configuration": `streams.*`).
   int stream_max_in_flight = 8;  // frames read but not yet answered, per stream
   int max_streams = 256;
   int max_streams_per_client = 32;  // an eighth of max_streams by default

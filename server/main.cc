@@ -14,7 +14,7 @@
 #include "absl/flags/usage.h"
 #include "server/daemon.h"
 
-ABSL_FLAG(std::string, config, "", "JSON config file (README, 'Daemon configuration')");
+ABSL_FLAG(std::string, config, "", "JSON config file (docs/service.md, 'Configuration')");
 ABSL_FLAG(std::string, listen, "", "HOST:PORT for gRPC; port 0 picks a free one (overrides)");
 ABSL_FLAG(std::string, metrics_listen, "",
           "HOST:PORT for /metrics; port 0 picks a free one; 'off' disables (overrides)");

@@ -1,4 +1,4 @@
-// neuroposed's Prometheus metrics (names and meanings: README, "Metrics"). Label sets are
+// neuroposed's Prometheus metrics (names and meanings: docs/service.md, "Metrics"). Label sets are
 // bounded: backend names come from the daemon's configuration (plus "none" for requests that
 // never reached one), status codes from gRPC's fixed list; never a client identity.
 #pragma once

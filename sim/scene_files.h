@@ -1,4 +1,4 @@
-// The simulator's file shapes (README "neuropose simulate"), relied on by the SPose step:
+// The simulator's file shapes (docs/simulate.md, "File shapes"), relied on by the SPose step:
 //   camera      {"width": W, "height": H, "K": 3x3, "dist": [k1, k2, p1, p2[, k3...]] (optional)}
 //   landmarks   {"points3d": [[X, Y, Z], ...]}, or a FRESH file ("landmarks_3d")
 //   trajectory  JSON Lines, one keyframe a line: {"t_us": int, "R": 3x3, "t": [3]}, object to

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # neuropose simulate end to end: the built-in scene to EVT 3.0, EVT 2.0, CSV and AEDAT 4 with its truth
-# (shapes as README documents them, counts agreeing with `events info`, one seed one output);
-# bad input gives exit 1 and one line; with ../shared/data, the FRESH spacecraft along its
+# (shapes as docs/simulate.md documents them, counts agreeing with `events info`, one seed one
+# output); bad input gives exit 1 and one line; with ../shared/data, the FRESH spacecraft along its
 # annotated poses (truth = the annotated keypoints) and the YCB mustard bottle through E-POSE's
 # distorted DAVIS346.
 # Usage: simulate_cli_test.sh NEUROPOSE SHARED_DATA_DIR
