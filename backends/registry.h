@@ -9,8 +9,8 @@
 #include "absl/status/statusor.h"
 #include "backends/backend.h"
 #include "backends/loihi2/loihi2_options.h"
-#include "backends/loihi2/synapse_layout.h"
 #include "neuropnp/options.h"
+#include "neuropnp/topology.h"
 
 namespace neuropose::backends {
 
@@ -19,7 +19,7 @@ struct BackendConfig {
   neuropnp::NeuroPnPOptions neuropnp;
   // For `loihi2`: the paper's Loihi settings (M 10, K 10, G 50) and the built-in profile.
   neuropnp::NeuroPnPOptions loihi2 = loihi2::Loihi2PaperOptions();
-  loihi2::SynapseLayout loihi2_layout = loihi2::SynapseLayout::kFactored;
+  neuropnp::SynapseLayout loihi2_layout = neuropnp::SynapseLayout::kFactored;
   int loihi2_lanes = 1;  // hypothesis lanes (0: as many as fit); see loihi2::Loihi2Backend
   // For the OpenCV baselines: RANSAC iterations (L) and confidence of adaptive stopping.
   int ransac_iterations = 100;

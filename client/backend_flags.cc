@@ -91,7 +91,7 @@ absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags() {
   if (absl::Status s = ApplyFlags(config.loihi2); !s.ok()) return s;
   const std::string layout = absl::GetFlag(FLAGS_loihi2_layout);
   if (layout == "paper") {
-    config.loihi2_layout = backends::loihi2::SynapseLayout::kPaperDense;
+    config.loihi2_layout = neuropnp::SynapseLayout::kPaperDense;
   } else if (layout != "factored") {
     return absl::InvalidArgumentError("--loihi2_layout must be factored or paper");
   }

@@ -11,13 +11,14 @@
 
 #include "geometry/dlt.h"
 #include "neuropnp/network.h"
+#include "neuropnp/topology.h"
 #include "neuropnp/work_counts.h"
 
 namespace neuropose::neuropnp {
 
 // One run of the pose-generation layer: K inverse iterations under a fixed gating mask.
 struct PoseRequest {
-  // z: gates[i] != 0 opens the theta' neurons of correspondence i.
+  // z: gates[i] != 0 opens the relays (theta') of correspondence i.
   std::vector<uint8_t> gates;
   // Initial p_0 (norm M); none means the executor's default start.
   std::optional<geometry::Vector12d> warm_start;
@@ -43,8 +44,8 @@ class Executor {
  public:
   virtual ~Executor() = default;
   virtual std::string_view name() const = 0;
-  // The neurons of the network as this executor lays it out; work is booked against them.
-  virtual NeuronCounts neuron_counts() const = 0;
+  // The network's structure as this executor lays it out; work is booked against it.
+  virtual const Topology& topology() const = 0;
   // Fires the sampling layer once: the next z.
   virtual std::vector<uint8_t> Sample() = 0;
   // How many independent requests GeneratePoses handles best at once.

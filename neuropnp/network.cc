@@ -8,25 +8,16 @@
 namespace neuropose::neuropnp {
 namespace {
 
-constexpr int kPoseParameters = 12;
-
-WorkCounts OneStep(const NeuronCounts& neurons, int active) {
+// One barrier-synchronized time step of the whole network with `active` neurons invoked.
+WorkCounts OneStep(const Topology& topology, int active) {
   WorkCounts work;
   work.time_steps = 1;
   work.neuron_updates_active = active;
-  work.neuron_updates_inactive = neurons.total() - active;
+  work.neuron_updates_inactive = topology.neurons() - active;
   return work;
 }
 
 }  // namespace
-
-NeuronCounts CountNeurons(int correspondences) {
-  const int n = correspondences;
-  return {.sampling = n,
-          .pose_generation = kPoseParameters * n + kPoseParameters + 1,
-          .verification = 2 * n + n + 1,
-          .orchestration = 1};
-}
 
 absl::StatusOr<NeuroPnPNetwork> BuildNetwork(const geometry::PnPProblem& problem,
                                              const NeuroPnPOptions& options) {
@@ -88,77 +79,57 @@ double StepSize(const NeuroPnPOptions& options, const geometry::Matrix12d& gated
   return 1.0 / (gated_sum.cwiseAbs().rowwise().sum().maxCoeff() + 1.0);
 }
 
-WorkCounts SamplingWork(const NeuronCounts& neurons, int gated) {
-  WorkCounts work = OneStep(neurons, neurons.sampling + neurons.orchestration);
-  // chi invokes the layer; each z_i that fires opens the gates of its 12 theta' neurons.
+WorkCounts SamplingWork(const Topology& topology, int gated) {
+  const NeuronCounts neurons = topology.counts();
+  WorkCounts work = OneStep(topology, neurons.sampling + neurons.orchestration);
+  // chi invokes the layer; each z_i that fires opens the gates of its relays.
   work.spikes = 1 + gated;
-  work.synaptic_ops = neurons.sampling + kPoseParameters * gated;
+  work.synaptic_ops = neurons.sampling + topology.sampling_per_gate().synapses * gated;
   return work;
 }
 
-WorkCounts GradientStepWork(const NeuronCounts& neurons, int gated) {
-  // theta -> theta' and theta' -> theta: two barrier-synchronized time steps.
+WorkCounts GradientStepWork(const Topology& topology, int gated) {
+  const NeuronCounts neurons = topology.counts();
+  // One barrier-synchronized time step per synaptic hop, the pose-generation layer active.
   WorkCounts work;
-  for (int hop = 0; hop < kPaperHopsPerStep; ++hop) {
-    work += OneStep(neurons, neurons.pose_generation + neurons.orchestration);
+  for (int hop = 0; hop < topology.hops_per_gradient_step(); ++hop) {
+    work += OneStep(topology, neurons.pose_generation + neurons.orchestration);
   }
-  const int n = neurons.sampling;
-  // Graded spikes: theta (12), the open theta' (12 |z|), lambda (1).
-  work.spikes = kPoseParameters + kPoseParameters * gated + 1;
-  // theta -> theta' (12N), open theta' -> theta through sigma' (144 |z|),
-  // lambda -> theta (12), theta -> lambda through Pi (12).
-  work.synaptic_ops = int64_t{kPoseParameters} * n +
-                      int64_t{kPoseParameters} * kPoseParameters * gated + 2 * kPoseParameters;
+  // Graded spikes: theta (12), the open relays, lambda (1).
+  work.spikes = kPoseParameters + int64_t{topology.relays_per_correspondence()} * gated + 1;
+  work.synaptic_ops =
+      topology.gradient_step_always().synapses + topology.gradient_step_per_gate().synapses * gated;
   return work;
 }
 
-NeuronCounts CountNeuronsFactored(int correspondences) {
-  NeuronCounts counts = CountNeurons(correspondences);
-  counts.pose_generation = kFactoredRelayNeurons * correspondences + kPoseParameters + 1;
-  return counts;
-}
-
-WorkCounts FactoredGradientStepWork(const NeuronCounts& neurons, int gated) {
-  const int n = neurons.sampling;
-  WorkCounts work;
-  // Four hops, each a barrier-synchronized time step with the pose-generation layer active.
-  for (int hop = 0; hop < kFactoredHopsPerStep; ++hop) {
-    work += OneStep(neurons, neurons.pose_generation + neurons.orchestration);
-  }
-  // Spikes: theta (12), the open relays (9 |z|), lambda (1).
-  work.spikes = kPoseParameters + kFactoredRelayNeurons * gated + 1;
-  // theta -> s of every correspondence (12N, the gates act on s), s -> c (6 |z|), c -> t
-  // (6 |z|), t -> theta (12 |z|), lambda -> theta (12), theta -> lambda (12).
-  work.synaptic_ops = int64_t{kPoseParameters} * n + 24 * int64_t{gated} + 2 * kPoseParameters;
-  return work;
-}
-
-WorkCounts InstallBiasWork(const NeuronCounts& neurons) {
-  WorkCounts work = OneStep(neurons, kPoseParameters + 1 + neurons.orchestration);
+WorkCounts InstallBiasWork(const Topology& topology) {
+  WorkCounts work = OneStep(topology, kPoseParameters + 1 + topology.counts().orchestration);
   work.spikes = kPoseParameters + 1;
   work.synaptic_ops = kPoseParameters;
   return work;
 }
 
-WorkCounts VerificationWork(const NeuronCounts& neurons, int inliers) {
-  const int n = neurons.sampling;
-  // Step 1: theta -> 2N row neurons. Step 2: rows -> N residual/threshold neurons -> counter.
-  WorkCounts work = OneStep(neurons, neurons.verification + neurons.orchestration);
-  work += OneStep(neurons, neurons.verification + neurons.orchestration);
-  work.spikes = kPoseParameters + 2 * n + inliers + 1;
-  work.synaptic_ops = int64_t{kPoseParameters} * 2 * n + 2 * n + inliers;
+WorkCounts VerificationWork(const Topology& topology, int inliers) {
+  const NeuronCounts neurons = topology.counts();
+  // Step 1: theta -> the rows (and depths). Step 2: those -> the residual/threshold neurons ->
+  // the counter.
+  WorkCounts work = OneStep(topology, neurons.verification + neurons.orchestration);
+  work += OneStep(topology, neurons.verification + neurons.orchestration);
+  const int senders = topology.group(GroupId::kRows).size + topology.group(GroupId::kDepths).size;
+  work.spikes = kPoseParameters + senders + inliers + 1;
+  work.synaptic_ops = topology.verification_always().synapses + inliers;
   return work;
 }
 
-WorkCounts InnerHaltCheckWork(const NeuronCounts& neurons, int unsettled) {
-  WorkCounts work = OneStep(neurons, kPoseParameters + 1 + neurons.orchestration);
+WorkCounts InnerHaltCheckWork(const Topology& topology, int unsettled) {
+  WorkCounts work = OneStep(topology, kPoseParameters + 1 + topology.counts().orchestration);
   work.spikes = unsettled;
   work.synaptic_ops = unsettled;
   return work;
 }
 
-WorkCounts OuterHaltCheckWork(const NeuronCounts& neurons) {
-  WorkCounts work = OneStep(neurons, kPoseParameters + neurons.orchestration);
+WorkCounts OuterHaltCheckWork(const Topology& topology) {
+  WorkCounts work = OneStep(topology, kPoseParameters + topology.counts().orchestration);
   work.spikes = kPoseParameters;
   work.synaptic_ops = kPoseParameters;
   return work;

@@ -1,9 +1,11 @@
 // NeuroPnP described as a network (the "Process" in Lava's terms): its layers, their neuron
 // counts, the synapse weights frozen when it is built for one problem, its biases, and the
-// schedule the orchestration neuron chi runs. Executors (backends/cpu, later backends/loihi2)
-// step this description; nothing here computes dynamics.
+// schedule the orchestration neuron chi runs. Executors (backends/cpu, backends/loihi2) step
+// this description; nothing here computes dynamics. The groups and synapses themselves are in
+// topology.h.
 //
-// Layers, for N correspondences (paper eq. "scaling", 16N + 15 neurons):
+// Layers, for N correspondences (paper eq. "scaling", 16N + 15 neurons; topology.h has the
+// groups within them):
 //   sampling          N      z_i: Bernoulli neurons, on with probability 6/N per hypothesis
 //   pose generation   12N+13 theta (12), gated theta'_{i,d} = z_i theta_d (12N), lambda (1)
 //   verification      3N+1   2N row residuals a_r.p, N per-point residual/threshold neurons,
@@ -27,9 +29,9 @@
 // DLT direction, where h ~ 1 > 0.4; an arbitrary bias p can break the bound.
 //
 // Schedule of one hypothesis (each line is one time step unless marked):
-//   sample z; then K times { G gradient steps of kPaperHopsPerStep time steps each, one per
-//   synaptic hop; install p_k+1 = M theta / ||theta|| as bias };
-//   verify: rows a_r.p, then residuals, threshold and count; the host polls theta and the count.
+//   sample z; then K times { G gradient steps of Topology::hops_per_gradient_step() time steps
+//   each, one per synaptic hop; install p_k+1 = M theta / ||theta|| as bias }; verify: rows a_r.p,
+//   then residuals, threshold and count; the host polls theta and the count.
 #pragma once
 
 #include <vector>
@@ -39,19 +41,10 @@
 #include "geometry/normalization.h"
 #include "geometry/types.h"
 #include "neuropnp/options.h"
+#include "neuropnp/topology.h"
 #include "neuropnp/work_counts.h"
 
 namespace neuropose::neuropnp {
-
-// Neurons per layer, paper eq. "scaling".
-struct NeuronCounts {
-  int sampling = 0;
-  int pose_generation = 0;
-  int verification = 0;
-  int orchestration = 0;
-  int total() const { return sampling + pose_generation + verification + orchestration; }
-};
-NeuronCounts CountNeurons(int correspondences);
 
 // Converting a pixel threshold into the paper's constant algebraic threshold needs the depth
 // weight w = (P3 . X) / ||P|| of a typical point. Under isotropic preconditioning of both point
@@ -76,7 +69,10 @@ struct NeuroPnPNetwork {
   // eps^2 of the depth-weighted (reprojection) rule, in preconditioned image units.
   double reprojection_threshold_sq = 0;
 
-  NeuronCounts neurons() const { return CountNeurons(correspondences); }
+  // The network's structure as an executor lays it out (the cpu executor: the paper's layout).
+  Topology topology(SynapseLayout layout = SynapseLayout::kPaperDense) const {
+    return Topology(correspondences, layout, options.verification);
+  }
 };
 
 // Builds the network for a problem: validates it (geometry::ValidateProblem and the DLT's
@@ -98,26 +94,21 @@ double StepSize(const NeuroPnPOptions& options, const geometry::Matrix12d& gated
 // (s = Theta X~, c = [x]_x s, t = [x]_x^T c) instead of 12 theta' neurons, and its weights are
 // the data themselves (u, v, X~), so quantizing them keeps Q_z the exact normal matrix of
 // slightly perturbed data, where rounding the 144 products of Q'_i breaks its null space.
-// A gradient step then takes four synaptic hops: kFactoredHopsPerStep time steps.
-inline constexpr int kFactoredRelayNeurons = 9;
-inline constexpr int kFactoredHopsPerStep = 4;
-// The paper's layout takes two hops per gradient step, theta -> theta' -> theta.
-inline constexpr int kPaperHopsPerStep = 2;
-NeuronCounts CountNeuronsFactored(int correspondences);
-WorkCounts FactoredGradientStepWork(const NeuronCounts& neurons, int gated);
+// A gradient step then takes four synaptic hops (SynapseLayout::kFactored, topology.h).
 
-// The work model: what each phase of the schedule costs in network terms. `gated` is the
-// number of sampling neurons on (|z|) for the hypothesis.
-WorkCounts SamplingWork(const NeuronCounts& neurons, int gated);
-WorkCounts GradientStepWork(const NeuronCounts& neurons, int gated);
-WorkCounts InstallBiasWork(const NeuronCounts& neurons);
-WorkCounts VerificationWork(const NeuronCounts& neurons, int inliers);
+// The work model: what each phase of the schedule costs in network terms, read off the
+// topology's groups and synapses (one synaptic operation per synapse a message crosses, at one
+// weight slice). `gated` is the number of sampling neurons on (|z|) for the hypothesis.
+WorkCounts SamplingWork(const Topology& topology, int gated);
+WorkCounts GradientStepWork(const Topology& topology, int gated);
+WorkCounts InstallBiasWork(const Topology& topology);
+WorkCounts VerificationWork(const Topology& topology, int inliers);
 // Halting (NeuroPnPOptions::halt_on_convergence) on a chip: every HaltCheckInterval steps one
 // time step in which the theta neurons and lambda that have not settled flag it to chi
 // (`unsettled` spikes, one synapse each), which ends the inner loop when none does; and at an
 // install, one step in which the 12 theta neurons send p_d * p'_d to chi for the outer test.
-WorkCounts InnerHaltCheckWork(const NeuronCounts& neurons, int unsettled);
-WorkCounts OuterHaltCheckWork(const NeuronCounts& neurons);
+WorkCounts InnerHaltCheckWork(const Topology& topology, int unsettled);
+WorkCounts OuterHaltCheckWork(const Topology& topology);
 
 // Halting is checked every HaltCheckInterval(G) gradient steps: the largest interval <= 16 that
 // divides G (so that batched executors step whole blocks on one shared grid).

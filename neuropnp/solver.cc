@@ -28,11 +28,11 @@ bool Better(const Verdict& verdict, const Candidate& best) {
 
 // Verifies a generated hypothesis and books the work of its sampling, pose generation and
 // verification phases.
-Verdict VerifyAndAccount(Executor& executor, const NeuronCounts& neurons,
+Verdict VerifyAndAccount(Executor& executor, const Topology& topology,
                          const PoseHypothesis& hypothesis, NeuroPnPResult& result, int64_t& steps) {
   result.inverse_iterations += hypothesis.inverse_iterations;
   result.gradient_steps += hypothesis.gradient_steps;
-  const WorkCounts sampling = SamplingWork(neurons, hypothesis.gated);
+  const WorkCounts sampling = SamplingWork(topology, hypothesis.gated);
   result.work += sampling;
   result.work += hypothesis.work;
   Verdict verdict = executor.Verify(hypothesis.p);
@@ -68,7 +68,7 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
                                              const geometry::PnPProblem& problem,
                                              Executor& executor, const StopCondition& stop) {
   const NeuroPnPOptions& options = network.options;
-  const NeuronCounts neurons = executor.neuron_counts();
+  const Topology& topology = executor.topology();
   NeuroPnPResult result;
   Candidate best;
   int hypothesis_budget = options.hypotheses;
@@ -87,7 +87,7 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
     for (const PoseHypothesis& hypothesis : hypotheses) {
       if (result.hypotheses >= hypothesis_budget) break;
       ++result.hypotheses;
-      Verdict verdict = VerifyAndAccount(executor, neurons, hypothesis, result,
+      Verdict verdict = VerifyAndAccount(executor, topology, hypothesis, result,
                                          result.hypothesis_steps.emplace_back(0));
       if (Better(verdict, best)) {
         best = {hypothesis.p, std::move(verdict.inliers), verdict.truncated_cost, true};
@@ -116,7 +116,7 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
       const PoseHypothesis hypothesis = executor.GeneratePoses({&request, 1}).front();
       ++result.local_optimization_rounds;
       Verdict verdict =
-          VerifyAndAccount(executor, neurons, hypothesis, result, result.local_optimization_steps);
+          VerifyAndAccount(executor, topology, hypothesis, result, result.local_optimization_steps);
       const bool grew = verdict.inliers.size() > best.inliers.size();
       if (!Better(verdict, best)) break;
       best = {hypothesis.p, std::move(verdict.inliers), verdict.truncated_cost, true};

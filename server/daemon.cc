@@ -73,10 +73,13 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
     if (!backend.ok()) return backend.status();
     std::function<int(const geometry::PnPProblem&)> jobs_per_worker;
     if (pool.name == "loihi2" && pool.pack) {
-      const backends::loihi2::SynapseLayout layout = backend_config.loihi2_layout;
-      jobs_per_worker = [layout](const geometry::PnPProblem& problem) {
-        return backends::loihi2::ProblemsPerChip(static_cast<int>(problem.points2d.size()),
-                                                 backends::loihi2::DefaultLoihi2Profile(), layout);
+      const neuropnp::SynapseLayout layout = backend_config.loihi2_layout;
+      const neuropnp::Verification verification = backend_config.loihi2.verification;
+      jobs_per_worker = [layout, verification](const geometry::PnPProblem& problem) {
+        const int n = static_cast<int>(problem.points2d.size());
+        if (n < 1) return 0;
+        return backends::loihi2::ProblemsPerChip(neuropnp::Topology(n, layout, verification),
+                                                 backends::loihi2::DefaultLoihi2Profile());
       };
     }
     pools.push_back(scheduler::PoolConfig{

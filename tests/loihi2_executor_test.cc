@@ -139,8 +139,8 @@ TEST(Loihi2Executor, FactoredEightBitWeightsFindTheInliers) {
   for (uint64_t seed : {21, 22, 23}) {
     const auto instance = SatelliteInstance(0.3, 0.0, seed, 3.0);
     const auto network = neuropnp::BuildNetwork(instance.problem, {}).value();
-    Loihi2Executor factored(network, profile, SynapseLayout::kFactored);
-    Loihi2Executor dense(network, profile, SynapseLayout::kPaperDense);
+    Loihi2Executor factored(network, profile, neuropnp::SynapseLayout::kFactored);
+    Loihi2Executor dense(network, profile, neuropnp::SynapseLayout::kPaperDense);
     const auto a = neuropnp::SolveNeuroPnP(network, instance.problem, factored).value();
     const auto b = neuropnp::SolveNeuroPnP(network, instance.problem, dense);
     cpu::CpuExecutor float_executor(network);
@@ -163,8 +163,8 @@ TEST(Loihi2Executor, FactoredEightBitWeightsFindTheInliers) {
 TEST(Loihi2Mapping, FactoredLayoutHasFewerNeuronsAndSynapses) {
   const HardwareProfile& profile = DefaultLoihi2Profile();
   const int n = 15;
-  const ChipMapping factored = MapNeuroPnP(n, profile, SynapseLayout::kFactored).value();
-  const ChipMapping dense = MapNeuroPnP(n, profile, SynapseLayout::kPaperDense).value();
+  const ChipMapping factored = MapNeuroPnP(n, profile, neuropnp::SynapseLayout::kFactored).value();
+  const ChipMapping dense = MapNeuroPnP(n, profile, neuropnp::SynapseLayout::kPaperDense).value();
   EXPECT_EQ(factored.neurons, 13 * n + 15);
   EXPECT_EQ(dense.neurons, 16 * n + 15);
   // Two weight slices (the default) store every data synapse twice: 56N more factored (X~ 12,
@@ -174,11 +174,13 @@ TEST(Loihi2Mapping, FactoredLayoutHasFewerNeuronsAndSynapses) {
   EXPECT_EQ(dense.synapses, 379 * n + 38);
   HardwareProfile one_slice = profile;
   one_slice.datapath.weight_slices = 1;
-  EXPECT_EQ(MapNeuroPnP(n, one_slice, SynapseLayout::kFactored).value().synapses, 79 * n + 38);
-  EXPECT_EQ(MapNeuroPnP(n, one_slice, SynapseLayout::kPaperDense).value().synapses, 211 * n + 38);
-  EXPECT_GE(LargestFittingCorrespondences(profile, SynapseLayout::kFactored),
-            LargestFittingCorrespondences(profile, SynapseLayout::kPaperDense));
-  EXPECT_GE(ProblemsPerChip(n, profile, SynapseLayout::kFactored), 1);
+  EXPECT_EQ(MapNeuroPnP(n, one_slice, neuropnp::SynapseLayout::kFactored).value().synapses,
+            79 * n + 38);
+  EXPECT_EQ(MapNeuroPnP(n, one_slice, neuropnp::SynapseLayout::kPaperDense).value().synapses,
+            211 * n + 38);
+  EXPECT_GE(LargestFittingCorrespondences(profile, neuropnp::SynapseLayout::kFactored),
+            LargestFittingCorrespondences(profile, neuropnp::SynapseLayout::kPaperDense));
+  EXPECT_GE(ProblemsPerChip(n, profile, neuropnp::SynapseLayout::kFactored), 1);
 }
 
 TEST(Loihi2Executor, WorkCountsFollowTheLayout) {
@@ -188,17 +190,17 @@ TEST(Loihi2Executor, WorkCountsFollowTheLayout) {
   options.inverse_iterations = 2;
   options.gradient_steps = 10;
   const auto network = neuropnp::BuildNetwork(instance.problem, options).value();
-  Loihi2Executor factored(network, profile, SynapseLayout::kFactored);
-  Loihi2Executor dense(network, profile, SynapseLayout::kPaperDense);
+  Loihi2Executor factored(network, profile, neuropnp::SynapseLayout::kFactored);
+  Loihi2Executor dense(network, profile, neuropnp::SynapseLayout::kPaperDense);
   const int n = network.correspondences;
-  EXPECT_EQ(factored.neuron_counts().total(), 13 * n + 15);
-  EXPECT_EQ(dense.neuron_counts().total(), 16 * n + 15);
+  EXPECT_EQ(factored.topology().neurons(), 13 * n + 15);
+  EXPECT_EQ(dense.topology().neurons(), 16 * n + 15);
   const neuropnp::PoseRequest request{std::vector<uint8_t>(static_cast<size_t>(n), 1), {}};
   const auto f = factored.GeneratePoses({&request, 1}).front();
   const auto d = dense.GeneratePoses({&request, 1}).front();
   // 20 gradient steps: 4 hops each when factored, 2 in the paper's layout; plus 2 installs.
-  EXPECT_EQ(f.work.time_steps, 20 * neuropnp::kFactoredHopsPerStep + 2);
-  EXPECT_EQ(d.work.time_steps, 20 * neuropnp::kPaperHopsPerStep + 2);
+  EXPECT_EQ(f.work.time_steps, 20 * 4 + 2);
+  EXPECT_EQ(d.work.time_steps, 20 * 2 + 2);
   EXPECT_LT(f.work.synaptic_ops, d.work.synaptic_ops);
 }
 
@@ -289,7 +291,7 @@ TEST(Loihi2Executor, HaltingEndsSettledLoopsAndBooksItsChecks) {
   // Checks are steps of their own: more steps than the gradient steps' hops alone account for.
   int64_t hops = 0;
   for (const int64_t steps : b.hypothesis_steps) hops += steps;
-  EXPECT_GT(hops, b.gradient_steps * neuropnp::kFactoredHopsPerStep + 10 * (1 + 2));
+  EXPECT_GT(hops, b.gradient_steps * 4 + 10 * (1 + 2));
   // Settled loops give the same consensus.
   EXPECT_EQ(b.inliers, a.inliers);
   EXPECT_LT(geometry::RotationErrorDeg(b.pose.R, a.pose.R), 0.5);
@@ -298,8 +300,8 @@ TEST(Loihi2Executor, HaltingEndsSettledLoopsAndBooksItsChecks) {
 // Hypothesis lanes: copies of the network, each on cores of its own.
 TEST(HypothesisLanes, MappingScalesWithTheLanesAndNamesTheLimit) {
   const HardwareProfile& profile = DefaultLoihi2Profile();
-  const ChipMapping one = MapNeuroPnP(15, profile, SynapseLayout::kFactored).value();
-  const ChipMapping five = MapNeuroPnP(15, profile, SynapseLayout::kFactored, 5).value();
+  const ChipMapping one = MapNeuroPnP(15, profile, neuropnp::SynapseLayout::kFactored).value();
+  const ChipMapping five = MapNeuroPnP(15, profile, neuropnp::SynapseLayout::kFactored, 5).value();
   EXPECT_EQ(five.lanes, 5);
   EXPECT_EQ(five.cores, 5 * one.cores);
   EXPECT_EQ(five.neurons, 5 * one.neurons);
@@ -307,13 +309,14 @@ TEST(HypothesisLanes, MappingScalesWithTheLanesAndNamesTheLimit) {
   EXPECT_NEAR(five.busiest_neuron_share, one.busiest_neuron_share / 5, 1e-12);
   EXPECT_NEAR(five.busiest_synapse_share, one.busiest_synapse_share / 5, 1e-12);
   EXPECT_GE(five.tiles, one.tiles);
-  const int most = MaxHypothesisLanes(15, profile, SynapseLayout::kFactored);
-  EXPECT_EQ(most, ProblemsPerChip(15, profile, SynapseLayout::kFactored));
+  const int most = MaxHypothesisLanes(15, profile, neuropnp::SynapseLayout::kFactored);
+  EXPECT_EQ(most, ProblemsPerChip(15, profile, neuropnp::SynapseLayout::kFactored));
   EXPECT_GE(most, 10);
-  const absl::Status beyond = MapNeuroPnP(15, profile, SynapseLayout::kFactored, most + 1).status();
+  const absl::Status beyond =
+      MapNeuroPnP(15, profile, neuropnp::SynapseLayout::kFactored, most + 1).status();
   EXPECT_EQ(beyond.code(), absl::StatusCode::kResourceExhausted);
   EXPECT_NE(beyond.message().find("hypothesis lanes"), std::string::npos) << beyond;
-  EXPECT_EQ(MapNeuroPnP(15, profile, SynapseLayout::kFactored, 0).status().code(),
+  EXPECT_EQ(MapNeuroPnP(15, profile, neuropnp::SynapseLayout::kFactored, 0).status().code(),
             absl::StatusCode::kInvalidArgument);
 }
 
@@ -329,7 +332,7 @@ TEST(HypothesisLanes, RoundsOfLanesTakeTheLongestHypothesisEach) {
   int64_t sum = result.local_optimization_steps;
   for (const int64_t steps : result.hypothesis_steps) sum += steps;
   EXPECT_EQ(sum, result.work.time_steps);  // every step is a round's or local optimization's
-  const int neurons = executor.neuron_counts().total();
+  const int neurons = executor.topology().neurons();
   EXPECT_EQ(LanedWork(result, 1, neurons), result.work);
   // A fixed schedule: every hypothesis takes as long, so 8 lanes need ceil(20 / 8) = 3 rounds.
   const int64_t per_hypothesis = result.hypothesis_steps.front();
@@ -347,10 +350,10 @@ TEST(HypothesisLanes, BackendPricesTheSameSolveFasterOnSpareCores) {
   const HardwareProfile& profile = DefaultLoihi2Profile();
   const neuropnp::NeuroPnPOptions options = Loihi2PaperOptions(profile);  // L 100
   const SolveResult one = Loihi2Backend(options, profile).Solve(instance.problem, 4).value();
-  const SolveResult ten = Loihi2Backend(options, profile, SynapseLayout::kFactored, 10)
+  const SolveResult ten = Loihi2Backend(options, profile, neuropnp::SynapseLayout::kFactored, 10)
                               .Solve(instance.problem, 4)
                               .value();
-  const SolveResult fill = Loihi2Backend(options, profile, SynapseLayout::kFactored, 0)
+  const SolveResult fill = Loihi2Backend(options, profile, neuropnp::SynapseLayout::kFactored, 0)
                                .Solve(instance.problem, 4)
                                .value();
   ASSERT_TRUE(one.chip && ten.chip && fill.chip);
@@ -359,7 +362,7 @@ TEST(HypothesisLanes, BackendPricesTheSameSolveFasterOnSpareCores) {
   EXPECT_EQ(ten.pose.R, one.pose.R);
   EXPECT_EQ(one.chip->lanes, 1);
   EXPECT_EQ(ten.chip->lanes, 10);
-  EXPECT_EQ(fill.chip->lanes, MaxHypothesisLanes(15, profile, SynapseLayout::kFactored));
+  EXPECT_EQ(fill.chip->lanes, MaxHypothesisLanes(15, profile, neuropnp::SynapseLayout::kFactored));
   EXPECT_EQ(ten.chip->cores, 10 * one.chip->cores);
   // 10 rounds instead of 100: a tenth of the steps; the barrier spans more tiles, so a little
   // more than a tenth of the time.
@@ -374,12 +377,12 @@ TEST(HypothesisLanes, BackendPricesTheSameSolveFasterOnSpareCores) {
   // An adaptive stop mid-round is not a schedule of lanes.
   neuropnp::NeuroPnPOptions adaptive = options;
   adaptive.adaptive_hypotheses = true;
-  EXPECT_EQ(Loihi2Backend(adaptive, profile, SynapseLayout::kFactored, 10)
+  EXPECT_EQ(Loihi2Backend(adaptive, profile, neuropnp::SynapseLayout::kFactored, 10)
                 .Solve(instance.problem, 4)
                 .status()
                 .code(),
             absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(Loihi2Backend(options, profile, SynapseLayout::kFactored, 16)
+  EXPECT_EQ(Loihi2Backend(options, profile, neuropnp::SynapseLayout::kFactored, 16)
                 .Solve(instance.problem, 4)
                 .status()
                 .code(),

@@ -150,7 +150,6 @@ TEST(ChipMappingTest, PaperNetworkMapsOntoEightCores) {
   const absl::StatusOr<ChipMapping> mapping = MapNeuroPnP(n, OneSliceProfile());
   ASSERT_TRUE(mapping.ok()) << mapping.status();
   EXPECT_EQ(mapping->neurons, 16 * n + 15);
-  EXPECT_EQ(mapping->neurons, neuropnp::CountNeurons(n).total());
   // 12N + 144N + 24 + 12N + 24N + 2N + N, plus chi's 16N + 14.
   EXPECT_EQ(mapping->synapses, 211 * n + 38);
   ASSERT_EQ(mapping->cores, 8);  // one per group
@@ -339,7 +338,8 @@ TEST(EnergyModelTest, PaperSettingsLandInAPlausibleRegime) {
   const PaperSettings& paper = profile.neuropnp;
   const absl::StatusOr<ChipMapping> mapping = MapNeuroPnP(paper.correspondences, profile);
   ASSERT_TRUE(mapping.ok());
-  const neuropnp::NeuronCounts neurons = neuropnp::CountNeurons(paper.correspondences);
+  const neuropnp::Topology neurons(paper.correspondences, neuropnp::SynapseLayout::kPaperDense,
+                                   neuropnp::Verification::kAlgebraic);
   // The expected sample: 6 gates open; 3 to 6 outliers of 15 leave ~11 inliers.
   const int gated = 6, inliers = 11;
   const int64_t L = paper.hypotheses, K = paper.inverse_iterations, G = paper.gradient_steps;
@@ -349,7 +349,7 @@ TEST(EnergyModelTest, PaperSettingsLandInAPlausibleRegime) {
       neuropnp::InstallBiasWork(neurons).Repeated(L * K),
       neuropnp::VerificationWork(neurons, inliers).Repeated(L)};
   const ChipCost cost = ModelCost(phases, *mapping, profile);
-  EXPECT_EQ(cost.time_steps, L * (1 + K * (neuropnp::kPaperHopsPerStep * G + 1) + 2));
+  EXPECT_EQ(cost.time_steps, L * (1 + K * (2 * G + 1) + 2));
   EXPECT_EQ(cost.source, "modeled");
   EXPECT_EQ(cost.profile, "loihi2-davies2018");
 

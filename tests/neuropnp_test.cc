@@ -50,7 +50,8 @@ std::pair<Vector12d, double> ClosedFormEquilibrium(const Matrix12d& Q, const Vec
 
 TEST(NeuronCount, IsSixteenNPlusFifteen) {
   for (int n : {6, 15, 25, 100}) {
-    const NeuronCounts counts = CountNeurons(n);
+    const NeuronCounts counts =
+        Topology(n, SynapseLayout::kPaperDense, Verification::kAlgebraic).counts();
     EXPECT_EQ(counts.total(), 16 * n + 15);
     EXPECT_EQ(counts.pose_generation, 12 * n + 13);
     EXPECT_EQ(counts.verification, 3 * n + 1);

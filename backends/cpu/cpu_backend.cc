@@ -19,7 +19,7 @@ absl::StatusOr<SolveResult> CpuBackend::SolveUntil(const geometry::PnPProblem& p
       neuropnp::SolveNeuroPnP(*network, problem, executor, stop);
   if (!solved.ok()) return solved.status();
   SolveResult result =
-      FromNeuroPnP(std::string(name()), *std::move(solved), executor.neuron_counts().total());
+      FromNeuroPnP(std::string(name()), *std::move(solved), executor.topology().neurons());
   result.compute_ms = stopwatch.ElapsedMs();
   return result;
 }

@@ -51,7 +51,10 @@ struct Lane {
 }  // namespace
 
 CpuExecutor::CpuExecutor(const neuropnp::NeuroPnPNetwork& network, Stepping stepping)
-    : network_(network), stepping_(stepping), rng_(network.options.seed) {}
+    : network_(network),
+      topology_(network.topology()),
+      stepping_(stepping),
+      rng_(network.options.seed) {}
 
 Vector12d CpuExecutor::DefaultStart() const {
   return Vector12d::Constant(network_.options.norm / std::sqrt(12.0));
@@ -79,7 +82,7 @@ std::vector<neuropnp::PoseHypothesis> CpuExecutor::GeneratePoses(
 std::vector<neuropnp::PoseHypothesis> CpuExecutor::GenerateFused(
     std::span<const neuropnp::PoseRequest> requests) {
   const neuropnp::NeuroPnPOptions& o = network_.options;
-  const neuropnp::NeuronCounts neurons = network_.neurons();
+  const neuropnp::Topology& topology = topology_;
   const StepConstants constants{o.beta / (o.norm * o.norm), o.norm * o.norm};
   const int check_interval = HaltCheckInterval(o.gradient_steps);
   auto state = std::make_unique<GradientLanes>();
@@ -134,7 +137,7 @@ std::vector<neuropnp::PoseHypothesis> CpuExecutor::GenerateFused(
       if (lane.request < 0) continue;
       lane.inner += block;
       lane.result.gradient_steps += block;
-      lane.result.work += neuropnp::GradientStepWork(neurons, lane.result.gated).Repeated(block);
+      lane.result.work += neuropnp::GradientStepWork(topology, lane.result.gated).Repeated(block);
       const bool at_check = lane.inner % check_interval == 0;
       if (lane.inner < o.gradient_steps &&
           !(at_check &&
@@ -146,7 +149,7 @@ std::vector<neuropnp::PoseHypothesis> CpuExecutor::GenerateFused(
       for (int d = 0; d < kParams; ++d) theta(d) = state->theta[d][l];
       const double norm = theta.norm();
       const Vector12d p_next = norm > 0 ? Vector12d(o.norm * theta / norm) : lane.p_k;
-      lane.result.work += neuropnp::InstallBiasWork(neurons);
+      lane.result.work += neuropnp::InstallBiasWork(topology);
       ++lane.result.inverse_iterations;
       const bool outer_done = lane.result.inverse_iterations >= o.inverse_iterations ||
                               OuterConverged(o, lane.p_k, p_next) || !(norm > 0);
@@ -169,7 +172,7 @@ std::vector<neuropnp::PoseHypothesis> CpuExecutor::GenerateFused(
 
 neuropnp::PoseHypothesis CpuExecutor::GenerateNeuronByNeuron(const neuropnp::PoseRequest& request) {
   const neuropnp::NeuroPnPOptions& o = network_.options;
-  const neuropnp::NeuronCounts neurons = network_.neurons();
+  const neuropnp::Topology& topology = topology_;
   const int n = network_.correspondences;
   const int check_interval = HaltCheckInterval(o.gradient_steps);
   const size_t gated_size = static_cast<size_t>(kParams) * static_cast<size_t>(n);
@@ -199,7 +202,7 @@ neuropnp::PoseHypothesis CpuExecutor::GenerateNeuronByNeuron(const neuropnp::Pos
       lambda += o.beta * (theta.squaredNorm() - o.norm * o.norm) / (o.norm * o.norm);
       theta = next;
       ++result.gradient_steps;
-      result.work += neuropnp::GradientStepWork(neurons, result.gated);
+      result.work += neuropnp::GradientStepWork(topology, result.gated);
       if ((g + 1) % check_interval == 0 &&
           InnerConverged(o, alpha, max_change, theta.squaredNorm() - o.norm * o.norm)) {
         break;
@@ -207,7 +210,7 @@ neuropnp::PoseHypothesis CpuExecutor::GenerateNeuronByNeuron(const neuropnp::Pos
     }
     const double norm = theta.norm();
     const Vector12d p_next = norm > 0 ? Vector12d(o.norm * theta / norm) : p_k;
-    result.work += neuropnp::InstallBiasWork(neurons);
+    result.work += neuropnp::InstallBiasWork(topology);
     ++result.inverse_iterations;
     const bool converged = OuterConverged(o, p_k, p_next);
     p_k = theta = p_next;
@@ -237,8 +240,7 @@ neuropnp::Verdict CpuExecutor::Verify(const Vector12d& p) {
     verdict.truncated_cost +=
         inlier ? residual / std::max(bound, std::numeric_limits<double>::min()) : 1.0;
   }
-  verdict.work =
-      neuropnp::VerificationWork(network_.neurons(), static_cast<int>(verdict.inliers.size()));
+  verdict.work = neuropnp::VerificationWork(topology_, static_cast<int>(verdict.inliers.size()));
   return verdict;
 }
 

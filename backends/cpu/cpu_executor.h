@@ -26,7 +26,7 @@ class CpuExecutor final : public neuropnp::Executor {
                        Stepping stepping = Stepping::kFused);
 
   std::string_view name() const override { return "cpu"; }
-  neuropnp::NeuronCounts neuron_counts() const override { return network_.neurons(); }
+  const neuropnp::Topology& topology() const override { return topology_; }
   std::vector<uint8_t> Sample() override;
   int preferred_batch() const override;
   std::vector<neuropnp::PoseHypothesis> GeneratePoses(
@@ -42,6 +42,7 @@ class CpuExecutor final : public neuropnp::Executor {
   neuropnp::PoseHypothesis GenerateNeuronByNeuron(const neuropnp::PoseRequest& request);
 
   const neuropnp::NeuroPnPNetwork& network_;
+  neuropnp::Topology topology_;
   Stepping stepping_;
   std::mt19937_64 rng_;
 };

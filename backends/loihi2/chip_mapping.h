@@ -1,30 +1,20 @@
 // Placing a NeuroPnP network onto the neuro-cores of one chip.
 //
-// The network's neurons (neuropnp::CountNeurons: 16N + 15) form eight groups, each a Lava
-// Process of its own, placed in this order:
-//   sampling z (N), theta (12), theta' (12N), lambda (1), verification rows (2N),
-//   residuals (N), inlier counter (1), chi (1).
-// Its synapses, for N correspondences (211N + 38 in all):
-//   theta -> theta'       12N   (theta'_{i,d} gates theta_d)
-//   theta' -> theta      144N   (sigma': a dense 12 x 12 block per correspondence)
-//   lambda <-> theta       24   (Sigma' and Pi)
-//   sampling -> theta'    12N   (z_i opens the 12 gates of correspondence i)
-//   theta -> rows         24N   (A_i: two rows of 12 per correspondence)
-//   rows -> residuals      2N
-//   residuals -> counter    N
-//   chi -> every neuron   16N + 14
-// so a neuron's fan-in is 12N + 2 for theta, N + 1 for the inlier counter, 13 for lambda and the
-// rows, 3 for theta' and the residuals, 1 for z; chi's fan-out is every other neuron. These are
-// the counts at one weight slice: with DatapathProfile::weight_slices = w, every synapse whose
-// weight is data (sigma', A_i; factored: X~, u, v, alpha X~) is stored w times (the default
-// w = 2 makes the paper's 211N + 38 synapses 379N + 38, the factored 79N + 38 135N + 38);
-// fan-in counts senders (input axons), so it does not change, synapse memory does.
+// The network's neuron groups and synapses are those of neuropnp/topology.h (16N + 15 neurons
+// and 211N + 38 synapses in the paper's layout, 13N + 15 and 79N + 38 factored), each group a
+// Lava Process of its own, placed in the topology's order. A neuron's fan-in is 12N + 2 for
+// theta, N + 1 for the inlier counter, 13 for lambda and the rows, 3 for theta' and the
+// residuals, 1 for z; chi's fan-out is every other neuron. These are the counts at one weight
+// slice: with DatapathProfile::weight_slices = w, every data synapse (Topology::ForEachTarget's
+// `data`) is stored w times (the default w = 2 makes the paper's 211N + 38 synapses 379N + 38,
+// the factored 79N + 38 become 135N + 38); fan-in counts senders (input axons), so it does not
+// change, synapse memory does.
 //
 // Placement policy (greedy, first fit in the order above):
 //   - Groups do not share cores: Lava's Loihi compiler partitions each Process (net object) onto
 //     cores of its own and splits it until the core constraints hold (OzU-CAST
 //     LoihiScalingEfficiency notes on the Lava compiler); one NeuroPnP therefore takes at least
-//     eight cores.
+//     eight cores (nine with the depths); an empty group takes none.
 //   - Within a group, neurons fill a core until the next one would exceed neurons_per_core or
 //     synapses_per_core; synapses are stored at the receiving neuron's core, so a core's synapse
 //     load is the sum of its neurons' fan-ins.
@@ -44,7 +34,7 @@
 
 #include "absl/status/statusor.h"
 #include "backends/loihi2/hardware_profile.h"
-#include "backends/loihi2/synapse_layout.h"
+#include "neuropnp/topology.h"
 
 namespace neuropose::backends::loihi2 {
 
@@ -65,8 +55,8 @@ struct ChipMapping {
   int correspondences = 0;
   int lanes = 1;         // copies of the network (hypothesis lanes)
   int cores = 0;         // cores used, = per_core.size()
-  int neurons = 0;       // 16N + 15 (kPaperDense) or 13N + 15 (kFactored), times lanes
-  int64_t synapses = 0;  // 211N + 38 (kPaperDense) or 79N + 38 (kFactored), one slice, x lanes
+  int neurons = 0;       // Topology::neurons(), times lanes
+  int64_t synapses = 0;  // every weight slice, times lanes
   std::vector<CoreLoad> per_core;
   // Tiles used, and the bounding box of the mesh they span (row-major from tile 0).
   int tiles = 0;
@@ -89,24 +79,31 @@ struct ChipMapping {
   double hops_north_south_per_spike = 0;
 };
 
-// Places the network for `correspondences` (>= 1, else INVALID_ARGUMENT), `lanes` times (>= 1),
-// under profile.chip. RESOURCE_EXHAUSTED naming the limit broken, e.g. "fan-in of theta[0] is
-// 4106 > limit 4096", "needs 131 cores, the chip has 120".
-absl::StatusOr<ChipMapping> MapNeuroPnP(int correspondences, const HardwareProfile& profile,
-                                        SynapseLayout layout = SynapseLayout::kPaperDense,
-                                        int lanes = 1);
+// Places the network `lanes` times (>= 1, else INVALID_ARGUMENT) under profile.chip.
+// RESOURCE_EXHAUSTED naming the limit broken, e.g. "fan-in of theta[0] is 4106 > limit 4096",
+// "needs 131 cores, the chip has 120".
+absl::StatusOr<ChipMapping> MapNeuroPnP(const neuropnp::Topology& topology,
+                                        const HardwareProfile& profile, int lanes = 1);
+// The same for the network of `correspondences` (>= 1, else INVALID_ARGUMENT) with the paper's
+// verification; a network too large for the chip's neurons is refused before it is built.
+absl::StatusOr<ChipMapping> MapNeuroPnP(
+    int correspondences, const HardwareProfile& profile,
+    neuropnp::SynapseLayout layout = neuropnp::SynapseLayout::kPaperDense, int lanes = 1);
 
 // The most hypothesis lanes of size N that fit one chip (0 when one does not fit).
+int MaxHypothesisLanes(const neuropnp::Topology& topology, const HardwareProfile& profile);
 int MaxHypothesisLanes(int correspondences, const HardwareProfile& profile,
-                       SynapseLayout layout = SynapseLayout::kPaperDense);
+                       neuropnp::SynapseLayout layout = neuropnp::SynapseLayout::kPaperDense);
 
 // The largest N whose network fits one chip (0 when not even N = 1 does).
-int LargestFittingCorrespondences(const HardwareProfile& profile,
-                                  SynapseLayout layout = SynapseLayout::kPaperDense);
+int LargestFittingCorrespondences(
+    const HardwareProfile& profile,
+    neuropnp::SynapseLayout layout = neuropnp::SynapseLayout::kPaperDense);
 
 // How many independent networks of size N fit on one chip together, each on cores of its own
 // (cores are not shared between networks, as between groups); 0 when one does not fit.
+int ProblemsPerChip(const neuropnp::Topology& topology, const HardwareProfile& profile);
 int ProblemsPerChip(int correspondences, const HardwareProfile& profile,
-                    SynapseLayout layout = SynapseLayout::kPaperDense);
+                    neuropnp::SynapseLayout layout = neuropnp::SynapseLayout::kPaperDense);
 
 }  // namespace neuropose::backends::loihi2

@@ -20,7 +20,7 @@
 namespace neuropose::backends::loihi2 {
 
 // `lanes` >= 1; lanes = 1 gives result.work unchanged. `neurons_per_lane` is one copy's neuron
-// count (neuropnp::NeuronCounts::total()).
+// count (neuropnp::Topology::neurons()).
 neuropnp::WorkCounts LanedWork(const neuropnp::NeuroPnPResult& result, int lanes,
                                int neurons_per_lane);
 

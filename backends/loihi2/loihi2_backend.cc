@@ -36,38 +36,36 @@ absl::StatusOr<SolveResult> Loihi2Backend::SolveUntil(const geometry::PnPProblem
   options.seed = seed;
   absl::StatusOr<neuropnp::NeuroPnPNetwork> network = neuropnp::BuildNetwork(problem, options);
   if (!network.ok()) return network.status();
+  Loihi2Executor executor(*network, profile_, layout_);
+  const neuropnp::Topology& topology = executor.topology();
   int lanes = lanes_;
   if (lanes == 0) {
-    lanes = std::min(options.hypotheses,
-                     std::max(1, MaxHypothesisLanes(network->correspondences, profile_, layout_)));
+    lanes = std::min(options.hypotheses, std::max(1, MaxHypothesisLanes(topology, profile_)));
   }
-  absl::StatusOr<ChipMapping> mapping =
-      MapNeuroPnP(network->correspondences, profile_, layout_, lanes);
+  absl::StatusOr<ChipMapping> mapping = MapNeuroPnP(topology, profile_, lanes);
   if (!mapping.ok()) return mapping.status();
-  Loihi2Executor executor(*network, profile_, layout_);
   absl::StatusOr<neuropnp::NeuroPnPResult> solved =
       neuropnp::SolveNeuroPnP(*network, problem, executor, stop);
   if (!solved.ok()) return solved.status();
 
-  SolveResult result =
-      FromNeuroPnP(std::string(name()), *std::move(solved), executor.neuron_counts().total());
+  // Priced before the result is moved out of `solved`.
   const ChipCost cost =
-      ModelCost(LanedWork(*solved, lanes, executor.neuron_counts().total()), *mapping, profile_);
+      ModelCost(LanedWork(*solved, lanes, topology.neurons()), *mapping, profile_);
+  SolveResult result = FromNeuroPnP(std::string(name()), *std::move(solved), topology.neurons());
   const OverflowCounts& overflow = executor.overflow();
-  result.chip = ChipFigures{
-      .profile = profile_.name,
-      .source = cost.source,
-      .cores = cost.cores,
-      .problems_per_chip = ProblemsPerChip(network->correspondences, profile_, layout_) / lanes,
-      .lanes = lanes,
-      .time_steps = cost.time_steps,
-      .chip_time_s = cost.time_s,
-      .dynamic_energy_j = cost.dynamic_energy_j,
-      .static_energy_j = cost.static_energy_j,
-      .dynamic_power_w = cost.dynamic_power_w,
-      .saturations = overflow.state_saturations,
-      .wraps = overflow.accumulator_wraps,
-      .weight_clips = overflow.weight_clips};
+  result.chip = ChipFigures{.profile = profile_.name,
+                            .source = cost.source,
+                            .cores = cost.cores,
+                            .problems_per_chip = ProblemsPerChip(topology, profile_) / lanes,
+                            .lanes = lanes,
+                            .time_steps = cost.time_steps,
+                            .chip_time_s = cost.time_s,
+                            .dynamic_energy_j = cost.dynamic_energy_j,
+                            .static_energy_j = cost.static_energy_j,
+                            .dynamic_power_w = cost.dynamic_power_w,
+                            .saturations = overflow.state_saturations,
+                            .wraps = overflow.accumulator_wraps,
+                            .weight_clips = overflow.weight_clips};
   result.compute_ms = stopwatch.ElapsedMs();
   return result;
 }

@@ -4,8 +4,8 @@
 
 #include "backends/backend.h"
 #include "backends/loihi2/hardware_profile.h"
-#include "backends/loihi2/synapse_layout.h"
 #include "neuropnp/options.h"
+#include "neuropnp/topology.h"
 
 namespace neuropose::backends::loihi2 {
 
@@ -15,7 +15,7 @@ class Loihi2Backend final : public PoseBackend {
   // priced on; 0 = as many as fit the chip with the problem (at most L), 1 = the paper's
   // sequential schedule, which leaves the spare cores to other problems (the daemon packs them).
   Loihi2Backend(neuropnp::NeuroPnPOptions options, const HardwareProfile& profile,
-                SynapseLayout layout = SynapseLayout::kFactored, int lanes = 1)
+                neuropnp::SynapseLayout layout = neuropnp::SynapseLayout::kFactored, int lanes = 1)
       : options_(options), profile_(profile), layout_(layout), lanes_(lanes) {}
 
   std::string_view name() const override { return "loihi2"; }
@@ -32,7 +32,7 @@ class Loihi2Backend final : public PoseBackend {
  private:
   neuropnp::NeuroPnPOptions options_;
   const HardwareProfile& profile_;
-  SynapseLayout layout_;
+  neuropnp::SynapseLayout layout_;
   int lanes_;
 };
 

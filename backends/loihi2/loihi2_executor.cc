@@ -34,6 +34,9 @@ Eigen::Matrix<double, Dim, 1> ClipCoordinates(const Eigen::Matrix<double, Dim, 1
 
 using geometry::Vector12d;
 
+constexpr int kPose = neuropnp::kPoseParameters;
+constexpr size_t kPoseSize = kPose;
+
 // Bits of the inverse square root's result: 2^40 / ||theta||.
 constexpr int kInverseSqrtBits = 40;
 // Fraction bits of M in the install.
@@ -61,28 +64,24 @@ uint32_t XorShift32(uint32_t& x) {
 }
 
 std::vector<double> RowMajor(const geometry::Matrix12d& M, double scale) {
-  std::vector<double> values(144);
-  for (int d = 0; d < 12; ++d) {
-    for (int e = 0; e < 12; ++e) values[static_cast<size_t>(d * 12 + e)] = scale * M(d, e);
+  std::vector<double> values(kPose * kPose);
+  for (int d = 0; d < kPose; ++d) {
+    for (int e = 0; e < kPose; ++e) values[static_cast<size_t>(d * kPose + e)] = scale * M(d, e);
   }
   return values;
 }
 
 }  // namespace
 
-int64_t ExtraSliceOps(SynapseLayout layout, int weight_slices, int correspondences, int gated) {
-  const int64_t extra = weight_slices - 1;
-  if (layout == SynapseLayout::kPaperDense) return extra * 144 * gated;  // sigma' of open gates
-  // X~ into s of every correspondence (12N), u and v in s -> c and c -> t (8 |z|), alpha X~
-  // in t -> theta (12 |z|); the +-1 weights of [x]_x are exact and take one group.
-  return extra * (12 * int64_t{correspondences} + 20 * int64_t{gated});
+int64_t ExtraSliceOps(const neuropnp::SynapseUse& use, int weight_slices) {
+  return int64_t{weight_slices - 1} * use.data;
 }
 
 Loihi2Executor::Loihi2Executor(const neuropnp::NeuroPnPNetwork& network,
-                               const HardwareProfile& profile, SynapseLayout layout)
+                               const HardwareProfile& profile, neuropnp::SynapseLayout layout)
     : network_(network),
       datapath_(profile.datapath),
-      layout_(layout),
+      topology_(network.topology(layout)),
       fraction_bits_(profile.datapath.state_bits - 1 -
                      static_cast<int>(std::ceil(std::log2(std::max(network.options.norm, 1.0)))) -
                      profile.datapath.state_headroom_bits),
@@ -120,7 +119,7 @@ Loihi2Executor::Loihi2Executor(const neuropnp::NeuroPnPNetwork& network,
   const double image_bound = CoordinateBound<2>(network.data.image);
   for (int i = 0; i < network.correspondences; ++i) {
     const auto index = static_cast<size_t>(i);
-    if (layout_ == SynapseLayout::kPaperDense) {
+    if (topology_.layout() == neuropnp::SynapseLayout::kPaperDense) {
       gated_synapses_.push_back(QuantizeWeightSlices(RowMajor(network.gated_blocks[index], alpha),
                                                      bits, slices, overflow_));
     }
@@ -136,15 +135,15 @@ Loihi2Executor::Loihi2Executor(const neuropnp::NeuroPnPNetwork& network,
     image.push_back(x.x());
     image.push_back(x.y());
     const geometry::DltRowPair& A = network.verification_rows[index];
-    std::vector<double> rows(24);
+    std::vector<double> rows(2 * kPose);
     for (int r = 0; r < 2; ++r) {
-      for (int e = 0; e < 12; ++e) rows[static_cast<size_t>(r * 12 + e)] = A(r, e);
+      for (int e = 0; e < kPose; ++e) rows[static_cast<size_t>(r * kPose + e)] = A(r, e);
     }
     verification_rows_.push_back(QuantizeWeightSlices(rows, bits, slices, overflow_));
     depth_rows_.push_back(
         QuantizeWeightSlices({Xh(0), Xh(1), Xh(2), Xh(3)}, bits, slices, overflow_));
   }
-  if (layout_ == SynapseLayout::kFactored) {
+  if (topology_.layout() == neuropnp::SynapseLayout::kFactored) {
     object_weights_ = QuantizeWeightSlices(object, bits, slices, overflow_);
     image_weights_ = QuantizeWeightSlices(image, bits, slices, overflow_);
     step_weights_ = QuantizeWeightSlices(step, bits, slices, overflow_);
@@ -173,21 +172,15 @@ Loihi2Executor::Loihi2Executor(const neuropnp::NeuroPnPNetwork& network,
       static_cast<uint32_t>(std::llround(std::ldexp(network.sampling_probability, kRandomBits)));
 }
 
-neuropnp::NeuronCounts Loihi2Executor::neuron_counts() const {
-  return layout_ == SynapseLayout::kFactored
-             ? neuropnp::CountNeuronsFactored(network_.correspondences)
-             : network_.neurons();
-}
-
-std::array<int64_t, 12> Loihi2Executor::SynapticInput(const std::vector<uint8_t>& gates,
-                                                      const State& theta) {
-  std::array<int64_t, 12> input{};
+Loihi2Executor::State Loihi2Executor::SynapticInput(const std::vector<uint8_t>& gates,
+                                                    const State& theta) {
+  State input{};
   const int bits = datapath_.state_bits;
   for (size_t i = 0; i < gates.size(); ++i) {
     if (!gates[i]) continue;
-    if (layout_ == SynapseLayout::kPaperDense) {
-      for (size_t d = 0; d < 12; ++d)
-        input[d] += SlicedDot(gated_synapses_[i], d * 12, theta, 12, 0);
+    if (topology_.layout() == neuropnp::SynapseLayout::kPaperDense) {
+      for (size_t d = 0; d < kPoseSize; ++d)
+        input[d] += SlicedDot(gated_synapses_[i], d * kPoseSize, theta, kPoseSize, 0);
       continue;
     }
     // Factored: s = Theta X~, c = [x]_x s, t = [x]_x^T c, input = alpha t X~^T; each relay is a
@@ -226,14 +219,14 @@ std::vector<uint8_t> Loihi2Executor::Sample() {
 
 Loihi2Executor::State Loihi2Executor::ToState(const Vector12d& p) const {
   State s;
-  for (int d = 0; d < 12; ++d)
+  for (int d = 0; d < kPose; ++d)
     s[static_cast<size_t>(d)] = std::llround(std::ldexp(p(d), fraction_bits_));
   return s;
 }
 
 Vector12d Loihi2Executor::FromState(const State& s) const {
   Vector12d p;
-  for (int d = 0; d < 12; ++d)
+  for (int d = 0; d < kPose; ++d)
     p(d) = std::ldexp(static_cast<double>(s[static_cast<size_t>(d)]), -fraction_bits_);
   return p;
 }
@@ -251,7 +244,7 @@ Loihi2Executor::State Loihi2Executor::Install(const State& theta) {
   for (int64_t t : theta) norm_sq += static_cast<uint64_t>(t * t);
   const int64_t inverse_norm = inverse_sqrt_(norm_sq, kInverseSqrtBits);
   State p;
-  for (size_t d = 0; d < 12; ++d) {
+  for (size_t d = 0; d < kPoseSize; ++d) {
     p[d] = Saturate(ShiftBy(theta[d] * norm_q8_ * inverse_norm,
                             fraction_bits_ - kInverseSqrtBits - kNormFractionBits),
                     datapath_.state_bits, overflow_);
@@ -261,18 +254,19 @@ Loihi2Executor::State Loihi2Executor::Install(const State& theta) {
 
 neuropnp::PoseHypothesis Loihi2Executor::Generate(const neuropnp::PoseRequest& request) {
   const neuropnp::NeuroPnPOptions& o = network_.options;
-  const neuropnp::NeuronCounts neurons = neuron_counts();
+  const neuropnp::Topology& topology = topology_;
   const int F = fraction_bits_;
   const int bits = datapath_.state_bits;
   neuropnp::PoseHypothesis result;
   result.gated = static_cast<int>(std::count(request.gates.begin(), request.gates.end(), 1));
-  neuropnp::WorkCounts step_work = layout_ == SynapseLayout::kFactored
-                                       ? neuropnp::FactoredGradientStepWork(neurons, result.gated)
-                                       : neuropnp::GradientStepWork(neurons, result.gated);
-  step_work.synaptic_ops +=
-      ExtraSliceOps(layout_, datapath_.weight_slices, network_.correspondences, result.gated);
+  neuropnp::WorkCounts step_work = neuropnp::GradientStepWork(topology, result.gated);
+  neuropnp::SynapseUse step_use = topology.gradient_step_always();
+  step_use.synapses += topology.gradient_step_per_gate().synapses * result.gated;
+  step_use.data += topology.gradient_step_per_gate().data * result.gated;
+  step_work.synaptic_ops += ExtraSliceOps(step_use, datapath_.weight_slices);
 
-  State p = ToState(request.warm_start.value_or(Vector12d::Constant(o.norm / std::sqrt(12.0))));
+  State p =
+      ToState(request.warm_start.value_or(Vector12d::Constant(o.norm / std::sqrt(double{kPose}))));
   // Every input of a step is computed from the states the step starts with.
   State theta = p;
   int64_t lambda = 0;
@@ -284,14 +278,14 @@ neuropnp::PoseHypothesis Loihi2Executor::Generate(const neuropnp::PoseRequest& r
     for (int g = 0; g < o.gradient_steps; ++g) {
       if (halting && (steps + 1) % check_interval == 0) before = theta;
       // The gated synapse into theta and the squares into lambda.
-      const std::array<int64_t, 12> synaptic = SynapticInput(request.gates, theta);
+      const State synaptic = SynapticInput(request.gates, theta);
       int64_t norm_sq = 0;
       for (int64_t t : theta) {
         norm_sq += Saturate(ShiftBy(t * t, norm_fraction_bits_ - 2 * F),
                             datapath_.spike_payload_bits, overflow_);
       }
       norm_sq = Wrap(norm_sq, datapath_.accumulator_bits, overflow_);
-      for (size_t d = 0; d < 12; ++d) {
+      for (size_t d = 0; d < kPoseSize; ++d) {
         const int64_t input = Wrap(synaptic[d], datapath_.accumulator_bits, overflow_);
         const int64_t coupling =
             ShiftBy(2 * alpha_.mantissa * lambda * theta[d], -(alpha_.shift + F));
@@ -306,9 +300,9 @@ neuropnp::PoseHypothesis Loihi2Executor::Generate(const neuropnp::PoseRequest& r
         // Each theta whose step moved it more than the settled change flags chi, and lambda
         // while its input (the norm error of the state the step began with) is not settled.
         int unsettled = std::abs(norm_sq - norm_sq_) >= settled_norm_error_ ? 1 : 0;
-        for (size_t d = 0; d < 12; ++d)
+        for (size_t d = 0; d < kPoseSize; ++d)
           unsettled += std::abs(theta[d] - before[d]) >= settled_change_;
-        result.work += neuropnp::InnerHaltCheckWork(neurons, unsettled);
+        result.work += neuropnp::InnerHaltCheckWork(topology, unsettled);
         if (unsettled == 0) break;
       }
     }
@@ -320,18 +314,18 @@ neuropnp::PoseHypothesis Loihi2Executor::Generate(const neuropnp::PoseRequest& r
     if (halting) {
       // 1 - |p . p'| / M^2 < outer_tolerance, the products summed as ||theta||^2 is.
       int64_t dot = 0;
-      for (size_t d = 0; d < 12; ++d) {
+      for (size_t d = 0; d < kPoseSize; ++d) {
         dot += Saturate(ShiftBy(p[d] * next[d], norm_fraction_bits_ - 2 * F),
                         datapath_.spike_payload_bits, overflow_);
       }
       dot = Wrap(dot, datapath_.accumulator_bits, overflow_);
-      result.work += neuropnp::OuterHaltCheckWork(neurons);
+      result.work += neuropnp::OuterHaltCheckWork(topology);
       outer_settled = static_cast<double>(norm_sq_ - std::abs(dot)) <
                       o.outer_tolerance * static_cast<double>(norm_sq_);
     }
     p = theta = next;
     ++result.inverse_iterations;
-    result.work += neuropnp::InstallBiasWork(neurons);
+    result.work += neuropnp::InstallBiasWork(topology);
     if (outer_settled) break;
   }
   result.p = FromState(p);
@@ -348,7 +342,7 @@ neuropnp::Verdict Loihi2Executor::Verify(const Vector12d& p_real) {
   for (size_t i = 0; i < residual.size(); ++i) {
     int64_t squares = 0;
     for (size_t r = 0; r < 2; ++r) {
-      const int64_t row = Wrap(SlicedDot(verification_rows_[i], r * 12, p, 12, 0),
+      const int64_t row = Wrap(SlicedDot(verification_rows_[i], r * kPoseSize, p, kPoseSize, 0),
                                datapath_.accumulator_bits, overflow_);
       squares += ShiftBy(row * row, -F);
     }
@@ -374,10 +368,10 @@ neuropnp::Verdict Loihi2Executor::Verify(const Vector12d& p_real) {
                                            static_cast<double>(std::max<int64_t>(bound, 1))
                                      : 1.0;
   }
-  verdict.work =
-      neuropnp::VerificationWork(neuron_counts(), static_cast<int>(verdict.inliers.size()));
-  // The extra slices of the theta -> rows synapses (12 per row, 2N rows).
-  verdict.work.synaptic_ops += int64_t{datapath_.weight_slices - 1} * 24 * n;
+  verdict.work = neuropnp::VerificationWork(topology_, static_cast<int>(verdict.inliers.size()));
+  // The extra slices of the data synapses theta -> rows (and depths).
+  verdict.work.synaptic_ops +=
+      ExtraSliceOps(topology_.verification_always(), datapath_.weight_slices);
   return verdict;
 }
 

@@ -2,9 +2,9 @@
 // (HardwareProfile::datapath):
 //   - weights as 8-bit mantissas with one exponent per synapse group (block floating point,
 //     chosen per problem), accumulated as (W s) << exp into a dendrite that wraps at the
-//     accumulator width. SynapseLayout picks the pose-generation synapse: the paper's dense
-//     sigma' (alpha Q'_i, one group per correspondence) or the factored one of network.h
-//     (u, v and X~ as weights);
+//     accumulator width. neuropnp::SynapseLayout picks the pose-generation synapse: the paper's
+//     dense sigma' (alpha Q'_i, one group per correspondence) or the factored one of network.h (u,
+//     v and X~ as weights);
 //   - theta and lambda as 24-bit saturating states whose fraction bits are chosen from M
 //     (DatapathProfile::state_headroom_bits);
 //   - every data weight group (X~, u and v, alpha X~, the verification rows, the dense sigma')
@@ -32,24 +32,24 @@
 
 #include "backends/loihi2/fixed_point.h"
 #include "backends/loihi2/hardware_profile.h"
-#include "backends/loihi2/synapse_layout.h"
 #include "neuropnp/executor.h"
 #include "neuropnp/network.h"
+#include "neuropnp/topology.h"
 
 namespace neuropose::backends::loihi2 {
 
-// Synaptic ops per gradient step that weight_slices > 1 adds to the work model's count (which
-// counts one synapse per weight): one more op per extra slice of every data weight that fires.
-int64_t ExtraSliceOps(SynapseLayout layout, int weight_slices, int correspondences, int gated);
+// Synaptic ops that weight_slices > 1 adds to the work model's count (which counts one synapse
+// per weight): one more op per extra slice of every data synapse a message crosses.
+int64_t ExtraSliceOps(const neuropnp::SynapseUse& use, int weight_slices);
 
 class Loihi2Executor final : public neuropnp::Executor {
  public:
   // `network` and `profile` must outlive the executor. Precondition: network.options.shift == 0.
   Loihi2Executor(const neuropnp::NeuroPnPNetwork& network, const HardwareProfile& profile,
-                 SynapseLayout layout = SynapseLayout::kFactored);
+                 neuropnp::SynapseLayout layout = neuropnp::SynapseLayout::kFactored);
 
   std::string_view name() const override { return "loihi2"; }
-  neuropnp::NeuronCounts neuron_counts() const override;
+  const neuropnp::Topology& topology() const override { return topology_; }
   std::vector<uint8_t> Sample() override;
   std::vector<neuropnp::PoseHypothesis> GeneratePoses(
       std::span<const neuropnp::PoseRequest> requests) override;
@@ -59,18 +59,18 @@ class Loihi2Executor final : public neuropnp::Executor {
   const OverflowCounts& overflow() const { return overflow_; }
 
  private:
-  using State = std::array<int64_t, 12>;
+  using State = std::array<int64_t, neuropnp::kPoseParameters>;
 
   neuropnp::PoseHypothesis Generate(const neuropnp::PoseRequest& request);
   // The pose-generation synapse's input to theta from the open gates, in state units.
-  std::array<int64_t, 12> SynapticInput(const std::vector<uint8_t>& gates, const State& theta);
+  State SynapticInput(const std::vector<uint8_t>& gates, const State& theta);
   State Install(const State& theta);
   State ToState(const geometry::Vector12d& p) const;
   geometry::Vector12d FromState(const State& s) const;
 
   const neuropnp::NeuroPnPNetwork& network_;
   const DatapathProfile& datapath_;
-  SynapseLayout layout_;
+  neuropnp::Topology topology_;
   int fraction_bits_;
   // alpha, and beta / M^2, as mantissa * 2^-shift.
   Multiplier alpha_;
