@@ -102,6 +102,12 @@ if(NEUROPOSE_FUZZ)
   target_compile_options(neuropose_build_flags INTERFACE
     -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(neuropose_build_flags INTERFACE -fsanitize=address,undefined)
+  # The executors' arithmetic loops compare weights and neuron states, not the input's
+  # structure: tracing their comparisons took a third of the API fuzzer's time (perf) and
+  # guides nothing. Their edges stay covered.
+  foreach(numeric_library neuropose_backends neuropose_loihi2 neuropose_spose neuropose_spose_backends)
+    target_compile_options(${numeric_library} PRIVATE -fno-sanitize-coverage=trace-cmp)
+  endforeach()
   add_subdirectory(fuzz)
 endif()
 if(NEUROPOSE_BUILD_BENCHMARKS)

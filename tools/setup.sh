@@ -192,8 +192,9 @@ case "$command" in
       log="build-fuzz/fuzz-logs/$fuzzer.log"
       extra=()
       # The API fuzzer's daemon lives across inputs, so per-input leak checks would only see
-      # its caches; the soak (bench/soak.sh) watches its memory instead.
-      [ "$fuzzer" = api_fuzzer ] && extra=(-detect_leaks=0 -timeout=120)
+      # its caches; the soak (bench/soak.sh) watches its memory instead. Its inputs touch ~50k
+      # features each: the entropic schedule's per-run bookkeeping of them halved its rate (perf).
+      [ "$fuzzer" = api_fuzzer ] && extra=(-detect_leaks=0 -timeout=120 -entropic=0)
       echo "== $fuzzer, ${NEUROPOSE_FUZZ_SECONDS:-60} s (log: $log) =="
       if ! ./build-fuzz/fuzz/"$fuzzer" -max_total_time="${NEUROPOSE_FUZZ_SECONDS:-60}" \
         -print_final_stats=1 -artifact_prefix="build-fuzz/fuzz-crashes/$fuzzer/" "${extra[@]}" \
