@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "backends/host_time.h"
 #include "geometry/types.h"
 #include "neuropnp/stop_condition.h"
 #include "neuropnp/work_counts.h"
@@ -79,18 +80,6 @@ class PoseBackend {
                                                  const neuropnp::StopCondition& /*stop*/) const {
     return Solve(problem, seed);
   }
-};
-
-class Stopwatch {
- public:
-  Stopwatch() : start_(std::chrono::steady_clock::now()) {}
-  double ElapsedMs() const {
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_)
-        .count();
-  }
-
- private:
-  std::chrono::steady_clock::time_point start_;
 };
 
 }  // namespace neuropose::backends

@@ -8,19 +8,11 @@
 
 #include <sys/resource.h>
 #include <sys/syscall.h>
-#include <time.h>
 #include <unistd.h>
 
 #include "absl/strings/str_cat.h"
-#include "absl/strings/str_format.h"
 
 namespace neuropose::scheduler {
-
-double ThreadCpuSeconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
 
 namespace {
 
@@ -29,12 +21,12 @@ constexpr int kWorkerNice = 5;
 
 double Ms(absl::Duration d) { return absl::ToDoubleMilliseconds(d); }
 
-// The outcome of a job that never ran.
-JobOutcome NotRun(absl::Status status, absl::Time admitted) {
-  JobOutcome outcome;
-  outcome.result = std::move(status);
-  outcome.queue_ms = Ms(absl::Now() - admitted);
-  return outcome;
+// The end of a job that never ran.
+JobEnd NotRun(absl::Status status, absl::Time admitted) {
+  JobEnd end;
+  end.status = std::move(status);
+  end.queue_ms = Ms(absl::Now() - admitted);
+  return end;
 }
 
 }  // namespace
@@ -49,9 +41,6 @@ absl::StatusOr<std::unique_ptr<AccessQueue>> AccessQueue::Create(QueueOptions op
     }
     if (!names.insert(pool.name).second) {
       return absl::InvalidArgumentError(absl::StrCat("pool '", pool.name, "' given twice"));
-    }
-    if (pool.backend == nullptr) {
-      return absl::InvalidArgumentError(absl::StrCat("pool '", pool.name, "' has no backend"));
     }
     if (pool.workers < 1 || pool.workers > 1024) {
       return absl::InvalidArgumentError(
@@ -116,8 +105,8 @@ bool AccessQueue::HasPool(const std::string& name) const {
   return false;
 }
 
-absl::StatusOr<JobId> AccessQueue::Submit(JobSpec spec, geometry::PnPProblem problem, uint64_t seed,
-                                          JobCallback done) {
+absl::StatusOr<JobId> AccessQueue::Submit(JobSpec spec, JobCallback done) {
+  if (!spec.run) return absl::InvalidArgumentError("a job needs a run function");
   if (spec.priority < 1 || spec.priority > options_.priority_levels) {
     return absl::InvalidArgumentError(
         absl::StrCat("priority must be in 1..", options_.priority_levels, ", got ", spec.priority));
@@ -159,8 +148,6 @@ absl::StatusOr<JobId> AccessQueue::Submit(JobSpec spec, geometry::PnPProblem pro
     ++queued_;
     job->id = next_id_++;
     job->spec = std::move(spec);
-    job->problem = std::move(problem);
-    job->seed = seed;
     job->done = std::move(done);
     job->admitted = now;
     if (Pool* pool = PoolNamedLocked(job->fallback ? kFallbackBackend : job->spec.backend)) {
@@ -244,8 +231,8 @@ bool AccessQueue::MayRunLocked(const Pool& pool, const Job& job) const {
 }
 
 int AccessQueue::CapacityFor(const Pool& pool, const Job& job) const {
-  if (!pool.config.jobs_per_worker || job.spec.front_stage) return 1;
-  return std::max(1, pool.config.jobs_per_worker(job.problem));
+  if (!pool.config.jobs_per_worker || job.spec.size <= 0) return 1;
+  return std::max(1, pool.config.jobs_per_worker(job.spec));
 }
 
 std::unique_ptr<AccessQueue::Job> AccessQueue::TakeNextLocked(Pool& pool, int min_capacity) {
@@ -387,23 +374,23 @@ void AccessQueue::WorkerLoop(Pool* pool) {
     // side on disjoint cores (their chip figures say so).
     const int packed = static_cast<int>(batch.size());
     for (std::unique_ptr<Job>& job : batch) {
-      JobOutcome outcome;
+      JobEnd end;
       if (absl::Now() >= job->spec.deadline) {
-        outcome = NotRun(absl::DeadlineExceededError("deadline passed while queued; not started"),
-                         job->admitted);
+        end = NotRun(absl::DeadlineExceededError("deadline passed while queued; not started"),
+                     job->admitted);
       } else {
-        outcome = RunJob(*pool, *job, packed);
+        end = RunJob(*pool, *job, packed);
       }
       // Counted before the caller hears of it, so a result in hand is always in the figures
       // (and a job answered is no longer running, though its worker may still be busy).
       {
         std::lock_guard stats(mu_);
-        pool->busy_seconds += outcome.compute_ms / 1e3;
-        if (!outcome.pool.empty()) ++pool->completed;
+        pool->busy_seconds += end.run_ms / 1e3;
+        if (!end.pool.empty()) ++pool->completed;
         --pool->running;
         running_jobs_.erase(job->id);
       }
-      job->done(std::move(outcome));
+      job->done(std::move(end));
       job.reset();
     }
     lock.lock();
@@ -415,71 +402,30 @@ void AccessQueue::WorkerLoop(Pool* pool) {
   }
 }
 
-JobOutcome AccessQueue::RunJob(Pool& pool, Job& job, int jobs_on_worker) {
-  JobOutcome outcome;
-  outcome.jobs_on_worker = jobs_on_worker;
-  outcome.pool = pool.config.name;
-  outcome.requested_backend = job.spec.backend;
-  outcome.fallback = job.fallback;
-  outcome.fallback_reason = job.fallback_reason;
+JobEnd AccessQueue::RunJob(Pool& pool, Job& job, int jobs_on_worker) {
+  JobEnd end;
+  end.jobs_on_worker = jobs_on_worker;
+  end.pool = pool.config.name;
+  end.requested_backend = job.spec.backend;
+  end.fallback = job.fallback;
+  end.fallback_reason = job.fallback_reason;
   const absl::Time start = absl::Now();
-  outcome.queue_ms = Ms(start - job.admitted);
-  const double cpu_start = ThreadCpuSeconds();
-  double front_cpu_seconds = 0;
-  std::optional<JobEnergy> front_energy;
-  absl::Status front_status;
-  // A backend that throws fails its job, not the worker: the daemon goes on serving.
+  end.queue_ms = Ms(start - job.admitted);
+  const RunContext context{.pool = pool.config.name,
+                           .jobs_on_worker = jobs_on_worker,
+                           .deadline = job.spec.deadline,
+                           .cancelled = &job.cancelled};
+  // A job that throws fails itself, not the worker: the daemon goes on serving.
   try {
-    if (job.spec.front_stage) {
-      absl::StatusOr<FrontStageResult> front = job.spec.front_stage(pool.config.name);
-      if (front.ok()) {
-        job.problem = std::move(front->problem);
-        front_energy = std::move(front->modeled_energy);
-        if (front_energy) front_cpu_seconds = ThreadCpuSeconds() - cpu_start;
-      } else {
-        front_status = front.status();
-      }
-    }
-    if (front_status.ok()) {
-      // The solve stops at the job's deadline or when its caller cancels, so a job past its
-      // deadline releases its worker.
-      outcome.result = pool.config.backend->SolveUntil(
-          job.problem, job.seed, neuropnp::StopCondition(job.spec.deadline, &job.cancelled));
-    } else {
-      outcome.result = front_status;
-    }
+    job.spec.run(context);
   } catch (const std::exception& e) {
-    outcome.result =
-        absl::InternalError(absl::StrCat("the ", pool.config.name, " backend failed: ", e.what()));
+    end.status = absl::InternalError(
+        absl::StrCat("the job failed on pool ", pool.config.name, ": ", e.what()));
   } catch (...) {
-    outcome.result = absl::InternalError(absl::StrCat("the ", pool.config.name, " backend failed"));
+    end.status = absl::InternalError(absl::StrCat("the job failed on pool ", pool.config.name));
   }
-  const double cpu_seconds = ThreadCpuSeconds() - cpu_start - front_cpu_seconds;
-  outcome.compute_ms = Ms(absl::Now() - start);
-  if (outcome.result.ok() && outcome.result->chip) {
-    backends::ChipFigures& chip = *outcome.result->chip;
-    // Jobs packed on one chip share its static power: each pays its share over its own run.
-    chip.jobs_on_chip = jobs_on_worker;
-    chip.static_energy_j /= jobs_on_worker;
-    outcome.energy = JobEnergy{
-        .joules = chip.dynamic_energy_j + chip.static_energy_j,
-        .source = "modeled",
-        .detail = absl::StrCat("chip dynamic + static energy (static power shared by ",
-                               jobs_on_worker, " job(s) on the chip), profile ", chip.profile)};
-  } else {
-    outcome.energy =
-        JobEnergy{.joules = cpu_seconds * options_.cpu_power_per_core_w,
-                  .source = "modeled",
-                  .detail = absl::StrFormat("worker thread CPU time %.3f ms x %.1f W per core (%s)",
-                                            cpu_seconds * 1e3, options_.cpu_power_per_core_w,
-                                            options_.cpu_power_source)};
-  }
-  if (front_energy) {
-    outcome.energy.joules += front_energy->joules;
-    if (front_energy->source != outcome.energy.source) outcome.energy.source = "modeled";
-    absl::StrAppend(&outcome.energy.detail, "; plus the front stage: ", front_energy->detail);
-  }
-  return outcome;
+  end.run_ms = Ms(absl::Now() - start);
+  return end;
 }
 
 void AccessQueue::CallbackReturned() {

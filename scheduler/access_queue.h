@@ -1,6 +1,9 @@
-// The shared access queue: every solve the daemon accepts waits here for a worker of a backend
-// pool (a cpu thread, an emulated Loihi 2 chip, ...). Independent of gRPC so that it can be
-// tested and reused on its own.
+// The shared access queue: every job the daemon accepts waits here for a worker of a backend
+// pool (a cpu thread, an emulated Loihi 2 chip, ...). It knows jobs, pools, priorities, fair
+// share, deadlines and cancellation, and nothing of what a job does: each job brings its own
+// run function, called on the worker that takes it (as Triton's schedulers take a run
+// function and never see the model). Independent of gRPC and of the backends, so that it can
+// be tested and reused on its own; server/solve_jobs.h makes the daemon's solves into jobs.
 //
 // Order of service, for a free worker of pool P:
 //   1. Only jobs P may run: those naming P, those naming "any" when P is an "any" pool, and,
@@ -11,9 +14,11 @@
 //      and a client that was idle joins at the level's current virtual time, so it can neither
 //      bank credit nor be starved by a flooding client).
 //   4. Within a client, first in first out.
-// Invariants: every job Submit accepted gets its callback called exactly once (result,
-// DEADLINE_EXCEEDED, CANCELLED or, at shutdown, UNAVAILABLE); a job whose deadline passed is
-// never started; callbacks run on no lock of the queue's, so they may call back into it.
+// Invariants: every job Submit accepted gets its callback called exactly once: after its run
+// function returned (status OK, or INTERNAL if it threw), or without its run function ever
+// being called (DEADLINE_EXCEEDED, CANCELLED or, at shutdown, UNAVAILABLE); a job whose
+// deadline passed is never started; run functions and callbacks run on no lock of the
+// queue's, so they may call back into it.
 #pragma once
 
 #include <atomic>
@@ -31,13 +36,13 @@
 
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
-#include "backends/backend.h"
-#include "geometry/types.h"
 
 namespace neuropose::scheduler {
 
 inline constexpr char kAnyBackend[] = "any";
 inline constexpr char kFallbackBackend[] = "cpu";
+
+struct JobSpec;
 
 struct PoolConfig {
   std::string name;        // the backend's registry name, used in requests and metrics
@@ -45,39 +50,33 @@ struct PoolConfig {
   std::string settings;    // the solver settings in words; reported only
   int workers = 1;         // jobs run at once (threads, or emulated chips)
   bool serves_any = true;  // takes requests for "any"
-  std::shared_ptr<const backends::PoseBackend> backend;
   // How many jobs like this one a worker holds at once (an emulated Loihi 2 chip holds several
-  // small networks on disjoint cores); null means one. A free worker packs, from what is
-  // already queued, as many as all of the packed jobs allow; it never waits for more.
-  std::function<int(const geometry::PnPProblem&)> jobs_per_worker;
+  // small networks on disjoint cores), from the job's size; null means one. A free worker
+  // packs, from what is already queued, as many as all of the packed jobs allow; it never
+  // waits for more. Jobs of size 0 are never packed.
+  std::function<int(const JobSpec&)> jobs_per_worker;
 };
 
 struct QueueOptions {
   int max_queued = 256;            // jobs waiting, all clients together
   int max_queued_per_client = 64;  // jobs waiting of one client identity
   int priority_levels = 3;         // levels 1..priority_levels
-  // Host power per busy core, for the modeled energy of jobs that run on the CPU.
-  double cpu_power_per_core_w = 0;
-  std::string cpu_power_source;
 };
 
-struct JobEnergy {
-  double joules = 0;
-  std::string source;  // "measured" or "modeled"
-  std::string detail;
+// What a worker tells the job it runs.
+struct RunContext {
+  std::string pool;  // the pool whose worker runs it
+  // Jobs the worker took together (packed onto one emulated chip); 1 when alone.
+  int jobs_on_worker = 1;
+  // The job's deadline, and a flag Cancel sets while it runs: work that checks them at bounded
+  // intervals stops in time and releases its worker.
+  absl::Time deadline = absl::InfiniteFuture();
+  const std::atomic<bool>* cancelled = nullptr;
 };
 
-// A stage a worker runs before the PnP solve when the job's problem comes out of an earlier
-// network (SPose on an event stack). It is given the pool's name (so it can run on the same
-// kind of backend) and returns the problem to solve; its error ends the job with that status.
-// Jobs with a front stage are never packed with others on one worker.
-struct FrontStageResult {
-  geometry::PnPProblem problem;
-  // Set when the stage's energy is modeled (a chip): added to the job's, and the stage's CPU
-  // time is left out of the job's CPU energy. Unset: its CPU time counts with the solve's.
-  std::optional<JobEnergy> modeled_energy;
-};
-using FrontStage = std::function<absl::StatusOr<FrontStageResult>(const std::string& pool)>;
+// The job's work, on the worker that took it. It reports its own result (through what it
+// captured); the queue only learns that it returned, or what it threw.
+using RunFunction = std::function<void(const RunContext&)>;
 
 struct JobSpec {
   std::string backend = kAnyBackend;  // a pool name or "any"
@@ -86,26 +85,25 @@ struct JobSpec {
   double weight = 1;                  // the client's share, > 0
   absl::Time deadline = absl::InfiniteFuture();
   bool fallback_to_cpu = false;
-  FrontStage front_stage;  // null: the submitted problem is solved as it is
+  // What PoolConfig::jobs_per_worker reads (for a solve: its correspondences); 0: never packed.
+  int size = 0;
+  RunFunction run;  // required
 };
 
-struct JobOutcome {
-  absl::StatusOr<backends::SolveResult> result;
+// How the queue ended a job.
+struct JobEnd {
+  // OK when the run function returned; INTERNAL when it threw; otherwise why it never ran.
+  absl::Status status;
   std::string pool;               // the pool that ran it; empty when it never ran
   std::string requested_backend;  // what the job named ("any" included)
   bool fallback = false;
   std::string fallback_reason;
   double queue_ms = 0;
-  double compute_ms = 0;  // the front stage's and the solve's
-  JobEnergy energy;
-  // Jobs the worker took together (packed onto one emulated chip); 1 when alone.
+  double run_ms = 0;  // the run function's wall time
   int jobs_on_worker = 1;
 };
 
-using JobCallback = std::function<void(JobOutcome)>;
-
-// The calling thread's CPU time, in seconds (what the queue's modeled CPU energy uses).
-double ThreadCpuSeconds();
+using JobCallback = std::function<void(JobEnd)>;
 using JobId = uint64_t;
 
 struct PoolState {
@@ -133,17 +131,16 @@ class AccessQueue {
   AccessQueue(const AccessQueue&) = delete;
   AccessQueue& operator=(const AccessQueue&) = delete;
 
-  // Admits a job, or says at once why not: INVALID_ARGUMENT (bad priority or weight),
-  // RESOURCE_EXHAUSTED (queue or the client's share of it full), DEADLINE_EXCEEDED (deadline
-  // already passed), UNAVAILABLE (draining, or a backend this queue has no pool for, unless
-  // fallback_to_cpu sends it to cpu). `done` is called exactly once iff this returns a
+  // Admits a job, or says at once why not: INVALID_ARGUMENT (bad priority or weight, no run
+  // function), RESOURCE_EXHAUSTED (queue or the client's share of it full), DEADLINE_EXCEEDED
+  // (deadline already passed), UNAVAILABLE (draining, or a backend this queue has no pool for,
+  // unless fallback_to_cpu sends it to cpu). `done` is called exactly once iff this returns a
   // JobId.
-  absl::StatusOr<JobId> Submit(JobSpec spec, geometry::PnPProblem problem, uint64_t seed,
-                               JobCallback done);
+  absl::StatusOr<JobId> Submit(JobSpec spec, JobCallback done);
 
   // Withdraws a waiting job; its callback gets CANCELLED. False when it already started or
-  // ended (its callback then comes, or came, from the worker); a running job is asked to stop,
-  // and a backend that checks (SolveUntil) answers CANCELLED at its next check.
+  // ended (its callback then comes, or came, from the worker); a running job is asked to stop
+  // (RunContext::cancelled), and work that checks it stops at its next check.
   bool Cancel(JobId id);
 
   // From now on Submit answers UNAVAILABLE; queued and running jobs go on.
@@ -163,8 +160,6 @@ class AccessQueue {
   struct Job {
     JobId id = 0;
     JobSpec spec;
-    geometry::PnPProblem problem;
-    uint64_t seed = 0;
     JobCallback done;
     absl::Time admitted;
     bool fallback = false;  // routed to cpu at admission
@@ -204,7 +199,7 @@ class AccessQueue {
   std::vector<std::unique_ptr<Job>> TakeExpiredLocked(absl::Time now);
   std::vector<std::unique_ptr<Job>> TakeAllLocked();
   void Unqueued(const Job& job);  // bookkeeping when a job leaves the queue; holds mu_
-  JobOutcome RunJob(Pool& pool, Job& job, int jobs_on_worker);
+  JobEnd RunJob(Pool& pool, Job& job, int jobs_on_worker);
   void CallbackReturned();  // takes mu_
 
   const QueueOptions options_;

@@ -6,7 +6,8 @@ add_library(neuropose_server
   event_stream.cc
   pose_service.cc
   proto_convert.cc
-  service_metrics.cc)
+  service_metrics.cc
+  solve_jobs.cc)
 target_link_libraries(neuropose_server
   PUBLIC neuropose_build_flags neuropose_scheduler neuropose_pipeline neuropose_proto gRPC::grpc++
     prometheus-cpp::core prometheus-cpp::pull absl::statusor absl::time absl::synchronization

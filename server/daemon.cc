@@ -62,6 +62,7 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
   std::unique_ptr<Daemon> daemon(new Daemon(config));
 
   std::vector<scheduler::PoolConfig> pools;
+  SolveJobs::Backends pool_backends;
   for (const BackendPoolConfig& pool : config.backends) {
     backends::BackendConfig backend_config;
     if (pool.name == "cpu") {
@@ -71,33 +72,35 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
     absl::StatusOr<std::unique_ptr<backends::PoseBackend>> backend =
         make_backend(pool.name, backend_config);
     if (!backend.ok()) return backend.status();
-    std::function<int(const geometry::PnPProblem&)> jobs_per_worker;
+    std::function<int(const scheduler::JobSpec&)> jobs_per_worker;
     if (pool.name == "loihi2" && pool.pack) {
       const neuropnp::SynapseLayout layout = backend_config.loihi2_layout;
       const neuropnp::Verification verification = backend_config.loihi2.verification;
-      jobs_per_worker = [layout, verification](const geometry::PnPProblem& problem) {
-        const int n = static_cast<int>(problem.points2d.size());
-        if (n < 1) return 0;
-        return backends::loihi2::ProblemsPerChip(neuropnp::Topology(n, layout, verification),
+      // A solve job's size is its correspondences (server/solve_jobs.h).
+      jobs_per_worker = [layout, verification](const scheduler::JobSpec& job) {
+        if (job.size < 1) return 0;
+        return backends::loihi2::ProblemsPerChip(neuropnp::Topology(job.size, layout, verification),
                                                  backends::loihi2::DefaultLoihi2Profile());
       };
     }
+    pool_backends[pool.name] = std::move(*backend);
     pools.push_back(scheduler::PoolConfig{
         .name = pool.name,
         .kind = KindOf(pool.name),
         .settings = pool.name == "loihi2" ? "the paper's Loihi settings" : pool.settings,
         .workers = pool.workers,
         .serves_any = pool.serves_any,
-        .backend = std::move(*backend),
         .jobs_per_worker = std::move(jobs_per_worker)});
   }
   const backends::loihi2::HardwareProfile& profile = backends::loihi2::DefaultLoihi2Profile();
-  scheduler::QueueOptions queue_options{
-      .max_queued = config.max_queued,
-      .max_queued_per_client = config.max_queued_per_client,
-      .priority_levels = config.priority_levels,
-      .cpu_power_per_core_w = profile.host_cpu.power_per_core_w,
-      .cpu_power_source = absl::StrCat("profile ", profile.name, " host_cpu.power_per_core_w")};
+  scheduler::QueueOptions queue_options{.max_queued = config.max_queued,
+                                        .max_queued_per_client = config.max_queued_per_client,
+                                        .priority_levels = config.priority_levels};
+  auto solve_jobs = std::make_unique<SolveJobs>(
+      std::move(pool_backends),
+      backends::HostCpuPower{
+          .watts_per_core = profile.host_cpu.power_per_core_w,
+          .source = absl::StrCat("profile ", profile.name, " host_cpu.power_per_core_w")});
   absl::StatusOr<std::unique_ptr<scheduler::AccessQueue>> queue =
       scheduler::AccessQueue::Create(queue_options, std::move(pools));
   if (!queue.ok()) return queue.status();
@@ -107,8 +110,10 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
       config.models_dir.empty() ? pipeline::DefaultModelsDirectory() : config.models_dir,
       &daemon->unavailable_models_);
   if (!models.ok()) return models.status();
-  daemon->service_ = std::make_unique<PoseServiceImpl>(config, daemon->queue_.get(),
-                                                       daemon->metrics_.get(), *std::move(models));
+  daemon->solve_jobs_ = std::move(solve_jobs);
+  daemon->service_ =
+      std::make_unique<PoseServiceImpl>(config, daemon->queue_.get(), daemon->solve_jobs_.get(),
+                                        daemon->metrics_.get(), *std::move(models));
 
   if (!config.metrics_listen.empty()) {
     try {

@@ -69,6 +69,7 @@ class Daemon {
   void SetServing(bool serving);
 
   DaemonConfig config_;
+  std::unique_ptr<SolveJobs> solve_jobs_;
   std::unique_ptr<scheduler::AccessQueue> queue_;
   std::unique_ptr<ServiceMetrics> metrics_;
   std::unique_ptr<PoseServiceImpl> service_;

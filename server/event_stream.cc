@@ -168,11 +168,11 @@ absl::StatusOr<EventStream::Fed> EventStream::Feed(const v1::EventChunk& chunk) 
   return std::move(completed_);
 }
 
-scheduler::FrontStage MakeSPoseFrontStage(std::shared_ptr<StackJobState> state,
-                                          double cpu_power_per_core_w) {
+backends::FrontStage MakeSPoseFrontStage(std::shared_ptr<StackJobState> state,
+                                         double cpu_power_per_core_w) {
   return [state = std::move(state), cpu_power_per_core_w](
-             const std::string& pool) -> absl::StatusOr<scheduler::FrontStageResult> {
-    const double cpu_start = scheduler::ThreadCpuSeconds();
+             const std::string& pool) -> absl::StatusOr<backends::FrontStageResult> {
+    const double cpu_start = backends::ThreadCpuSeconds();
     const backends::Stopwatch watch;
     absl::StatusOr<pipeline::SPoseExecutorPool::Lease> executor = state->served->Acquire(pool);
     if (!executor.ok()) return executor.status();
@@ -185,7 +185,7 @@ scheduler::FrontStage MakeSPoseFrontStage(std::shared_ptr<StackJobState> state,
     state->spose_ms = watch.ElapsedMs();
     state->spose_backend = std::string((*executor)->name());
     state->output = *std::move(output);
-    scheduler::FrontStageResult result;
+    backends::FrontStageResult result;
     if (state->output.chip) {
       const spose::ModeledChipCost& chip = *state->output.chip;
       state->spose_energy = {.joules = chip.dynamic_energy_j + chip.static_energy_j,
@@ -195,7 +195,7 @@ scheduler::FrontStage MakeSPoseFrontStage(std::shared_ptr<StackJobState> state,
                                  chip.chips, chip.profile)};
       result.modeled_energy = state->spose_energy;
     } else {
-      const double cpu_s = scheduler::ThreadCpuSeconds() - cpu_start;
+      const double cpu_s = backends::ThreadCpuSeconds() - cpu_start;
       state->spose_energy = {
           .joules = cpu_s * cpu_power_per_core_w,
           .source = "modeled",

@@ -10,13 +10,13 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "backends/solve_job.h"
 #include "events/event_decoder.h"
 #include "events/event_stack.h"
 #include "neuropose/v1/pose_service.pb.h"
 #include "pipeline/executor_pool.h"
 #include "pipeline/pose_model.h"
 #include "pipeline/stack_pose.h"
-#include "scheduler/access_queue.h"
 #include "server/stack_memory.h"
 
 namespace neuropose::server {
@@ -101,10 +101,10 @@ struct StackJobState {
   std::vector<int> used;
   std::string spose_backend;
   double spose_ms = 0;
-  scheduler::JobEnergy spose_energy;
+  backends::JobEnergy spose_energy;
 };
-scheduler::FrontStage MakeSPoseFrontStage(std::shared_ptr<StackJobState> state,
-                                          double cpu_power_per_core_w);
+backends::FrontStage MakeSPoseFrontStage(std::shared_ptr<StackJobState> state,
+                                         double cpu_power_per_core_w);
 
 // Adds SPose's figures to a stack job's result (after FillResult; the stack's own fields are
 // set when it is read); maps the inliers from problem indices to the model's landmarks.

@@ -105,9 +105,10 @@ class SolveReactor final : public grpc::ServerUnaryReactor {
     bool cancel_now = false;
     {
       std::lock_guard lock(mu_);
-      absl::StatusOr<scheduler::JobId> submitted =
-          queue->Submit(std::move(admission->spec), std::move(admission->problem), admission->seed,
-                        [this](scheduler::JobOutcome outcome) { OnJobDone(std::move(outcome)); });
+      absl::StatusOr<scheduler::JobId> submitted = service.SubmitSolve(
+          std::move(admission->spec),
+          backends::SolveJob{.problem = std::move(admission->problem), .seed = admission->seed},
+          [this](JobOutcome outcome) { OnJobDone(std::move(outcome)); });
       if (!submitted.ok()) {
         Reject(submitted.status());
         return;
@@ -141,7 +142,7 @@ class SolveReactor final : public grpc::ServerUnaryReactor {
     Finish(ToGrpc(status));
   }
 
-  void OnJobDone(scheduler::JobOutcome outcome) {
+  void OnJobDone(JobOutcome outcome) {
     grpc::Status status;
     {
       std::lock_guard lock(mu_);  // waits for the constructor to have stored the id
@@ -409,11 +410,12 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
     absl::StatusOr<scheduler::JobSpec> spec =
         service_.JobSpecFor(identity_, event_options_, DeadlineOf(context_));
     if (!spec.ok()) return spec.status();
-    spec->front_stage =
-        MakeSPoseFrontStage(std::move(state), service_.queue().options().cpu_power_per_core_w);
     // The front stage supplies the problem.
-    return SubmitLocked(index, slot, *std::move(spec), geometry::PnPProblem{},
-                        event_options_.seed());
+    return SubmitLocked(
+        index, slot, *std::move(spec),
+        backends::SolveJob{.seed = event_options_.seed(),
+                           .front_stage = MakeSPoseFrontStage(
+                               std::move(state), service_.host_cpu_power().watts_per_core)});
   }
 
   absl::Status AdmitLocked(uint64_t index, Slot& slot) {
@@ -422,17 +424,18 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
         service_.Admit(identity_, frame_.request(), DeadlineOf(context_));
     if (!admission.ok()) return admission.status();
     slot.correspondences = static_cast<int>(admission->problem.points2d.size());
-    return SubmitLocked(index, slot, std::move(admission->spec), std::move(admission->problem),
-                        admission->seed);
+    return SubmitLocked(
+        index, slot, std::move(admission->spec),
+        backends::SolveJob{.problem = std::move(admission->problem), .seed = admission->seed});
   }
 
   // Queues slot `index`'s job. The queue never calls back from inside Submit, so holding mu_
   // here is safe.
   absl::Status SubmitLocked(uint64_t index, Slot& slot, scheduler::JobSpec spec,
-                            geometry::PnPProblem problem, uint64_t seed) {
-    absl::StatusOr<scheduler::JobId> id = service_.queue().Submit(
-        std::move(spec), std::move(problem), seed,
-        [this, index](scheduler::JobOutcome outcome) { OnJobDone(index, std::move(outcome)); });
+                            backends::SolveJob job) {
+    absl::StatusOr<scheduler::JobId> id = service_.SubmitSolve(
+        std::move(spec), std::move(job),
+        [this, index](JobOutcome outcome) { OnJobDone(index, std::move(outcome)); });
     if (!id.ok()) return id.status();
     slot.queued = true;
     slot.job = *id;
@@ -442,7 +445,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
 
   // On a worker thread (not a gRPC reaction): Finish is called after mu_ is released, because
   // OnDone, which deletes this, may run as soon as it is.
-  void OnJobDone(uint64_t index, scheduler::JobOutcome outcome) {
+  void OnJobDone(uint64_t index, JobOutcome outcome) {
     std::unique_lock lock(mu_);
     --outstanding_jobs_;
     Slot& slot = slots_[index];
@@ -553,11 +556,13 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
 };
 
 PoseServiceImpl::PoseServiceImpl(const DaemonConfig& config, scheduler::AccessQueue* queue,
-                                 ServiceMetrics* metrics, ServedModels models)
+                                 const SolveJobs* solve_jobs, ServiceMetrics* metrics,
+                                 ServedModels models)
     : config_(config),
       limits_{.max_points = config.max_points, .default_threshold_px = config.default_threshold_px},
       authenticator_(config.tokens),
       queue_(queue),
+      solve_jobs_(solve_jobs),
       metrics_(metrics),
       models_(std::move(models)),
       stack_memory_(StackMemoryLedger::Create(int64_t{config.max_stack_mib_per_stream} << 20,

@@ -18,6 +18,7 @@
 #include "server/event_stream.h"
 #include "server/proto_convert.h"
 #include "server/service_metrics.h"
+#include "server/solve_jobs.h"
 
 namespace neuropose::server {
 
@@ -33,9 +34,9 @@ using PoseServiceBase = v1::PoseService::WithRawCallbackMethod_SolvePnP<
 
 class PoseServiceImpl final : public PoseServiceBase {
  public:
-  // `queue` and `metrics` must outlive the service.
+  // `queue`, `solve_jobs` and `metrics` must outlive the service.
   PoseServiceImpl(const DaemonConfig& config, scheduler::AccessQueue* queue,
-                  ServiceMetrics* metrics, ServedModels models = {});
+                  const SolveJobs* solve_jobs, ServiceMetrics* metrics, ServedModels models = {});
   // Stops the idle-stream reaper.
   ~PoseServiceImpl() override;
 
@@ -72,6 +73,12 @@ class PoseServiceImpl final : public PoseServiceBase {
   const ServedModels& models() const { return models_; }
   double default_threshold_px() const { return config_.default_threshold_px; }
   scheduler::AccessQueue& queue() { return *queue_; }
+  // Queues a solve (SolveJobs::Submit on this service's queue).
+  absl::StatusOr<scheduler::JobId> SubmitSolve(scheduler::JobSpec spec, backends::SolveJob job,
+                                               SolveCallback done) {
+    return solve_jobs_->Submit(*queue_, std::move(spec), std::move(job), std::move(done));
+  }
+  const backends::HostCpuPower& host_cpu_power() const { return solve_jobs_->power(); }
   ServiceMetrics& metrics() { return *metrics_; }
   int stream_window() const { return config_.stream_max_in_flight; }
   bool draining() const { return draining_.load(); }
@@ -83,6 +90,7 @@ class PoseServiceImpl final : public PoseServiceBase {
   const InputLimits limits_;
   const ClientAuthenticator authenticator_;
   scheduler::AccessQueue* queue_;
+  const SolveJobs* solve_jobs_;
   ServiceMetrics* metrics_;
   const ServedModels models_;
   // The admission checks of a new stream: total and per-client stream counts.

@@ -113,7 +113,7 @@ std::string ValidUtf8(absl::string_view text) {
   return out;
 }
 
-void FillResult(const scheduler::JobOutcome& outcome, double total_ms, v1::PoseResult& out) {
+void FillResult(const JobOutcome& outcome, double total_ms, v1::PoseResult& out) {
   out.set_backend(outcome.pool);
   out.set_fallback(outcome.fallback);
   out.set_fallback_reason(outcome.fallback_reason);

@@ -7,7 +7,7 @@
 #include "absl/strings/string_view.h"
 #include "geometry/types.h"
 #include "neuropose/v1/pose_service.pb.h"
-#include "scheduler/access_queue.h"
+#include "server/solve_jobs.h"
 
 namespace neuropose::server {
 
@@ -23,7 +23,7 @@ absl::StatusOr<geometry::PnPProblem> ProblemFromRequest(const v1::SolveRequest& 
                                                         const InputLimits& limits);
 
 // Fills the pose, inliers, backend and figures of `out` from a finished job (status OK).
-void FillResult(const scheduler::JobOutcome& outcome, double total_ms, v1::PoseResult& out);
+void FillResult(const JobOutcome& outcome, double total_ms, v1::PoseResult& out);
 
 // The status, its message made valid UTF-8 (ValidUtf8): a message can quote what a client sent
 // (a RAW header line), and a proto3 string that is not UTF-8 makes the whole PoseResult

@@ -180,7 +180,7 @@ void ServiceMetrics::RecordRequest(const std::string& rpc, const std::string& ba
       .Increment();
 }
 
-void ServiceMetrics::RecordJob(const scheduler::JobOutcome& outcome, int correspondences) {
+void ServiceMetrics::RecordJob(const JobOutcome& outcome, int correspondences) {
   if (outcome.pool.empty()) return;
   static const prometheus::Histogram::BucketBoundaries kSeconds = {
       0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 30};

@@ -15,6 +15,7 @@
 
 #include "absl/status/status.h"
 #include "scheduler/access_queue.h"
+#include "server/solve_jobs.h"
 
 namespace neuropose::server {
 
@@ -34,7 +35,7 @@ class ServiceMetrics {
   void RecordRequest(const std::string& rpc, const std::string& backend,
                      const absl::Status& status);
   // A job that ran: its waits, energy, inlier ratio and fallback.
-  void RecordJob(const scheduler::JobOutcome& outcome, int correspondences);
+  void RecordJob(const JobOutcome& outcome, int correspondences);
 
   void StreamOpened() { active_streams_->Increment(); }
   void StreamClosed() { active_streams_->Decrement(); }

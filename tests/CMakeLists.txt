@@ -42,6 +42,8 @@ set_tests_properties(events_cli_test PROPERTIES SKIP_RETURN_CODE 77)
 
 neuropose_test(access_queue_test access_queue_test.cc)
 target_link_libraries(access_queue_test PRIVATE neuropose_scheduler)
+neuropose_test(solve_jobs_test solve_jobs_test.cc)
+target_link_libraries(solve_jobs_test PRIVATE neuropose_server)
 
 # Events to poses on the command line and through the daemon, with the shipped models/builtin.
 neuropose_script_test(pose_cli_test 300 $<TARGET_FILE:neuropose>

@@ -1,11 +1,14 @@
 // The shared access queue on its own: order of service, bounds, deadlines, cancellation,
-// fallback and drain, with a backend whose solves the test releases one by one.
+// fallback and drain, with jobs whose work the test releases one by one.
 #include "scheduler/access_queue.h"
 
 #include <atomic>
 #include <condition_variable>
 #include <future>
+#include <map>
+#include <memory>
 #include <mutex>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -14,24 +17,16 @@
 namespace neuropose::scheduler {
 namespace {
 
-// A backend that records which problems it ran, in order, and blocks each solve until the
-// test opens the gate for it.
-class GatedBackend : public backends::PoseBackend {
+// The work of a pool's jobs: records which jobs ran, in order, and blocks each until the test
+// opens the gate for it.
+class GatedPool {
  public:
-  explicit GatedBackend(std::string name) : name_(std::move(name)) {}
-  std::string_view name() const override { return name_; }
-
-  absl::StatusOr<backends::SolveResult> Solve(const geometry::PnPProblem& problem,
-                                              uint64_t /*seed*/) const override {
+  void Run(const std::string& id) {
     std::unique_lock lock(mu_);
-    started_.push_back(problem.id);
+    started_.push_back(id);
     started_cv_.notify_all();
     gate_cv_.wait(lock, [&] { return permits_ > 0; });
     --permits_;
-    backends::SolveResult result;
-    result.backend = name_;
-    result.inliers = {0, 1, 2};
-    return result;
   }
 
   void Release(int n = 1) {
@@ -40,12 +35,12 @@ class GatedBackend : public backends::PoseBackend {
     gate_cv_.notify_all();
   }
   void ReleaseAll() { Release(1 << 20); }
-  // Waits until `n` solves have started.
+  // Waits until `n` jobs have started.
   void AwaitStarted(size_t n) {
     std::unique_lock lock(mu_);
     ASSERT_TRUE(
         started_cv_.wait_for(lock, std::chrono::seconds(10), [&] { return started_.size() >= n; }))
-        << "only " << started_.size() << " of " << n << " solves started";
+        << "only " << started_.size() << " of " << n << " jobs started";
   }
   std::vector<std::string> started() const {
     std::lock_guard lock(mu_);
@@ -53,55 +48,59 @@ class GatedBackend : public backends::PoseBackend {
   }
 
  private:
-  std::string name_;
   mutable std::mutex mu_;
-  mutable std::condition_variable gate_cv_;
-  mutable std::condition_variable started_cv_;
-  mutable int permits_ = 0;
-  mutable std::vector<std::string> started_;
+  std::condition_variable gate_cv_;
+  std::condition_variable started_cv_;
+  int permits_ = 0;
+  std::vector<std::string> started_;
 };
+
+// The gate of each pool, by name.
+using Gates = std::map<std::string, std::shared_ptr<GatedPool>>;
+
+// `spec` as job `id`: it runs on the gate of whichever pool takes it.
+JobSpec Work(JobSpec spec, const std::string& id, std::shared_ptr<const Gates> gates) {
+  spec.run = [id, gates = std::move(gates)](const RunContext& context) {
+    gates->at(context.pool)->Run(id);
+  };
+  return spec;
+}
 
 // Collects every callback; checks that each job reports exactly once.
 class Outcomes {
  public:
   JobCallback For(const std::string& id) {
-    return [this, id](JobOutcome outcome) {
+    return [this, id](JobEnd end) {
       std::lock_guard lock(mu_);
-      EXPECT_FALSE(outcomes_.contains(id)) << id << " reported twice";
-      outcomes_.emplace(id, std::move(outcome));
+      EXPECT_FALSE(ends_.contains(id)) << id << " reported twice";
+      ends_.emplace(id, std::move(end));
       cv_.notify_all();
     };
   }
   void AwaitCount(size_t n) {
     std::unique_lock lock(mu_);
-    ASSERT_TRUE(cv_.wait_for(lock, std::chrono::seconds(10), [&] { return outcomes_.size() >= n; }))
-        << outcomes_.size() << " of " << n << " outcomes";
+    ASSERT_TRUE(cv_.wait_for(lock, std::chrono::seconds(10), [&] { return ends_.size() >= n; }))
+        << ends_.size() << " of " << n << " outcomes";
   }
   absl::StatusCode Code(const std::string& id) {
     std::lock_guard lock(mu_);
-    auto it = outcomes_.find(id);
-    return it == outcomes_.end() ? absl::StatusCode::kUnknown : it->second.result.status().code();
+    auto it = ends_.find(id);
+    return it == ends_.end() ? absl::StatusCode::kUnknown : it->second.status.code();
   }
-  JobOutcome Get(const std::string& id) {
+  JobEnd Get(const std::string& id) {
     std::lock_guard lock(mu_);
-    return outcomes_.at(id);
+    return ends_.at(id);
   }
   size_t size() {
     std::lock_guard lock(mu_);
-    return outcomes_.size();
+    return ends_.size();
   }
 
  private:
   std::mutex mu_;
   std::condition_variable cv_;
-  std::map<std::string, JobOutcome> outcomes_;
+  std::map<std::string, JobEnd> ends_;
 };
-
-geometry::PnPProblem Problem(const std::string& id) {
-  geometry::PnPProblem problem;
-  problem.id = id;
-  return problem;
-}
 
 QueueOptions Limits(int max_queued, int max_queued_per_client) {
   QueueOptions options;
@@ -110,12 +109,11 @@ QueueOptions Limits(int max_queued, int max_queued_per_client) {
   return options;
 }
 
-PoolConfig Pool(const std::string& name, int workers, std::shared_ptr<GatedBackend> backend) {
+PoolConfig Pool(const std::string& name, int workers) {
   PoolConfig pool;
   pool.name = name;
   pool.kind = "test";
   pool.workers = workers;
-  pool.backend = std::move(backend);
   return pool;
 }
 
@@ -124,36 +122,43 @@ JobSpec Spec(const std::string& backend, const std::string& client, int priority
   spec.backend = backend;
   spec.client = client;
   spec.priority = priority;
+  spec.run = [](const RunContext&) {};
   return spec;
 }
 
 struct Fixture {
-  std::shared_ptr<GatedBackend> cpu = std::make_shared<GatedBackend>("cpu");
-  std::shared_ptr<GatedBackend> chip = std::make_shared<GatedBackend>("loihi2");
+  std::shared_ptr<GatedPool> cpu = std::make_shared<GatedPool>();
+  std::shared_ptr<GatedPool> chip = std::make_shared<GatedPool>();
+  std::shared_ptr<const Gates> gates =
+      std::make_shared<const Gates>(Gates{{"cpu", cpu}, {"loihi2", chip}});
   std::unique_ptr<AccessQueue> queue;
   Outcomes outcomes;
 
   explicit Fixture(QueueOptions options = {}, int cpu_workers = 1, bool with_chip = true) {
     std::vector<PoolConfig> pools;
-    pools.push_back(Pool("cpu", cpu_workers, cpu));
-    if (with_chip) pools.push_back(Pool("loihi2", 1, chip));
+    pools.push_back(Pool("cpu", cpu_workers));
+    if (with_chip) pools.push_back(Pool("loihi2", 1));
     queue = *AccessQueue::Create(options, std::move(pools));
   }
   ~Fixture() {
     cpu->ReleaseAll();
     chip->ReleaseAll();
   }
+  // Queues job `id`, reporting to `outcomes` unless `done` is given.
+  absl::StatusOr<JobId> Queue(JobSpec spec, const std::string& id, JobCallback done = nullptr) {
+    return queue->Submit(Work(std::move(spec), id, gates),
+                         done ? std::move(done) : outcomes.For(id));
+  }
   void Submit(const std::string& id, JobSpec spec) {
-    ASSERT_TRUE(queue->Submit(std::move(spec), Problem(id), 0, outcomes.For(id)).ok()) << id;
+    ASSERT_TRUE(Queue(std::move(spec), id).ok()) << id;
   }
 };
 
 TEST(AccessQueueTest, RejectsBadPools) {
   EXPECT_EQ(AccessQueue::Create({}, {}).status().code(), absl::StatusCode::kInvalidArgument);
-  auto backend = std::make_shared<GatedBackend>("cpu");
-  std::vector<PoolConfig> twice = {Pool("cpu", 1, backend), Pool("cpu", 1, backend)};
+  std::vector<PoolConfig> twice = {Pool("cpu", 1), Pool("cpu", 1)};
   EXPECT_EQ(AccessQueue::Create({}, twice).status().code(), absl::StatusCode::kInvalidArgument);
-  std::vector<PoolConfig> no_workers = {Pool("cpu", 0, backend)};
+  std::vector<PoolConfig> no_workers = {Pool("cpu", 0)};
   EXPECT_EQ(AccessQueue::Create({}, no_workers).status().code(),
             absl::StatusCode::kInvalidArgument);
 }
@@ -218,11 +223,11 @@ TEST(AccessQueueTest, BoundedQueueRejectsWithResourceExhausted) {
   f.Submit("blocker", Spec("cpu", "a"));
   f.cpu->AwaitStarted(1);
   for (int i = 0; i < 3; ++i) f.Submit("a" + std::to_string(i), Spec("cpu", "a"));
-  absl::StatusOr<JobId> over_client = f.queue->Submit(Spec("cpu", "a"), Problem("a3"), 0, {});
+  absl::StatusOr<JobId> over_client = f.Queue(Spec("cpu", "a"), "a3", [](JobEnd) {});
   EXPECT_EQ(over_client.status().code(), absl::StatusCode::kResourceExhausted);
   EXPECT_NE(over_client.status().message().find("max_queued_per_client"), std::string::npos);
   f.Submit("b0", Spec("cpu", "b"));
-  absl::StatusOr<JobId> over_all = f.queue->Submit(Spec("cpu", "b"), Problem("b1"), 0, {});
+  absl::StatusOr<JobId> over_all = f.Queue(Spec("cpu", "b"), "b1", [](JobEnd) {});
   EXPECT_EQ(over_all.status().code(), absl::StatusCode::kResourceExhausted);
   f.cpu->ReleaseAll();
   f.outcomes.AwaitCount(5);
@@ -246,7 +251,7 @@ TEST(AccessQueueTest, ExpiredJobsAreNeverStarted) {
   EXPECT_EQ(f.cpu->started(), std::vector<std::string>{"blocker"});
   JobSpec late = Spec("cpu", "a");
   late.deadline = absl::Now() - absl::Milliseconds(1);
-  EXPECT_EQ(f.queue->Submit(late, Problem("late"), 0, {}).status().code(),
+  EXPECT_EQ(f.Queue(late, "late", [](JobEnd) {}).status().code(),
             absl::StatusCode::kDeadlineExceeded);
 }
 
@@ -254,8 +259,7 @@ TEST(AccessQueueTest, CancelWithdrawsQueuedWorkOnly) {
   Fixture f({}, 1, false);
   f.Submit("running", Spec("cpu", "a"));
   f.cpu->AwaitStarted(1);
-  absl::StatusOr<JobId> queued =
-      f.queue->Submit(Spec("cpu", "a"), Problem("queued"), 0, f.outcomes.For("queued"));
+  absl::StatusOr<JobId> queued = f.Queue(Spec("cpu", "a"), "queued");
   ASSERT_TRUE(queued.ok());
   EXPECT_TRUE(f.queue->Cancel(*queued));
   EXPECT_FALSE(f.queue->Cancel(*queued));  // already gone
@@ -270,15 +274,15 @@ TEST(AccessQueueTest, CancelWithdrawsQueuedWorkOnly) {
 
 TEST(AccessQueueTest, FallsBackToCpuWhenTheBackendIsAbsent) {
   Fixture f({}, 1, /*with_chip=*/false);
-  EXPECT_EQ(f.queue->Submit(Spec("loihi2", "a"), Problem("x"), 0, {}).status().code(),
+  EXPECT_EQ(f.Queue(Spec("loihi2", "a"), "x", [](JobEnd) {}).status().code(),
             absl::StatusCode::kUnavailable);
   JobSpec spec = Spec("loihi2", "a");
   spec.fallback_to_cpu = true;
   f.Submit("fallback", spec);
   f.cpu->ReleaseAll();
   f.outcomes.AwaitCount(1);
-  const JobOutcome outcome = f.outcomes.Get("fallback");
-  EXPECT_TRUE(outcome.result.ok());
+  const JobEnd outcome = f.outcomes.Get("fallback");
+  EXPECT_TRUE(outcome.status.ok());
   EXPECT_EQ(outcome.pool, "cpu");
   EXPECT_TRUE(outcome.fallback);
   EXPECT_NE(outcome.fallback_reason.find("not served"), std::string::npos);
@@ -336,10 +340,9 @@ TEST(AccessQueueTest, AnyGoesToWhicheverPoolIsFree) {
 TEST(AccessQueueTest, AnsweredJobsAreNoLongerRunningWhileTheirWorkerIsBusy) {
   Fixture f({}, 1, false);
   std::promise<PoolState> seen;
-  ASSERT_TRUE(f.queue
-                  ->Submit(Spec("cpu", "a"), Problem("job"), 0,
-                           [&](JobOutcome) { seen.set_value(f.queue->Pools().front()); })
-                  .ok());
+  ASSERT_TRUE(f.Queue(Spec("cpu", "a"), "job", [&](JobEnd) {
+                 seen.set_value(f.queue->Pools().front());
+               }).ok());
   f.cpu->AwaitStarted(1);
   EXPECT_EQ(f.queue->Pools().front().running, 1);
   f.cpu->ReleaseAll();
@@ -362,23 +365,24 @@ TEST(AccessQueueTest, DrainFinishesWorkAndFailsWhatCannotStart) {
   EXPECT_EQ(failed, 1);
   EXPECT_EQ(f.outcomes.Code("running"), absl::StatusCode::kOk);
   EXPECT_EQ(f.outcomes.Code("queued"), absl::StatusCode::kUnavailable);
-  EXPECT_EQ(f.queue->Submit(Spec("cpu", "a"), Problem("after"), 0, {}).status().code(),
+  EXPECT_EQ(f.Queue(Spec("cpu", "a"), "after", [](JobEnd) {}).status().code(),
             absl::StatusCode::kUnavailable);
 }
 
 TEST(AccessQueueTest, PacksQueuedJobsThatFitOneWorkerTogether) {
-  auto chip = std::make_shared<GatedBackend>("loihi2");
-  PoolConfig pool = Pool("loihi2", 1, chip);
-  // "big" problems hold the chip alone; others fit three to a chip.
-  pool.jobs_per_worker = [](const geometry::PnPProblem& problem) {
-    return problem.id.rfind("big", 0) == 0 ? 1 : 3;
-  };
+  auto chip = std::make_shared<GatedPool>();
+  auto gates = std::make_shared<const Gates>(Gates{{"loihi2", chip}});
+  PoolConfig pool = Pool("loihi2", 1);
+  // "big" jobs hold the chip alone; others fit three to a chip.
+  pool.jobs_per_worker = [](const JobSpec& job) { return job.size >= 100 ? 1 : 3; };
   std::vector<PoolConfig> pools;
   pools.push_back(std::move(pool));
   auto queue = *AccessQueue::Create({}, std::move(pools));
   Outcomes outcomes;
   auto submit = [&](const std::string& id) {
-    ASSERT_TRUE(queue->Submit(Spec("loihi2", "a"), Problem(id), 0, outcomes.For(id)).ok());
+    JobSpec spec = Spec("loihi2", "a");
+    spec.size = id.rfind("big", 0) == 0 ? 100 : 10;
+    ASSERT_TRUE(queue->Submit(Work(std::move(spec), id, gates), outcomes.For(id)).ok());
   };
   submit("first");
   chip->AwaitStarted(1);
@@ -396,59 +400,50 @@ TEST(AccessQueueTest, PacksQueuedJobsThatFitOneWorkerTogether) {
   EXPECT_EQ(chip->started(), (std::vector<std::string>{"first", "s1", "s2", "s3", "big1", "s4"}));
 }
 
-// A front stage runs on the worker of the pool that took the job, names that pool, hands the
-// solver its problem, and adds its modeled energy; its error ends the job; such jobs are never
-// packed.
-TEST(AccessQueueTest, FrontStageRunsOnTheWorkerBeforeTheSolve) {
-  auto chip = std::make_shared<GatedBackend>("loihi2");
-  PoolConfig pool = Pool("loihi2", 1, chip);
-  pool.jobs_per_worker = [](const geometry::PnPProblem&) { return 3; };
+// Jobs of size 0 (a solve whose problem a front stage makes) are never packed.
+TEST(AccessQueueTest, JobsWithoutASizeAreNeverPacked) {
+  auto chip = std::make_shared<GatedPool>();
+  auto gates = std::make_shared<const Gates>(Gates{{"loihi2", chip}});
+  PoolConfig pool = Pool("loihi2", 1);
+  pool.jobs_per_worker = [](const JobSpec&) { return 3; };
   std::vector<PoolConfig> pools;
   pools.push_back(std::move(pool));
   auto queue = *AccessQueue::Create({}, std::move(pools));
   Outcomes outcomes;
-  std::mutex mu;
-  std::vector<std::string> stage_pools;
-  auto front = [&](const std::string& id, bool fail) {
-    JobSpec spec = Spec("loihi2", "a");
-    spec.front_stage = [&, id, fail](const std::string& on) -> absl::StatusOr<FrontStageResult> {
-      {
-        std::lock_guard lock(mu);
-        stage_pools.push_back(on);
-      }
-      if (fail) return absl::FailedPreconditionError("too few landmarks");
-      FrontStageResult result;
-      result.problem = Problem(id + "-solved");
-      result.modeled_energy = JobEnergy{.joules = 0.5, .source = "modeled", .detail = "stage"};
-      return result;
-    };
-    ASSERT_TRUE(queue->Submit(std::move(spec), Problem(id), 0, outcomes.For(id)).ok());
-  };
-  ASSERT_TRUE(queue->Submit(Spec("loihi2", "a"), Problem("first"), 0, outcomes.For("first")).ok());
-  chip->AwaitStarted(1);
-  front("e1", false);
-  front("e2", true);
-  front("e3", false);
+  for (const char* id : {"first", "e1", "e2", "e3"}) {
+    ASSERT_TRUE(queue->Submit(Work(Spec("loihi2", "a"), id, gates), outcomes.For(id)).ok());
+    if (std::string(id) == "first") chip->AwaitStarted(1);
+  }
   chip->ReleaseAll();
   outcomes.AwaitCount(4);
-  EXPECT_EQ(chip->started(), (std::vector<std::string>{"first", "e1-solved", "e3-solved"}));
-  EXPECT_EQ(stage_pools, (std::vector<std::string>{"loihi2", "loihi2", "loihi2"}));
-  EXPECT_EQ(outcomes.Get("e1").jobs_on_worker, 1);
-  EXPECT_EQ(outcomes.Get("e3").jobs_on_worker, 1);
-  EXPECT_EQ(outcomes.Code("e2"), absl::StatusCode::kFailedPrecondition);
-  EXPECT_GE(outcomes.Get("e1").energy.joules, 0.5);
-  EXPECT_NE(outcomes.Get("e1").energy.detail.find("front stage: stage"), std::string::npos);
+  for (const char* id : {"first", "e1", "e2", "e3"}) {
+    EXPECT_EQ(outcomes.Get(id).jobs_on_worker, 1) << id;
+  }
+}
+
+// A run function that throws fails its job with INTERNAL naming the pool; the worker goes on.
+TEST(AccessQueueTest, AJobThatThrowsFailsItselfOnly) {
+  Fixture f({}, 1, false);
+  JobSpec thrower = Spec("cpu", "a");
+  thrower.run = [](const RunContext&) { throw std::runtime_error("boom"); };
+  ASSERT_TRUE(f.queue->Submit(thrower, f.outcomes.For("thrower")).ok());
+  f.Submit("after", Spec("cpu", "a"));
+  f.cpu->ReleaseAll();
+  f.outcomes.AwaitCount(2);
+  EXPECT_EQ(f.outcomes.Code("thrower"), absl::StatusCode::kInternal);
+  EXPECT_NE(f.outcomes.Get("thrower").status.message().find("boom"), std::string::npos);
+  EXPECT_EQ(f.outcomes.Code("after"), absl::StatusCode::kOk);
 }
 
 TEST(AccessQueueTest, RejectsBadSpecs) {
   Fixture f({}, 1, false);
-  EXPECT_EQ(f.queue->Submit(Spec("cpu", "a", 0), Problem("p"), 0, {}).status().code(),
+  EXPECT_EQ(f.Queue(Spec("cpu", "a", 0), "p", [](JobEnd) {}).status().code(),
             absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(f.queue->Submit(Spec("cpu", "a", 4), Problem("p"), 0, {}).status().code(),
+  EXPECT_EQ(f.Queue(Spec("cpu", "a", 4), "p", [](JobEnd) {}).status().code(),
             absl::StatusCode::kInvalidArgument);
   JobSpec weightless = Spec("cpu", "a");
   weightless.weight = 0;
-  EXPECT_EQ(f.queue->Submit(weightless, Problem("p"), 0, {}).status().code(),
+  EXPECT_EQ(f.Queue(weightless, "p", [](JobEnd) {}).status().code(),
             absl::StatusCode::kInvalidArgument);
 }
 

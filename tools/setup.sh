@@ -114,15 +114,15 @@ run_service_demo() {
 # TSan for the concurrent parts: the access queue, the daemon and its event streams
 # (tests/tsan.supp says why gRPC's own internals are excluded). Only their test programs are
 # built. With debug info: the suppressions match gRPC's inlined header code by file name.
-readonly TSAN_TESTS=(access_queue_test daemon_test event_stream_test event_stream_fuzz_test
-  stream_hardening_test api_fuzz_replay_test)
+readonly TSAN_TESTS=(access_queue_test solve_jobs_test daemon_test event_stream_test
+  event_stream_fuzz_test stream_hardening_test api_fuzz_replay_test)
 run_tsan() {
   cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DNEUROPOSE_WERROR=ON \
     -DNEUROPOSE_SANITIZE=thread -DNEUROPOSE_BUILD_BENCHMARKS=OFF >/dev/null
   cmake --build build-tsan -j "$JOBS" --target "${TSAN_TESTS[@]}" neuropose
   TSAN_OPTIONS="halt_on_error=1 ignore_noninstrumented_modules=1 report_mutex_bugs=0 suppressions=$PWD/tests/tsan.supp" \
     NEUROPOSE_TEST_TIME_SCALE=20 ctest --test-dir build-tsan --output-on-failure -j "$JOBS" \
-    -R 'AccessQueue|Daemon|EventStream|StreamHardening|FaultyBackend|api_fuzz_replay'
+    -R 'AccessQueue|SolveJobs|Daemon|EventStream|StreamHardening|FaultyBackend|api_fuzz_replay'
 }
 
 command="${1:-demo}"

@@ -1,0 +1,59 @@
+// A solve as a worker runs it: an optional front stage that produces the problem (SPose on an
+// event stack), then the pool's backend, then the energy the job cost. The access queue
+// (scheduler/) decides when and where; this says what the work is and what it cost.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "backends/backend.h"
+#include "geometry/types.h"
+#include "neuropnp/stop_condition.h"
+
+namespace neuropose::backends {
+
+struct JobEnergy {
+  double joules = 0;
+  std::string source;  // "measured" or "modeled"
+  std::string detail;
+};
+
+// Host power per busy core, for the modeled energy of work that runs on the CPU.
+struct HostCpuPower {
+  double watts_per_core = 0;
+  std::string source;
+};
+
+// A stage a worker runs before the PnP solve when the job's problem comes out of an earlier
+// network. It is given the pool's name (so it can run on the same kind of backend) and returns
+// the problem to solve; its error ends the job with that status.
+struct FrontStageResult {
+  geometry::PnPProblem problem;
+  // Set when the stage's energy is modeled (a chip): added to the job's, and the stage's CPU
+  // time is left out of the job's CPU energy. Unset: its CPU time counts with the solve's.
+  std::optional<JobEnergy> modeled_energy;
+};
+using FrontStage = std::function<absl::StatusOr<FrontStageResult>(const std::string& pool)>;
+
+struct SolveJob {
+  geometry::PnPProblem problem;  // solved as it is, unless front_stage supplies it
+  uint64_t seed = 0;
+  FrontStage front_stage;  // null: none
+};
+
+struct SolveJobResult {
+  absl::StatusOr<SolveResult> result = absl::UnknownError("the job did not run");
+  JobEnergy energy;
+};
+
+// Runs `job` on the calling thread with `backend`, the backend of pool `pool`, until `stop`
+// says to give up. `jobs_on_worker` jobs packed on one chip share its static power. A stage
+// or backend that throws fails the job with INTERNAL naming the pool.
+SolveJobResult RunSolveJob(const PoseBackend& backend, const std::string& pool, SolveJob& job,
+                           const neuropnp::StopCondition& stop, int jobs_on_worker,
+                           const HostCpuPower& power);
+
+}  // namespace neuropose::backends

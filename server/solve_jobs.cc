@@ -1,0 +1,51 @@
+#include "server/solve_jobs.h"
+
+#include "absl/strings/str_cat.h"
+
+namespace neuropose::server {
+namespace {
+
+// Shared by the job's run function and its callback: the queue calls them one after the other
+// on the same worker thread, or only the callback (a job that never ran).
+struct JobState {
+  backends::SolveJob job;
+  backends::SolveJobResult solved;
+};
+
+}  // namespace
+
+absl::StatusOr<scheduler::JobId> SolveJobs::Submit(scheduler::AccessQueue& queue,
+                                                   scheduler::JobSpec spec, backends::SolveJob job,
+                                                   SolveCallback done) const {
+  spec.size = job.front_stage ? 0 : static_cast<int>(job.problem.points2d.size());
+  auto state = std::make_shared<JobState>();
+  state->job = std::move(job);
+  spec.run = [backends = backends_, power = power_, state](const scheduler::RunContext& context) {
+    const auto backend = backends->find(context.pool);
+    if (backend == backends->end()) {
+      state->solved.result =
+          absl::InternalError(absl::StrCat("pool ", context.pool, " has no backend"));
+      return;
+    }
+    state->solved =
+        backends::RunSolveJob(*backend->second, context.pool, state->job,
+                              neuropnp::StopCondition(context.deadline, context.cancelled),
+                              context.jobs_on_worker, power);
+  };
+  return queue.Submit(std::move(spec), [state, done = std::move(done)](scheduler::JobEnd end) {
+    JobOutcome outcome;
+    outcome.result = end.status.ok() ? std::move(state->solved.result)
+                                     : absl::StatusOr<backends::SolveResult>(end.status);
+    outcome.energy = std::move(state->solved.energy);
+    outcome.pool = std::move(end.pool);
+    outcome.requested_backend = std::move(end.requested_backend);
+    outcome.fallback = end.fallback;
+    outcome.fallback_reason = std::move(end.fallback_reason);
+    outcome.queue_ms = end.queue_ms;
+    outcome.compute_ms = end.run_ms;
+    outcome.jobs_on_worker = end.jobs_on_worker;
+    done(std::move(outcome));
+  });
+}
+
+}  // namespace neuropose::server

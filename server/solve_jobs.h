@@ -1,0 +1,56 @@
+// The daemon's solves as access-queue jobs: the queue (scheduler/) decides when and on which
+// pool; the job's run function looks the pool's backend up here and runs the solve
+// (backends/solve_job.h) on the worker that took it.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "backends/backend.h"
+#include "backends/solve_job.h"
+#include "scheduler/access_queue.h"
+
+namespace neuropose::server {
+
+// What a solve job ended with: the solve's result and energy, and the queue's account of it.
+struct JobOutcome {
+  absl::StatusOr<backends::SolveResult> result = absl::UnknownError("the job did not run");
+  std::string pool;               // the pool that ran it; empty when it never ran
+  std::string requested_backend;  // what the job named ("any" included)
+  bool fallback = false;
+  std::string fallback_reason;
+  double queue_ms = 0;
+  double compute_ms = 0;  // the front stage's and the solve's
+  backends::JobEnergy energy;
+  // Jobs the worker took together (packed onto one emulated chip); 1 when alone.
+  int jobs_on_worker = 1;
+};
+
+using SolveCallback = std::function<void(JobOutcome)>;
+
+class SolveJobs {
+ public:
+  // The backend of each pool, by pool name.
+  using Backends = std::map<std::string, std::shared_ptr<const backends::PoseBackend>>;
+  SolveJobs(Backends backends, backends::HostCpuPower power)
+      : backends_(std::make_shared<const Backends>(std::move(backends))),
+        power_(std::move(power)) {}
+
+  // Queues `job` under `spec` (whose run function and size this sets) on `queue`, whose pools
+  // must be among the backends here. `done` is called exactly once iff this returns a JobId,
+  // as AccessQueue::Submit promises. Jobs with a front stage are never packed with others.
+  absl::StatusOr<scheduler::JobId> Submit(scheduler::AccessQueue& queue, scheduler::JobSpec spec,
+                                          backends::SolveJob job, SolveCallback done) const;
+
+  const backends::HostCpuPower& power() const { return power_; }
+
+ private:
+  // Shared with every queued job, which may outlive this.
+  std::shared_ptr<const Backends> backends_;
+  backends::HostCpuPower power_;
+};
+
+}  // namespace neuropose::server
