@@ -1,4 +1,4 @@
-// The one interface through which callers (the CLI, the evaluation, later the daemon) reach a
+// The one interface through which callers (the CLI, the evaluation, the daemon) reach a
 // pose backend. Backends are stateless between calls and safe to call from several threads.
 #pragma once
 

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "sim/object_catalog.h"
 #include "sim/scene_files.h"
 
@@ -55,7 +56,8 @@ absl::StatusOr<PoseModel> LoadPoseModel(const std::string& directory, std::strin
   if (auto it = meta.find("scene"); it != meta.end()) {
     const std::vector<std::string> names = sim::SimObjectNames();
     if (!it->is_string() || std::find(names.begin(), names.end(), *it) == names.end()) {
-      return Invalid(directory, "\"scene\" must be builtin, fresh or mustard");
+      return Invalid(directory,
+                     absl::StrCat("\"scene\" must be one of ", absl::StrJoin(names, ", ")));
     }
     model.scene = *it;
   }

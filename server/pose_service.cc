@@ -49,27 +49,30 @@ void SerializeRaw(const Message& message, grpc::ByteBuffer& out) {
 }
 
 // The listings' answer: the caller's identity checked and its request parsed (INVALID_ARGUMENT
-// naming the message otherwise), then `fill` builds the response.
+// naming the message otherwise), then `fill` builds the response; counted in the metrics as
+// every call is.
 template <typename Request, typename Response, typename Fill>
-grpc::ServerUnaryReactor* AnswerListing(const PoseServiceImpl& service,
+grpc::ServerUnaryReactor* AnswerListing(PoseServiceImpl& service, const char* rpc,
                                         grpc::CallbackServerContext* context,
                                         const grpc::ByteBuffer* raw_request,
                                         grpc::ByteBuffer* raw_response, Fill fill) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   absl::StatusOr<ClientIdentity> identity = service.Authenticate(context);
   Request request;
+  absl::Status status;
   if (!identity.ok()) {
-    reactor->Finish(ToGrpc(identity.status()));
+    status = identity.status();
   } else if (!ParseRaw(*raw_request, request)) {
-    reactor->Finish(ToGrpc(absl::InvalidArgumentError(absl::StrCat(
-        "the request's ", raw_request->Length(), " bytes are not a ",
-        Request::descriptor()->full_name(), " (protobuf): check the client's proto"))));
+    status = absl::InvalidArgumentError(
+        absl::StrCat("the request's ", raw_request->Length(), " bytes are not a ",
+                     Request::descriptor()->full_name(), " (protobuf): check the client's proto"));
   } else {
     Response response;
     fill(response);
     SerializeRaw(response, *raw_response);
-    reactor->Finish(grpc::Status::OK);
   }
+  service.metrics().RecordRequest(rpc, kNoBackend, status);
+  reactor->Finish(ToGrpc(status));
   return reactor;
 }
 
@@ -741,7 +744,7 @@ grpc::ServerUnaryReactor* PoseServiceImpl::ListBackends(grpc::CallbackServerCont
                                                         const grpc::ByteBuffer* request,
                                                         grpc::ByteBuffer* response) {
   return AnswerListing<v1::ListBackendsRequest, v1::ListBackendsResponse>(
-      *this, context, request, response, [&](v1::ListBackendsResponse& out) {
+      *this, "ListBackends", context, request, response, [&](v1::ListBackendsResponse& out) {
         for (const scheduler::PoolState& pool : queue_->Pools()) {
           v1::BackendInfo& info = *out.add_backends();
           info.set_name(pool.name);
@@ -760,7 +763,7 @@ grpc::ServerUnaryReactor* PoseServiceImpl::ListModels(grpc::CallbackServerContex
                                                       const grpc::ByteBuffer* request,
                                                       grpc::ByteBuffer* response) {
   return AnswerListing<v1::ListModelsRequest, v1::ListModelsResponse>(
-      *this, context, request, response, [&](v1::ListModelsResponse& out) {
+      *this, "ListModels", context, request, response, [&](v1::ListModelsResponse& out) {
         for (const auto& [name, served] : models_) {
           const pipeline::PoseModel* model = &served->model();
           v1::ModelInfo& info = *out.add_models();

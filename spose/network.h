@@ -1,5 +1,5 @@
 // SPose, the spiking landmark regressor (the source paper's Sec. "SNN for landmark
-// regression"), described once as data; executors (backends/cpu, later backends/loihi2) run it.
+// regression"), described once as data; executors (backends/cpu, backends/loihi2) run it.
 //
 // The network: a SEW-ResNet backbone of spiking convolutions, a final 1x1 spiking convolution
 // to one channel per landmark, and SimCC heads (shared across landmarks) classifying each

@@ -1033,6 +1033,14 @@ TEST(DaemonMetricsTest, CountsRequestsByBackendAndStatusWithoutClientIds) {
   request.mutable_correspondences()->add_points2d(1);
   v1::PoseResult result;
   EXPECT_FALSE(Solve(*stub, request, &result, "robot-secret-name").ok());
+  for (int i = 0; i < 2; ++i) {
+    grpc::ClientContext context;
+    v1::ListBackendsResponse backends;
+    ASSERT_TRUE(stub->ListBackends(&context, {}, &backends).ok());
+  }
+  grpc::ClientContext models_context;
+  v1::ListModelsResponse models;
+  ASSERT_TRUE(stub->ListModels(&models_context, {}, &models).ok());
   const std::string text = HttpGet("http://" + daemon->metrics_address() + "/metrics");
   ASSERT_FALSE(text.empty()) << "no answer from " << daemon->metrics_address();
   EXPECT_NE(
@@ -1043,6 +1051,12 @@ TEST(DaemonMetricsTest, CountsRequestsByBackendAndStatusWithoutClientIds) {
       text.find(
           R"(neuropose_requests_total{backend="none",code="INVALID_ARGUMENT",rpc="SolvePnP"} 1)"),
       std::string::npos);
+  // Listings are unary calls too.
+  EXPECT_NE(text.find(R"(neuropose_requests_total{backend="none",code="OK",rpc="ListBackends"} 2)"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find(R"(neuropose_requests_total{backend="none",code="OK",rpc="ListModels"} 1)"),
+            std::string::npos);
   EXPECT_NE(text.find(R"(neuropose_compute_seconds_count{backend="opencv-epnp"} 3)"),
             std::string::npos);
   EXPECT_NE(text.find(R"(neuropose_energy_joules_total{backend="opencv-epnp",source="modeled"})"),

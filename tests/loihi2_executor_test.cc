@@ -206,6 +206,30 @@ TEST(Loihi2Executor, WorkCountsFollowTheLayout) {
 
 // The state width is real: a norm the 24-bit states cannot hold saturates, and the executor says
 // how often instead of silently returning garbage.
+// A theta that collapses to 0 installs nothing new: like cpu, the executor keeps the last bias,
+// counts the iteration and books its install, then ends the hypothesis.
+TEST(Loihi2Executor, ACollapsedThetaCountsItsLastIterationAsCpuDoes) {
+  const HardwareProfile profile;
+  const auto instance = SatelliteInstance(0.0, 0.0, 24);
+  neuropnp::NeuroPnPOptions options;
+  options.inverse_iterations = 3;
+  options.gradient_steps = 10;
+  const auto network = neuropnp::BuildNetwork(instance.problem, options).value();
+  const int n = network.correspondences;
+  // From p = 0 every input is 0: theta stays 0 through the first iteration's steps.
+  const neuropnp::PoseRequest request{std::vector<uint8_t>(static_cast<size_t>(n), 1),
+                                      geometry::Vector12d::Zero()};
+  Loihi2Executor loihi(network, profile, neuropnp::SynapseLayout::kPaperDense);
+  backends::cpu::CpuExecutor cpu(network, backends::cpu::Stepping::kNeuronByNeuron);
+  const auto on_chip = loihi.GeneratePoses({&request, 1}).front();
+  const auto on_cpu = cpu.GeneratePoses({&request, 1}).front();
+  EXPECT_EQ(on_chip.inverse_iterations, 1);
+  EXPECT_EQ(on_cpu.inverse_iterations, 1);
+  EXPECT_EQ(on_chip.gradient_steps, on_cpu.gradient_steps);
+  EXPECT_EQ(on_chip.work.time_steps, on_cpu.work.time_steps);  // 10 steps of 2 hops + 1 install
+  EXPECT_EQ(on_chip.work.time_steps, 10 * 2 + 1);
+}
+
 TEST(Loihi2Executor, OverflowIsCountedAndReported) {
   HardwareProfile profile;
   profile.datapath.state_headroom_bits = -6;  // leave theta no room above 2^-6 M

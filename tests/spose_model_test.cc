@@ -77,6 +77,7 @@ TEST(SPoseModels, ExecutorsReproduceTheTrainersLogits) {
         const std::vector<float> x = check["x_logits"].get<std::vector<float>>();
         const std::vector<float> y = check["y_logits"].get<std::vector<float>>();
         ASSERT_EQ(out->x_logits.size(), x.size());
+        ASSERT_EQ(out->y_logits.size(), y.size());
         double worst = 0, largest = 0;
         for (size_t i = 0; i < x.size(); ++i) {
           worst = std::max(worst, double(std::abs(out->x_logits[i] - x[i])));

@@ -39,7 +39,7 @@ class SPoseCpuExecutor final : public spose::SPoseExecutor {
   };
 
   int AddLayer(const spose::ConvLayer& conv, int in_h, int in_w);
-  // Runs layer `index` on `input` ([in_h][in_w][in]) for one frame: synaptic input, then IAF
+  // Runs `layer` on `input` ([in_h][in_w][in]) for one frame: synaptic input, then IAF
   // (or ReLU).
   void Step(Layer& layer, const std::vector<float>& input);
   void Accumulate(Layer& layer, const std::vector<float>& input, std::vector<float>& current);

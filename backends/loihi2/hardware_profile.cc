@@ -210,7 +210,6 @@ absl::StatusOr<HardwareProfile> ParseHardwareProfile(const std::string& json_tex
   r.Double("neuropnp", "alpha", &p.alpha, 0, true);
   r.Double("neuropnp", "beta", &p.beta, 0, true);
   r.Double("neuropnp", "expected_sample_size", &p.expected_sample_size, 0, true);
-  r.Double("neuropnp", "inlier_threshold", &p.inlier_threshold, 0, true);
 
   if (!r.status().ok()) return r.status();
   profile.sources = r.sources();

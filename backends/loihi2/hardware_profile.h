@@ -87,7 +87,6 @@ struct PaperSettings {
   int hypotheses = 0;          // L
   double alpha = 0, beta = 0;
   double expected_sample_size = 0;
-  double inlier_threshold = 0;  // eps_in, in the paper's algebraic residual units
 };
 
 struct HardwareProfile {

@@ -309,7 +309,12 @@ neuropnp::PoseHypothesis Loihi2Executor::Generate(const neuropnp::PoseRequest& r
     result.gradient_steps += steps;
     result.work += step_work.Repeated(steps);
     const State next = Install(theta);
-    if (std::all_of(next.begin(), next.end(), [](int64_t v) { return v == 0; })) break;
+    if (std::all_of(next.begin(), next.end(), [](int64_t v) { return v == 0; })) {
+      // theta collapsed: the install keeps the last bias (as cpu does), and it still ran.
+      ++result.inverse_iterations;
+      result.work += neuropnp::InstallBiasWork(topology);
+      break;
+    }
     bool outer_settled = false;
     if (halting) {
       // 1 - |p . p'| / M^2 < outer_tolerance, the products summed as ||theta||^2 is.
