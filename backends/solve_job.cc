@@ -5,6 +5,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "backends/host_time.h"
+#include "base/status_macros.h"
 
 namespace neuropose::backends {
 namespace {
@@ -17,10 +18,9 @@ absl::StatusOr<SolveResult> StageThenSolve(const PoseBackend& backend, const std
                                            double& front_cpu_seconds) {
   if (job.front_stage) {
     const double cpu_start = ThreadCpuSeconds();
-    absl::StatusOr<FrontStageResult> front = job.front_stage(pool);
-    if (!front.ok()) return front.status();
-    job.problem = std::move(front->problem);
-    front_energy = std::move(front->modeled_energy);
+    ASSIGN_OR_RETURN(FrontStageResult front, job.front_stage(pool));
+    job.problem = std::move(front.problem);
+    front_energy = std::move(front.modeled_energy);
     if (front_energy) front_cpu_seconds = ThreadCpuSeconds() - cpu_start;
   }
   return backend.SolveUntil(job.problem, job.seed, stop);

@@ -3,6 +3,7 @@
 #include <string>
 
 #include "absl/flags/flag.h"
+#include "base/status_macros.h"
 
 ABSL_FLAG(int, hypotheses, 0,
           "L: hypothesize-and-verify rounds (RANSAC iterations for OpenCV); 0 means the "
@@ -87,8 +88,8 @@ absl::Status ApplyFlags(neuropnp::NeuroPnPOptions& o) {
 
 absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags() {
   backends::BackendConfig config;
-  if (absl::Status s = ApplyFlags(config.neuropnp); !s.ok()) return s;
-  if (absl::Status s = ApplyFlags(config.loihi2); !s.ok()) return s;
+  RETURN_IF_ERROR(ApplyFlags(config.neuropnp));
+  RETURN_IF_ERROR(ApplyFlags(config.loihi2));
   const std::string layout = absl::GetFlag(FLAGS_loihi2_layout);
   if (layout == "paper") {
     config.loihi2_layout = neuropnp::SynapseLayout::kPaperDense;

@@ -16,6 +16,7 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "backends/registry.h"
+#include "base/status_macros.h"
 #include "client/backend_flags.h"
 #include "client/commands.h"
 #include "client/stack_image.h"
@@ -64,10 +65,9 @@ namespace {
 
 // A report as JSON, through a temporary file (io/output_file.h).
 absl::Status WriteJson(const std::string& path, const nlohmann::json& doc) {
-  absl::StatusOr<std::unique_ptr<io::OutputFile>> out = io::OutputFile::Open(path, false);
-  if (!out.ok()) return out.status();
-  (*out)->stream() << doc.dump(2) << "\n";
-  return (*out)->Commit();
+  ASSIGN_OR_RETURN(std::unique_ptr<io::OutputFile> out, io::OutputFile::Open(path, false));
+  out->stream() << doc.dump(2) << "\n";
+  return out->Commit();
 }
 
 // Counts past this would run for days and hold their results in memory: the paper's are 10-30.

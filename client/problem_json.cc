@@ -1,6 +1,7 @@
 #include "client/problem_json.h"
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "io/json_numbers.h"
 
 namespace neuropose::client {
@@ -28,9 +29,8 @@ absl::StatusOr<geometry::PnPProblem> ParseProblem(const json& doc, double defaul
   }
   auto K = doc.find("K");
   if (K == doc.end()) return Invalid("missing \"K\"");
-  absl::StatusOr<Eigen::MatrixXd> K_rows = io::ReadNumberRows(*K, "K", 3, 3);
-  if (!K_rows.ok()) return K_rows.status();
-  problem.camera.K = *K_rows;
+  ASSIGN_OR_RETURN(Eigen::MatrixXd K_rows, io::ReadNumberRows(*K, "K", 3, 3));
+  problem.camera.K = K_rows;
   if (auto dist = doc.find("dist"); dist != doc.end()) {
     if (!dist->is_array()) return Invalid("\"dist\" must be an array of numbers");
     for (const json& d : *dist) {
@@ -42,15 +42,13 @@ absl::StatusOr<geometry::PnPProblem> ParseProblem(const json& doc, double defaul
   auto points3d = doc.find("points3d");
   if (points2d == doc.end()) return Invalid("missing \"points2d\"");
   if (points3d == doc.end()) return Invalid("missing \"points3d\"");
-  absl::StatusOr<Eigen::MatrixXd> image = io::ReadNumberRows(*points2d, "points2d", -1, 2);
-  if (!image.ok()) return image.status();
-  absl::StatusOr<Eigen::MatrixXd> object = io::ReadNumberRows(*points3d, "points3d", -1, 3);
-  if (!object.ok()) return object.status();
-  for (Eigen::Index i = 0; i < image->rows(); ++i) {
-    problem.points2d.emplace_back(image->row(i).transpose());
+  ASSIGN_OR_RETURN(Eigen::MatrixXd image, io::ReadNumberRows(*points2d, "points2d", -1, 2));
+  ASSIGN_OR_RETURN(Eigen::MatrixXd object, io::ReadNumberRows(*points3d, "points3d", -1, 3));
+  for (Eigen::Index i = 0; i < image.rows(); ++i) {
+    problem.points2d.emplace_back(image.row(i).transpose());
   }
-  for (Eigen::Index i = 0; i < object->rows(); ++i) {
-    problem.points3d.emplace_back(object->row(i).transpose());
+  for (Eigen::Index i = 0; i < object.rows(); ++i) {
+    problem.points3d.emplace_back(object.row(i).transpose());
   }
   problem.threshold_px = default_threshold_px;
   if (auto threshold = doc.find("threshold"); threshold != doc.end()) {

@@ -5,6 +5,7 @@
 #include "absl/flags/declare.h"
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "io/text_file.h"
 #include "proto/correspondences.h"
 
@@ -66,7 +67,7 @@ absl::Status CheckServerAddress(const std::string& server) {
 absl::StatusOr<std::shared_ptr<grpc::Channel>> ChannelFromFlags() {
   const std::string server = absl::GetFlag(FLAGS_server);
   if (server.empty()) return absl::InvalidArgumentError("--server HOST:PORT is required");
-  if (absl::Status address = CheckServerAddress(server); !address.ok()) return address;
+  RETURN_IF_ERROR(CheckServerAddress(server));
   grpc::ChannelArguments arguments;
   arguments.SetMaxReceiveMessageSize(64 << 20);
   const int retries = absl::GetFlag(FLAGS_retries);
@@ -86,21 +87,18 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> ChannelFromFlags() {
   std::shared_ptr<grpc::ChannelCredentials> credentials = grpc::InsecureChannelCredentials();
   if (const std::string ca = absl::GetFlag(FLAGS_tls_ca); !ca.empty()) {
     grpc::SslCredentialsOptions options;
-    absl::StatusOr<std::string> roots = io::ReadTextFile(ca);
-    if (!roots.ok()) return roots.status();
-    options.pem_root_certs = *roots;
+    ASSIGN_OR_RETURN(std::string roots, io::ReadTextFile(ca));
+    options.pem_root_certs = roots;
     const std::string cert = absl::GetFlag(FLAGS_tls_cert);
     const std::string key = absl::GetFlag(FLAGS_tls_key);
     if (cert.empty() != key.empty()) {
       return absl::InvalidArgumentError("--tls_cert and --tls_key go together");
     }
     if (!cert.empty()) {
-      absl::StatusOr<std::string> cert_pem = io::ReadTextFile(cert);
-      if (!cert_pem.ok()) return cert_pem.status();
-      absl::StatusOr<std::string> key_pem = io::ReadTextFile(key);
-      if (!key_pem.ok()) return key_pem.status();
-      options.pem_cert_chain = *cert_pem;
-      options.pem_private_key = *key_pem;
+      ASSIGN_OR_RETURN(std::string cert_pem, io::ReadTextFile(cert));
+      ASSIGN_OR_RETURN(std::string key_pem, io::ReadTextFile(key));
+      options.pem_cert_chain = cert_pem;
+      options.pem_private_key = key_pem;
     }
     credentials = grpc::SslCredentials(options);
     if (const std::string name = absl::GetFlag(FLAGS_tls_server_name); !name.empty()) {

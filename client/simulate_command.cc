@@ -12,6 +12,7 @@
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "base/status_macros.h"
 #include "client/commands.h"
 #include "client/event_flags.h"
 #include "events/event_encoder.h"
@@ -71,15 +72,11 @@ absl::StatusOr<sim::Scene> LoadScene() {
         absl::StrCat("a scene needs all four files (or none, for the built-in one); missing ",
                      absl::StrJoin(missing, ", ")));
   }
-  absl::StatusOr<sim::TriangleMesh> m = sim::LoadMesh(mesh);
-  if (!m.ok()) return m.status();
-  absl::StatusOr<std::vector<Eigen::Vector3d>> l = sim::LoadLandmarks(landmarks);
-  if (!l.ok()) return l.status();
-  absl::StatusOr<sim::PoseTrajectory> t = sim::LoadTrajectory(trajectory);
-  if (!t.ok()) return t.status();
-  absl::StatusOr<sim::SimCamera> c = sim::LoadCamera(camera);
-  if (!c.ok()) return c.status();
-  return sim::Scene{*std::move(m), *std::move(l), *c, *std::move(t)};
+  ASSIGN_OR_RETURN(sim::TriangleMesh m, sim::LoadMesh(mesh));
+  ASSIGN_OR_RETURN(std::vector<Eigen::Vector3d> l, sim::LoadLandmarks(landmarks));
+  ASSIGN_OR_RETURN(sim::PoseTrajectory t, sim::LoadTrajectory(trajectory));
+  ASSIGN_OR_RETURN(sim::SimCamera c, sim::LoadCamera(camera));
+  return sim::Scene{std::move(m), std::move(l), c, std::move(t)};
 }
 
 absl::StatusOr<sim::SimulationOptions> OptionsFromFlags() {
@@ -107,7 +104,7 @@ absl::StatusOr<sim::SimulationOptions> OptionsFromFlags() {
   options.frame_us = *frame_us;
   options.frames = absl::GetFlag(FLAGS_frames);
   options.stride = absl::GetFlag(FLAGS_stride);
-  if (absl::Status status = sim::ValidateSimulationOptions(options); !status.ok()) return status;
+  RETURN_IF_ERROR(sim::ValidateSimulationOptions(options));
   return options;
 }
 

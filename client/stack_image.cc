@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "base/status_macros.h"
 #include "io/output_file.h"
 
 namespace neuropose::client {
@@ -76,11 +77,10 @@ absl::Status WriteImage(const cv::Mat& image, const std::string& path) {
     return absl::InvalidArgumentError("cannot write " + path + ": " + what);
   }
   // Through a temporary file: a failed write leaves whatever `path` was.
-  absl::StatusOr<std::unique_ptr<io::OutputFile>> out = io::OutputFile::Open(path);
-  if (!out.ok()) return out.status();
-  (*out)->stream().write(reinterpret_cast<const char*>(encoded.data()),
-                         static_cast<std::streamsize>(encoded.size()));
-  return (*out)->Commit();
+  ASSIGN_OR_RETURN(std::unique_ptr<io::OutputFile> out, io::OutputFile::Open(path));
+  out->stream().write(reinterpret_cast<const char*>(encoded.data()),
+                      static_cast<std::streamsize>(encoded.size()));
+  return out->Commit();
 }
 
 }  // namespace neuropose::client

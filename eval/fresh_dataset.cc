@@ -9,6 +9,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "io/json_numbers.h"
 
 namespace neuropose::eval {
@@ -26,12 +27,11 @@ absl::Status MissingField(const std::string& field) {
 }
 
 absl::StatusOr<geometry::Pose> ReadPose(const Json& value, const std::string& field) {
-  absl::StatusOr<Eigen::MatrixXd> m = io::ReadNumberRows(value, field, 4, 4);
-  if (!m.ok()) return m.status();
+  ASSIGN_OR_RETURN(Eigen::MatrixXd m, io::ReadNumberRows(value, field, 4, 4));
   geometry::Pose pose;
-  pose.R = m->topLeftCorner<3, 3>();
-  pose.t = m->topRightCorner<3, 1>();
-  const Eigen::Vector4d last = m->row(3).transpose();
+  pose.R = m.topLeftCorner<3, 3>();
+  pose.t = m.topRightCorner<3, 1>();
+  const Eigen::Vector4d last = m.row(3).transpose();
   // The file stores float32 rotations, orthonormal to ~1e-7; 1e-4 only rejects non-rotations.
   const double orthonormality =
       (pose.R.transpose() * pose.R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
@@ -52,11 +52,10 @@ absl::StatusOr<ObjectScene> ParseScene(const Json& root, const std::string& name
 
   const Json* landmarks = Member(root, "landmarks_3d");
   if (landmarks == nullptr) return MissingField("landmarks_3d");
-  absl::StatusOr<Eigen::MatrixXd> points = io::ReadNumberRows(*landmarks, "landmarks_3d", -1, 3);
-  if (!points.ok()) return points.status();
-  if (points->rows() == 0) return absl::InvalidArgumentError("landmarks_3d is empty");
-  for (Eigen::Index i = 0; i < points->rows(); ++i) {
-    scene.landmarks.emplace_back(points->row(i).transpose());
+  ASSIGN_OR_RETURN(Eigen::MatrixXd points, io::ReadNumberRows(*landmarks, "landmarks_3d", -1, 3));
+  if (points.rows() == 0) return absl::InvalidArgumentError("landmarks_3d is empty");
+  for (Eigen::Index i = 0; i < points.rows(); ++i) {
+    scene.landmarks.emplace_back(points.row(i).transpose());
   }
 
   const Json* intrinsics = Member(root, "intrinsics");
@@ -83,17 +82,15 @@ absl::StatusOr<ObjectScene> ParseScene(const Json& root, const std::string& name
     const std::string field = absl::StrCat("annotations[", a, "]");
     const Json* pose = Member(annotation, "pose");
     if (pose == nullptr) return MissingField(absl::StrCat(field, ".pose"));
-    absl::StatusOr<geometry::Pose> parsed = ReadPose(*pose, absl::StrCat(field, ".pose"));
-    if (!parsed.ok()) return parsed.status();
+    ASSIGN_OR_RETURN(geometry::Pose parsed, ReadPose(*pose, absl::StrCat(field, ".pose")));
     const Json* keypoints = Member(annotation, "keypoints");
     if (keypoints == nullptr) return MissingField(absl::StrCat(field, ".keypoints"));
-    absl::StatusOr<Eigen::MatrixXd> pixels =
-        io::ReadNumberRows(*keypoints, absl::StrCat(field, ".keypoints"), landmark_count, 2);
-    if (!pixels.ok()) return pixels.status();
-    all_poses.push_back(*parsed);
+    ASSIGN_OR_RETURN(
+        Eigen::MatrixXd pixels,
+        io::ReadNumberRows(*keypoints, absl::StrCat(field, ".keypoints"), landmark_count, 2));
+    all_poses.push_back(parsed);
     auto& frame = all_keypoints.emplace_back();
-    for (Eigen::Index i = 0; i < pixels->rows(); ++i)
-      frame.emplace_back(pixels->row(i).transpose());
+    for (Eigen::Index i = 0; i < pixels.rows(); ++i) frame.emplace_back(pixels.row(i).transpose());
   }
 
   const size_t total = all_poses.size();

@@ -13,6 +13,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "backends/loihi2/energy_model.h"
+#include "base/status_macros.h"
 #include "eval/seeds.h"
 #include "geometry/camera.h"
 #include "geometry/metrics.h"
@@ -330,7 +331,7 @@ absl::StatusOr<LoihiReport> RunLoihiExperiment(const std::vector<Method>& method
     return absl::InvalidArgumentError(absl::StrCat("instances and trials must be >= 1, got ",
                                                    config.instances, " and ", config.trials));
   }
-  if (absl::Status status = ValidateIntegerSetting(config.setting); !status.ok()) return status;
+  RETURN_IF_ERROR(ValidateIntegerSetting(config.setting));
 
   LoihiReport report;
   report.setting = config.setting;

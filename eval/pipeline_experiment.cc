@@ -9,6 +9,7 @@
 #include "absl/strings/str_format.h"
 #include "backends/cpu/spose_cpu_executor.h"
 #include "backends/registry.h"
+#include "base/status_macros.h"
 #include "eval/report_util.h"
 #include "geometry/metrics.h"
 #include "pipeline/stack_pose.h"
@@ -58,10 +59,9 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
   }
   std::vector<std::unique_ptr<backends::PoseBackend>> solvers;
   for (const std::string& name : options.solvers) {
-    absl::StatusOr<std::unique_ptr<backends::PoseBackend>> solver =
-        backends::MakeBackend(name, backends::BackendConfig{});
-    if (!solver.ok()) return solver.status();
-    solvers.push_back(*std::move(solver));
+    ASSIGN_OR_RETURN(std::unique_ptr<backends::PoseBackend> solver,
+                     backends::MakeBackend(name, backends::BackendConfig{}));
+    solvers.push_back(std::move(solver));
   }
   // Per model: its executor and what its stacks gave.
   struct Tally {

@@ -11,6 +11,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "eval/seeds.h"
 #include "geometry/camera.h"
 #include "geometry/metrics.h"
@@ -149,7 +150,7 @@ uint64_t ExperimentSolverSeed(const ExperimentConfig& config, int object_index, 
 absl::StatusOr<ExperimentReport> RunExperiment(const std::vector<ExperimentObject>& objects,
                                                const std::vector<Method>& methods,
                                                const ExperimentConfig& config) {
-  if (absl::Status status = ValidateInputs(objects, methods, config); !status.ok()) return status;
+  RETURN_IF_ERROR(ValidateInputs(objects, methods, config));
   const int num_objects = static_cast<int>(objects.size());
   const int num_etas = static_cast<int>(config.outlier_ratios.size());
   const int runs = config.runs;

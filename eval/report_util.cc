@@ -9,6 +9,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "base/status_macros.h"
 #include "io/output_file.h"
 
 namespace neuropose::eval::report_util {
@@ -103,11 +104,10 @@ absl::Status WritePng(const cv::Mat& image, const std::string& path) {
     return absl::InternalError(absl::StrCat("PNG encoding failed: ", e.what()));
   }
   // Through a temporary file: a failed write leaves whatever `path` was.
-  absl::StatusOr<std::unique_ptr<io::OutputFile>> file = io::OutputFile::Open(path);
-  if (!file.ok()) return file.status();
-  (*file)->stream().write(reinterpret_cast<const char*>(png.data()),
-                          static_cast<std::streamsize>(png.size()));
-  return (*file)->Commit();
+  ASSIGN_OR_RETURN(std::unique_ptr<io::OutputFile> file, io::OutputFile::Open(path));
+  file->stream().write(reinterpret_cast<const char*>(png.data()),
+                       static_cast<std::streamsize>(png.size()));
+  return file->Commit();
 }
 
 }  // namespace neuropose::eval::report_util

@@ -3,6 +3,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "events/aedat4_events.h"
 #include "events/aedat4_format.h"
 #include "events/aedat4_generated.h"
@@ -22,14 +23,14 @@ class Aedat4Encoder final : public EventEncoder {
   EventFormat format() const override { return EventFormat::kAedat4; }
 
   absl::Status AddEvents(std::span<const CdEvent> events, std::string& out) override {
-    if (absl::Status status = Start(out); !status.ok()) return status;
+    RETURN_IF_ERROR(Start(out));
     if (events.empty()) return absl::OkStatus();
     if (!sensor_.known()) {
       return absl::InvalidArgumentError(
           "AEDAT 4 needs the sensor size (EncoderOptions.sensor) for its event stream's sizeX / "
           "sizeY");
     }
-    if (absl::Status status = FlushTriggers(out); !status.ok()) return status;
+    RETURN_IF_ERROR(FlushTriggers(out));
     for (size_t i = 0; i < events.size(); ++i) {
       const CdEvent& e = events[i];
       if (e.x >= sensor_.width || e.y >= sensor_.height || e.polarity > 1) {
@@ -45,14 +46,14 @@ class Aedat4Encoder final : public EventEncoder {
       last_event_t_ = e.t_us;
       events_.push_back(e);
       if (events_.size() == kAedat4PacketElements) {
-        if (absl::Status status = FlushEvents(out); !status.ok()) return status;
+        RETURN_IF_ERROR(FlushEvents(out));
       }
     }
     return absl::OkStatus();
   }
 
   absl::Status AddTriggers(std::span<const TriggerEvent> triggers, std::string& out) override {
-    if (absl::Status status = Start(out); !status.ok()) return status;
+    RETURN_IF_ERROR(Start(out));
     for (size_t i = 0; i < triggers.size(); ++i) {
       const TriggerEvent& trigger = triggers[i];
       if (trigger.value > 1) {
@@ -69,19 +70,19 @@ class Aedat4Encoder final : public EventEncoder {
             "trigger ", i, " at t ", trigger.t_us, " us is before the previous one at ",
             last_trigger_t_, " us: an AEDAT 4 stream is in time order"));
       }
-      if (absl::Status status = FlushEvents(out); !status.ok()) return status;
+      RETURN_IF_ERROR(FlushEvents(out));
       last_trigger_t_ = trigger.t_us;
       triggers_.push_back(trigger);
       if (triggers_.size() == kAedat4PacketElements) {
-        if (absl::Status status = FlushTriggers(out); !status.ok()) return status;
+        RETURN_IF_ERROR(FlushTriggers(out));
       }
     }
     return absl::OkStatus();
   }
 
   absl::Status Finish(std::string& out) override {
-    if (absl::Status status = Start(out); !status.ok()) return status;
-    if (absl::Status status = FlushEvents(out); !status.ok()) return status;
+    RETURN_IF_ERROR(Start(out));
+    RETURN_IF_ERROR(FlushEvents(out));
     return FlushTriggers(out);
   }
 

@@ -11,6 +11,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "events/aedat4_generated.h"
 
 namespace neuropose::events::aedat4 {
@@ -192,7 +193,7 @@ absl::StatusOr<std::vector<InfoStream>> ParseInfoNode(absl::string_view xml) {
     const bool empty = absl::EndsWith(inside, "/");
     if (empty) inside.remove_suffix(1);
     Element element;
-    if (absl::Status status = ParseStartTag(inside, lt, element); !status.ok()) return status;
+    RETURN_IF_ERROR(ParseStartTag(inside, lt, element));
     if (stack.empty()) {
       if (seen_root) return XmlError(lt, "a second root element");
       seen_root = true;

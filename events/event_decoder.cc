@@ -1,6 +1,7 @@
 #include "events/event_decoder.h"
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "events/aedat4_events.h"
 #include "events/csv_events.h"
 #include "events/evt2_decoder.h"
@@ -94,7 +95,7 @@ int64_t DecodeStats::skipped_total() const {
 EventDecoder::EventDecoder() : batch_(kBatchEvents + kBatchSlack) {}
 
 absl::Status EventDecoder::DecodeAll(std::span<const uint8_t> bytes, EventSink& sink) {
-  if (absl::Status status = Feed(bytes, sink); !status.ok()) return status;
+  RETURN_IF_ERROR(Feed(bytes, sink));
   return Finish(sink);
 }
 

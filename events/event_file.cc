@@ -9,6 +9,7 @@
 #include "absl/strings/escaping.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "events/aedat4_format.h"
 #include "events/raw_format.h"
 
@@ -63,9 +64,8 @@ absl::StatusOr<EventFormat> DetectFileFormat(const std::string& path) {
 }
 
 absl::StatusOr<FileHeaderInfo> ReadFileHeader(const std::string& path) {
-  absl::StatusOr<EventFormat> format = DetectFileFormat(path);
-  if (!format.ok()) return format.status();
-  if (*format == EventFormat::kCsv) return FileHeaderInfo{*format, {}};
+  ASSIGN_OR_RETURN(EventFormat format, DetectFileFormat(path));
+  if (format == EventFormat::kCsv) return FileHeaderInfo{format, {}};
   std::ifstream in(path, std::ios::binary);
   // The decoder reads the header (and some events, dropped here), 64 KiB at a time until the
   // header is over (an AEDAT 4 IOHeader may be longer) or 32 MiB were read.
@@ -73,7 +73,7 @@ absl::StatusOr<FileHeaderInfo> ReadFileHeader(const std::string& path) {
     void OnEvents(std::span<const CdEvent>) override {}
     void OnTriggers(std::span<const TriggerEvent>) override {}
   } discard;
-  std::unique_ptr<EventDecoder> decoder = MakeDecoder(*format);
+  std::unique_ptr<EventDecoder> decoder = MakeDecoder(format);
   std::vector<uint8_t> chunk(size_t{1} << 16);
   for (size_t read = 0; in && decoder->stats().header_bytes == 0 && read < (size_t{32} << 20);) {
     in.read(reinterpret_cast<char*>(chunk.data()), static_cast<std::streamsize>(chunk.size()));
@@ -85,7 +85,7 @@ absl::StatusOr<FileHeaderInfo> ReadFileHeader(const std::string& path) {
       return absl::Status(status.code(), absl::StrCat(path, ": ", status.message()));
     }
   }
-  return FileHeaderInfo{*format, decoder->sensor()};
+  return FileHeaderInfo{format, decoder->sensor()};
 }
 
 absl::StatusOr<EventFormat> FormatForOutputName(absl::string_view path) {
@@ -99,11 +99,10 @@ absl::StatusOr<EventFormat> FormatForOutputName(absl::string_view path) {
 
 absl::StatusOr<DecodedFile> DecodeFile(const std::string& path, EventSink& sink,
                                        const DecodeFileOptions& options) {
-  absl::StatusOr<EventFormat> format = DetectFileFormat(path);
-  if (!format.ok()) return format.status();
+  ASSIGN_OR_RETURN(EventFormat format, DetectFileFormat(path));
   std::ifstream in(path, std::ios::binary);
   if (!in) return absl::NotFoundError(absl::StrCat("cannot open '", path, "'"));
-  std::unique_ptr<EventDecoder> decoder = MakeDecoder(*format, options.decoder);
+  std::unique_ptr<EventDecoder> decoder = MakeDecoder(format, options.decoder);
   std::vector<uint8_t> chunk(options.chunk_bytes > 0 ? options.chunk_bytes : 1);
   absl::Status status;
   while (status.ok() && in) {
@@ -117,7 +116,7 @@ absl::StatusOr<DecodedFile> DecodeFile(const std::string& path, EventSink& sink,
   if (!status.ok()) {
     return absl::Status(status.code(), absl::StrCat(path, ": ", status.message()));
   }
-  return DecodedFile{*format, decoder->sensor(), decoder->stats()};
+  return DecodedFile{format, decoder->sensor(), decoder->stats()};
 }
 
 }  // namespace neuropose::events

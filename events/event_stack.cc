@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "base/status_macros.h"
 
 namespace neuropose::events {
 namespace {
@@ -40,9 +41,7 @@ absl::Status ValidateStackOptions(const StackOptions& options) {
         absl::StrCat("bad sensor size ", options.sensor.width, "x", options.sensor.height));
   }
   if (options.sensor.known()) {
-    if (absl::Status sensor = ValidateStackSensor(options.sensor, options.frames); !sensor.ok()) {
-      return sensor;
-    }
+    RETURN_IF_ERROR(ValidateStackSensor(options.sensor, options.frames));
   }
   if (options.origin_us.has_value() &&
       (*options.origin_us < kMinEventTimeUs || *options.origin_us > kMaxEventTimeUs)) {
@@ -103,7 +102,7 @@ absl::Status EventStacker::SetSensor(SensorSize sensor) {
   if (stats_.events > 0) {
     return absl::FailedPreconditionError("the sensor size came after the first event");
   }
-  if (absl::Status valid = ValidateStackSensor(sensor, options_.frames); !valid.ok()) return valid;
+  RETURN_IF_ERROR(ValidateStackSensor(sensor, options_.frames));
   width_ = sensor.width;
   height_ = sensor.height;
   options_.sensor = sensor;

@@ -3,6 +3,7 @@
 #include <cstring>
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "events/raw_format.h"
 
 namespace neuropose::events {
@@ -110,8 +111,8 @@ class Evt2Encoder final : public RawEncoder {
     Header(out);
     for (size_t i = 0; i < events.size(); ++i) {
       const CdEvent& e = events[i];
-      if (absl::Status status = CheckEvent(e, sensor_, i); !status.ok()) return status;
-      if (absl::Status status = Time(e.t_us, out); !status.ok()) return status;
+      RETURN_IF_ERROR(CheckEvent(e, sensor_, i));
+      RETURN_IF_ERROR(Time(e.t_us, out));
       PutWord32((uint32_t{e.polarity} << 28) | (static_cast<uint32_t>(e.t_us & 0x3F) << 22) |
                     (uint32_t{e.x} << 11) | e.y,
                 out);
@@ -125,7 +126,7 @@ class Evt2Encoder final : public RawEncoder {
       if (trigger.t_us < 0 || trigger.id > 0x1F || trigger.value > 1) {
         return absl::InvalidArgumentError("trigger does not fit EVT 2.0 (id 0-31, value 0-1)");
       }
-      if (absl::Status status = Time(trigger.t_us, out); !status.ok()) return status;
+      RETURN_IF_ERROR(Time(trigger.t_us, out));
       PutWord32((uint32_t{0xA} << 28) | (static_cast<uint32_t>(trigger.t_us & 0x3F) << 22) |
                     (uint32_t{trigger.id} << 8) | trigger.value,
                 out);
@@ -153,8 +154,8 @@ class Evt3Encoder final : public RawEncoder {
     size_t i = 0;
     while (i < events.size()) {
       const CdEvent& e = events[i];
-      if (absl::Status status = CheckEvent(e, sensor_, i); !status.ok()) return status;
-      if (absl::Status status = Time(e.t_us, out); !status.ok()) return status;
+      RETURN_IF_ERROR(CheckEvent(e, sensor_, i));
+      RETURN_IF_ERROR(Time(e.t_us, out));
       if (!have_y_ || e.y != y_) {
         PutWord16(e.y, out);
         y_ = e.y;
@@ -198,7 +199,7 @@ class Evt3Encoder final : public RawEncoder {
       if (trigger.t_us < 0 || trigger.id > 0xF || trigger.value > 1) {
         return absl::InvalidArgumentError("trigger does not fit EVT 3.0 (id 0-15, value 0-1)");
       }
-      if (absl::Status status = Time(trigger.t_us, out); !status.ok()) return status;
+      RETURN_IF_ERROR(Time(trigger.t_us, out));
       PutWord16((uint32_t{0xA} << 12) | (uint32_t{trigger.id} << 8) | trigger.value, out);
     }
     return absl::OkStatus();

@@ -6,6 +6,7 @@
 #include <Eigen/SVD>
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "geometry/normalization.h"
 
 namespace neuropose::geometry {
@@ -106,7 +107,7 @@ absl::Status ValidateProblem(const PnPProblem& problem) {
   if (!std::isfinite(problem.threshold_px) || problem.threshold_px <= 0) {
     return absl::InvalidArgumentError("threshold must be a positive finite number of pixels");
   }
-  if (absl::Status camera = ValidateCamera(problem.camera); !camera.ok()) return camera;
+  RETURN_IF_ERROR(ValidateCamera(problem.camera));
   const Eigen::Vector3d spread = CentredSingularValues(problem.points3d);
   if (!(spread(0) > 0) || spread(1) < kDegenerateSpreadRatio * spread(0)) {
     return absl::InvalidArgumentError("3D points are collinear or coincident");

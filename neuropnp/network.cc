@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "base/status_macros.h"
 #include "geometry/problem_validation.h"
 
 namespace neuropose::neuropnp {
@@ -21,10 +22,8 @@ WorkCounts OneStep(const Topology& topology, int active) {
 
 absl::StatusOr<NeuroPnPNetwork> BuildNetwork(const geometry::PnPProblem& problem,
                                              const NeuroPnPOptions& options) {
-  if (absl::Status status = geometry::ValidateProblem(problem); !status.ok()) return status;
-  if (absl::Status status = geometry::ValidateNonCoplanar(problem.points3d); !status.ok()) {
-    return status;
-  }
+  RETURN_IF_ERROR(geometry::ValidateProblem(problem));
+  RETURN_IF_ERROR(geometry::ValidateNonCoplanar(problem.points3d));
   if (!(options.alpha > 0) || !(options.beta > 0) || !(options.norm > 0) ||
       options.inverse_iterations < 1 || options.gradient_steps < 1 || options.hypotheses < 1 ||
       !(options.expected_sample_size > 0)) {

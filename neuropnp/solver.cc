@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "base/status_macros.h"
 #include "geometry/epnp_refinement.h"
 #include "geometry/pose_recovery.h"
 #include "geometry/problem_validation.h"
@@ -75,9 +76,7 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
   const int batch = std::max(1, executor.preferred_batch());
 
   while (result.hypotheses < hypothesis_budget) {
-    if (absl::Status go_on = stop.Check(result.hypotheses, hypothesis_budget); !go_on.ok()) {
-      return go_on;
-    }
+    RETURN_IF_ERROR(stop.Check(result.hypotheses, hypothesis_budget));
     const int count = std::min(batch, hypothesis_budget - result.hypotheses);
     std::vector<PoseRequest> requests(static_cast<size_t>(count));
     for (auto& request : requests) request.gates = executor.Sample();
@@ -106,9 +105,7 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
   if (options.local_optimization) {
     for (int round = 0; round < options.local_optimization_rounds; ++round) {
       if (static_cast<int>(best.inliers.size()) < geometry::kMinCorrespondences) break;
-      if (absl::Status go_on = stop.Check(result.hypotheses, hypothesis_budget); !go_on.ok()) {
-        return go_on;
-      }
+      RETURN_IF_ERROR(stop.Check(result.hypotheses, hypothesis_budget));
       PoseRequest request;
       request.gates.assign(static_cast<size_t>(network.correspondences), 0);
       for (int i : best.inliers) request.gates[static_cast<size_t>(i)] = 1;

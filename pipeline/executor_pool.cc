@@ -1,5 +1,6 @@
 #include "pipeline/executor_pool.h"
 
+#include "base/status_macros.h"
 #include "pipeline/stack_pose.h"
 
 namespace neuropose::pipeline {
@@ -23,10 +24,9 @@ absl::StatusOr<SPoseExecutorPool::Lease> SPoseExecutorPool::Acquire(std::string_
     }
   }
   // Built outside the lock: other callers need not wait for it.
-  absl::StatusOr<std::unique_ptr<spose::SPoseExecutor>> executor =
-      MakeSPoseExecutor(model_->spose.network, backend);
-  if (!executor.ok()) return executor.status();
-  return Lease(shared_from_this(), std::string(backend), *std::move(executor));
+  ASSIGN_OR_RETURN(std::unique_ptr<spose::SPoseExecutor> executor,
+                   MakeSPoseExecutor(model_->spose.network, backend));
+  return Lease(shared_from_this(), std::string(backend), std::move(executor));
 }
 
 void SPoseExecutorPool::Return(const std::string& backend,

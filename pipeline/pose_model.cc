@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "base/status_macros.h"
 #include "sim/object_catalog.h"
 #include "sim/scene_files.h"
 
@@ -45,12 +46,11 @@ absl::StatusOr<std::vector<Eigen::Vector3d>> LandmarksFromDataset(PoseModel& mod
 
 absl::StatusOr<PoseModel> LoadPoseModel(const std::string& directory, std::string name,
                                         const std::string& dataset) {
-  absl::StatusOr<spose::SPoseModel> loaded = spose::LoadModel(directory);
-  if (!loaded.ok()) return loaded.status();
+  ASSIGN_OR_RETURN(spose::SPoseModel loaded, spose::LoadModel(directory));
   PoseModel model;
   model.name = std::move(name);
   model.directory = directory;
-  model.spose = *std::move(loaded);
+  model.spose = std::move(loaded);
   const nlohmann::json& meta = model.spose.metadata;
   if (auto it = meta.find("object"); it != meta.end() && it->is_string()) model.object = *it;
   if (auto it = meta.find("scene"); it != meta.end()) {

@@ -4,6 +4,7 @@
 #include "backends/cpu/spose_cpu_executor.h"
 #include "backends/loihi2/energy_model.h"
 #include "backends/loihi2/spose_loihi2_executor.h"
+#include "base/status_macros.h"
 
 namespace neuropose::pipeline {
 namespace {
@@ -27,10 +28,9 @@ void SetEnergy(StageCost& cost, const Chip* chip, const backends::loihi2::CpuEne
 absl::StatusOr<std::unique_ptr<spose::SPoseExecutor>> MakeSPoseExecutor(
     const spose::SPoseNetwork& network, std::string_view backend) {
   if (backend == "loihi2") {
-    absl::StatusOr<std::unique_ptr<backends::loihi2::SPoseLoihi2Executor>> loihi =
-        backends::loihi2::SPoseLoihi2Executor::Create(network);
-    if (!loihi.ok()) return loihi.status();
-    return std::unique_ptr<spose::SPoseExecutor>(*std::move(loihi));
+    ASSIGN_OR_RETURN(std::unique_ptr<backends::loihi2::SPoseLoihi2Executor> loihi,
+                     backends::loihi2::SPoseLoihi2Executor::Create(network));
+    return std::unique_ptr<spose::SPoseExecutor>(std::move(loihi));
   }
   return std::make_unique<backends::cpu::SPoseCpuExecutor>(network);
 }

@@ -10,6 +10,7 @@
 #include "backends/loihi2/chip_mapping.h"
 #include "backends/loihi2/hardware_profile.h"
 #include "backends/registry.h"
+#include "base/status_macros.h"
 #include "io/text_file.h"
 
 namespace neuropose::server {
@@ -27,20 +28,17 @@ std::string KindOf(const std::string& name) {
 
 absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const DaemonConfig& config) {
   if (config.tls_cert_file.empty()) return grpc::InsecureServerCredentials();
-  absl::StatusOr<std::string> cert = io::ReadTextFile(config.tls_cert_file);
-  if (!cert.ok()) return cert.status();
-  absl::StatusOr<std::string> key = io::ReadTextFile(config.tls_key_file);
-  if (!key.ok()) return key.status();
+  ASSIGN_OR_RETURN(std::string cert, io::ReadTextFile(config.tls_cert_file));
+  ASSIGN_OR_RETURN(std::string key, io::ReadTextFile(config.tls_key_file));
   grpc::SslServerCredentialsOptions options(GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE);
   if (!config.tls_client_ca_file.empty()) {
-    absl::StatusOr<std::string> ca = io::ReadTextFile(config.tls_client_ca_file);
-    if (!ca.ok()) return ca.status();
-    options.pem_root_certs = *ca;
+    ASSIGN_OR_RETURN(std::string ca, io::ReadTextFile(config.tls_client_ca_file));
+    options.pem_root_certs = ca;
     options.client_certificate_request =
         config.require_client_cert ? GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY
                                    : GRPC_SSL_REQUEST_CLIENT_CERTIFICATE_AND_VERIFY;
   }
-  options.pem_key_cert_pairs.push_back({*key, *cert});
+  options.pem_key_cert_pairs.push_back({key, cert});
   return grpc::SslServerCredentials(options);
 }
 
@@ -58,7 +56,7 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
 
 absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config,
                                                       const BackendFactory& make_backend) {
-  if (absl::Status valid = ValidateDaemonConfig(config); !valid.ok()) return valid;
+  RETURN_IF_ERROR(ValidateDaemonConfig(config));
   std::unique_ptr<Daemon> daemon(new Daemon(config));
 
   std::vector<scheduler::PoolConfig> pools;
@@ -69,9 +67,8 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
       if (pool.settings == "halting") backend_config.neuropnp.halt_on_convergence = true;
       if (pool.settings == "fast") backend_config.neuropnp = neuropnp::FastOptions();
     }
-    absl::StatusOr<std::unique_ptr<backends::PoseBackend>> backend =
-        make_backend(pool.name, backend_config);
-    if (!backend.ok()) return backend.status();
+    ASSIGN_OR_RETURN(std::unique_ptr<backends::PoseBackend> backend,
+                     make_backend(pool.name, backend_config));
     std::function<int(const scheduler::JobSpec&)> jobs_per_worker;
     if (pool.name == "loihi2" && pool.pack) {
       const neuropnp::SynapseLayout layout = backend_config.loihi2_layout;
@@ -83,7 +80,7 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
                                                  backends::loihi2::DefaultLoihi2Profile());
       };
     }
-    pool_backends[pool.name] = std::move(*backend);
+    pool_backends[pool.name] = std::move(backend);
     pools.push_back(scheduler::PoolConfig{
         .name = pool.name,
         .kind = KindOf(pool.name),
@@ -101,19 +98,18 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
       backends::HostCpuPower{
           .watts_per_core = profile.host_cpu.power_per_core_w,
           .source = absl::StrCat("profile ", profile.name, " host_cpu.power_per_core_w")});
-  absl::StatusOr<std::unique_ptr<scheduler::AccessQueue>> queue =
-      scheduler::AccessQueue::Create(queue_options, std::move(pools));
-  if (!queue.ok()) return queue.status();
-  daemon->queue_ = *std::move(queue);
+  ASSIGN_OR_RETURN(std::unique_ptr<scheduler::AccessQueue> queue,
+                   scheduler::AccessQueue::Create(queue_options, std::move(pools)));
+  daemon->queue_ = std::move(queue);
   daemon->metrics_ = std::make_unique<ServiceMetrics>(daemon->queue_.get());
-  absl::StatusOr<ServedModels> models = LoadServedModels(
-      config.models_dir.empty() ? pipeline::DefaultModelsDirectory() : config.models_dir,
-      &daemon->unavailable_models_);
-  if (!models.ok()) return models.status();
+  ASSIGN_OR_RETURN(ServedModels models,
+                   LoadServedModels(config.models_dir.empty() ? pipeline::DefaultModelsDirectory()
+                                                              : config.models_dir,
+                                    &daemon->unavailable_models_));
   daemon->solve_jobs_ = std::move(solve_jobs);
   daemon->service_ =
       std::make_unique<PoseServiceImpl>(config, daemon->queue_.get(), daemon->solve_jobs_.get(),
-                                        daemon->metrics_.get(), *std::move(models));
+                                        daemon->metrics_.get(), std::move(models));
 
   if (!config.metrics_listen.empty()) {
     try {
@@ -134,13 +130,12 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
     daemon->metrics_address_ = absl::StrCat(HostOf(config.metrics_listen), ":", ports.front());
   }
 
-  absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials = Credentials(config);
-  if (!credentials.ok()) return credentials.status();
+  ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials, Credentials(config));
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   int port = 0;
-  builder.AddListeningPort(config.listen, *credentials, &port);
+  builder.AddListeningPort(config.listen, credentials, &port);
   builder.RegisterService(daemon->service_.get());
   builder.SetMaxReceiveMessageSize(config.max_message_bytes);
   builder.SetMaxSendMessageSize(config.max_message_bytes);

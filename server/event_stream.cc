@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "base/status_macros.h"
 #include "events/raw_format.h"
 
 namespace neuropose::server {
@@ -84,7 +85,7 @@ absl::StatusOr<std::unique_ptr<EventStream>> EventStream::Create(
   options.frames = model.spose.network.frames;
   options.stride = first.stride() == 0 ? 1 : static_cast<int>(std::min(first.stride(), 1000u));
   options.sensor = {model.sensor_width, model.sensor_height};
-  if (absl::Status valid = events::ValidateStackOptions(options); !valid.ok()) return valid;
+  RETURN_IF_ERROR(events::ValidateStackOptions(options));
   EventStream* raw = stream.get();
   stream->stacker_ = std::make_unique<events::EventStacker>(
       options, [raw](const events::EventStack& stack) { raw->OnStack(stack); },
@@ -174,16 +175,15 @@ backends::FrontStage MakeSPoseFrontStage(std::shared_ptr<StackJobState> state,
              const std::string& pool) -> absl::StatusOr<backends::FrontStageResult> {
     const double cpu_start = backends::ThreadCpuSeconds();
     const backends::Stopwatch watch;
-    absl::StatusOr<pipeline::SPoseExecutorPool::Lease> executor = state->served->Acquire(pool);
-    if (!executor.ok()) return executor.status();
+    ASSIGN_OR_RETURN(pipeline::SPoseExecutorPool::Lease executor, state->served->Acquire(pool));
     // Dense only here, on the worker, in a buffer each worker thread keeps (allocating and
     // freeing tens of MB per stack made every job page-fault and take the process's mmap lock).
     thread_local events::ZeroedFloats dense;
-    absl::StatusOr<spose::SPoseOutput> output = (*executor)->Run(state->stack->Dense(dense));
+    absl::StatusOr<spose::SPoseOutput> output = executor->Run(state->stack->Dense(dense));
     state->stack->Clear(dense);
     if (!output.ok()) return output.status();
     state->spose_ms = watch.ElapsedMs();
-    state->spose_backend = std::string((*executor)->name());
+    state->spose_backend = std::string(executor->name());
     state->output = *std::move(output);
     backends::FrontStageResult result;
     if (state->output.chip) {

@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 #include "backends/registry.h"
+#include "base/status_macros.h"
 
 namespace neuropose::server {
 namespace {
@@ -410,38 +411,37 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
   }
 
   absl::Status SubmitStackLocked(uint64_t index, Slot& slot, std::shared_ptr<StackJobState> state) {
-    absl::StatusOr<scheduler::JobSpec> spec =
-        service_.JobSpecFor(identity_, event_options_, DeadlineOf(context_));
-    if (!spec.ok()) return spec.status();
+    ASSIGN_OR_RETURN(scheduler::JobSpec spec,
+                     service_.JobSpecFor(identity_, event_options_, DeadlineOf(context_)));
     // The front stage supplies the problem.
     return SubmitLocked(
-        index, slot, *std::move(spec),
+        index, slot, std::move(spec),
         backends::SolveJob{.seed = event_options_.seed(),
                            .front_stage = MakeSPoseFrontStage(
                                std::move(state), service_.host_cpu_power().watts_per_core)});
   }
 
   absl::Status AdmitLocked(uint64_t index, Slot& slot) {
-    if (absl::Status checked = CheckFrameLocked(); !checked.ok()) return checked;
-    absl::StatusOr<PoseServiceImpl::Admission> admission =
-        service_.Admit(identity_, frame_.request(), DeadlineOf(context_));
-    if (!admission.ok()) return admission.status();
-    slot.correspondences = static_cast<int>(admission->problem.points2d.size());
+    RETURN_IF_ERROR(CheckFrameLocked());
+    ASSIGN_OR_RETURN(PoseServiceImpl::Admission admission,
+                     service_.Admit(identity_, frame_.request(), DeadlineOf(context_)));
+    slot.correspondences = static_cast<int>(admission.problem.points2d.size());
     return SubmitLocked(
-        index, slot, std::move(admission->spec),
-        backends::SolveJob{.problem = std::move(admission->problem), .seed = admission->seed});
+        index, slot, std::move(admission.spec),
+        backends::SolveJob{.problem = std::move(admission.problem), .seed = admission.seed});
   }
 
   // Queues slot `index`'s job. The queue never calls back from inside Submit, so holding mu_
   // here is safe.
   absl::Status SubmitLocked(uint64_t index, Slot& slot, scheduler::JobSpec spec,
                             backends::SolveJob job) {
-    absl::StatusOr<scheduler::JobId> id = service_.SubmitSolve(
-        std::move(spec), std::move(job),
-        [this, index](JobOutcome outcome) { OnJobDone(index, std::move(outcome)); });
-    if (!id.ok()) return id.status();
+    ASSIGN_OR_RETURN(
+        scheduler::JobId id,
+        service_.SubmitSolve(std::move(spec), std::move(job), [this, index](JobOutcome outcome) {
+          OnJobDone(index, std::move(outcome));
+        }));
     slot.queued = true;
-    slot.job = *id;
+    slot.job = id;
     ++outstanding_jobs_;
     return absl::OkStatus();
   }

@@ -4,6 +4,7 @@
 #include <cstdint>
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "geometry/problem_validation.h"
 
 namespace neuropose::server {
@@ -65,7 +66,7 @@ absl::StatusOr<geometry::PnPProblem> ProblemFromRequest(const v1::SolveRequest& 
                                   in.points3d(3 * i + 2));
   }
   problem.threshold_px = in.threshold_px() > 0 ? in.threshold_px() : limits.default_threshold_px;
-  if (absl::Status valid = geometry::ValidateProblem(problem); !valid.ok()) return valid;
+  RETURN_IF_ERROR(geometry::ValidateProblem(problem));
   return problem;
 }
 

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 
 namespace neuropose::sim {
 namespace {
@@ -63,7 +64,7 @@ absl::Status ValidateContrastModelOptions(const ContrastModelOptions& o) {
 
 absl::StatusOr<ContrastEventModel> ContrastEventModel::Create(int width, int height,
                                                               const ContrastModelOptions& options) {
-  if (absl::Status status = ValidateContrastModelOptions(options); !status.ok()) return status;
+  RETURN_IF_ERROR(ValidateContrastModelOptions(options));
   if (width < 1 || height < 1 || width > 65535 || height > 65535) {
     return absl::InvalidArgumentError("the sensor must be 1..65535 pixels on each side");
   }

@@ -6,6 +6,7 @@
 #include <map>
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "geometry/camera.h"
 #include "io/json_numbers.h"
 
@@ -92,15 +93,14 @@ nlohmann::json TruthToJson(const TruthRecord& record) {
 
 absl::StatusOr<SimulationStats> Simulate(const Scene& scene, const SimulationOptions& options,
                                          events::EventSink& events, const TruthConsumer& truth) {
-  if (absl::Status status = ValidateSimulationOptions(options); !status.ok()) return status;
+  RETURN_IF_ERROR(ValidateSimulationOptions(options));
   for (const Eigen::Vector3d& X : scene.landmarks) {
     if (!X.allFinite()) return absl::InvalidArgumentError("a landmark is not finite");
   }
-  absl::StatusOr<Renderer> renderer = Renderer::Create(scene.camera, scene.mesh, options.shading);
-  if (!renderer.ok()) return renderer.status();
-  absl::StatusOr<ContrastEventModel> model =
-      ContrastEventModel::Create(scene.camera.width, scene.camera.height, options.contrast);
-  if (!model.ok()) return model.status();
+  ASSIGN_OR_RETURN(Renderer renderer, Renderer::Create(scene.camera, scene.mesh, options.shading));
+  ASSIGN_OR_RETURN(
+      ContrastEventModel model,
+      ContrastEventModel::Create(scene.camera.width, scene.camera.height, options.contrast));
 
   const PoseTrajectory& trajectory = scene.trajectory;
   const int64_t start = trajectory.start_us();
@@ -130,12 +130,12 @@ absl::StatusOr<SimulationStats> Simulate(const Scene& scene, const SimulationOpt
   geometry::Pose pose = trajectory.At(t);
   for (;;) {
     Clock::time_point tick = Clock::now();
-    renderer->Render(pose, intensity);
+    renderer.Render(pose, intensity);
     stats.render_seconds += SecondsSince(tick);
     ++stats.rendered_frames;
     tick = Clock::now();
     batch.clear();
-    if (absl::Status status = model->AddFrame(intensity, t, batch); !status.ok()) return status;
+    RETURN_IF_ERROR(model.AddFrame(intensity, t, batch));
     stats.model_seconds += SecondsSince(tick);
     if (!batch.empty()) {
       stats.events += static_cast<int64_t>(batch.size());
@@ -148,7 +148,7 @@ absl::StatusOr<SimulationStats> Simulate(const Scene& scene, const SimulationOpt
       record.start_t_us = t - static_cast<int64_t>(options.frames) * options.frame_us;
       record.pose = pose;
       record.points2d = geometry::ProjectToPixels(scene.camera.intrinsics, pose, scene.landmarks);
-      record.visible = renderer->Visible(pose, scene.landmarks, record.points2d);
+      record.visible = renderer.Visible(pose, scene.landmarks, record.points2d);
       truth(record);
       ++stats.truth_records;
       ++next_stack;
@@ -171,7 +171,7 @@ absl::StatusOr<SimulationStats> Simulate(const Scene& scene, const SimulationOpt
     t = next;
     pose = next_pose;
   }
-  stats.contrast = model->stats();
+  stats.contrast = model.stats();
   return stats;
 }
 

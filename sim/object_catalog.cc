@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "io/text_file.h"
 #include "sim/default_scene.h"
 #include "sim/scene_files.h"
@@ -35,9 +36,8 @@ absl::Status Bad(const std::string& path, absl::string_view what) {
 }
 
 absl::StatusOr<SimObject> LoadFresh(const std::string& path) {
-  absl::StatusOr<std::string> text = io::ReadTextFile(path);
-  if (!text.ok()) return text.status();
-  const nlohmann::json doc = nlohmann::json::parse(*text, nullptr, /*allow_exceptions=*/false);
+  ASSIGN_OR_RETURN(std::string text, io::ReadTextFile(path));
+  const nlohmann::json doc = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (doc.is_discarded() || !doc.is_object()) return Bad(path, "not a JSON object");
   SimObject object;
   absl::StatusOr<TriangleMesh> mesh = MeshFromFreshJson(doc);

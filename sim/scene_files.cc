@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
+#include "base/status_macros.h"
 #include "geometry/problem_validation.h"
 #include "io/json_numbers.h"
 #include "io/text_file.h"
@@ -14,9 +15,8 @@ namespace neuropose::sim {
 namespace {
 
 absl::StatusOr<nlohmann::json> LoadJson(const std::string& path) {
-  absl::StatusOr<std::string> text = io::ReadTextFile(path);
-  if (!text.ok()) return text.status();
-  nlohmann::json doc = nlohmann::json::parse(*text, nullptr, /*allow_exceptions=*/false);
+  ASSIGN_OR_RETURN(std::string text, io::ReadTextFile(path));
+  nlohmann::json doc = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (doc.is_discarded()) return absl::InvalidArgumentError(absl::StrCat(path, ": not JSON"));
   return doc;
 }
@@ -41,9 +41,8 @@ absl::StatusOr<int> SensorSide(const nlohmann::json& doc, const char* field) {
 
 absl::StatusOr<Eigen::Matrix3d> Matrix3(const nlohmann::json& doc, const char* field) {
   if (!doc.contains(field)) return absl::InvalidArgumentError(absl::StrCat("no \"", field, "\""));
-  absl::StatusOr<Eigen::MatrixXd> m = io::ReadNumberRows(doc[field], field, 3, 3);
-  if (!m.ok()) return m.status();
-  return Eigen::Matrix3d(*m);
+  ASSIGN_OR_RETURN(Eigen::MatrixXd m, io::ReadNumberRows(doc[field], field, 3, 3));
+  return Eigen::Matrix3d(m);
 }
 
 }  // namespace
@@ -69,9 +68,7 @@ absl::StatusOr<SimCamera> ParseCameraJson(const nlohmann::json& doc) {
     }
   }
   // The same camera rules as a PnP problem's (K's shape, OpenCV's distortion lengths).
-  if (absl::Status valid = geometry::ValidateCamera(camera.intrinsics); !valid.ok()) {
-    return valid;
-  }
+  RETURN_IF_ERROR(geometry::ValidateCamera(camera.intrinsics));
   std::vector<double>& dist = camera.intrinsics.distortion;
   if (std::all_of(dist.begin(), dist.end(), [](double c) { return c == 0; })) dist.clear();
   return camera;
@@ -85,10 +82,9 @@ absl::StatusOr<std::vector<Eigen::Vector3d>> ParseLandmarksJson(const nlohmann::
     return absl::InvalidArgumentError(
         "landmarks must be {\"points3d\": [[X,Y,Z],...]} or a FRESH file (\"landmarks_3d\")");
   }
-  absl::StatusOr<Eigen::MatrixXd> rows = io::ReadNumberRows(doc[field], field, -1, 3);
-  if (!rows.ok()) return rows.status();
+  ASSIGN_OR_RETURN(Eigen::MatrixXd rows, io::ReadNumberRows(doc[field], field, -1, 3));
   std::vector<Eigen::Vector3d> points;
-  for (Eigen::Index i = 0; i < rows->rows(); ++i) points.push_back(rows->row(i));
+  for (Eigen::Index i = 0; i < rows.rows(); ++i) points.push_back(rows.row(i));
   return points;
 }
 
@@ -129,21 +125,18 @@ nlohmann::json KeyframeToJson(const PoseKeyframe& keyframe) {
 }
 
 absl::StatusOr<SimCamera> LoadCamera(const std::string& path) {
-  absl::StatusOr<nlohmann::json> doc = LoadJson(path);
-  if (!doc.ok()) return doc.status();
-  return Named(path, ParseCameraJson(*doc));
+  ASSIGN_OR_RETURN(nlohmann::json doc, LoadJson(path));
+  return Named(path, ParseCameraJson(doc));
 }
 
 absl::StatusOr<std::vector<Eigen::Vector3d>> LoadLandmarks(const std::string& path) {
-  absl::StatusOr<nlohmann::json> doc = LoadJson(path);
-  if (!doc.ok()) return doc.status();
-  return Named(path, ParseLandmarksJson(*doc));
+  ASSIGN_OR_RETURN(nlohmann::json doc, LoadJson(path));
+  return Named(path, ParseLandmarksJson(doc));
 }
 
 absl::StatusOr<PoseTrajectory> LoadTrajectory(const std::string& path) {
-  absl::StatusOr<std::string> text = io::ReadTextFile(path);
-  if (!text.ok()) return text.status();
-  return Named(path, ParseTrajectoryJsonl(*text));
+  ASSIGN_OR_RETURN(std::string text, io::ReadTextFile(path));
+  return Named(path, ParseTrajectoryJsonl(text));
 }
 
 }  // namespace neuropose::sim

@@ -9,6 +9,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "base/status_macros.h"
 #include "io/json_numbers.h"
 #include "io/text_file.h"
 
@@ -91,7 +92,7 @@ absl::StatusOr<TriangleMesh> ParseObj(absl::string_view text) {
       AddPolygon(corners, mesh);
     }
   }
-  if (absl::Status status = CheckNonEmpty(mesh, "the OBJ mesh"); !status.ok()) return status;
+  RETURN_IF_ERROR(CheckNonEmpty(mesh, "the OBJ mesh"));
   return mesh;
 }
 
@@ -100,11 +101,10 @@ absl::StatusOr<TriangleMesh> MeshFromFreshJson(const nlohmann::json& doc) {
     return absl::InvalidArgumentError(
         "a FRESH mesh needs \"wireframe_points\" and \"wireframe_faces\"");
   }
-  absl::StatusOr<Eigen::MatrixXd> points =
-      io::ReadNumberRows(doc["wireframe_points"], "wireframe_points", -1, 3);
-  if (!points.ok()) return points.status();
+  ASSIGN_OR_RETURN(Eigen::MatrixXd points,
+                   io::ReadNumberRows(doc["wireframe_points"], "wireframe_points", -1, 3));
   TriangleMesh mesh;
-  for (Eigen::Index i = 0; i < points->rows(); ++i) mesh.vertices.push_back(points->row(i));
+  for (Eigen::Index i = 0; i < points.rows(); ++i) mesh.vertices.push_back(points.row(i));
   const nlohmann::json& faces = doc["wireframe_faces"];
   if (!faces.is_array()) return absl::InvalidArgumentError("wireframe_faces must be an array");
   const int vertex_count = static_cast<int>(mesh.vertices.size());
@@ -126,19 +126,18 @@ absl::StatusOr<TriangleMesh> MeshFromFreshJson(const nlohmann::json& doc) {
     }
     AddPolygon(corners, mesh);
   }
-  if (absl::Status status = CheckNonEmpty(mesh, "the FRESH mesh"); !status.ok()) return status;
+  RETURN_IF_ERROR(CheckNonEmpty(mesh, "the FRESH mesh"));
   return mesh;
 }
 
 absl::StatusOr<TriangleMesh> LoadMesh(const std::string& path) {
-  absl::StatusOr<std::string> text = io::ReadTextFile(path);
-  if (!text.ok()) return text.status();
+  ASSIGN_OR_RETURN(std::string text, io::ReadTextFile(path));
   absl::StatusOr<TriangleMesh> mesh;
   const std::string lower = absl::AsciiStrToLower(path);
   if (absl::EndsWith(lower, ".obj")) {
-    mesh = ParseObj(*text);
+    mesh = ParseObj(text);
   } else if (absl::EndsWith(lower, ".json")) {
-    const nlohmann::json doc = nlohmann::json::parse(*text, nullptr, /*allow_exceptions=*/false);
+    const nlohmann::json doc = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
     if (doc.is_discarded()) return absl::InvalidArgumentError(absl::StrCat(path, ": not JSON"));
     mesh = MeshFromFreshJson(doc);
   } else {

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 
 namespace neuropose::spose {
 namespace {
@@ -91,14 +92,14 @@ absl::Status CheckArchitectureBounds(const SPoseNetwork& net) {
       net.heads.landmarks > kMaxChannels) {
     return absl::InvalidArgumentError("heads: bins and landmarks out of range");
   }
-  if (absl::Status s = check(net.stem); !s.ok()) return s;
-  if (absl::Status s = check(net.final_conv); !s.ok()) return s;
+  RETURN_IF_ERROR(check(net.stem));
+  RETURN_IF_ERROR(check(net.final_conv));
   for (const SewBlock& b : net.blocks) {
     for (const ConvLayer& c : b.main) {
-      if (absl::Status s = check(c); !s.ok()) return s;
+      RETURN_IF_ERROR(check(c));
     }
     if (b.has_downsample) {
-      if (absl::Status s = check(b.downsample); !s.ok()) return s;
+      RETURN_IF_ERROR(check(b.downsample));
     }
   }
   return absl::OkStatus();
@@ -175,7 +176,7 @@ absl::Status ArchitectureFromJson(const nlohmann::json& doc, SPoseNetwork& net) 
     }
     net.neuron = neuron == "relu" ? Neuron::kRelu : Neuron::kIntegrateAndFire;
   }
-  if (absl::Status s = ConvFromJson(doc["stem"], "stem", net.stem); !s.ok()) return s;
+  RETURN_IF_ERROR(ConvFromJson(doc["stem"], "stem", net.stem));
   if (!doc.contains("blocks") || !doc["blocks"].is_array()) {
     return absl::InvalidArgumentError("model: \"blocks\" must be an array");
   }
@@ -184,8 +185,8 @@ absl::Status ArchitectureFromJson(const nlohmann::json& doc, SPoseNetwork& net) 
     const std::string where = absl::StrCat("blocks[", i, "]");
     SewBlock block;
     std::string connect;
-    if (absl::Status s = Read(b, "name", where, block.name); !s.ok()) return s;
-    if (absl::Status s = Read(b, "connect", where, connect); !s.ok()) return s;
+    RETURN_IF_ERROR(Read(b, "name", where, block.name));
+    RETURN_IF_ERROR(Read(b, "connect", where, connect));
     if (connect != "add" && connect != "iand") {
       return absl::InvalidArgumentError(absl::StrCat(where, ": connect must be add or iand"));
     }
@@ -210,7 +211,7 @@ absl::Status ArchitectureFromJson(const nlohmann::json& doc, SPoseNetwork& net) 
     }
     net.blocks.push_back(std::move(block));
   }
-  if (absl::Status s = ConvFromJson(doc["final"], "final", net.final_conv); !s.ok()) return s;
+  RETURN_IF_ERROR(ConvFromJson(doc["final"], "final", net.final_conv));
   const nlohmann::json heads = doc.contains("heads") ? doc["heads"] : nullptr;
   for (const absl::Status& s : {Read(heads, "landmarks", "heads", net.heads.landmarks),
                                 Read(heads, "x_bins", "heads", net.heads.x_bins),
@@ -224,7 +225,7 @@ absl::Status ArchitectureFromJson(const nlohmann::json& doc, SPoseNetwork& net) 
 }  // namespace
 
 absl::Status SaveModel(const SPoseModel& model, const std::string& directory) {
-  if (absl::Status s = ValidateNetwork(model.network); !s.ok()) return s;
+  RETURN_IF_ERROR(ValidateNetwork(model.network));
   const SPoseNetwork& net = model.network;
   nlohmann::json doc;
   doc["format"] = kFormat;

@@ -1,6 +1,7 @@
 #include "spose/network.h"
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 
 namespace neuropose::spose {
 namespace {
@@ -39,7 +40,7 @@ absl::Status WalkShapes(const SPoseNetwork& network, Visit visit) {
   }
   Shape shape{network.input_height, network.input_width, 2};
   Shape out{};
-  if (absl::Status s = CheckConv(network.stem, shape, out); !s.ok()) return s;
+  RETURN_IF_ERROR(CheckConv(network.stem, shape, out));
   visit(network.stem, out);
   shape = out;
   if (network.stem_max_pool) {
@@ -53,13 +54,13 @@ absl::Status WalkShapes(const SPoseNetwork& network, Visit visit) {
     }
     Shape main = shape;
     for (const ConvLayer& conv : block.main) {
-      if (absl::Status s = CheckConv(conv, main, out); !s.ok()) return s;
+      RETURN_IF_ERROR(CheckConv(conv, main, out));
       visit(conv, out);
       main = out;
     }
     Shape shortcut = shape;
     if (block.has_downsample) {
-      if (absl::Status s = CheckConv(block.downsample, shape, out); !s.ok()) return s;
+      RETURN_IF_ERROR(CheckConv(block.downsample, shape, out));
       visit(block.downsample, out);
       shortcut = out;
     }
@@ -76,7 +77,7 @@ absl::Status WalkShapes(const SPoseNetwork& network, Visit visit) {
     }
     shape = main;
   }
-  if (absl::Status s = CheckConv(network.final_conv, shape, out); !s.ok()) return s;
+  RETURN_IF_ERROR(CheckConv(network.final_conv, shape, out));
   visit(network.final_conv, out);
   const SimccHeads& h = network.heads;
   const size_t features = static_cast<size_t>(out.height) * static_cast<size_t>(out.width);

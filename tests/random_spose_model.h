@@ -6,6 +6,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "base/status_macros.h"
 #include "io/json_numbers.h"
 #include "sim/default_scene.h"
 #include "spose/model_file.h"
@@ -52,7 +53,7 @@ inline absl::StatusOr<std::string> WriteRandomSPoseModel(const std::string& root
   for (const Eigen::Vector3d& X : scene.landmarks) points.push_back({X.x(), X.y(), X.z()});
   model.metadata["points3d"] = points;
   const std::string dir = root + "/testnet";
-  if (absl::Status saved = spose::SaveModel(model, dir); !saved.ok()) return saved;
+  RETURN_IF_ERROR(spose::SaveModel(model, dir));
   return dir;
 }
 

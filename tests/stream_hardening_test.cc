@@ -23,6 +23,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include "base/status_macros.h"
 #include "neuropose/v1/pose_service.grpc.pb.h"
 #include "proto/correspondences.h"
 #include "server/daemon.h"
@@ -444,7 +445,7 @@ class StuckBackend final : public backends::PoseBackend {
       const geometry::PnPProblem&, uint64_t, const neuropnp::StopCondition& stop) const override {
     if (throws_) throw std::runtime_error("boom: a bug in the backend");
     for (int done = 0;; ++done) {
-      if (absl::Status go_on = stop.Check(done, 1'000'000); !go_on.ok()) return go_on;
+      RETURN_IF_ERROR(stop.Check(done, 1'000'000));
       absl::SleepFor(absl::Milliseconds(1));
     }
   }

@@ -15,6 +15,7 @@
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "io/json_numbers.h"
 #include "sim/event_simulator.h"
 #include "sim/object_catalog.h"
@@ -189,7 +190,7 @@ absl::Status WriteModel(SPoseModule& module, const sim::SimObject& object,
     }
     module->train();
   }
-  if (absl::Status status = spose::SaveModel(model, out); !status.ok()) return status;
+  RETURN_IF_ERROR(spose::SaveModel(model, out));
   std::ofstream file(out + "/check.json");
   file << check.dump() << '\n';
   if (!file) return absl::InternalError(absl::StrCat("cannot write ", out, "/check.json"));

@@ -1,6 +1,7 @@
 #include "backends/cpu/cpu_backend.h"
 
 #include "backends/neuropnp_result.h"
+#include "base/status_macros.h"
 #include "neuropnp/network.h"
 #include "neuropnp/solver.h"
 
@@ -12,14 +13,12 @@ absl::StatusOr<SolveResult> CpuBackend::SolveUntil(const geometry::PnPProblem& p
   const Stopwatch stopwatch;
   neuropnp::NeuroPnPOptions options = options_;
   options.seed = seed;
-  absl::StatusOr<neuropnp::NeuroPnPNetwork> network = neuropnp::BuildNetwork(problem, options);
-  if (!network.ok()) return network.status();
-  CpuExecutor executor(*network, stepping_);
-  absl::StatusOr<neuropnp::NeuroPnPResult> solved =
-      neuropnp::SolveNeuroPnP(*network, problem, executor, stop);
-  if (!solved.ok()) return solved.status();
+  ASSIGN_OR_RETURN(neuropnp::NeuroPnPNetwork network, neuropnp::BuildNetwork(problem, options));
+  CpuExecutor executor(network, stepping_);
+  ASSIGN_OR_RETURN(neuropnp::NeuroPnPResult solved,
+                   neuropnp::SolveNeuroPnP(network, problem, executor, stop));
   SolveResult result =
-      FromNeuroPnP(std::string(name()), *std::move(solved), executor.topology().neurons());
+      FromNeuroPnP(std::string(name()), std::move(solved), executor.topology().neurons());
   result.compute_ms = stopwatch.ElapsedMs();
   return result;
 }

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "spose/event_driven_conv.h"
 #include "spose/input_frames.h"
 
@@ -125,7 +126,7 @@ void SPoseCpuExecutor::MaxPool(const Layer& stem) {
 }
 
 absl::StatusOr<spose::SPoseOutput> SPoseCpuExecutor::Run(const events::EventStack& stack) {
-  if (absl::Status fits = spose::CheckStackFits(network_, stack); !fits.ok()) return fits;
+  RETURN_IF_ERROR(spose::CheckStackFits(network_, stack));
   const int pool = network_.input_pool;
   for (Layer& layer : layers_) {
     std::fill(layer.potential.begin(), layer.potential.end(), 0.f);

@@ -6,6 +6,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "neuropnp/network.h"
 
 namespace neuropose::backends::loihi2 {
@@ -55,23 +56,17 @@ absl::Status CheckNeurons(int correspondences, int64_t neurons, const HardwarePr
 
 absl::StatusOr<ChipMapping> MapNeuroPnP(int correspondences, const HardwareProfile& profile,
                                         neuropnp::SynapseLayout layout, int lanes) {
-  if (absl::Status status = CheckLimits(correspondences, profile, lanes); !status.ok()) {
-    return status;
-  }
+  RETURN_IF_ERROR(CheckLimits(correspondences, profile, lanes));
   const neuropnp::Verification verification = neuropnp::Verification::kAlgebraic;
   const int64_t neurons = neuropnp::Topology::NeuronCount(correspondences, layout, verification);
-  if (absl::Status status = CheckNeurons(correspondences, neurons, profile, lanes); !status.ok()) {
-    return status;
-  }
+  RETURN_IF_ERROR(CheckNeurons(correspondences, neurons, profile, lanes));
   return MapNeuroPnP(neuropnp::Topology(correspondences, layout, verification), profile, lanes);
 }
 
 absl::StatusOr<ChipMapping> MapNeuroPnP(const neuropnp::Topology& layout,
                                         const HardwareProfile& profile, int lanes) {
   const int correspondences = layout.correspondences();
-  if (absl::Status status = CheckLimits(correspondences, profile, lanes); !status.ok()) {
-    return status;
-  }
+  RETURN_IF_ERROR(CheckLimits(correspondences, profile, lanes));
   if (absl::Status status = CheckNeurons(correspondences, layout.neurons(), profile, lanes);
       !status.ok()) {
     return status;

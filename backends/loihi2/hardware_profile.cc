@@ -9,6 +9,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 
 namespace neuropose::backends::loihi2 {
 namespace {
@@ -143,7 +144,7 @@ absl::StatusOr<HardwareProfile> ParseHardwareProfile(const std::string& json_tex
   const Json root = Json::parse(json_text, nullptr, /*allow_exceptions=*/false);
   if (root.is_discarded()) return absl::InvalidArgumentError("profile is not valid JSON");
   if (!root.is_object()) return absl::InvalidArgumentError("profile is not a JSON object");
-  if (absl::Status status = CheckConstants(root, ""); !status.ok()) return status;
+  RETURN_IF_ERROR(CheckConstants(root, ""));
 
   HardwareProfile profile;
   if (!NonEmptyString(root, "name")) return FieldError("name", "missing or not a string");

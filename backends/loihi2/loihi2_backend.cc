@@ -7,6 +7,7 @@
 #include "backends/loihi2/hypothesis_lanes.h"
 #include "backends/loihi2/loihi2_executor.h"
 #include "backends/neuropnp_result.h"
+#include "base/status_macros.h"
 #include "neuropnp/network.h"
 #include "neuropnp/solver.h"
 
@@ -34,24 +35,20 @@ absl::StatusOr<SolveResult> Loihi2Backend::SolveUntil(const geometry::PnPProblem
   if (lanes_ < 0) return absl::InvalidArgumentError("hypothesis lanes must be >= 0 (0: auto)");
   neuropnp::NeuroPnPOptions options = options_;
   options.seed = seed;
-  absl::StatusOr<neuropnp::NeuroPnPNetwork> network = neuropnp::BuildNetwork(problem, options);
-  if (!network.ok()) return network.status();
-  Loihi2Executor executor(*network, profile_, layout_);
+  ASSIGN_OR_RETURN(neuropnp::NeuroPnPNetwork network, neuropnp::BuildNetwork(problem, options));
+  Loihi2Executor executor(network, profile_, layout_);
   const neuropnp::Topology& topology = executor.topology();
   int lanes = lanes_;
   if (lanes == 0) {
     lanes = std::min(options.hypotheses, std::max(1, MaxHypothesisLanes(topology, profile_)));
   }
-  absl::StatusOr<ChipMapping> mapping = MapNeuroPnP(topology, profile_, lanes);
-  if (!mapping.ok()) return mapping.status();
-  absl::StatusOr<neuropnp::NeuroPnPResult> solved =
-      neuropnp::SolveNeuroPnP(*network, problem, executor, stop);
-  if (!solved.ok()) return solved.status();
+  ASSIGN_OR_RETURN(ChipMapping mapping, MapNeuroPnP(topology, profile_, lanes));
+  ASSIGN_OR_RETURN(neuropnp::NeuroPnPResult solved,
+                   neuropnp::SolveNeuroPnP(network, problem, executor, stop));
 
   // Priced before the result is moved out of `solved`.
-  const ChipCost cost =
-      ModelCost(LanedWork(*solved, lanes, topology.neurons()), *mapping, profile_);
-  SolveResult result = FromNeuroPnP(std::string(name()), *std::move(solved), topology.neurons());
+  const ChipCost cost = ModelCost(LanedWork(solved, lanes, topology.neurons()), mapping, profile_);
+  SolveResult result = FromNeuroPnP(std::string(name()), std::move(solved), topology.neurons());
   const OverflowCounts& overflow = executor.overflow();
   result.chip = ChipFigures{.profile = profile_.name,
                             .source = cost.source,

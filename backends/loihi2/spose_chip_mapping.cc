@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "base/status_macros.h"
 
 namespace neuropose::backends::loihi2 {
 namespace {
@@ -76,7 +77,7 @@ absl::StatusOr<SPoseChipReport> MapSPose(const spose::SPoseNetwork& network,
     return absl::InvalidArgumentError(
         absl::StrCat("profile ", profile.name, " has a chip limit below 1"));
   }
-  if (absl::Status valid = spose::ValidateNetwork(network); !valid.ok()) return valid;
+  RETURN_IF_ERROR(spose::ValidateNetwork(network));
   const std::vector<spose::ConvShape> shapes = spose::ConvShapes(network);
   size_t next_shape = 0;
   Placer placer(chip);

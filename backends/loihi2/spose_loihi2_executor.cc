@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "backends/loihi2/energy_model.h"
+#include "base/status_macros.h"
 #include "spose/event_driven_conv.h"
 #include "spose/input_frames.h"
 #include "spose/weight_quantization.h"
@@ -50,7 +51,7 @@ int32_t Saturate(int64_t value, int bits, int64_t& saturations) {
 absl::StatusOr<std::unique_ptr<SPoseLoihi2Executor>> SPoseLoihi2Executor::Create(
     const spose::SPoseNetwork& network, const HardwareProfile& profile) {
   std::unique_ptr<SPoseLoihi2Executor> executor(new SPoseLoihi2Executor(network, profile));
-  if (absl::Status built = executor->Build(); !built.ok()) return built;
+  RETURN_IF_ERROR(executor->Build());
   return executor;
 }
 
@@ -59,9 +60,8 @@ absl::Status SPoseLoihi2Executor::Build() {
     return absl::InvalidArgumentError(
         "loihi2 runs spiking networks: this SPose is the ReLU comparison network (cpu only)");
   }
-  absl::StatusOr<SPoseChipReport> report = MapSPose(network_, profile_);
-  if (!report.ok()) return report.status();
-  report_ = *std::move(report);
+  ASSIGN_OR_RETURN(SPoseChipReport report, MapSPose(network_, profile_));
+  report_ = std::move(report);
   const std::optional<int> theta = ExactLog2(network_.threshold);
   const std::optional<int> scale = ExactLog2(network_.input_scale);
   if (!theta || !scale) {
@@ -176,7 +176,7 @@ void SPoseLoihi2Executor::Step(Layer& layer, const std::vector<int32_t>& input) 
 }
 
 absl::StatusOr<spose::SPoseOutput> SPoseLoihi2Executor::Run(const events::EventStack& stack) {
-  if (absl::Status fits = spose::CheckStackFits(network_, stack); !fits.ok()) return fits;
+  RETURN_IF_ERROR(spose::CheckStackFits(network_, stack));
   const int pool = network_.input_pool;
   for (Layer& layer : layers_) {
     std::fill(layer.v.begin(), layer.v.end(), 0);

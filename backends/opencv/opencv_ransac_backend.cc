@@ -4,6 +4,7 @@
 #include <opencv2/core/eigen.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "geometry/epnp_refinement.h"
 #include "geometry/problem_validation.h"
 
@@ -12,7 +13,7 @@ namespace neuropose::backends::opencv {
 absl::StatusOr<SolveResult> OpencvRansacBackend::Solve(const geometry::PnPProblem& problem,
                                                        uint64_t seed) const {
   const Stopwatch stopwatch;
-  if (absl::Status status = geometry::ValidateProblem(problem); !status.ok()) return status;
+  RETURN_IF_ERROR(geometry::ValidateProblem(problem));
   std::vector<cv::Point3d> object;
   std::vector<cv::Point2d> image;
   for (size_t i = 0; i < problem.points2d.size(); ++i) {
