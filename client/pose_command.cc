@@ -12,7 +12,6 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
-#include "backends/cpu/spose_cpu_executor.h"
 #include "backends/loihi2/spose_loihi2_executor.h"
 #include "client/backend_flags.h"
 #include "client/commands.h"
@@ -119,12 +118,13 @@ int RunPose(const std::vector<std::string>& args) {
   if (absl::Status valid = events::ValidateStackOptions(stack_options); !valid.ok()) {
     return Fail(std::string(valid.message()));
   }
-  std::unique_ptr<spose::SPoseExecutor> executor;
-  if (backend == "loihi2") {
-    absl::StatusOr<std::unique_ptr<backends::loihi2::SPoseLoihi2Executor>> loihi =
-        backends::loihi2::SPoseLoihi2Executor::Create(network);
-    if (!loihi.ok()) return Fail(std::string(loihi.status().message()));
-    const backends::loihi2::SPoseChipReport& report = (*loihi)->chip_report();
+  absl::StatusOr<std::unique_ptr<spose::SPoseExecutor>> made =
+      pipeline::MakeSPoseExecutor(network, backend);
+  if (!made.ok()) return Fail(std::string(made.status().message()));
+  std::unique_ptr<spose::SPoseExecutor> executor = *std::move(made);
+  if (const auto* loihi =
+          dynamic_cast<const backends::loihi2::SPoseLoihi2Executor*>(executor.get())) {
+    const backends::loihi2::SPoseChipReport& report = loihi->chip_report();
     std::fprintf(stderr,
                  "neuropose pose: SPose on %s (modeled): %lld neurons, %lld synapses, %d cores, "
                  "%d chip(s)%s%s\n",
@@ -132,13 +132,10 @@ int RunPose(const std::vector<std::string>& args) {
                  static_cast<long long>(report.synapses), report.cores, report.chips,
                  report.fits_one_chip() ? "" : "; does not fit one chip: ",
                  absl::StrJoin(report.limits_broken, "; ").c_str());
-    if ((*loihi)->requantized() > 0) {
+    if (loihi->requantized() > 0) {
       std::fprintf(stderr, "neuropose pose: %lld weights were off the 8-bit grid and rounded\n",
-                   static_cast<long long>((*loihi)->requantized()));
+                   static_cast<long long>(loihi->requantized()));
     }
-    executor = *std::move(loihi);
-  } else {
-    executor = std::make_unique<backends::cpu::SPoseCpuExecutor>(network);
   }
   pipeline::StackPoseOptions options;
   options.threshold_px = absl::GetFlag(FLAGS_threshold);

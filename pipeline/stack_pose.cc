@@ -55,6 +55,20 @@ absl::StatusOr<LandmarkProblem> ProblemFromLandmarks(
   return out;
 }
 
+absl::StatusOr<LandmarkProblem> StackProblem(const PoseModel& model,
+                                             const std::vector<spose::DecodedLandmark>& landmarks,
+                                             const StackPoseOptions& options, int64_t stack_index) {
+  ASSIGN_OR_RETURN(LandmarkProblem problem, ProblemFromLandmarks(model, landmarks, options));
+  problem.problem.id = absl::StrCat("stack ", stack_index);
+  return problem;
+}
+
+void InliersToLandmarks(const std::vector<int>& used, std::vector<int>& inliers) {
+  for (int& i : inliers) {
+    if (i >= 0 && static_cast<size_t>(i) < used.size()) i = used[static_cast<size_t>(i)];
+  }
+}
+
 absl::StatusOr<StackPose> EstimateStackPose(const PoseModel& model, spose::SPoseExecutor& spose,
                                             const backends::PoseBackend& solver,
                                             const events::EventStack& stack,
@@ -78,22 +92,19 @@ absl::StatusOr<StackPose> EstimateStackPose(const PoseModel& model, spose::SPose
   out.spose = *std::move(landmarks);
   out.landmarks = out.spose.landmarks;
 
-  absl::StatusOr<LandmarkProblem> problem = ProblemFromLandmarks(model, out.landmarks, options);
+  absl::StatusOr<LandmarkProblem> problem =
+      StackProblem(model, out.landmarks, options, stack.index);
   if (!problem.ok()) {
     out.solve = problem.status();
     return out;
   }
-  problem->problem.id = absl::StrCat("stack ", stack.index);
   out.used = problem->used;
   meter.Restart();
   const backends::Stopwatch solve_watch;
   out.solve = solver.Solve(problem->problem, options.seed);
   out.pnp_cost.time_ms = solve_watch.ElapsedMs();
   SetEnergy(out.pnp_cost, out.solve.ok() && out.solve->chip ? &*out.solve->chip : nullptr, meter);
-  if (out.solve.ok()) {
-    // Inliers index the problem's points; report them as model landmarks.
-    for (int& i : out.solve->inliers) i = out.used[static_cast<size_t>(i)];
-  }
+  if (out.solve.ok()) InliersToLandmarks(out.used, out.solve->inliers);
   return out;
 }
 

@@ -63,6 +63,18 @@ absl::StatusOr<LandmarkProblem> ProblemFromLandmarks(
     const PoseModel& model, const std::vector<spose::DecodedLandmark>& landmarks,
     const StackPoseOptions& options);
 
+// The two stages apart, for a caller that runs them on different threads (the daemon runs
+// SPose as a queued job's front stage and the solve on the pool's backend); EstimateStackPose
+// runs both in one call.
+//   Between them: the problem of stack `stack_index`'s landmarks (ProblemFromLandmarks, the
+//   problem named after the stack).
+absl::StatusOr<LandmarkProblem> StackProblem(const PoseModel& model,
+                                             const std::vector<spose::DecodedLandmark>& landmarks,
+                                             const StackPoseOptions& options, int64_t stack_index);
+//   After the solve: its inliers index the problem's points; this maps them to the model's
+//   landmarks (LandmarkProblem::used). An index past `used` (none a solve returns) is kept.
+void InliersToLandmarks(const std::vector<int>& used, std::vector<int>& inliers);
+
 // INVALID_ARGUMENT when the stack does not fit the model's network; a failed solve is reported
 // in StackPose::solve, not as an error.
 absl::StatusOr<StackPose> EstimateStackPose(const PoseModel& model, spose::SPoseExecutor& spose,

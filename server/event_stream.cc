@@ -202,22 +202,16 @@ backends::FrontStage MakeSPoseFrontStage(std::shared_ptr<StackJobState> state,
           .detail = absl::StrFormat("SPose: worker thread CPU time %.3f ms x %.1f W per core",
                                     cpu_s * 1e3, cpu_power_per_core_w)};
     }
-    absl::StatusOr<pipeline::LandmarkProblem> problem = pipeline::ProblemFromLandmarks(
-        state->served->model(), state->output.landmarks, state->options);
-    if (!problem.ok()) return problem.status();
-    problem->problem.id = absl::StrCat("stack ", state->stack->info().index);
-    state->used = std::move(problem->used);
-    result.problem = std::move(problem->problem);
+    ASSIGN_OR_RETURN(pipeline::LandmarkProblem problem,
+                     pipeline::StackProblem(state->served->model(), state->output.landmarks,
+                                            state->options, state->stack->info().index));
+    state->used = std::move(problem.used);
+    result.problem = std::move(problem.problem);
     return result;
   };
 }
 
 void FillStackResult(const StackJobState& state, v1::PoseResult& out) {
-  // Inliers index the problem's points; report them as model landmarks.
-  for (int i = 0; i < out.inliers_size(); ++i) {
-    const uint32_t index = out.inliers(i);
-    if (index < state.used.size()) out.set_inliers(i, static_cast<uint32_t>(state.used[index]));
-  }
   if (state.spose_backend.empty()) return;  // SPose did not run
   v1::SPoseFigures& f = *out.mutable_spose();
   for (const spose::DecodedLandmark& l : state.output.landmarks) {

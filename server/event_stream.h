@@ -106,8 +106,9 @@ struct StackJobState {
 backends::FrontStage MakeSPoseFrontStage(std::shared_ptr<StackJobState> state,
                                          double cpu_power_per_core_w);
 
-// Adds SPose's figures to a stack job's result (after FillResult; the stack's own fields are
-// set when it is read); maps the inliers from problem indices to the model's landmarks.
+// Adds SPose's figures to a stack job's result (after FillResult, whose inliers the caller has
+// mapped to the model's landmarks with pipeline::InliersToLandmarks; the stack's own fields are
+// set when it is read).
 void FillStackResult(const StackJobState& state, v1::PoseResult& out);
 
 }  // namespace neuropose::server

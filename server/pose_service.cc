@@ -456,6 +456,9 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
     service_.metrics().RecordJob(outcome, slot.correspondences);
     service_.metrics().RecordRequest(
         "StreamPoses", outcome.pool.empty() ? kNoBackend : outcome.pool, outcome.result.status());
+    if (slot.stack && outcome.result.ok()) {
+      pipeline::InliersToLandmarks(slot.stack->used, outcome.result->inliers);
+    }
     FillResult(outcome, absl::ToDoubleMilliseconds(absl::Now() - slot.start), slot.result);
     if (slot.stack) {
       FillStackResult(*slot.stack, slot.result);

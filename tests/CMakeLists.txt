@@ -24,6 +24,7 @@ target_compile_definitions(cli_test PRIVATE NEUROPOSE_CLI="$<TARGET_FILE:neuropo
 target_link_libraries(cli_test PRIVATE nlohmann_json::nlohmann_json)
 add_dependencies(cli_test neuropose)
 neuropose_test(eval_test eval_test.cc)
+neuropose_test(stack_pose_test stack_pose_test.cc)
 neuropose_test(loihi2_model_test loihi2_model_test.cc)
 neuropose_test(loihi2_executor_test loihi2_executor_test.cc)
 neuropose_test(eval_loihi_test eval_loihi_test.cc)
