@@ -5,15 +5,12 @@ target_link_libraries(neuropnp_bench PRIVATE neuropose_backends neuropose_eval b
 add_executable(service_bench service_bench.cc)
 target_link_libraries(service_bench PRIVATE neuropose_server neuropose_wire neuropose_eval absl::strings)
 
+# Both find the reference data as everything else does (sim::SharedDataDirectory).
 add_executable(events_bench events_bench.cc)
-target_link_libraries(events_bench PRIVATE neuropose_events benchmark::benchmark)
-target_compile_definitions(events_bench
-  PRIVATE NEUROPOSE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+target_link_libraries(events_bench PRIVATE neuropose_events neuropose_sim benchmark::benchmark)
 
 add_executable(sim_bench sim_bench.cc)
 target_link_libraries(sim_bench PRIVATE neuropose_sim benchmark::benchmark)
-target_compile_definitions(sim_bench
-  PRIVATE NEUROPOSE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 
 add_executable(spose_bench spose_bench.cc)
 target_link_libraries(spose_bench PRIVATE neuropose_spose_backends neuropose_sim absl::strings

@@ -19,6 +19,7 @@
 #include "events/event_decoder.h"
 #include "events/event_encoder.h"
 #include "events/event_stack.h"
+#include "sim/object_catalog.h"
 
 namespace neuropose::events {
 namespace {
@@ -36,10 +37,7 @@ class CountingSink : public EventSink {
   int64_t count = 0;
 };
 
-std::string SharedData() {
-  if (const char* shared = std::getenv("NEUROPOSE_SHARED_DATA")) return shared;
-  return NEUROPOSE_SHARED_DATA_DIR;
-}
+std::string SharedData() { return sim::SharedDataDirectory(); }
 
 std::string ReadFile(const std::string& path) {
   if (!std::filesystem::exists(path)) return "";

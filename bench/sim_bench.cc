@@ -13,6 +13,7 @@
 #include "sim/contrast_event_model.h"
 #include "sim/default_scene.h"
 #include "sim/event_simulator.h"
+#include "sim/object_catalog.h"
 #include "sim/renderer.h"
 #include "sim/scene_files.h"
 #include "sim/triangle_mesh.h"
@@ -21,9 +22,7 @@ namespace neuropose::sim {
 namespace {
 
 std::string SharedData(const std::string& relative) {
-  const char* shared = std::getenv("NEUROPOSE_SHARED_DATA");
-  const std::string path =
-      std::string(shared ? shared : NEUROPOSE_SHARED_DATA_DIR) + "/" + relative;
+  const std::string path = SharedDataDirectory() + "/" + relative;
   return std::filesystem::exists(path) ? path : "";
 }
 

@@ -141,7 +141,7 @@ ServiceUnderFuzz::ServiceUnderFuzz() {
           .string();
   std::filesystem::remove_all(models_root_);
   absl::StatusOr<std::string> model =
-      server::WriteRandomSPoseModel(models_root_, kFuzzSensorWidth, kFuzzSensorHeight);
+      test_support::WriteRandomSPoseModel(models_root_, kFuzzSensorWidth, kFuzzSensorHeight);
   NEUROPOSE_FUZZ_CHECK(model.ok(),
                        absl::StrCat("writing the test model: ", model.status().ToString()));
   model_landmarks_ = static_cast<int>(sim::DefaultScene().landmarks.size());

@@ -15,6 +15,7 @@
 #include "fuzz/api_checks.h"
 #include "fuzz/fuzz_checks.h"
 #include "io/text_file.h"
+#include "tests/time_scale.h"
 
 int FuzzApi(const uint8_t* data, size_t size);
 
@@ -81,9 +82,7 @@ int main(int argc, char** argv) {
   for (const fs::path& file : files) Run(ReadFile(file));
   // Random scripts: the reading is structure-aware, so random bytes make varied calls. Fewer
   // under the sanitizers (NEUROPOSE_TEST_TIME_SCALE).
-  const char* scale_text = std::getenv("NEUROPOSE_TEST_TIME_SCALE");
-  const int scale = scale_text != nullptr && std::atoi(scale_text) > 0 ? std::atoi(scale_text) : 1;
-  const int random_inputs = std::max(50, 2000 / scale);
+  const int random_inputs = std::max(50, 2000 / neuropose::test_support::TimeScale());
   uint64_t state = 0x9E3779B97F4A7C15ull;
   for (int i = 0; i < random_inputs; ++i) {
     state ^= state << 13;

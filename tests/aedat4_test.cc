@@ -24,7 +24,7 @@ namespace neuropose::events {
 namespace {
 
 namespace fb = ::neuropose::events::aedat4::fb;
-using ::neuropose::test_data::RecordingPath;
+using ::neuropose::test_support::RecordingPath;
 
 constexpr Aedat4Compression kAll[] = {Aedat4Compression::kNone, Aedat4Compression::kLz4,
                                       Aedat4Compression::kLz4High, Aedat4Compression::kZstd,
@@ -337,7 +337,7 @@ TEST(Aedat4RealFile, Evt3SampleThroughAedat4MatchesTheReference) {
     ASSERT_TRUE(decoded.ok()) << decoded.status();
     EXPECT_EQ(decoded->format, EventFormat::kAedat4);
     EXPECT_EQ(decoded->sensor, (SensorSize{1280, 720}));
-    ASSERT_NO_FATAL_FAILURE(test_data::ExpectEvt3SampleEvents(again.events));
+    ASSERT_NO_FATAL_FAILURE(test_support::ExpectEvt3SampleEvents(again.events));
     EXPECT_EQ(decoded->stats.on_events, 115532);
     EXPECT_TRUE(again.events == original.events);
     EXPECT_TRUE(again.triggers == original.triggers);

@@ -33,6 +33,7 @@
 #include "proto/correspondences.h"
 #include "server/proto_convert.h"
 #include "tests/run_command.h"
+#include "tests/time_scale.h"
 
 namespace neuropose::server {
 namespace {
@@ -41,13 +42,7 @@ using v1::PoseService;
 
 // Sanitizer builds run many times slower: tools/setup.sh sanitize stretches every deadline
 // of these tests by NEUROPOSE_TEST_TIME_SCALE.
-int Scaled(int ms) {
-  static const int scale = [] {
-    const char* value = std::getenv("NEUROPOSE_TEST_TIME_SCALE");
-    return value != nullptr && std::atoi(value) > 0 ? std::atoi(value) : 1;
-  }();
-  return ms * scale;
-}
+int Scaled(int ms) { return ms * test_support::TimeScale(); }
 
 // Loopback only. Metrics are off except where tested: the exposer takes ~2 s to stop.
 DaemonConfig TestConfig() {

@@ -18,6 +18,7 @@
 #include "eval/pnp_experiment.h"
 #include "eval/report.h"
 #include "geometry/camera.h"
+#include "tests/shared_data.h"
 
 namespace neuropose::eval {
 namespace {
@@ -204,10 +205,8 @@ TEST(ExperimentTest, RejectsMalformedInputs) {
 }
 
 TEST(FreshDatasetTest, LoadsRealFileWithExactKeypoints) {
-  const char* shared = std::getenv("NEUROPOSE_SHARED_DATA");
-  if (shared == nullptr) GTEST_SKIP() << "NEUROPOSE_SHARED_DATA is not set";
-  const std::string path = std::string(shared) + "/fresh/satty-4-far.json";
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " is not there";
+  const std::string path = test_support::SharedDataPath("fresh/satty-4-far.json");
+  if (path.empty()) GTEST_SKIP() << "fresh/satty-4-far.json of the shared data is not here";
   const absl::StatusOr<ObjectScene> scene = LoadFreshScene(path, 20);
   ASSERT_TRUE(scene.ok()) << scene.status();
   EXPECT_EQ(scene->name, "satty-4-far");

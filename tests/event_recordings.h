@@ -12,7 +12,7 @@
 #include "events/event.h"
 #include "tests/shared_data.h"
 
-namespace neuropose::test_data {
+namespace neuropose::test_support {
 
 // ../shared/data/events/NAME, or "" when it is not there.
 inline std::string RecordingPath(const std::string& name) {
@@ -40,4 +40,4 @@ inline void ExpectEvt3SampleEvents(const std::vector<events::CdEvent>& events) {
   EXPECT_TRUE(std::equal(first_ten.begin(), first_ten.end(), events.begin()));
 }
 
-}  // namespace neuropose::test_data
+}  // namespace neuropose::test_support

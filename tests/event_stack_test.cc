@@ -547,7 +547,7 @@ TEST(EventStackTest, SizesFromHeadersAndFlagsAreBoundedBeforeAllocation) {
   EXPECT_EQ(stacker.SetSensor({1 << 20, 4}).code(), absl::StatusCode::kInvalidArgument);
 }
 
-using ::neuropose::test_data::RecordingPath;
+using ::neuropose::test_support::RecordingPath;
 
 TEST(EventStackTest, RealEvt3RecordingCountsEveryEventOfItsCompleteFrames) {
   const std::string path = RecordingPath("evt3_sample.raw");

@@ -20,6 +20,7 @@
 #include "events/event_encoder.h"
 #include "server/event_stream.h"
 #include "tests/test_spose_model.h"
+#include "tests/time_scale.h"
 
 namespace neuropose::server {
 namespace {
@@ -29,7 +30,7 @@ class EventStreamFuzzTest : public ::testing::Test {
   static void SetUpTestSuite() {
     const std::string root = ::testing::TempDir() + "/event_stream_fuzz_models";
     std::filesystem::remove_all(root);
-    WriteTestModel(root);
+    test_support::WriteTestModel(root);
     absl::StatusOr<ServedModels> models = LoadServedModels(root);
     ASSERT_TRUE(models.ok()) << models.status();
     models_ = new ServedModels(*std::move(models));
@@ -108,9 +109,7 @@ TEST_F(EventStreamFuzzTest, HostileChunkSequencesKeepEveryInvariant) {
   int dense_checks = 0;
   events::ZeroedFloats buffer;  // a worker's dense stack buffer, reused
   // Fewer under the sanitizers (their NEUROPOSE_TEST_TIME_SCALE), which run ~20x slower.
-  const char* scale_text = std::getenv("NEUROPOSE_TEST_TIME_SCALE");
-  const int scale = scale_text != nullptr && std::atoi(scale_text) > 0 ? std::atoi(scale_text) : 1;
-  const int trials = std::max(100, 2000 / scale);
+  const int trials = std::max(100, 2000 / test_support::TimeScale());
   for (int trial = 0; trial < trials; ++trial) {
     std::shared_ptr<StackMemoryLedger> ledger = StackMemoryLedger::Create(kStreamBudget, 1 << 22);
     v1::EventChunk first;

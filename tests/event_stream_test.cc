@@ -33,8 +33,8 @@ class EventStreamTest : public ::testing::Test {
   static void SetUpTestSuite() {
     root_ = new std::string(::testing::TempDir() + "/event_stream_models");
     std::filesystem::remove_all(*root_);
-    WriteTestModel(*root_);
-    events_ = new std::vector<events::CdEvent>(SceneEvents());
+    test_support::WriteTestModel(*root_);
+    events_ = new std::vector<events::CdEvent>(test_support::SceneEvents());
   }
   static void TearDownTestSuite() {
     delete root_;

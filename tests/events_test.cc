@@ -24,7 +24,7 @@ std::span<const uint8_t> Bytes(const std::string& s) {
   return {reinterpret_cast<const uint8_t*>(s.data()), s.size()};
 }
 
-using ::neuropose::test_data::RecordingPath;
+using ::neuropose::test_support::RecordingPath;
 
 std::string ReadAll(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -94,7 +94,7 @@ TEST(EventsRealFile, Evt3SampleMatchesTheReference) {
   ASSERT_TRUE(file.ok()) << file.status();
   EXPECT_EQ(file->format, EventFormat::kEvt3);
   EXPECT_EQ(file->sensor, (SensorSize{1280, 720}));
-  ASSERT_NO_FATAL_FAILURE(test_data::ExpectEvt3SampleEvents(sink.events));
+  ASSERT_NO_FATAL_FAILURE(test_support::ExpectEvt3SampleEvents(sink.events));
   EXPECT_EQ(file->stats.events, 219596);
   EXPECT_EQ(file->stats.on_events, 115532);
   // The TIME_HIGH wrap rule: time never goes back (a TIME_LOW-decrease rule would jump).

@@ -16,7 +16,7 @@
 namespace neuropose::geometry {
 namespace {
 
-using testing::SatelliteInstance;
+using test_support::SatelliteInstance;
 
 // The true p in preconditioned coordinates: P_hat ~ T2 [R | t] T3^-1.
 Vector12d TrueParameters(const PnPProblem& problem, const Pose& truth,

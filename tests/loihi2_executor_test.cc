@@ -20,7 +20,7 @@
 namespace neuropose::backends::loihi2 {
 namespace {
 
-using testing::SatelliteInstance;
+using test_support::SatelliteInstance;
 
 // A short schedule: L hypotheses of K inverse iterations of G gradient steps.
 neuropnp::NeuroPnPOptions Schedule(int hypotheses, int inverse_iterations, int gradient_steps) {

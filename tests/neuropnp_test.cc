@@ -21,7 +21,7 @@ using backends::cpu::CpuExecutor;
 using backends::cpu::Stepping;
 using geometry::Matrix12d;
 using geometry::Vector12d;
-using testing::SatelliteInstance;
+using test_support::SatelliteInstance;
 
 std::vector<uint8_t> AllInliers(const eval::PnPInstance& instance) {
   std::vector<uint8_t> gates;
@@ -304,7 +304,7 @@ namespace {
 // A solve checks its stop condition between hypotheses: a passed deadline or a cancellation
 // ends it with the matching status, after no more than the hypotheses already begun.
 TEST(StopCondition, DeadlineAndCancellationEndASolveEarly) {
-  const auto instance = neuropose::testing::SatelliteInstance(0.3, 1.0, 4, 3.0);
+  const auto instance = neuropose::test_support::SatelliteInstance(0.3, 1.0, 4, 3.0);
   const CpuBackend backend(neuropnp::NeuroPnPOptions{});
   const absl::StatusOr<SolveResult> late = backend.SolveUntil(
       instance.problem, 1, neuropnp::StopCondition(absl::Now() - absl::Seconds(1), nullptr));

@@ -12,7 +12,7 @@
 #include "spose/model_file.h"
 #include "tests/spose_networks.h"
 
-namespace neuropose::server {
+namespace neuropose::test_support {
 
 // Random weights on the 8-bit grid (the landmarks are noise, which is all the plumbing needs),
 // saved as `root/testnet`; returns that directory. The sensor is the built-in scene's camera
@@ -57,4 +57,4 @@ inline absl::StatusOr<std::string> WriteRandomSPoseModel(const std::string& root
   return dir;
 }
 
-}  // namespace neuropose::server
+}  // namespace neuropose::test_support

@@ -5,7 +5,7 @@
 #include <filesystem>
 #include <string>
 
-namespace neuropose::test_data {
+namespace neuropose::test_support {
 
 // $NEUROPOSE_SHARED_DATA/RELATIVE, or "" when it is not there.
 inline std::string SharedDataPath(const std::string& relative) {
@@ -15,4 +15,4 @@ inline std::string SharedDataPath(const std::string& relative) {
   return std::filesystem::exists(path) ? path : "";
 }
 
-}  // namespace neuropose::test_data
+}  // namespace neuropose::test_support

@@ -151,7 +151,7 @@ TEST(TriangleMesh, ObjPolygonsIndexFormsAndErrors) {
 }
 
 TEST(TriangleMesh, LoadsTheYcbMustardBottle) {
-  const std::string path = test_data::SharedDataPath("meshes/mustard_bottle.obj");
+  const std::string path = test_support::SharedDataPath("meshes/mustard_bottle.obj");
   if (path.empty()) GTEST_SKIP() << "../shared/data/meshes/mustard_bottle.obj not present";
   absl::StatusOr<TriangleMesh> mesh = LoadMesh(path);
   ASSERT_TRUE(mesh.ok()) << mesh.status();
@@ -163,7 +163,7 @@ TEST(TriangleMesh, LoadsTheYcbMustardBottle) {
 }
 
 TEST(TriangleMesh, LoadsTheFreshWireframeAndLandmarks) {
-  const std::string path = test_data::SharedDataPath("fresh/satty-4-far.json");
+  const std::string path = test_support::SharedDataPath("fresh/satty-4-far.json");
   if (path.empty()) GTEST_SKIP() << "../shared/data/fresh/satty-4-far.json not present";
   absl::StatusOr<TriangleMesh> mesh = LoadMesh(path);
   ASSERT_TRUE(mesh.ok()) << mesh.status();
@@ -495,7 +495,7 @@ TEST(Simulate, RejectsBadOptionsAndStillTrajectories) {
 }
 
 TEST(Simulate, FreshSpacecraftAlongItsAnnotatedPoses) {
-  const std::string path = test_data::SharedDataPath("fresh/satty-4-far.json");
+  const std::string path = test_support::SharedDataPath("fresh/satty-4-far.json");
   if (path.empty()) GTEST_SKIP() << "../shared/data/fresh/satty-4-far.json not present";
   const nlohmann::json doc = nlohmann::json::parse(*io::ReadTextFile(path));
   // Five annotated poses, 50 ms apart (the spacing is ours: the file has no times).

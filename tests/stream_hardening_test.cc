@@ -41,7 +41,7 @@ class StreamHardeningTest : public ::testing::Test {
   static void SetUpTestSuite() {
     root_ = new std::string(::testing::TempDir() + "/stream_hardening_models");
     std::filesystem::remove_all(*root_);
-    WriteTestModel(*root_);
+    test_support::WriteTestModel(*root_);
   }
   static void TearDownTestSuite() { delete root_; }
 
@@ -455,7 +455,7 @@ class StuckBackend final : public backends::PoseBackend {
 };
 
 v1::SolveRequest SceneRequest() {
-  const eval::PnPInstance instance = neuropose::testing::SatelliteInstance(0.2, 1.0, 3, 3.0);
+  const eval::PnPInstance instance = neuropose::test_support::SatelliteInstance(0.2, 1.0, 3, 3.0);
   v1::SolveRequest request;
   *request.mutable_correspondences() = CorrespondencesFromProblem(instance.problem);
   request.mutable_options()->set_backend("cpu");

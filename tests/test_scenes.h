@@ -5,7 +5,7 @@
 
 #include "eval/instances.h"
 
-namespace neuropose::testing {
+namespace neuropose::test_support {
 
 // A FRESH-like satellite instance: N = 18, the given outlier ratio, noise sigma.
 inline eval::PnPInstance SatelliteInstance(double outlier_ratio, double sigma_px, uint64_t seed,
@@ -17,4 +17,4 @@ inline eval::PnPInstance SatelliteInstance(double outlier_ratio, double sigma_px
                                scene.poses.front(), setting, outlier_ratio, rng);
 }
 
-}  // namespace neuropose::testing
+}  // namespace neuropose::test_support

@@ -12,7 +12,7 @@
 #include "sim/event_simulator.h"
 #include "tests/random_spose_model.h"
 
-namespace neuropose::server {
+namespace neuropose::test_support {
 
 // The random-weight test model (tests/random_spose_model.h) as `root/testnet`.
 inline std::string WriteTestModel(const std::string& root) {
@@ -32,4 +32,4 @@ inline std::vector<events::CdEvent> SceneEvents() {
   return out;
 }
 
-}  // namespace neuropose::server
+}  // namespace neuropose::test_support
