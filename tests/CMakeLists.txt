@@ -62,10 +62,15 @@ target_link_libraries(stream_hardening_test PRIVATE neuropose_server neuropose_s
 # Objects by name and models whose landmarks stay in the reference data.
 neuropose_test(object_catalog_test object_catalog_test.cc)
 target_link_libraries(object_catalog_test PRIVATE neuropose_server neuropose_sim)
-neuropose_test(daemon_test daemon_test.cc)
-target_link_libraries(daemon_test PRIVATE neuropose_server neuropose_wire neuropose_client_lib absl::strings)
-target_compile_definitions(daemon_test PRIVATE NEUROPOSE_CLI="$<TARGET_FILE:neuropose>")
-add_dependencies(daemon_test neuropose)
+# neuroposed end to end, by concern; tests/daemon_harness.h is what they share.
+foreach(daemon_test daemon_api_test daemon_scheduling_test daemon_security_test
+    daemon_lifecycle_test)
+  neuropose_test(${daemon_test} ${daemon_test}.cc)
+  target_link_libraries(${daemon_test}
+    PRIVATE neuropose_server neuropose_wire neuropose_client_lib absl::strings)
+  target_compile_definitions(${daemon_test} PRIVATE NEUROPOSE_CLI="$<TARGET_FILE:neuropose>")
+  add_dependencies(${daemon_test} neuropose)
+endforeach()
 
 neuropose_script_test(prometheus_scrape_test 120 $<TARGET_FILE:neuroposed>
   $<TARGET_FILE:neuropose>)

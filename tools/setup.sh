@@ -114,8 +114,9 @@ run_service_demo() {
 # TSan for the concurrent parts: the access queue, the daemon and its event streams
 # (tests/tsan.supp says why gRPC's own internals are excluded). Only their test programs are
 # built. With debug info: the suppressions match gRPC's inlined header code by file name.
-readonly TSAN_TESTS=(access_queue_test solve_jobs_test daemon_test event_stream_test
-  event_stream_fuzz_test stream_hardening_test api_fuzz_replay_test)
+readonly TSAN_TESTS=(access_queue_test solve_jobs_test daemon_api_test daemon_scheduling_test
+  daemon_security_test daemon_lifecycle_test event_stream_test event_stream_fuzz_test
+  stream_hardening_test api_fuzz_replay_test)
 run_tsan() {
   cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DNEUROPOSE_WERROR=ON \
     -DNEUROPOSE_SANITIZE=thread -DNEUROPOSE_BUILD_BENCHMARKS=OFF >/dev/null

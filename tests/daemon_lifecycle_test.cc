@@ -1,0 +1,103 @@
+// neuroposed end to end, its life cycle (graceful shutdown, refused configurations): a real daemon
+// on an ephemeral loopback port, real gRPC clients (tests/daemon_harness.h).
+#include "tests/daemon_harness.h"
+
+namespace neuropose::server {
+namespace {
+
+using namespace test_support;
+
+TEST(DaemonLifecycleTest, GracefulShutdownFinishesAcceptedWork) {
+  auto daemon = StartDaemon(SlowCpuConfig());
+  ASSERT_NE(daemon, nullptr);
+  const std::vector<Frame> frames = SceneFrames(1, "cpu");
+  constexpr int kCalls = 4;
+  std::vector<grpc::Status> statuses(kCalls);
+  std::vector<std::thread> calls;
+  for (int i = 0; i < kCalls; ++i) {
+    calls.emplace_back([&, i] {
+      auto stub = StubFor(*daemon);
+      v1::PoseResult result;
+      statuses[i] = Solve(*stub, frames[0].request, &result, "r" + std::to_string(i));
+    });
+  }
+  // An open, idle stream: it must be ended by the daemon, not left hanging.
+  auto stream_stub = StubFor(*daemon);
+  grpc::ClientContext stream_context;
+  SetDeadline(stream_context, 60000);
+  auto stream = stream_stub->StreamPoses(&stream_context);
+  for (int i = 0; i < 200 && daemon->queue().queued() < kCalls - 1; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  auto channel = grpc::CreateChannel(daemon->address(), grpc::InsecureChannelCredentials());
+  auto health = grpc::health::v1::Health::NewStub(channel);
+  ASSERT_TRUE(
+      channel->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(5)));
+  std::thread shutdown([&] { EXPECT_EQ(daemon->Shutdown(), 0); });
+  // While draining: the listener is closed (a balancer moves on) and nobody is told SERVING;
+  // new work is turned away with UNAVAILABLE, on a new connection or the old one.
+  bool stopped_serving = false;
+  for (int i = 0; i < 100 && !stopped_serving; ++i) {
+    grpc::ClientContext context;
+    SetDeadline(context, 1000);
+    grpc::health::v1::HealthCheckResponse response;
+    const grpc::Status status = health->Check(&context, {}, &response);
+    stopped_serving =
+        !status.ok() || response.status() == grpc::health::v1::HealthCheckResponse::NOT_SERVING;
+    if (!stopped_serving) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_TRUE(stopped_serving);
+  // The listener closes at once: a new connection is refused.
+  bool refused = false;
+  for (int i = 0; i < 400 && !refused; ++i) {
+    refused = !AcceptsConnections(daemon->address());
+    if (!refused) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_TRUE(refused);
+  for (const auto& late_channel :
+       {channel, grpc::CreateChannel(daemon->address(), grpc::InsecureChannelCredentials())}) {
+    v1::PoseResult late;
+    const grpc::Status late_status =
+        Solve(*PoseService::NewStub(late_channel), frames[0].request, &late, "late", 2000);
+    // UNAVAILABLE (refused, or GOAWAY); a call that reached the transport in the instant before
+    // gRPC stopped matching calls is failed CANCELLED by gRPC itself (grpc/grpc#41785), which
+    // is why the CLI retries both.
+    EXPECT_TRUE(late_status.error_code() == grpc::StatusCode::UNAVAILABLE ||
+                late_status.error_code() == grpc::StatusCode::CANCELLED)
+        << late_status.error_code() << " " << late_status.error_message();
+  }
+  for (auto& t : calls) t.join();
+  for (int i = 0; i < kCalls; ++i) EXPECT_TRUE(statuses[i].ok()) << statuses[i].error_message();
+  v1::PoseResult ignored;
+  EXPECT_FALSE(stream->Read(&ignored));
+  EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::UNAVAILABLE);
+  shutdown.join();
+}
+
+TEST(DaemonLifecycleTest, BadConfigurationsAreRefused) {
+  EXPECT_EQ(ParseDaemonConfig("{").status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(ParseDaemonConfig(R"({"listen": 5})").status().code(),
+            absl::StatusCode::kInvalidArgument);
+  const absl::Status unknown = ParseDaemonConfig(R"({"queue": {"size": 5}})").status();
+  EXPECT_NE(unknown.message().find("queue.size"), std::string::npos) << unknown;
+  EXPECT_FALSE(ParseDaemonConfig(R"({"backends": [{"name": "gpu"}]})").ok());
+  EXPECT_FALSE(ParseDaemonConfig(R"({"backends": [{"name": "cpu", "workers": 0}]})").ok());
+  EXPECT_FALSE(
+      ParseDaemonConfig(R"({"auth": {"tokens": [{"token": "short", "client": "a"}]}})").ok());
+  EXPECT_FALSE(ParseDaemonConfig(R"({"tls": {"cert_file": "a.pem"}})").ok());
+  absl::StatusOr<DaemonConfig> good = ParseDaemonConfig(
+      R"({"backends": [{"name": "cpu", "workers": 3, "settings": "fast"}],
+          "queue": {"max_queued": 10, "max_queued_per_client": 5}})");
+  ASSERT_TRUE(good.ok()) << good.status();
+  EXPECT_EQ(good->backends.size(), 1u);
+  EXPECT_EQ(good->backends[0].workers, 3);
+  EXPECT_EQ(good->max_queued, 10);
+  DaemonConfig taken = TestConfig();
+  auto first = StartDaemon(taken);
+  ASSERT_NE(first, nullptr);
+  taken.listen = first->address();
+  EXPECT_EQ(Daemon::Start(taken).status().code(), absl::StatusCode::kUnavailable);
+}
+
+}  // namespace
+}  // namespace neuropose::server
