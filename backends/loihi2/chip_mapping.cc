@@ -63,61 +63,61 @@ absl::StatusOr<ChipMapping> MapNeuroPnP(int correspondences, const HardwareProfi
   return MapNeuroPnP(neuropnp::Topology(correspondences, layout, verification), profile, lanes);
 }
 
-absl::StatusOr<ChipMapping> MapNeuroPnP(const neuropnp::Topology& layout,
-                                        const HardwareProfile& profile, int lanes) {
-  const int correspondences = layout.correspondences();
-  RETURN_IF_ERROR(CheckLimits(correspondences, profile, lanes));
-  if (absl::Status status = CheckNeurons(correspondences, layout.neurons(), profile, lanes);
-      !status.ok()) {
-    return status;
-  }
-  const ChipLimits& chip = profile.chip;
-  const std::string for_lanes = ForLanes(lanes);
+namespace {
+
+// Every neuron's fan-in (senders) and synapse memory (every weight slice), and the mapping's
+// synapse count and largest fan-out.
+struct Synapses {
+  std::vector<int> fan_in;
+  std::vector<int> stored;
+};
+Synapses CountSynapses(const neuropnp::Topology& layout, const HardwareProfile& profile,
+                       ChipMapping& mapping) {
   const int total = layout.neurons();
-
-  ChipMapping mapping;
-  mapping.profile = profile.name;
-  mapping.correspondences = correspondences;
-  mapping.lanes = lanes;
-  mapping.neurons = total * lanes;
-
-  // Fan-in counts senders (input axons); synapse memory counts every weight slice.
-  std::vector<int> fan_in(static_cast<size_t>(total), 0);
-  std::vector<int> synapses_in(static_cast<size_t>(total), 0);
+  Synapses in{std::vector<int>(static_cast<size_t>(total), 0),
+              std::vector<int>(static_cast<size_t>(total), 0)};
   for (int s = 0; s < total; ++s) {
     int fan_out = 0;
     layout.ForEachTarget(s, [&](int t, bool data) {
       const int synapses = data ? profile.datapath.weight_slices : 1;
-      ++fan_in[static_cast<size_t>(t)];
-      synapses_in[static_cast<size_t>(t)] += synapses;
+      ++in.fan_in[static_cast<size_t>(t)];
+      in.stored[static_cast<size_t>(t)] += synapses;
       fan_out += synapses;
     });
-    mapping.synapses += int64_t{fan_out} * lanes;
+    mapping.synapses += int64_t{fan_out} * mapping.lanes;
     if (fan_out > mapping.max_fan_out) {
       mapping.max_fan_out = fan_out;
       mapping.max_fan_out_neuron = layout.NeuronName(s);
     }
   }
+  return in;
+}
 
-  // Greedy first fit, a fresh core for each group; the lanes one after the other.
+// Greedy first fit, a fresh core for each group, the lanes one after the other: fills
+// mapping.per_core and returns each neuron's core (lane-major).
+absl::StatusOr<std::vector<int>> PlaceNeurons(const neuropnp::Topology& layout,
+                                              const ChipLimits& chip, const Synapses& in,
+                                              ChipMapping& mapping) {
+  const int total = layout.neurons();
+  const int lanes = mapping.lanes;
   std::vector<int> core_of(static_cast<size_t>(total) * lanes, 0);
   for (int lane = 0; lane < lanes; ++lane) {
     for (const neuropnp::NeuronGroup& group : layout.groups()) {
       bool open = false;
       for (int i = group.begin; i < group.end(); ++i) {
-        const int f = fan_in[static_cast<size_t>(i)];
+        const int f = in.fan_in[static_cast<size_t>(i)];
         if (f > mapping.max_fan_in) {
           mapping.max_fan_in = f;
           mapping.max_fan_in_neuron = layout.NeuronName(i);
         }
         if (f > chip.fan_in_per_neuron) {
-          return Exhausted(correspondences,
+          return Exhausted(mapping.correspondences,
                            absl::StrCat("fan-in of ", layout.NeuronName(i), " is ", f, " > limit ",
                                         chip.fan_in_per_neuron, " (chip.fan_in_per_neuron)"));
         }
-        const int w = synapses_in[static_cast<size_t>(i)];
+        const int w = in.stored[static_cast<size_t>(i)];
         if (w > chip.synapses_per_core) {
-          return Exhausted(correspondences,
+          return Exhausted(mapping.correspondences,
                            absl::StrCat(layout.NeuronName(i), " needs ", w,
                                         " synapses, more than a core stores (",
                                         chip.synapses_per_core, ", chip.synapses_per_core)"));
@@ -142,18 +142,11 @@ absl::StatusOr<ChipMapping> MapNeuroPnP(const neuropnp::Topology& layout,
     }
   }
   mapping.cores = static_cast<int>(mapping.per_core.size());
-  if (mapping.cores > chip.cores_per_chip) {
-    return Exhausted(correspondences,
-                     absl::StrCat("needs ", mapping.cores, " cores", for_lanes, ", the chip has ",
-                                  chip.cores_per_chip, " (chip.cores_per_chip)"));
-  }
-  if (mapping.synapses > chip.synapses_per_chip) {
-    return Exhausted(
-        correspondences,
-        absl::StrCat("needs ", mapping.synapses, " synapses", for_lanes, ", the chip has ",
-                     chip.synapses_per_chip, " (chip.synapses_per_chip)"));
-  }
+  return core_of;
+}
 
+// Tiles, the mesh they span and the busiest core's shares, once every core is placed.
+void SummarizeCores(const ChipLimits& chip, ChipMapping& mapping) {
   mapping.tiles = CeilDiv(mapping.cores, chip.cores_per_tile);
   mapping.mesh_columns = std::min(mapping.tiles, chip.mesh_width_tiles);
   mapping.mesh_rows = CeilDiv(mapping.tiles, chip.mesh_width_tiles);
@@ -164,11 +157,15 @@ absl::StatusOr<ChipMapping> MapNeuroPnP(const neuropnp::Topology& layout,
         std::max(mapping.busiest_synapse_share,
                  static_cast<double>(core.synapses) / static_cast<double>(mapping.synapses));
   }
+}
 
-  // Routing: one message per destination core; each travels the Manhattan path between tiles.
+// Routing: one message per destination core; each travels the Manhattan path between tiles.
+void RouteSpikes(const neuropnp::Topology& layout, const std::vector<int>& core_of,
+                 ChipMapping& mapping) {
+  const int total = layout.neurons();
   int64_t senders = 0, messages = 0, hops_x = 0, hops_y = 0;
   std::vector<int> destinations;
-  for (int64_t s = 0; s < int64_t{total} * lanes; ++s) {
+  for (int64_t s = 0; s < int64_t{total} * mapping.lanes; ++s) {
     destinations.clear();
     const int64_t base = s - s % total;  // the lane's first neuron
     layout.ForEachTarget(static_cast<int>(s % total), [&](int t, bool) {
@@ -191,6 +188,37 @@ absl::StatusOr<ChipMapping> MapNeuroPnP(const neuropnp::Topology& layout,
     mapping.hops_east_west_per_spike = static_cast<double>(hops_x) / static_cast<double>(senders);
     mapping.hops_north_south_per_spike = static_cast<double>(hops_y) / static_cast<double>(senders);
   }
+}
+
+}  // namespace
+
+absl::StatusOr<ChipMapping> MapNeuroPnP(const neuropnp::Topology& layout,
+                                        const HardwareProfile& profile, int lanes) {
+  const int correspondences = layout.correspondences();
+  RETURN_IF_ERROR(CheckLimits(correspondences, profile, lanes));
+  RETURN_IF_ERROR(CheckNeurons(correspondences, layout.neurons(), profile, lanes));
+  const ChipLimits& chip = profile.chip;
+  ChipMapping mapping;
+  mapping.profile = profile.name;
+  mapping.correspondences = correspondences;
+  mapping.lanes = lanes;
+  mapping.neurons = layout.neurons() * lanes;
+
+  const Synapses in = CountSynapses(layout, profile, mapping);
+  ASSIGN_OR_RETURN(const std::vector<int> core_of, PlaceNeurons(layout, chip, in, mapping));
+  if (mapping.cores > chip.cores_per_chip) {
+    return Exhausted(correspondences, absl::StrCat("needs ", mapping.cores, " cores",
+                                                   ForLanes(lanes), ", the chip has ",
+                                                   chip.cores_per_chip, " (chip.cores_per_chip)"));
+  }
+  if (mapping.synapses > chip.synapses_per_chip) {
+    return Exhausted(
+        correspondences,
+        absl::StrCat("needs ", mapping.synapses, " synapses", ForLanes(lanes), ", the chip has ",
+                     chip.synapses_per_chip, " (chip.synapses_per_chip)"));
+  }
+  SummarizeCores(chip, mapping);
+  RouteSpikes(layout, core_of, mapping);
   return mapping;
 }
 
