@@ -1,3 +1,7 @@
+# Time and energy on the host, for every backend and stage that runs on the CPU.
+add_library(neuropose_host_meters host_meters.cc)
+target_link_libraries(neuropose_host_meters PUBLIC neuropose_build_flags PRIVATE absl::strings)
+
 add_library(neuropose_backends
   registry.cc
   cpu/cpu_backend.cc

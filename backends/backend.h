@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "backends/host_time.h"
+#include "backends/host_meters.h"
 #include "geometry/types.h"
 #include "neuropnp/stop_condition.h"
 #include "neuropnp/work_counts.h"

@@ -4,7 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "backends/host_time.h"
+#include "backends/host_meters.h"
 #include "base/status_macros.h"
 
 namespace neuropose::backends {

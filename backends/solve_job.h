@@ -10,6 +10,7 @@
 
 #include "absl/status/statusor.h"
 #include "backends/backend.h"
+#include "backends/host_meters.h"
 #include "geometry/types.h"
 #include "neuropnp/stop_condition.h"
 
@@ -19,12 +20,6 @@ struct JobEnergy {
   double joules = 0;
   std::string source;  // "measured" or "modeled"
   std::string detail;
-};
-
-// Host power per busy core, for the modeled energy of work that runs on the CPU.
-struct HostCpuPower {
-  double watts_per_core = 0;
-  std::string source;
 };
 
 // A stage a worker runs before the PnP solve when the job's problem comes out of an earlier

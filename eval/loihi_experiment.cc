@@ -88,7 +88,7 @@ Eigen::Vector2d OutlierOffset(const IntegerInstanceSetting& s, std::mt19937_64& 
 }
 
 LoihiSolveRecord SolveOne(const backends::PoseBackend& backend, const PnPInstance& instance,
-                          uint64_t seed, backends::loihi2::CpuEnergyMeter& meter,
+                          uint64_t seed, backends::CpuEnergyMeter& meter,
                           std::string* energy_source) {
   LoihiSolveRecord record;
   absl::StatusOr<backends::SolveResult> result;
@@ -101,7 +101,7 @@ LoihiSolveRecord SolveOne(const backends::PoseBackend& backend, const PnPInstanc
     result = absl::InternalError(absl::StrCat("exception: ", e.what()));
   }
   record.wall_s = stopwatch.ElapsedMs() * 1e-3;
-  const backends::loihi2::CpuEnergy energy = meter.Read();
+  const backends::CpuEnergy energy = meter.Read();
   record.host_energy_j = energy.joules;
   record.host_cpu_s = energy.cpu_seconds;
   *energy_source = energy.source;
@@ -344,8 +344,7 @@ absl::StatusOr<LoihiReport> RunLoihiExperiment(const std::vector<Method>& method
     report.methods[m].backend = std::string(methods[m].backend->name());
     report.methods[m].records.reserve(static_cast<size_t>(config.instances * config.trials));
   }
-  backends::loihi2::CpuEnergyMeter meter(backends::loihi2::DefaultLoihi2Profile(),
-                                         config.powercap_root);
+  backends::CpuEnergyMeter meter(backends::loihi2::HostCpuPowerOf(), config.powercap_root);
   const int64_t total = static_cast<int64_t>(config.instances) * config.trials;
   int64_t done = 0;
   for (int i = 0; i < config.instances; ++i) {

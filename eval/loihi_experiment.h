@@ -3,7 +3,7 @@
 // 6 outliers and eps_in = 1 px, each solved in several trials (solver seeds) by every method.
 // Accuracy (inlier/outlier AUC, rotation error) for every method; runtime and power as the chip
 // model gives them for a backend that reports chip figures (loihi2: modeled), and as the host
-// measures them otherwise (wall time; CPU energy from backends::loihi2::CpuEnergyMeter, measured
+// measures them otherwise (wall time; CPU energy from backends::CpuEnergyMeter, measured
 // with RAPL or modeled from CPU time, as its source says).
 //
 // Runs on one thread: the CPU energy meter is process-wide, so a second solving thread would be

@@ -12,13 +12,13 @@ namespace {
 // A stage's energy: the modeled chip's dynamic + static energy when the stage ran on one (both
 // chip figure types name these fields alike), else what the CPU meter read.
 template <typename Chip>
-void SetEnergy(StageCost& cost, const Chip* chip, const backends::loihi2::CpuEnergyMeter& meter) {
+void SetEnergy(StageCost& cost, const Chip* chip, const backends::CpuEnergyMeter& meter) {
   if (chip != nullptr) {
     cost.energy_j = chip->dynamic_energy_j + chip->static_energy_j;
     cost.source = absl::StrCat(chip->source, " (", chip->profile, ")");
     return;
   }
-  const backends::loihi2::CpuEnergy energy = meter.Read();
+  const backends::CpuEnergy energy = meter.Read();
   cost.energy_j = energy.joules;
   cost.source = energy.source;
 }
@@ -83,7 +83,7 @@ absl::StatusOr<StackPose> EstimateStackPose(const PoseModel& model, spose::SPose
     out.solve = absl::FailedPreconditionError("the stack has no events: no pose");
     return out;
   }
-  backends::loihi2::CpuEnergyMeter meter;
+  backends::CpuEnergyMeter meter(backends::loihi2::HostCpuPowerOf());
   const backends::Stopwatch watch;
   absl::StatusOr<spose::SPoseOutput> landmarks = spose.Run(stack);
   if (!landmarks.ok()) return landmarks.status();

@@ -93,11 +93,8 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
   scheduler::QueueOptions queue_options{.max_queued = config.max_queued,
                                         .max_queued_per_client = config.max_queued_per_client,
                                         .priority_levels = config.priority_levels};
-  auto solve_jobs = std::make_unique<SolveJobs>(
-      std::move(pool_backends),
-      backends::HostCpuPower{
-          .watts_per_core = profile.host_cpu.power_per_core_w,
-          .source = absl::StrCat("profile ", profile.name, " host_cpu.power_per_core_w")});
+  auto solve_jobs = std::make_unique<SolveJobs>(std::move(pool_backends),
+                                                backends::loihi2::HostCpuPowerOf(profile));
   ASSIGN_OR_RETURN(std::unique_ptr<scheduler::AccessQueue> queue,
                    scheduler::AccessQueue::Create(queue_options, std::move(pools)));
   daemon->queue_ = std::move(queue);

@@ -375,7 +375,7 @@ TEST(EnergyModelTest, PaperSettingsLandInAPlausibleRegime) {
 }
 
 TEST(CpuEnergyMeterTest, ReportsANonNegativeLabeledFigure) {
-  CpuEnergyMeter meter;
+  CpuEnergyMeter meter(HostCpuPowerOf());
   volatile double sink = 0;
   for (int i = 0; i < 2000000; ++i) sink = sink + i * 1e-9;
   const CpuEnergy energy = meter.Read();
@@ -402,7 +402,7 @@ TEST(CpuEnergyMeterTest, SumsRaplPackageZonesAcrossAWrap) {
   WriteFile(root / "intel-rapl:0:0" / "energy_uj", "999999\n");  // a sub-zone: skipped
   WriteFile(root / "intel-rapl:1" / "energy_uj", "50\n");
   WriteFile(root / "intel-rapl:1" / "max_energy_range_uj", "1000\n");
-  CpuEnergyMeter meter(DefaultLoihi2Profile(), root.string());
+  CpuEnergyMeter meter(HostCpuPowerOf(), root.string());
   ASSERT_TRUE(meter.measuring());
   WriteFile(root / "intel-rapl:0" / "energy_uj", "500\n");  // wrapped: 10000 - 1000 + 500
   WriteFile(root / "intel-rapl:1" / "energy_uj", "150\n");
@@ -412,7 +412,7 @@ TEST(CpuEnergyMeterTest, SumsRaplPackageZonesAcrossAWrap) {
 
   // An unreadable counter (root-only on recent kernels) falls back to the model.
   std::filesystem::remove(root / "intel-rapl:1" / "energy_uj");
-  CpuEnergyMeter fallback(DefaultLoihi2Profile(), root.string());
+  CpuEnergyMeter fallback(HostCpuPowerOf(), root.string());
   EXPECT_FALSE(fallback.measuring());
   EXPECT_TRUE(Contains(fallback.Read().source, "modeled: process CPU time"));
   std::filesystem::remove_all(root);

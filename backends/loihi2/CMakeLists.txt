@@ -24,5 +24,5 @@ add_library(neuropose_loihi2
   loihi2_backend.cc
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_profile.cc)
 target_link_libraries(neuropose_loihi2
-  PUBLIC neuropose_neuropnp absl::statusor nlohmann_json::nlohmann_json
+  PUBLIC neuropose_neuropnp neuropose_host_meters absl::statusor nlohmann_json::nlohmann_json
   PRIVATE absl::strings)

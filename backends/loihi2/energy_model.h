@@ -68,43 +68,4 @@ ChipCost ModelCost(const neuropnp::WorkCounts& work, const ChipMapping& mapping,
 ChipCost ModelCost(std::span<const neuropnp::WorkCounts> phases, const ChipMapping& mapping,
                    const HardwareProfile& profile);
 
-// Energy drawn by the host CPU over an interval.
-struct CpuEnergy {
-  double joules = 0;
-  // "measured: ..." (RAPL package counters) or "modeled: ..." (CPU time x power per core).
-  std::string source;
-  double cpu_seconds = 0;  // this process's CPU time over the interval (user + system)
-};
-
-// Meters the host CPU's energy from construction (or Restart) to Read.
-//   - Measured when Linux powercap RAPL counters are readable: the sum over the package zones
-//     <powercap_root>/intel-rapl:<n>/energy_uj (read-only; sub-zones intel-rapl:<n>:<m> are parts
-//     of their package and skipped), each unwrapped with its max_energy_range_uj. RAPL counts the
-//     whole package, every process included.
-//   - Otherwise modeled: this process's CPU time x profile.host_cpu.power_per_core_w.
-// Kernels since 5.10 make energy_uj readable by root only, so non-root runs are modeled.
-// Not thread-safe; Read is const and may be called repeatedly.
-class CpuEnergyMeter {
- public:
-  explicit CpuEnergyMeter(const HardwareProfile& profile = DefaultLoihi2Profile(),
-                          std::string powercap_root = "/sys/class/powercap");
-
-  void Restart();
-  CpuEnergy Read() const;
-  // True when the RAPL counters were readable at the last (re)start.
-  bool measuring() const { return !zones_.empty(); }
-
- private:
-  struct Zone {
-    std::string energy_path;
-    double max_range_uj = 0;
-    double start_uj = 0;
-  };
-
-  double power_per_core_w_;
-  std::string powercap_root_;
-  std::vector<Zone> zones_;
-  double start_cpu_s_ = 0;
-};
-
 }  // namespace neuropose::backends::loihi2

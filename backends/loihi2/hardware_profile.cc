@@ -231,4 +231,9 @@ const HardwareProfile& DefaultLoihi2Profile() {
   return *profile;
 }
 
+backends::HostCpuPower HostCpuPowerOf(const HardwareProfile& profile) {
+  return {.watts_per_core = profile.host_cpu.power_per_core_w,
+          .source = absl::StrCat("profile ", profile.name, " host_cpu.power_per_core_w")};
+}
+
 }  // namespace neuropose::backends::loihi2

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "backends/host_meters.h"
 
 namespace neuropose::backends::loihi2 {
 
@@ -103,6 +104,9 @@ struct HardwareProfile {
 
 // The built-in profile (the paper's Loihi 2 settings and the DESIGN.md Sec. 3 constants).
 const HardwareProfile& DefaultLoihi2Profile();
+
+// The profile's host power per core, for modeled CPU energy, naming the profile as its source.
+backends::HostCpuPower HostCpuPowerOf(const HardwareProfile& profile = DefaultLoihi2Profile());
 
 // Parses a profile data file's text. INVALID_ARGUMENT naming the bad field. Every number in the
 // file must be a constant {"value": v, "unit": "...", "source": "..."} with a non-empty unit and
