@@ -43,6 +43,11 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # and in std::string assignment (restrict, GCC bug 105329). Clang knows neither option.
   target_compile_options(neuropose_build_flags INTERFACE -Wno-maybe-uninitialized -Wno-restrict)
 endif()
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  # Abseil's lock annotations (ABSL_GUARDED_BY, ABSL_EXCLUSIVE_LOCKS_REQUIRED) are checked by
+  # clang only: the fuzz build (tools/setup.sh fuzz) checks them.
+  target_compile_options(neuropose_build_flags INTERFACE -Wthread-safety)
+endif()
 if(NEUROPOSE_WERROR)
   target_compile_options(neuropose_build_flags INTERFACE -Werror)
 endif()

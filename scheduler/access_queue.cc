@@ -74,13 +74,13 @@ AccessQueue::AccessQueue(QueueOptions options, std::vector<PoolConfig> pools)
 AccessQueue::~AccessQueue() {
   std::vector<std::unique_ptr<Job>> leftover;
   {
-    std::lock_guard lock(mu_);
+    absl::MutexLock lock(&mu_);
     draining_ = true;
     stopping_ = true;
-    leftover = TakeAllLocked();
+    leftover = TakeAll();
   }
-  work_cv_.notify_all();
-  deadline_cv_.notify_all();
+  work_cv_.SignalAll();
+  deadline_cv_.SignalAll();
   for (auto& job : leftover) {
     job->done(NotRun(absl::UnavailableError("the daemon is shutting down"), job->admitted));
   }
@@ -90,7 +90,7 @@ AccessQueue::~AccessQueue() {
   deadline_thread_.join();
 }
 
-AccessQueue::Pool* AccessQueue::PoolNamedLocked(const std::string& name) {
+AccessQueue::Pool* AccessQueue::PoolNamed(const std::string& name) {
   for (auto& pool : pools_) {
     if (pool->config.name == name) return pool.get();
   }
@@ -98,7 +98,7 @@ AccessQueue::Pool* AccessQueue::PoolNamedLocked(const std::string& name) {
 }
 
 bool AccessQueue::HasPool(const std::string& name) const {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   for (const auto& pool : pools_) {
     if (pool->config.name == name) return true;
   }
@@ -118,15 +118,15 @@ absl::StatusOr<JobId> AccessQueue::Submit(JobSpec spec, JobCallback done) {
   if (spec.deadline <= now) return absl::DeadlineExceededError("deadline passed before queueing");
   auto job = std::make_unique<Job>();
   {
-    std::lock_guard lock(mu_);
+    absl::MutexLock lock(&mu_);
     if (draining_) return absl::UnavailableError("the daemon is draining; retry elsewhere");
     if (spec.backend.empty()) spec.backend = kAnyBackend;
     if (spec.backend == kAnyBackend) {
       const bool any_pool = std::any_of(pools_.begin(), pools_.end(),
                                         [](const auto& pool) { return pool->config.serves_any; });
       if (!any_pool) return absl::UnavailableError("no backend of this daemon serves \"any\"");
-    } else if (PoolNamedLocked(spec.backend) == nullptr) {
-      if (!spec.fallback_to_cpu || PoolNamedLocked(kFallbackBackend) == nullptr) {
+    } else if (PoolNamed(spec.backend) == nullptr) {
+      if (!spec.fallback_to_cpu || PoolNamed(kFallbackBackend) == nullptr) {
         return absl::UnavailableError(
             absl::StrCat("backend '", spec.backend, "' is not served by this daemon"));
       }
@@ -150,7 +150,7 @@ absl::StatusOr<JobId> AccessQueue::Submit(JobSpec spec, JobCallback done) {
     job->spec = std::move(spec);
     job->done = std::move(done);
     job->admitted = now;
-    if (Pool* pool = PoolNamedLocked(job->fallback ? kFallbackBackend : job->spec.backend)) {
+    if (Pool* pool = PoolNamed(job->fallback ? kFallbackBackend : job->spec.backend)) {
       ++pool->queued;
     }
     Level& level = levels_[job->spec.priority - 1];
@@ -161,8 +161,8 @@ absl::StatusOr<JobId> AccessQueue::Submit(JobSpec spec, JobCallback done) {
     }
     const JobId id = job->id;
     it->second.jobs.push_back(std::move(job));
-    work_cv_.notify_all();
-    deadline_cv_.notify_all();
+    work_cv_.SignalAll();
+    deadline_cv_.SignalAll();
     return id;
   }
 }
@@ -171,13 +171,12 @@ void AccessQueue::Unqueued(const Job& job) {
   --queued_;
   auto it = queued_by_client_.find(job.spec.client);
   if (it != queued_by_client_.end() && --it->second == 0) queued_by_client_.erase(it);
-  if (Pool* pool = PoolNamedLocked(job.fallback ? kFallbackBackend : job.spec.backend)) {
+  if (Pool* pool = PoolNamed(job.fallback ? kFallbackBackend : job.spec.backend)) {
     --pool->queued;
   }
 }
 
-void AccessQueue::EraseEmptyClientLocked(Level& level,
-                                         std::map<std::string, ClientQueue>::iterator it) {
+void AccessQueue::EraseEmptyClient(Level& level, std::map<std::string, ClientQueue>::iterator it) {
   // Keep an idle client's virtual time only while it is ahead of the clock; otherwise it
   // would rejoin at the clock anyway.
   if (it->second.jobs.empty() && it->second.virtual_time <= level.virtual_time) {
@@ -188,7 +187,7 @@ void AccessQueue::EraseEmptyClientLocked(Level& level,
 bool AccessQueue::Cancel(JobId id) {
   std::unique_ptr<Job> cancelled;
   {
-    std::lock_guard lock(mu_);
+    absl::MutexLock lock(&mu_);
     for (Level& level : levels_) {
       for (auto it = level.clients.begin(); it != level.clients.end() && !cancelled; ++it) {
         auto& jobs = it->second.jobs;
@@ -198,7 +197,7 @@ bool AccessQueue::Cancel(JobId id) {
         cancelled = std::move(*job);
         jobs.erase(job);
         Unqueued(*cancelled);
-        EraseEmptyClientLocked(level, it);
+        EraseEmptyClient(level, it);
         break;
       }
       if (cancelled) break;
@@ -217,7 +216,7 @@ bool AccessQueue::Cancel(JobId id) {
   return true;
 }
 
-bool AccessQueue::MayRunLocked(const Pool& pool, const Job& job) const {
+bool AccessQueue::MayRun(const Pool& pool, const Job& job) const {
   const std::string& name = pool.config.name;
   if (job.fallback) return name == kFallbackBackend;
   if (job.spec.backend == name) return true;
@@ -235,7 +234,7 @@ int AccessQueue::CapacityFor(const Pool& pool, const Job& job) const {
   return std::max(1, pool.config.jobs_per_worker(job.spec));
 }
 
-std::unique_ptr<AccessQueue::Job> AccessQueue::TakeNextLocked(Pool& pool, int min_capacity) {
+std::unique_ptr<AccessQueue::Job> AccessQueue::TakeNext(Pool& pool, int min_capacity) {
   for (Level& level : levels_) {
     auto best = level.clients.end();
     std::deque<std::unique_ptr<Job>>::iterator best_job;
@@ -250,11 +249,14 @@ std::unique_ptr<AccessQueue::Job> AccessQueue::TakeNextLocked(Pool& pool, int mi
         ++it;
         continue;
       }
+      // A loop, not find_if: the lock analysis does not follow mu_ into a lambda.
       auto& jobs = it->second.jobs;
-      auto job = std::find_if(jobs.begin(), jobs.end(), [&](const auto& j) {
-        return MayRunLocked(pool, *j) &&
-               (min_capacity <= 1 || CapacityFor(pool, *j) >= min_capacity);
-      });
+      auto job = jobs.begin();
+      while (job != jobs.end() &&
+             !(MayRun(pool, **job) &&
+               (min_capacity <= 1 || CapacityFor(pool, **job) >= min_capacity))) {
+        ++job;
+      }
       if (job != jobs.end()) {
         best = it;
         best_job = job;
@@ -273,17 +275,17 @@ std::unique_ptr<AccessQueue::Job> AccessQueue::TakeNextLocked(Pool& pool, int mi
       job->fallback = true;
       job->fallback_reason = absl::StrCat(job->spec.backend, " saturated: all its workers busy");
       // Counted against its own pool while queued.
-      if (Pool* own = PoolNamedLocked(job->spec.backend)) --own->queued;
+      if (Pool* own = PoolNamed(job->spec.backend)) --own->queued;
       ++pool.queued;
     }
     Unqueued(*job);
-    EraseEmptyClientLocked(level, best);
+    EraseEmptyClient(level, best);
     return job;
   }
   return nullptr;
 }
 
-std::vector<std::unique_ptr<AccessQueue::Job>> AccessQueue::TakeExpiredLocked(absl::Time now) {
+std::vector<std::unique_ptr<AccessQueue::Job>> AccessQueue::TakeExpired(absl::Time now) {
   std::vector<std::unique_ptr<Job>> expired;
   for (Level& level : levels_) {
     for (auto it = level.clients.begin(); it != level.clients.end();) {
@@ -298,19 +300,19 @@ std::vector<std::unique_ptr<AccessQueue::Job>> AccessQueue::TakeExpiredLocked(ab
         }
       }
       auto next = std::next(it);
-      EraseEmptyClientLocked(level, it);
+      EraseEmptyClient(level, it);
       it = next;
     }
   }
   return expired;
 }
 
-std::vector<std::unique_ptr<AccessQueue::Job>> AccessQueue::TakeAllLocked() {
-  return TakeExpiredLocked(absl::InfiniteFuture());
+std::vector<std::unique_ptr<AccessQueue::Job>> AccessQueue::TakeAll() {
+  return TakeExpired(absl::InfiniteFuture());
 }
 
 void AccessQueue::DeadlineLoop() {
-  std::unique_lock lock(mu_);
+  mu_.Lock();
   while (!stopping_) {
     absl::Time earliest = absl::InfiniteFuture();
     for (const Level& level : levels_) {
@@ -319,24 +321,25 @@ void AccessQueue::DeadlineLoop() {
       }
     }
     if (earliest == absl::InfiniteFuture()) {
-      deadline_cv_.wait(lock);
+      deadline_cv_.Wait(&mu_);
       continue;
     }
     if (absl::Now() < earliest) {
-      deadline_cv_.wait_for(lock, absl::ToChronoNanoseconds(earliest - absl::Now()));
+      deadline_cv_.WaitWithDeadline(&mu_, earliest);
       continue;
     }
-    std::vector<std::unique_ptr<Job>> expired = TakeExpiredLocked(absl::Now());
+    std::vector<std::unique_ptr<Job>> expired = TakeExpired(absl::Now());
     callbacks_in_flight_ += static_cast<int>(expired.size());
-    lock.unlock();
+    mu_.Unlock();
     for (auto& job : expired) {
       job->done(NotRun(
           absl::DeadlineExceededError("deadline passed while queued; the job was not started"),
           job->admitted));
       CallbackReturned();
     }
-    lock.lock();
+    mu_.Lock();
   }
+  mu_.Unlock();
 }
 
 void AccessQueue::WorkerLoop(Pool* pool) {
@@ -345,20 +348,25 @@ void AccessQueue::WorkerLoop(Pool* pool) {
   // workers saturate the cores (measured: health p100 544 -> see docs/results.md). Linux's
   // nice is per thread; failing to set it only loses that preference.
   (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), kWorkerNice);
-  std::unique_lock lock(mu_);
+  mu_.Lock();
   while (true) {
     std::vector<std::unique_ptr<Job>> batch;
-    work_cv_.wait(lock, [&] {
-      if (stopping_) return true;
-      if (std::unique_ptr<Job> job = TakeNextLocked(*pool)) batch.push_back(std::move(job));
-      return !batch.empty();
-    });
-    if (batch.empty()) return;  // stopping
+    while (!stopping_) {
+      if (std::unique_ptr<Job> job = TakeNext(*pool)) {
+        batch.push_back(std::move(job));
+        break;
+      }
+      work_cv_.Wait(&mu_);
+    }
+    if (batch.empty()) {  // stopping
+      mu_.Unlock();
+      return;
+    }
     // Pack what is queued and fits beside it: every job's own capacity bounds the batch.
     // Only the pool's last free worker packs: with others idle, jobs are better spread.
     int capacity = pool->busy + 1 >= pool->config.workers ? CapacityFor(*pool, *batch.front()) : 1;
     while (static_cast<int>(batch.size()) < capacity) {
-      std::unique_ptr<Job> more = TakeNextLocked(*pool, static_cast<int>(batch.size()) + 1);
+      std::unique_ptr<Job> more = TakeNext(*pool, static_cast<int>(batch.size()) + 1);
       if (!more) break;
       capacity = std::min(capacity, CapacityFor(*pool, *more));
       batch.push_back(std::move(more));
@@ -368,8 +376,8 @@ void AccessQueue::WorkerLoop(Pool* pool) {
     for (const std::unique_ptr<Job>& job : batch) running_jobs_[job->id] = job.get();
     running_ += static_cast<int>(batch.size());
     // A pool that just became saturated makes its fallback jobs eligible for cpu.
-    if (pool->busy == pool->config.workers) work_cv_.notify_all();
-    lock.unlock();
+    if (pool->busy == pool->config.workers) work_cv_.SignalAll();
+    mu_.Unlock();
     // The emulation runs the packed jobs one after another; on the chip they would run side by
     // side on disjoint cores (their chip figures say so).
     const int packed = static_cast<int>(batch.size());
@@ -384,7 +392,7 @@ void AccessQueue::WorkerLoop(Pool* pool) {
       // Counted before the caller hears of it, so a result in hand is always in the figures
       // (and a job answered is no longer running, though its worker may still be busy).
       {
-        std::lock_guard stats(mu_);
+        absl::MutexLock stats(&mu_);
         pool->busy_seconds += end.run_ms / 1e3;
         if (!end.pool.empty()) ++pool->completed;
         --pool->running;
@@ -393,12 +401,12 @@ void AccessQueue::WorkerLoop(Pool* pool) {
       job->done(std::move(end));
       job.reset();
     }
-    lock.lock();
+    mu_.Lock();
     --pool->busy;
     running_ -= packed;
-    idle_cv_.notify_all();
+    idle_cv_.SignalAll();
     // A busy pool freeing up can make fallback jobs ineligible and others eligible.
-    work_cv_.notify_all();
+    work_cv_.SignalAll();
   }
 }
 
@@ -429,24 +437,25 @@ JobEnd AccessQueue::RunJob(Pool& pool, Job& job, int jobs_on_worker) {
 }
 
 void AccessQueue::CallbackReturned() {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   --callbacks_in_flight_;
-  idle_cv_.notify_all();
+  idle_cv_.SignalAll();
 }
 
 void AccessQueue::StopAdmitting() {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   draining_ = true;
 }
 
 int AccessQueue::Drain(absl::Time deadline) {
   std::vector<std::unique_ptr<Job>> leftover;
   {
-    std::unique_lock lock(mu_);
+    absl::MutexLock lock(&mu_);
     draining_ = true;
-    idle_cv_.wait_until(lock, absl::ToChronoTime(deadline),
-                        [&] { return queued_ == 0 && running_ == 0 && callbacks_in_flight_ == 0; });
-    leftover = TakeAllLocked();
+    while (!(queued_ == 0 && running_ == 0 && callbacks_in_flight_ == 0)) {
+      if (idle_cv_.WaitWithDeadline(&mu_, deadline)) break;  // timed out
+    }
+    leftover = TakeAll();
   }
   for (auto& job : leftover) {
     job->done(NotRun(
@@ -455,13 +464,13 @@ int AccessQueue::Drain(absl::Time deadline) {
   }
   // Wait for the jobs that were running to report (bounded by one solve each), and for
   // callbacks of withdrawn or expired jobs still being delivered.
-  std::unique_lock lock(mu_);
-  idle_cv_.wait(lock, [&] { return running_ == 0 && callbacks_in_flight_ == 0; });
+  absl::MutexLock lock(&mu_);
+  while (!(running_ == 0 && callbacks_in_flight_ == 0)) idle_cv_.Wait(&mu_);
   return static_cast<int>(leftover.size());
 }
 
 std::vector<PoolState> AccessQueue::Pools() const {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   std::vector<PoolState> states;
   for (const auto& pool : pools_) {
     states.push_back(PoolState{.name = pool->config.name,
@@ -479,7 +488,7 @@ std::vector<PoolState> AccessQueue::Pools() const {
 }
 
 int AccessQueue::queued() const {
-  std::lock_guard lock(mu_);
+  absl::MutexLock lock(&mu_);
   return queued_;
 }
 

@@ -22,19 +22,19 @@
 #pragma once
 
 #include <atomic>
-#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <functional>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 
 namespace neuropose::scheduler {
@@ -136,20 +136,20 @@ class AccessQueue {
   // (deadline already passed), UNAVAILABLE (draining, or a backend this queue has no pool for,
   // unless fallback_to_cpu sends it to cpu). `done` is called exactly once iff this returns a
   // JobId.
-  absl::StatusOr<JobId> Submit(JobSpec spec, JobCallback done);
+  absl::StatusOr<JobId> Submit(JobSpec spec, JobCallback done) ABSL_LOCKS_EXCLUDED(mu_);
 
   // Withdraws a waiting job; its callback gets CANCELLED. False when it already started or
   // ended (its callback then comes, or came, from the worker); a running job is asked to stop
   // (RunContext::cancelled), and work that checks it stops at its next check.
-  bool Cancel(JobId id);
+  bool Cancel(JobId id) ABSL_LOCKS_EXCLUDED(mu_);
 
   // From now on Submit answers UNAVAILABLE; queued and running jobs go on.
-  void StopAdmitting();
+  void StopAdmitting() ABSL_LOCKS_EXCLUDED(mu_);
 
   // Stops admitting (UNAVAILABLE) and waits until nothing is queued or running, or until
   // `deadline`; then fails what is still queued with UNAVAILABLE. Running jobs finish on their
   // own. Returns the number of queued jobs it failed.
-  int Drain(absl::Time deadline);
+  int Drain(absl::Time deadline) ABSL_LOCKS_EXCLUDED(mu_);
 
   std::vector<PoolState> Pools() const;
   int queued() const;
@@ -175,6 +175,7 @@ class AccessQueue {
     std::map<std::string, ClientQueue> clients;
     double virtual_time = 0;  // start tag of the last job started at this level
   };
+  // A pool's counters are guarded by the queue's mu_ (its config and threads are fixed).
   struct Pool {
     PoolConfig config;
     int busy = 0;
@@ -186,37 +187,42 @@ class AccessQueue {
   };
 
   AccessQueue(QueueOptions options, std::vector<PoolConfig> pools);
-  void WorkerLoop(Pool* pool);
-  void DeadlineLoop();
-  // The next job pool may run, removed from the queue, or null. Caller holds mu_.
-  // With min_capacity > 1, only a job of which the pool holds at least that many at once.
-  std::unique_ptr<Job> TakeNextLocked(Pool& pool, int min_capacity = 1);
+  void WorkerLoop(Pool* pool) ABSL_LOCKS_EXCLUDED(mu_);
+  void DeadlineLoop() ABSL_LOCKS_EXCLUDED(mu_);
+  // The next job pool may run, removed from the queue, or null. With min_capacity > 1, only a
+  // job of which the pool holds at least that many at once.
+  std::unique_ptr<Job> TakeNext(Pool& pool, int min_capacity = 1)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   int CapacityFor(const Pool& pool, const Job& job) const;
-  bool MayRunLocked(const Pool& pool, const Job& job) const;
-  void EraseEmptyClientLocked(Level& level, std::map<std::string, ClientQueue>::iterator it);
-  Pool* PoolNamedLocked(const std::string& name);
+  bool MayRun(const Pool& pool, const Job& job) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void EraseEmptyClient(Level& level, std::map<std::string, ClientQueue>::iterator it)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  Pool* PoolNamed(const std::string& name) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // Removes queued jobs whose deadline is at or before now; returns them.
-  std::vector<std::unique_ptr<Job>> TakeExpiredLocked(absl::Time now);
-  std::vector<std::unique_ptr<Job>> TakeAllLocked();
-  void Unqueued(const Job& job);  // bookkeeping when a job leaves the queue; holds mu_
-  JobEnd RunJob(Pool& pool, Job& job, int jobs_on_worker);
-  void CallbackReturned();  // takes mu_
+  std::vector<std::unique_ptr<Job>> TakeExpired(absl::Time now) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  std::vector<std::unique_ptr<Job>> TakeAll() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // Bookkeeping when a job leaves the queue.
+  void Unqueued(const Job& job) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  JobEnd RunJob(Pool& pool, Job& job, int jobs_on_worker) ABSL_LOCKS_EXCLUDED(mu_);
+  void CallbackReturned() ABSL_LOCKS_EXCLUDED(mu_);
 
   const QueueOptions options_;
-  mutable std::mutex mu_;
-  std::condition_variable work_cv_;      // a job arrived or the queue stops
-  std::condition_variable deadline_cv_;  // a new earliest deadline or the queue stops
-  std::condition_variable idle_cv_;      // a job left the system
-  std::vector<std::unique_ptr<Pool>> pools_;
-  std::vector<Level> levels_;
-  std::map<std::string, int> queued_by_client_;
-  std::map<JobId, Job*> running_jobs_;  // taken by a worker and not yet answered
-  int queued_ = 0;
-  int running_ = 0;
-  int callbacks_in_flight_ = 0;  // callbacks of jobs that left the queue without running
-  JobId next_id_ = 1;
-  bool draining_ = false;
-  bool stopping_ = false;
+  mutable absl::Mutex mu_;
+  absl::CondVar work_cv_;                     // a job arrived or the queue stops
+  absl::CondVar deadline_cv_;                 // a new earliest deadline or the queue stops
+  absl::CondVar idle_cv_;                     // a job left the system
+  std::vector<std::unique_ptr<Pool>> pools_;  // fixed after construction
+  std::vector<Level> levels_ ABSL_GUARDED_BY(mu_);
+  std::map<std::string, int> queued_by_client_ ABSL_GUARDED_BY(mu_);
+  // Taken by a worker and not yet answered.
+  std::map<JobId, Job*> running_jobs_ ABSL_GUARDED_BY(mu_);
+  int queued_ ABSL_GUARDED_BY(mu_) = 0;
+  int running_ ABSL_GUARDED_BY(mu_) = 0;
+  // Callbacks of jobs that left the queue without running.
+  int callbacks_in_flight_ ABSL_GUARDED_BY(mu_) = 0;
+  JobId next_id_ ABSL_GUARDED_BY(mu_) = 1;
+  bool draining_ ABSL_GUARDED_BY(mu_) = false;
+  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
   std::thread deadline_thread_;
 };
 
