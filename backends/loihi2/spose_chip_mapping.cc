@@ -47,7 +47,7 @@ class Placer {
   void Connect(int from, int to, double reach) { placed_[from].consumers.push_back({to, reach}); }
   const Placed& at(int i) const { return placed_[static_cast<size_t>(i)]; }
 
-  std::vector<Placed>& placed() { return placed_; }
+  const std::vector<Placed>& placed() const { return placed_; }
   std::vector<std::string>& broken() { return broken_; }
   int cores() const { return cores_; }
 
@@ -66,21 +66,12 @@ Tile TileOf(int core, const ChipLimits& chip) {
   return {tile % chip.mesh_width_tiles, tile / chip.mesh_width_tiles};
 }
 
-}  // namespace
-
-absl::StatusOr<SPoseChipReport> MapSPose(const spose::SPoseNetwork& network,
-                                         const HardwareProfile& profile) {
-  const ChipLimits& chip = profile.chip;
-  if (chip.cores_per_chip < 1 || chip.neurons_per_core < 1 || chip.synapses_per_core < 1 ||
-      chip.fan_in_per_neuron < 1 || chip.cores_per_tile < 1 || chip.mesh_width_tiles < 1 ||
-      chip.neurons_per_chip < 1 || chip.synapses_per_chip < 1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("profile ", profile.name, " has a chip limit below 1"));
-  }
-  RETURN_IF_ERROR(spose::ValidateNetwork(network));
+// The layer walk: every population of the network placed and connected in execution order
+// (`inputs` of a convolution are the populations whose spikes it takes). Returns the depth in
+// synaptic hops, input to heads.
+int PlaceNetwork(const spose::SPoseNetwork& network, Placer& placer) {
   const std::vector<spose::ConvShape> shapes = spose::ConvShapes(network);
   size_t next_shape = 0;
-  Placer placer(chip);
   // Each convolution in execution order; `inputs` are the populations whose spikes it takes.
   const auto add_conv = [&](const std::vector<int>& inputs) {
     const spose::ConvShape& shape = shapes[next_shape++];
@@ -136,15 +127,12 @@ absl::StatusOr<SPoseChipReport> MapSPose(const spose::SPoseNetwork& network,
       placer.Add("heads", int64_t{heads.landmarks} * (heads.x_bins + heads.y_bins), features);
   placer.Connect(final_index, head, heads.x_bins + heads.y_bins);
   depth += 2;
+  return depth;
+}
 
-  SPoseChipReport report;
-  report.profile = profile.name;
-  report.depth = depth;
-  report.cores = placer.cores();
-  const spose::NetworkSize size = spose::SizeOf(network);
-  report.unique_weights = size.parameters;
+// The per-core loads and the mapping's totals, shares and mesh, from the placed populations.
+void FillCores(const Placer& placer, const ChipLimits& chip, SPoseChipReport& report) {
   ChipMapping& mapping = report.mapping;
-  mapping.profile = profile.name;
   for (const Placed& p : placer.placed()) {
     report.populations.push_back(p.population);
     report.neurons += p.population.neurons;
@@ -180,8 +168,10 @@ absl::StatusOr<SPoseChipReport> MapSPose(const spose::SPoseNetwork& network,
   mapping.tiles = (mapping.cores + chip.cores_per_tile - 1) / chip.cores_per_tile;
   mapping.mesh_columns = std::min(mapping.tiles, chip.mesh_width_tiles);
   mapping.mesh_rows = (mapping.tiles + chip.mesh_width_tiles - 1) / chip.mesh_width_tiles;
+}
 
-  // Routing of an average spiking neuron (weighted by population size).
+// Routing of an average spiking neuron (weighted by population size).
+void RouteSpikes(const Placer& placer, const ChipLimits& chip, ChipMapping& mapping) {
   double senders = 0, messages = 0, hops_x = 0, hops_y = 0;
   for (const Placed& p : placer.placed()) {
     if (p.consumers.empty()) continue;
@@ -207,8 +197,10 @@ absl::StatusOr<SPoseChipReport> MapSPose(const spose::SPoseNetwork& network,
     mapping.hops_east_west_per_spike = hops_x / senders;
     mapping.hops_north_south_per_spike = hops_y / senders;
   }
+}
 
-  // Chips needed, and each chip-level limit broken with its ratio.
+// Chips needed, and each chip-level limit broken with its ratio (after the placer's own).
+void CountChips(const ChipLimits& chip, std::vector<std::string> broken, SPoseChipReport& report) {
   const auto chips_for = [](double need, double have) {
     return static_cast<int>(std::ceil(need / have));
   };
@@ -216,7 +208,6 @@ absl::StatusOr<SPoseChipReport> MapSPose(const spose::SPoseNetwork& network,
                            chips_for(static_cast<double>(report.neurons), chip.neurons_per_chip),
                            chips_for(static_cast<double>(report.synapses),
                                      static_cast<double>(chip.synapses_per_chip))});
-  std::vector<std::string>& broken = placer.broken();
   if (report.cores > chip.cores_per_chip) {
     broken.push_back(absl::StrFormat("needs %d cores, a chip has %d (chip.cores_per_chip): %.2fx",
                                      report.cores, chip.cores_per_chip,
@@ -234,6 +225,30 @@ absl::StatusOr<SPoseChipReport> MapSPose(const spose::SPoseNetwork& network,
         static_cast<double>(report.synapses) / static_cast<double>(chip.synapses_per_chip)));
   }
   report.limits_broken = std::move(broken);
+}
+
+}  // namespace
+
+absl::StatusOr<SPoseChipReport> MapSPose(const spose::SPoseNetwork& network,
+                                         const HardwareProfile& profile) {
+  const ChipLimits& chip = profile.chip;
+  if (chip.cores_per_chip < 1 || chip.neurons_per_core < 1 || chip.synapses_per_core < 1 ||
+      chip.fan_in_per_neuron < 1 || chip.cores_per_tile < 1 || chip.mesh_width_tiles < 1 ||
+      chip.neurons_per_chip < 1 || chip.synapses_per_chip < 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("profile ", profile.name, " has a chip limit below 1"));
+  }
+  RETURN_IF_ERROR(spose::ValidateNetwork(network));
+  Placer placer(chip);
+  SPoseChipReport report;
+  report.profile = profile.name;
+  report.depth = PlaceNetwork(network, placer);
+  report.cores = placer.cores();
+  report.unique_weights = spose::SizeOf(network).parameters;
+  report.mapping.profile = profile.name;
+  FillCores(placer, chip, report);
+  RouteSpikes(placer, chip, report.mapping);
+  CountChips(chip, std::move(placer.broken()), report);
   return report;
 }
 
