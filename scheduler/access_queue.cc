@@ -74,7 +74,7 @@ AccessQueue::AccessQueue(QueueOptions options, std::vector<PoolConfig> pools)
 AccessQueue::~AccessQueue() {
   std::vector<std::unique_ptr<Job>> leftover;
   {
-    absl::MutexLock lock(&mu_);
+    base::MutexLock lock(&mu_);
     draining_ = true;
     stopping_ = true;
     leftover = TakeAll();
@@ -98,7 +98,7 @@ AccessQueue::Pool* AccessQueue::PoolNamed(const std::string& name) {
 }
 
 bool AccessQueue::HasPool(const std::string& name) const {
-  absl::MutexLock lock(&mu_);
+  base::MutexLock lock(&mu_);
   for (const auto& pool : pools_) {
     if (pool->config.name == name) return true;
   }
@@ -118,7 +118,7 @@ absl::StatusOr<JobId> AccessQueue::Submit(JobSpec spec, JobCallback done) {
   if (spec.deadline <= now) return absl::DeadlineExceededError("deadline passed before queueing");
   auto job = std::make_unique<Job>();
   {
-    absl::MutexLock lock(&mu_);
+    base::MutexLock lock(&mu_);
     if (draining_) return absl::UnavailableError("the daemon is draining; retry elsewhere");
     if (spec.backend.empty()) spec.backend = kAnyBackend;
     if (spec.backend == kAnyBackend) {
@@ -187,7 +187,7 @@ void AccessQueue::EraseEmptyClient(Level& level, std::map<std::string, ClientQue
 bool AccessQueue::Cancel(JobId id) {
   std::unique_ptr<Job> cancelled;
   {
-    absl::MutexLock lock(&mu_);
+    base::MutexLock lock(&mu_);
     for (Level& level : levels_) {
       for (auto it = level.clients.begin(); it != level.clients.end() && !cancelled; ++it) {
         auto& jobs = it->second.jobs;
@@ -392,7 +392,7 @@ void AccessQueue::WorkerLoop(Pool* pool) {
       // Counted before the caller hears of it, so a result in hand is always in the figures
       // (and a job answered is no longer running, though its worker may still be busy).
       {
-        absl::MutexLock stats(&mu_);
+        base::MutexLock stats(&mu_);
         pool->busy_seconds += end.run_ms / 1e3;
         if (!end.pool.empty()) ++pool->completed;
         --pool->running;
@@ -437,20 +437,20 @@ JobEnd AccessQueue::RunJob(Pool& pool, Job& job, int jobs_on_worker) {
 }
 
 void AccessQueue::CallbackReturned() {
-  absl::MutexLock lock(&mu_);
+  base::MutexLock lock(&mu_);
   --callbacks_in_flight_;
   idle_cv_.SignalAll();
 }
 
 void AccessQueue::StopAdmitting() {
-  absl::MutexLock lock(&mu_);
+  base::MutexLock lock(&mu_);
   draining_ = true;
 }
 
 int AccessQueue::Drain(absl::Time deadline) {
   std::vector<std::unique_ptr<Job>> leftover;
   {
-    absl::MutexLock lock(&mu_);
+    base::MutexLock lock(&mu_);
     draining_ = true;
     while (!(queued_ == 0 && running_ == 0 && callbacks_in_flight_ == 0)) {
       if (idle_cv_.WaitWithDeadline(&mu_, deadline)) break;  // timed out
@@ -464,13 +464,13 @@ int AccessQueue::Drain(absl::Time deadline) {
   }
   // Wait for the jobs that were running to report (bounded by one solve each), and for
   // callbacks of withdrawn or expired jobs still being delivered.
-  absl::MutexLock lock(&mu_);
+  base::MutexLock lock(&mu_);
   while (!(running_ == 0 && callbacks_in_flight_ == 0)) idle_cv_.Wait(&mu_);
   return static_cast<int>(leftover.size());
 }
 
 std::vector<PoolState> AccessQueue::Pools() const {
-  absl::MutexLock lock(&mu_);
+  base::MutexLock lock(&mu_);
   std::vector<PoolState> states;
   for (const auto& pool : pools_) {
     states.push_back(PoolState{.name = pool->config.name,
@@ -488,7 +488,7 @@ std::vector<PoolState> AccessQueue::Pools() const {
 }
 
 int AccessQueue::queued() const {
-  absl::MutexLock lock(&mu_);
+  base::MutexLock lock(&mu_);
   return queued_;
 }
 

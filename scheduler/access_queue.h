@@ -34,8 +34,8 @@
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
-#include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
+#include "base/mutex.h"
 
 namespace neuropose::scheduler {
 
@@ -207,10 +207,10 @@ class AccessQueue {
   void CallbackReturned() ABSL_LOCKS_EXCLUDED(mu_);
 
   const QueueOptions options_;
-  mutable absl::Mutex mu_;
-  absl::CondVar work_cv_;                     // a job arrived or the queue stops
-  absl::CondVar deadline_cv_;                 // a new earliest deadline or the queue stops
-  absl::CondVar idle_cv_;                     // a job left the system
+  mutable base::Mutex mu_;
+  base::CondVar work_cv_;                     // a job arrived or the queue stops
+  base::CondVar deadline_cv_;                 // a new earliest deadline or the queue stops
+  base::CondVar idle_cv_;                     // a job left the system
   std::vector<std::unique_ptr<Pool>> pools_;  // fixed after construction
   std::vector<Level> levels_ ABSL_GUARDED_BY(mu_);
   std::map<std::string, int> queued_by_client_ ABSL_GUARDED_BY(mu_);
