@@ -16,8 +16,8 @@ PoseModel FiveLandmarkModel() {
 std::vector<spose::DecodedLandmark> Landmarks(const std::vector<double>& confidences) {
   std::vector<spose::DecodedLandmark> out;
   for (size_t i = 0; i < confidences.size(); ++i) {
-    out.push_back({.point = Eigen::Vector2d(10.0 * static_cast<double>(i), 1),
-                   .confidence = confidences[i]});
+    out.push_back(
+        {.point = Eigen::Vector2d(10.0 * static_cast<double>(i), 1), .confidence = confidences[i]});
   }
   return out;
 }
