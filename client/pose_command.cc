@@ -13,6 +13,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "backends/loihi2/spose_loihi2_executor.h"
+#include "base/status_macros.h"
 #include "client/backend_flags.h"
 #include "client/commands.h"
 #include "client/event_flags.h"
@@ -61,6 +62,124 @@ absl::StatusOr<std::string> SolverBackendName(const std::string& backend,
   return absl::InvalidArgumentError(absl::StrCat("--solver ", solver, ": neuropnp or opencv-epnp"));
 }
 
+// --truth's poses by time (empty without the flag). Truth lines are keyframes with more keys
+// (sim/scene_files.h reads them as a trajectory).
+absl::StatusOr<std::map<int64_t, geometry::Pose>> ReadTruthFlag() {
+  std::map<int64_t, geometry::Pose> truth;
+  const std::string truth_path = absl::GetFlag(FLAGS_truth);
+  if (truth_path.empty()) return truth;
+  ASSIGN_OR_RETURN(sim::PoseTrajectory read, sim::LoadTrajectory(truth_path));
+  for (const sim::PoseKeyframe& k : read.keyframes()) truth[k.t_us] = k.pose;
+  return truth;
+}
+
+// The stacks the model takes: its network's frames and frame length, which the flags must name.
+absl::StatusOr<events::StackOptions> StackOptionsFor(const pipeline::PoseModel& model) {
+  ASSIGN_OR_RETURN(int64_t frame_us, FrameMicrosecondsFromFlags());
+  const spose::SPoseNetwork& network = model.spose.network;
+  if (frame_us != model.frame_us || absl::GetFlag(FLAGS_frames) != network.frames) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("model ", model.name, " takes stacks of ", network.frames, " frames of ",
+                     model.frame_us / 1000.0, " ms (--window-ms ",
+                     network.frames * model.frame_us / 1000.0, " --frames ", network.frames, ")"));
+  }
+  events::StackOptions stack_options;
+  stack_options.frame_us = frame_us;
+  stack_options.frames = network.frames;
+  stack_options.stride = absl::GetFlag(FLAGS_stride);
+  stack_options.sensor = {model.sensor_width, model.sensor_height};
+  RETURN_IF_ERROR(events::ValidateStackOptions(stack_options));
+  return stack_options;
+}
+
+// A recording whose header names another sensor than the model's is refused.
+absl::Status CheckRecordingFitsModel(const std::string& path, const pipeline::PoseModel& model) {
+  ASSIGN_OR_RETURN(events::FileHeaderInfo header, events::ReadFileHeader(path));
+  if (header.sensor.known() &&
+      (header.sensor.width != model.sensor_width || header.sensor.height != model.sensor_height)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        path, " is ", header.sensor.width, "x", header.sensor.height, "; model ", model.name,
+        " was trained for ", model.sensor_width, "x", model.sensor_height));
+  }
+  return absl::OkStatus();
+}
+
+// On stderr: the modeled chip SPose runs on, when it runs on loihi2.
+void ReportSPoseChip(const spose::SPoseExecutor& executor) {
+  const auto* loihi = dynamic_cast<const backends::loihi2::SPoseLoihi2Executor*>(&executor);
+  if (loihi == nullptr) return;
+  const backends::loihi2::SPoseChipReport& report = loihi->chip_report();
+  std::fprintf(stderr,
+               "neuropose pose: SPose on %s (modeled): %lld neurons, %lld synapses, %d cores, "
+               "%d chip(s)%s%s\n",
+               report.profile.c_str(), static_cast<long long>(report.neurons),
+               static_cast<long long>(report.synapses), report.cores, report.chips,
+               report.fits_one_chip() ? "" : "; does not fit one chip: ",
+               absl::StrJoin(report.limits_broken, "; ").c_str());
+  if (loihi->requantized() > 0) {
+    std::fprintf(stderr, "neuropose pose: %lld weights were off the 8-bit grid and rounded\n",
+                 static_cast<long long>(loihi->requantized()));
+  }
+}
+
+// One JSON line per stack (or quiet spell) on stdout, scored against the truth where it has
+// a pose; the summary at the end.
+class PoseLines {
+ public:
+  explicit PoseLines(std::map<int64_t, geometry::Pose> truth) : truth_(std::move(truth)) {}
+
+  void Stack(const pipeline::StackPose& pose, std::string_view spose_backend) {
+    if (!pose.solve.ok()) ++unsolved_;
+    nlohmann::json line = StackPoseToJson(pose, spose_backend);
+    if (const auto t = truth_.find(pose.t_us); t != truth_.end() && pose.solve.ok()) {
+      const geometry::Pose& p = pose.solve->pose;
+      rotation_errors_.push_back(geometry::RotationErrorDeg(p.R, t->second.R));
+      relative_errors_.push_back(geometry::RelativeTranslationError(p.t, t->second.t));
+      line["error"] = {{"rotation_deg", rotation_errors_.back()},
+                       {"translation", geometry::TranslationError(p.t, t->second.t)},
+                       {"relative_translation", relative_errors_.back()}};
+    }
+    std::cout << line.dump() << "\n";
+  }
+
+  // A quiet spell is one line however long it is (a gap in time costs nothing).
+  void Quiet(const events::QuietStacks& run) {
+    unsolved_ += run.count();
+    const nlohmann::json line = {
+        {"stack", run.first_index},
+        {"last_stack", run.last_index},
+        {"start_t_us", run.start_t_us},
+        {"t_us", run.end_t_us},
+        {"events", 0},
+        {"ok", false},
+        {"error", absl::StrCat(run.count() == 1 ? "the stack has"
+                                                : absl::StrCat(run.count(), " stacks have"),
+                               " no events: no pose")}};
+    std::cout << line.dump() << "\n";
+  }
+
+  void PrintSummary(int64_t stacks) {
+    std::string against_truth;
+    if (!rotation_errors_.empty()) {
+      std::sort(rotation_errors_.begin(), rotation_errors_.end());
+      std::sort(relative_errors_.begin(), relative_errors_.end());
+      against_truth = absl::StrFormat(
+          "; against --truth (%zu poses): median rotation error %.2f deg, median translation "
+          "error %.1f%% of the distance",
+          rotation_errors_.size(), rotation_errors_[rotation_errors_.size() / 2],
+          100 * relative_errors_[relative_errors_.size() / 2]);
+    }
+    std::fprintf(stderr, "neuropose pose: %lld stacks, %lld without a pose%s\n",
+                 static_cast<long long>(stacks), static_cast<long long>(unsolved_),
+                 against_truth.c_str());
+  }
+
+ private:
+  std::map<int64_t, geometry::Pose> truth_;
+  std::vector<double> rotation_errors_, relative_errors_;
+  int64_t unsolved_ = 0;
+};
+
 }  // namespace
 
 int RunPose(const std::vector<std::string>& args) {
@@ -83,68 +202,27 @@ int RunPose(const std::vector<std::string>& args) {
       backends::MakeBackend(*solver_name, *config);
   if (!solver.ok()) return Fail(std::string(solver.status().message()));
 
-  absl::StatusOr<int64_t> frame_us = FrameMicrosecondsFromFlags();
-  if (!frame_us.ok()) return Fail(std::string(frame_us.status().message()));
-  const spose::SPoseNetwork& network = model->spose.network;
-  const int64_t model_frame_us = model->frame_us;
-  if (*frame_us != model_frame_us || absl::GetFlag(FLAGS_frames) != network.frames) {
-    return Fail(absl::StrCat("model ", model->name, " takes stacks of ", network.frames,
-                             " frames of ", model_frame_us / 1000.0, " ms (--window-ms ",
-                             network.frames * model_frame_us / 1000.0, " --frames ", network.frames,
-                             ")"));
-  }
-  std::map<int64_t, geometry::Pose> truth;
-  if (const std::string truth_path = absl::GetFlag(FLAGS_truth); !truth_path.empty()) {
-    // Truth lines are keyframes with more keys (sim/scene_files.h reads them as a trajectory).
-    absl::StatusOr<sim::PoseTrajectory> read = sim::LoadTrajectory(truth_path);
-    if (!read.ok()) return Fail(std::string(read.status().message()));
-    for (const sim::PoseKeyframe& k : read->keyframes()) truth[k.t_us] = k.pose;
-  }
-  std::vector<double> rotation_errors, relative_errors;
-  absl::StatusOr<events::FileHeaderInfo> header = events::ReadFileHeader(path);
-  if (!header.ok()) return Fail(std::string(header.status().message()));
-  if (header->sensor.known() && (header->sensor.width != model->sensor_width ||
-                                 header->sensor.height != model->sensor_height)) {
-    return Fail(absl::StrCat(path, " is ", header->sensor.width, "x", header->sensor.height,
-                             "; model ", model->name, " was trained for ", model->sensor_width, "x",
-                             model->sensor_height));
-  }
-
-  events::StackOptions stack_options;
-  stack_options.frame_us = *frame_us;
-  stack_options.frames = network.frames;
-  stack_options.stride = absl::GetFlag(FLAGS_stride);
-  stack_options.sensor = {model->sensor_width, model->sensor_height};
-  if (absl::Status valid = events::ValidateStackOptions(stack_options); !valid.ok()) {
-    return Fail(std::string(valid.message()));
+  absl::StatusOr<events::StackOptions> stack_options = StackOptionsFor(*model);
+  if (!stack_options.ok()) return Fail(std::string(stack_options.status().message()));
+  absl::StatusOr<std::map<int64_t, geometry::Pose>> truth = ReadTruthFlag();
+  if (!truth.ok()) return Fail(std::string(truth.status().message()));
+  if (absl::Status fits = CheckRecordingFitsModel(path, *model); !fits.ok()) {
+    return Fail(std::string(fits.message()));
   }
   absl::StatusOr<std::unique_ptr<spose::SPoseExecutor>> made =
-      pipeline::MakeSPoseExecutor(network, backend);
+      pipeline::MakeSPoseExecutor(model->spose.network, backend);
   if (!made.ok()) return Fail(std::string(made.status().message()));
   std::unique_ptr<spose::SPoseExecutor> executor = *std::move(made);
-  if (const auto* loihi =
-          dynamic_cast<const backends::loihi2::SPoseLoihi2Executor*>(executor.get())) {
-    const backends::loihi2::SPoseChipReport& report = loihi->chip_report();
-    std::fprintf(stderr,
-                 "neuropose pose: SPose on %s (modeled): %lld neurons, %lld synapses, %d cores, "
-                 "%d chip(s)%s%s\n",
-                 report.profile.c_str(), static_cast<long long>(report.neurons),
-                 static_cast<long long>(report.synapses), report.cores, report.chips,
-                 report.fits_one_chip() ? "" : "; does not fit one chip: ",
-                 absl::StrJoin(report.limits_broken, "; ").c_str());
-    if (loihi->requantized() > 0) {
-      std::fprintf(stderr, "neuropose pose: %lld weights were off the 8-bit grid and rounded\n",
-                   static_cast<long long>(loihi->requantized()));
-    }
-  }
+  ReportSPoseChip(*executor);
+
   pipeline::StackPoseOptions options;
   options.threshold_px = absl::GetFlag(FLAGS_threshold);
   options.min_confidence = absl::GetFlag(FLAGS_min_confidence);
   options.seed = absl::GetFlag(FLAGS_seed);
+  PoseLines lines(*std::move(truth));
   absl::Status failure;
-  int64_t unsolved = 0;
   events::EventStacker stacker(
-      stack_options,
+      *stack_options,
       [&](const events::EventStack& stack) {
         if (!failure.ok()) return;
         absl::StatusOr<pipeline::StackPose> pose =
@@ -153,51 +231,15 @@ int RunPose(const std::vector<std::string>& args) {
           failure = pose.status();
           return;
         }
-        if (!pose->solve.ok()) ++unsolved;
-        nlohmann::json line = StackPoseToJson(*pose, executor->name());
-        if (const auto t = truth.find(pose->t_us); t != truth.end() && pose->solve.ok()) {
-          const geometry::Pose& p = pose->solve->pose;
-          rotation_errors.push_back(geometry::RotationErrorDeg(p.R, t->second.R));
-          relative_errors.push_back(geometry::RelativeTranslationError(p.t, t->second.t));
-          line["error"] = {{"rotation_deg", rotation_errors.back()},
-                           {"translation", geometry::TranslationError(p.t, t->second.t)},
-                           {"relative_translation", relative_errors.back()}};
-        }
-        std::cout << line.dump() << "\n";
+        lines.Stack(*pose, executor->name());
       },
-      [&](const events::QuietStacks& run) {
-        // A quiet spell is one line however long it is (a gap in time costs nothing).
-        unsolved += run.count();
-        const nlohmann::json line = {
-            {"stack", run.first_index},
-            {"last_stack", run.last_index},
-            {"start_t_us", run.start_t_us},
-            {"t_us", run.end_t_us},
-            {"events", 0},
-            {"ok", false},
-            {"error", absl::StrCat(run.count() == 1 ? "the stack has"
-                                                    : absl::StrCat(run.count(), " stacks have"),
-                                   " no events: no pose")}};
-        std::cout << line.dump() << "\n";
-      });
+      [&](const events::QuietStacks& run) { lines.Quiet(run); });
   absl::StatusOr<events::DecodedFile> decoded = events::DecodeFile(path, stacker);
   if (!decoded.ok()) return Fail(std::string(decoded.status().message()));
   stacker.Finish();
   std::cout.flush();
   if (!failure.ok()) return Fail(std::string(failure.message()));
-  std::string against_truth;
-  if (!rotation_errors.empty()) {
-    std::sort(rotation_errors.begin(), rotation_errors.end());
-    std::sort(relative_errors.begin(), relative_errors.end());
-    against_truth = absl::StrFormat(
-        "; against --truth (%zu poses): median rotation error %.2f deg, median translation "
-        "error %.1f%% of the distance",
-        rotation_errors.size(), rotation_errors[rotation_errors.size() / 2],
-        100 * relative_errors[relative_errors.size() / 2]);
-  }
-  std::fprintf(stderr, "neuropose pose: %lld stacks, %lld without a pose%s\n",
-               static_cast<long long>(stacker.stats().stacks), static_cast<long long>(unsolved),
-               against_truth.c_str());
+  lines.PrintSummary(stacker.stats().stacks);
   return kExitOk;
 }
 
