@@ -14,6 +14,7 @@
 
 #include "absl/flags/declare.h"
 #include "absl/flags/flag.h"
+#include "absl/strings/str_format.h"
 #include "client/commands.h"
 #include "client/demo_frames.h"
 #include "client/problem_json.h"
@@ -178,6 +179,149 @@ class EventChunkSender final : public events::EventSink {
   std::chrono::steady_clock::time_point wall_start_;
 };
 
+namespace {
+
+// The answers of a stream as they come: one JSON line each on stdout, tallied for the
+// one-line summary on stderr. Thread-safe: the writer prints its own refusals too.
+class StreamTally {
+ public:
+  void Print(const nlohmann::json& line) {
+    std::lock_guard lock(mu_);
+    ++answered_;
+    if (line.value("ok", false)) {
+      ++by_backend_[line.value("backend", "")];
+      queue_ms_ += line.value("queue_ms", 0.0);
+      compute_ms_ += line.value("time_ms", 0.0);
+      if (auto energy = line.find("energy"); energy != line.end()) {
+        joules_ += energy->value("joules", 0.0);
+        energy_sources_.insert(energy->value("source", ""));
+      }
+    } else if (line.contains("stack") &&
+               (line.value("code", 0) == 5 || line.value("code", 0) == 9)) {
+      ++unposed_;  // a stack without a pose (no events, too few landmarks): not a failure
+    } else {
+      ++failures_;
+    }
+    std::cout << line.dump() << "\n" << std::flush;
+  }
+
+  // An error of the input itself (not an answer), on stderr.
+  void InputError(const absl::Status& status) {
+    std::lock_guard lock(mu_);
+    std::fprintf(stderr, "neuropose stream: %s\n", std::string(status.message()).c_str());
+  }
+
+  // A one-line summary for people; stdout stays JSON Lines for programs.
+  void PrintSummary() {
+    std::lock_guard lock(mu_);
+    const int solved = answered_ - failures_ - unposed_;
+    std::string backends_used;
+    for (const auto& [name, count] : by_backend_) {
+      backends_used += (backends_used.empty() ? "" : ", ") + name + " " + std::to_string(count);
+    }
+    std::string sources;
+    for (const std::string& source : energy_sources_) {
+      sources += (sources.empty() ? "" : "+") + source;
+    }
+    std::fprintf(stderr,
+                 "neuropose stream: %d answered, %d ok, %d without a pose, %d failed; backends: "
+                 "%s; mean queue %.2f ms, mean compute %.2f ms; energy %.4g J (%s)\n",
+                 answered_, solved, unposed_, failures_,
+                 backends_used.empty() ? "-" : backends_used.c_str(),
+                 solved ? queue_ms_ / solved : 0.0, solved ? compute_ms_ / solved : 0.0, joules_,
+                 sources.empty() ? "-" : sources.c_str());
+  }
+
+  int failures() {
+    std::lock_guard lock(mu_);
+    return failures_;
+  }
+
+ private:
+  std::mutex mu_;
+  int failures_ = 0, unposed_ = 0, answered_ = 0;
+  std::map<std::string, int> by_backend_;
+  double queue_ms_ = 0, compute_ms_ = 0, joules_ = 0;
+  std::set<std::string> energy_sources_;
+};
+
+// A recording of another sensor size than the model's is refused here, as `pose` refuses it
+// (the daemon would drop the events off the model's sensor one by one). A daemon that does not
+// list its models is not asked again: the stream then says what it thinks.
+absl::Status CheckRecordingAgainstServedModel(v1::PoseService::Stub& stub,
+                                              const std::string& events_path,
+                                              const events::FileHeaderInfo& header) {
+  if (!header.sensor.known()) return absl::OkStatus();
+  grpc::ClientContext list_context;
+  PrepareContext(list_context);
+  v1::ListModelsResponse models;
+  if (!stub.ListModels(&list_context, v1::ListModelsRequest(), &models).ok()) {
+    return absl::OkStatus();
+  }
+  for (const v1::ModelInfo& model : models.models()) {
+    if (model.name() != absl::GetFlag(FLAGS_model)) continue;
+    if (static_cast<int>(model.sensor_width()) != header.sensor.width ||
+        static_cast<int>(model.sensor_height()) != header.sensor.height) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "%s is %dx%d; model %s was trained for %ux%u", events_path, header.sensor.width,
+          header.sensor.height, model.name(), model.sensor_width(), model.sensor_height()));
+    }
+  }
+  return absl::OkStatus();
+}
+
+using PoseStream = grpc::ClientReaderWriter<v1::PoseFrame, v1::PoseResult>;
+
+// The writer's side: the recording's chunks, the demo frames or the input's problems, then
+// WritesDone. It blocks in Write while the daemon has no room: flow control paces the input.
+// False when the input itself could not be read to its end.
+bool WriteFrames(PoseStream& stream, const std::string& events_path, int demo_frames,
+                 std::istream* in, StreamTally& tally) {
+  bool input_ok = true;
+  uint64_t sequence = 0;
+  auto send = [&](const geometry::PnPProblem& problem) {
+    v1::PoseFrame frame;
+    frame.set_sequence(++sequence);
+    *frame.mutable_request() = RequestFromProblem(problem);
+    return stream.Write(frame);
+  };
+  if (!events_path.empty()) {
+    EventChunkSender sender([&](v1::PoseFrame& frame) { return stream.Write(frame); });
+    absl::StatusOr<events::DecodedFile> decoded = events::DecodeFile(events_path, sender);
+    sender.Finish();
+    if (!decoded.ok()) {
+      tally.InputError(decoded.status());
+      input_ok = false;
+    }
+  } else if (demo_frames > 0) {
+    for (const geometry::PnPProblem& problem : DemoFrames(demo_frames, absl::GetFlag(FLAGS_seed))) {
+      if (!send(problem)) break;
+    }
+  } else {
+    const double threshold = absl::GetFlag(FLAGS_threshold);
+    io::LineReader lines(*in);
+    std::string line;
+    while (lines.Next(line)) {
+      if (Blank(line)) continue;
+      const nlohmann::json doc = ParseLine(line);
+      absl::StatusOr<geometry::PnPProblem> problem = ParseProblem(doc, threshold);
+      if (!problem.ok()) {
+        tally.Print(ErrorToJson(IdOf(doc), problem.status()));
+        continue;
+      }
+      if (!send(*problem)) break;
+    }
+    if (!lines.status().ok()) {
+      tally.InputError(lines.status());
+      input_ok = false;
+    }
+  }
+  stream.WritesDone();
+  return input_ok;
+}
+
+}  // namespace
+
 int RunStream(const std::vector<std::string>& args) {
   if (!args.empty()) {
     std::fprintf(stderr, "neuropose stream: unexpected argument '%s'\n", args.front().c_str());
@@ -207,131 +351,31 @@ int RunStream(const std::vector<std::string>& args) {
     if (in == nullptr) return kExitUsage;
   }
   auto stub = v1::PoseService::NewStub(*channel);
-  // A recording of another sensor size than the model's is refused here, as `pose` refuses it
-  // (the daemon would drop the events off the model's sensor one by one).
-  if (header.has_value() && header->sensor.known()) {
-    grpc::ClientContext list_context;
-    PrepareContext(list_context);
-    v1::ListModelsResponse models;
-    if (stub->ListModels(&list_context, v1::ListModelsRequest(), &models).ok()) {
-      for (const v1::ModelInfo& model : models.models()) {
-        if (model.name() != absl::GetFlag(FLAGS_model)) continue;
-        if (static_cast<int>(model.sensor_width()) != header->sensor.width ||
-            static_cast<int>(model.sensor_height()) != header->sensor.height) {
-          std::fprintf(stderr, "neuropose stream: %s is %dx%d; model %s was trained for %ux%u\n",
-                       events_path.c_str(), header->sensor.width, header->sensor.height,
-                       model.name().c_str(), model.sensor_width(), model.sensor_height());
-          return kExitUsage;
-        }
-      }
+  if (header.has_value()) {
+    if (absl::Status fits = CheckRecordingAgainstServedModel(*stub, events_path, *header);
+        !fits.ok()) {
+      std::fprintf(stderr, "neuropose stream: %s\n", std::string(fits.message()).c_str());
+      return kExitUsage;
     }
   }
   grpc::ClientContext context;
   PrepareContext(context);
-  auto stream = stub->StreamPoses(&context);
-  std::mutex out_mu;
-  bool decode_failed = false;
-  int failures = 0;
-  int unposed = 0;
-  int answered = 0;
-  std::map<std::string, int> by_backend;
-  double queue_ms = 0;
-  double compute_ms = 0;
-  double joules = 0;
-  std::set<std::string> energy_sources;
-  auto print = [&](const nlohmann::json& line) {
-    std::lock_guard lock(out_mu);
-    ++answered;
-    if (line.value("ok", false)) {
-      ++by_backend[line.value("backend", "")];
-      queue_ms += line.value("queue_ms", 0.0);
-      compute_ms += line.value("time_ms", 0.0);
-      if (auto energy = line.find("energy"); energy != line.end()) {
-        joules += energy->value("joules", 0.0);
-        energy_sources.insert(energy->value("source", ""));
-      }
-    } else if (line.contains("stack") &&
-               (line.value("code", 0) == 5 || line.value("code", 0) == 9)) {
-      ++unposed;  // a stack without a pose (no events, too few landmarks): not a failure
-    } else {
-      ++failures;
-    }
-    std::cout << line.dump() << "\n" << std::flush;
-  };
-
-  // The writer blocks in Write while the daemon has no room: flow control paces the input.
-  std::thread writer([&] {
-    const double threshold = absl::GetFlag(FLAGS_threshold);
-    uint64_t sequence = 0;
-    auto send = [&](const geometry::PnPProblem& problem) {
-      v1::PoseFrame frame;
-      frame.set_sequence(++sequence);
-      *frame.mutable_request() = RequestFromProblem(problem);
-      return stream->Write(frame);
-    };
-    if (!events_path.empty()) {
-      EventChunkSender sender([&](v1::PoseFrame& frame) { return stream->Write(frame); });
-      absl::StatusOr<events::DecodedFile> decoded = events::DecodeFile(events_path, sender);
-      sender.Finish();
-      if (!decoded.ok()) {
-        std::lock_guard lock(out_mu);
-        std::fprintf(stderr, "neuropose stream: %s\n",
-                     std::string(decoded.status().message()).c_str());
-        decode_failed = true;
-      }
-    } else if (demo_frames > 0) {
-      for (const geometry::PnPProblem& problem :
-           DemoFrames(demo_frames, absl::GetFlag(FLAGS_seed))) {
-        if (!send(problem)) break;
-      }
-    } else {
-      io::LineReader lines(*in);
-      std::string line;
-      while (lines.Next(line)) {
-        if (Blank(line)) continue;
-        const nlohmann::json doc = ParseLine(line);
-        absl::StatusOr<geometry::PnPProblem> problem = ParseProblem(doc, threshold);
-        if (!problem.ok()) {
-          print(ErrorToJson(IdOf(doc), problem.status()));
-          continue;
-        }
-        if (!send(*problem)) break;
-      }
-      if (!lines.status().ok()) {
-        std::lock_guard lock(out_mu);
-        std::fprintf(stderr, "neuropose stream: %s\n",
-                     std::string(lines.status().message()).c_str());
-        decode_failed = true;
-      }
-    }
-    stream->WritesDone();
-  });
+  std::unique_ptr<PoseStream> stream = stub->StreamPoses(&context);
+  StreamTally tally;
+  bool input_ok = true;
+  std::thread writer([&] { input_ok = WriteFrames(*stream, events_path, demo_frames, in, tally); });
   v1::PoseResult result;
-  while (stream->Read(&result)) print(ResultLine(result));
+  while (stream->Read(&result)) tally.Print(ResultLine(result));
   writer.join();
   const grpc::Status status = stream->Finish();
-  // A one-line summary for people; stdout stays JSON Lines for programs.
-  const int solved = answered - failures - unposed;
-  std::string backends_used;
-  for (const auto& [name, count] : by_backend) {
-    backends_used += (backends_used.empty() ? "" : ", ") + name + " " + std::to_string(count);
-  }
-  std::string sources;
-  for (const std::string& source : energy_sources) sources += (sources.empty() ? "" : "+") + source;
-  std::fprintf(stderr,
-               "neuropose stream: %d answered, %d ok, %d without a pose, %d failed; backends: %s; "
-               "mean queue %.2f ms, mean compute %.2f ms; energy %.4g J (%s)\n",
-               answered, solved, unposed, failures,
-               backends_used.empty() ? "-" : backends_used.c_str(),
-               solved ? queue_ms / solved : 0.0, solved ? compute_ms / solved : 0.0, joules,
-               sources.empty() ? "-" : sources.c_str());
+  tally.PrintSummary();
   if (!status.ok()) {
     std::fprintf(stderr, "neuropose stream: %s\n", Message(status).c_str());
     return status.error_code() == grpc::StatusCode::UNAVAILABLE ? kExitUnavailable
                                                                 : kExitSomeFailed;
   }
-  if (decode_failed) return kExitUsage;
-  return failures == 0 ? kExitOk : kExitSomeFailed;
+  if (!input_ok) return kExitUsage;
+  return tally.failures() == 0 ? kExitOk : kExitSomeFailed;
 }
 
 int RunHealth(const std::vector<std::string>& args) {
