@@ -33,11 +33,9 @@ cv::Mat SumImage(const events::EventStack& stack) {
   return out;
 }
 
-}  // namespace
-
-absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline::PoseModel*> models,
-                                                     const sim::SimObject& object,
-                                                     const PipelineExperimentOptions& options) {
+// Every model must be trained on `object` (the same landmarks) and take the same stacks.
+absl::Status CheckModelsFitObject(const std::vector<const pipeline::PoseModel*>& models,
+                                  const sim::SimObject& object) {
   if (models.empty()) return absl::InvalidArgumentError("no model to evaluate");
   for (const pipeline::PoseModel* model : models) {
     if (object.landmarks.size() != model->points3d.size()) {
@@ -57,29 +55,109 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
           absl::StrCat("model ", model->name, " takes other stacks than ", models.front()->name));
     }
   }
+  return absl::OkStatus();
+}
+
+// One model's executor and what its stacks gave, per solver.
+struct ModelTally {
+  ModelTally(const pipeline::PoseModel& pose_model, size_t solvers)
+      : model(&pose_model),
+        executor(std::make_unique<backends::cpu::SPoseCpuExecutor>(pose_model.spose.network)),
+        rotation(solvers),
+        translation(solvers),
+        relative(solvers),
+        solved(solvers, 0) {}
+
+  // SPose on the stack, its landmarks against the truth, then every solver on them. `example`,
+  // when given, receives the stack's image and both landmark sets.
+  absl::Status Score(const events::EventStack& stack, const sim::TruthRecord& truth,
+                     const std::vector<std::unique_ptr<backends::PoseBackend>>& solvers,
+                     const pipeline::StackPoseOptions& pose_options, uint64_t seed,
+                     ExampleStack* example) {
+    const backends::Stopwatch watch;
+    ASSIGN_OR_RETURN(spose::SPoseOutput out, executor->Run(stack));
+    ms += watch.ElapsedMs();
+    for (size_t l = 0; l < truth.points2d.size(); ++l) {
+      const Eigen::Vector2d& p = truth.points2d[l];
+      if (p.x() < 0 || p.y() < 0 || p.x() >= stack.width || p.y() >= stack.height) continue;
+      landmark_errors.push_back((out.landmarks[l].point - p).norm());
+    }
+    if (example != nullptr) {
+      example->image = SumImage(stack);
+      for (size_t l = 0; l < truth.points2d.size(); ++l) {
+        example->truth.emplace_back(truth.points2d[l].x(), truth.points2d[l].y());
+        example->predicted.emplace_back(out.landmarks[l].point.x(), out.landmarks[l].point.y());
+      }
+    }
+    absl::StatusOr<pipeline::LandmarkProblem> problem =
+        pipeline::ProblemFromLandmarks(*model, out.landmarks, pose_options);
+    if (!problem.ok()) return absl::OkStatus();  // too few confident landmarks: unsolved
+    for (size_t m = 0; m < solvers.size(); ++m) {
+      absl::StatusOr<backends::SolveResult> result = solvers[m]->Solve(problem->problem, seed);
+      if (!result.ok()) continue;
+      ++solved[m];
+      rotation[m].push_back(geometry::RotationErrorDeg(result->pose.R, truth.pose.R));
+      translation[m].push_back(geometry::TranslationError(result->pose.t, truth.pose.t));
+      relative[m].push_back(geometry::RelativeTranslationError(result->pose.t, truth.pose.t));
+    }
+    return absl::OkStatus();
+  }
+
+  ModelSummary Summary(const std::vector<std::string>& solver_names, int stacks) const {
+    ModelSummary summary;
+    summary.model = model->name;
+    summary.neuron = model->spose.network.neuron == spose::Neuron::kRelu ? "relu" : "iaf";
+    const std::vector<double>& errors = landmark_errors;
+    summary.landmark_error_px = Summarize(errors);
+    summary.median_landmark_error_px = Median(errors);
+    summary.within_5px = errors.empty()
+                             ? 0
+                             : static_cast<double>(std::count_if(errors.begin(), errors.end(),
+                                                                 [](double e) { return e < 5; })) /
+                                   static_cast<double>(errors.size());
+    summary.spose_ms = stacks > 0 ? ms / static_cast<double>(stacks) : 0;
+    for (size_t m = 0; m < solver_names.size(); ++m) {
+      SolverSummary solver;
+      solver.solver = solver_names[m];
+      solver.stacks = stacks;
+      solver.solved = solved[m];
+      solver.rotation_deg = Summarize(rotation[m]);
+      solver.translation = Summarize(translation[m]);
+      solver.relative_translation = Summarize(relative[m]);
+      solver.median_rotation_deg = Median(rotation[m]);
+      solver.median_relative_translation = Median(relative[m]);
+      summary.solvers.push_back(solver);
+    }
+    return summary;
+  }
+
+  const pipeline::PoseModel* model;
+  std::unique_ptr<backends::cpu::SPoseCpuExecutor> executor;
+  std::vector<double> landmark_errors;
+  std::vector<std::vector<double>> rotation, translation, relative;
+  std::vector<int> solved;
+  double ms = 0;
+};
+
+}  // namespace
+
+absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline::PoseModel*> models,
+                                                     const sim::SimObject& object,
+                                                     const PipelineExperimentOptions& options) {
+  RETURN_IF_ERROR(CheckModelsFitObject(models, object));
   std::vector<std::unique_ptr<backends::PoseBackend>> solvers;
   for (const std::string& name : options.solvers) {
     ASSIGN_OR_RETURN(std::unique_ptr<backends::PoseBackend> solver,
                      backends::MakeBackend(name, backends::BackendConfig{}));
     solvers.push_back(std::move(solver));
   }
-  // Per model: its executor and what its stacks gave.
-  struct Tally {
-    std::unique_ptr<backends::cpu::SPoseCpuExecutor> executor;
-    std::vector<double> landmark_errors;
-    std::vector<std::vector<double>> rotation, translation, relative;
-    std::vector<int> solved;
-    double ms = 0;
-  };
-  std::vector<Tally> tallies(models.size());
-  for (size_t k = 0; k < models.size(); ++k) {
-    tallies[k].executor =
-        std::make_unique<backends::cpu::SPoseCpuExecutor>(models[k]->spose.network);
-    tallies[k].rotation.resize(solvers.size());
-    tallies[k].translation.resize(solvers.size());
-    tallies[k].relative.resize(solvers.size());
-    tallies[k].solved.assign(solvers.size(), 0);
-  }
+  std::vector<ModelTally> tallies;
+  tallies.reserve(models.size());
+  for (const pipeline::PoseModel* model : models) tallies.emplace_back(*model, solvers.size());
+  pipeline::StackPoseOptions pose_options;
+  pose_options.threshold_px = options.threshold_px;
+  pose_options.min_confidence = options.min_confidence;
+
   PipelineReport report;
   report.sequences = options.sequences;
   std::vector<double> distances;
@@ -101,82 +179,23 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
           if (stack.events == 0 || !failure.ok()) return;
           ++report.stacks;
           distances.push_back(t.pose.t.norm());
-          for (size_t k = 0; k < models.size(); ++k) {
-            Tally& tally = tallies[k];
-            const backends::Stopwatch watch;
-            absl::StatusOr<spose::SPoseOutput> out = tally.executor->Run(stack);
-            if (!out.ok()) {
-              failure = out.status();
-              return;
-            }
-            tally.ms += watch.ElapsedMs();
-            for (size_t l = 0; l < t.points2d.size(); ++l) {
-              const Eigen::Vector2d& p = t.points2d[l];
-              if (p.x() < 0 || p.y() < 0 || p.x() >= stack.width || p.y() >= stack.height) {
-                continue;
-              }
-              tally.landmark_errors.push_back((out->landmarks[l].point - p).norm());
-            }
-            if (k == 0 && static_cast<int>(report.examples.size()) < options.example_stacks &&
-                report.stacks % 7 == 1) {
-              ExampleStack example;
-              example.image = SumImage(stack);
-              for (size_t l = 0; l < t.points2d.size(); ++l) {
-                example.truth.emplace_back(t.points2d[l].x(), t.points2d[l].y());
-                example.predicted.emplace_back(out->landmarks[l].point.x(),
-                                               out->landmarks[l].point.y());
-              }
-              report.examples.push_back(std::move(example));
-            }
-            pipeline::StackPoseOptions pose_options;
-            pose_options.threshold_px = options.threshold_px;
-            pose_options.min_confidence = options.min_confidence;
-            absl::StatusOr<pipeline::LandmarkProblem> problem =
-                pipeline::ProblemFromLandmarks(*models[k], out->landmarks, pose_options);
-            if (!problem.ok()) continue;
-            for (size_t m = 0; m < solvers.size(); ++m) {
-              absl::StatusOr<backends::SolveResult> result =
-                  solvers[m]->Solve(problem->problem, static_cast<uint64_t>(report.stacks));
-              if (!result.ok()) continue;
-              ++tally.solved[m];
-              tally.rotation[m].push_back(geometry::RotationErrorDeg(result->pose.R, t.pose.R));
-              tally.translation[m].push_back(geometry::TranslationError(result->pose.t, t.pose.t));
-              tally.relative[m].push_back(
-                  geometry::RelativeTranslationError(result->pose.t, t.pose.t));
-            }
+          for (size_t k = 0; k < tallies.size() && failure.ok(); ++k) {
+            ExampleStack example;
+            const bool keep = k == 0 &&
+                              static_cast<int>(report.examples.size()) < options.example_stacks &&
+                              report.stacks % 7 == 1;
+            failure =
+                tallies[k].Score(stack, t, solvers, pose_options,
+                                 static_cast<uint64_t>(report.stacks), keep ? &example : nullptr);
+            if (keep && failure.ok()) report.examples.push_back(std::move(example));
           }
         });
     if (!stats.ok()) return stats.status();
     if (!failure.ok()) return failure;
   }
   report.mean_distance = Summarize(distances).mean;
-  for (size_t k = 0; k < models.size(); ++k) {
-    const Tally& tally = tallies[k];
-    ModelSummary summary;
-    summary.model = models[k]->name;
-    summary.neuron = models[k]->spose.network.neuron == spose::Neuron::kRelu ? "relu" : "iaf";
-    const std::vector<double>& errors = tally.landmark_errors;
-    summary.landmark_error_px = Summarize(errors);
-    summary.median_landmark_error_px = Median(errors);
-    summary.within_5px = errors.empty()
-                             ? 0
-                             : static_cast<double>(std::count_if(errors.begin(), errors.end(),
-                                                                 [](double e) { return e < 5; })) /
-                                   static_cast<double>(errors.size());
-    summary.spose_ms = report.stacks > 0 ? tally.ms / report.stacks : 0;
-    for (size_t m = 0; m < solvers.size(); ++m) {
-      SolverSummary solver;
-      solver.solver = options.solvers[m];
-      solver.stacks = report.stacks;
-      solver.solved = tally.solved[m];
-      solver.rotation_deg = Summarize(tally.rotation[m]);
-      solver.translation = Summarize(tally.translation[m]);
-      solver.relative_translation = Summarize(tally.relative[m]);
-      solver.median_rotation_deg = Median(tally.rotation[m]);
-      solver.median_relative_translation = Median(tally.relative[m]);
-      summary.solvers.push_back(solver);
-    }
-    report.models.push_back(std::move(summary));
+  for (const ModelTally& tally : tallies) {
+    report.models.push_back(tally.Summary(options.solvers, report.stacks));
   }
   return report;
 }
