@@ -1,6 +1,10 @@
 #include "server/daemon.h"
 
+#include <algorithm>
+#include <memory>
+#include <mutex>
 #include <thread>
+#include <vector>
 
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
@@ -73,11 +77,29 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
     if (pool.name == "loihi2" && pool.pack) {
       const neuropnp::SynapseLayout layout = backend_config.loihi2_layout;
       const neuropnp::Verification verification = backend_config.loihi2.verification;
-      // A solve job's size is its correspondences (server/solve_jobs.h).
-      jobs_per_worker = [layout, verification](const scheduler::JobSpec& job) {
+      // A solve job's size is its correspondences (server/solve_jobs.h). The queue asks for
+      // every queued job at every dispatch, under its lock, and the answer needs a chip
+      // mapping (O(N)): each size is mapped once. Sizes are bounded by max_points, so is the
+      // cache.
+      struct Capacities {
+        std::mutex mu;
+        std::vector<int> by_size;  // -1: not mapped yet
+      };
+      auto capacities = std::make_shared<Capacities>();
+      capacities->by_size.assign(static_cast<size_t>(std::clamp(config.max_points, 0, 1 << 20)) + 1,
+                                 -1);
+      jobs_per_worker = [layout, verification, capacities](const scheduler::JobSpec& job) {
         if (job.size < 1) return 0;
-        return backends::loihi2::ProblemsPerChip(neuropnp::Topology(job.size, layout, verification),
-                                                 backends::loihi2::DefaultLoihi2Profile());
+        const auto size = static_cast<size_t>(job.size);
+        std::lock_guard lock(capacities->mu);
+        if (size < capacities->by_size.size() && capacities->by_size[size] >= 0) {
+          return capacities->by_size[size];
+        }
+        const int fit =
+            backends::loihi2::ProblemsPerChip(neuropnp::Topology(job.size, layout, verification),
+                                              backends::loihi2::DefaultLoihi2Profile());
+        if (size < capacities->by_size.size()) capacities->by_size[size] = fit;
+        return fit;
       };
     }
     pool_backends[pool.name] = std::move(backend);
