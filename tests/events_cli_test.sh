@@ -32,7 +32,7 @@ cmp "$work/a.csv" "$work/direct.csv"
 "$cli" events convert "$work/direct.csv" --to evt3 --out "$work/b.raw" >/dev/null
 "$cli" events convert "$work/b.raw" --to csv --out "$work/b.csv" >/dev/null
 cmp "$work/b.csv" "$work/direct.csv"
-"$cli" events info "$work/a.raw" | grep -qx 'events: 219596'
+"$cli" events info "$work/a.raw" | grep -x 'events: 219596' >/dev/null
 
 # AEDAT 4: evt3 -> aedat4 -> csv gives the same CSV; info reads it.
 "$cli" events convert "$input" --to aedat4 --out "$work/c.aedat4" >"$work/convert.txt"
@@ -85,7 +85,7 @@ grep -q 'truncated' "$work/err.txt"
 "$cli" events stack "$input" --window-ms 5 --frames 5 --out "$work/stack.png" >"$work/stack.txt"
 grep -q 'stack 0 t_us 11718000..11723000 (5 frames of 1 ms' "$work/stack.txt"
 [[ -s $work/stack.png ]]
-file "$work/stack.png" | grep -q 'PNG image data, 6408 x 720, 8-bit/color RGB'
+file "$work/stack.png" | grep 'PNG image data, 6408 x 720, 8-bit/color RGB' >/dev/null
 if command -v python3 >/dev/null; then
   # Decode the PNG (zlib + the five row filters) and count ON-green and OFF-magenta pixels.
   python3 - "$work/stack.png" <<'PY'

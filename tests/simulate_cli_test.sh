@@ -33,7 +33,7 @@ jq -e -s 'length == 96 and .[0].t_us == 50000 and .[95].t_us == 1000000 and
 "$cli" simulate --out "$work/again.raw" >/dev/null
 cmp "$work/a.raw" "$work/again.raw"
 "$cli" simulate --out "$work/b.raw" --to evt2 >/dev/null
-"$cli" events info "$work/b.raw" | grep -qx 'format: Prophesee RAW EVT 2.0 (evt2)'
+"$cli" events info "$work/b.raw" | grep -x 'format: Prophesee RAW EVT 2.0 (evt2)' >/dev/null
 "$cli" simulate --out "$work/c.csv" >/dev/null
 "$cli" events convert "$work/a.raw" --to csv --out "$work/a.csv" >/dev/null
 "$cli" events convert "$work/b.raw" --to csv --out "$work/b.csv" >/dev/null

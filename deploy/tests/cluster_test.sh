@@ -162,7 +162,7 @@ lost="$(cat "$work"/kill-*.out | grep -c '"ok":false' || true)"
 echo "after SIGKILL: $lost of 360 calls failed, $failed_clients clients saw an error"
 [ "$lost" -le 6 ] || fail "$lost calls failed; the killed replica held at most 6"
 if [ "$lost" -gt 0 ]; then
-  grep -h '"ok":false' "$work"/kill-*.out | grep -qv '"code":14' &&
+  grep -h '"ok":false' "$work"/kill-*.out | grep -v '"code":14' >/dev/null &&
     fail "a lost call did not fail UNAVAILABLE: $(grep -h '"ok":false' "$work"/kill-*.out | head -1)"
   # Retried (what --retries does by itself), each one is answered by a surviving replica.
   grep -h '"ok":false' "$work"/kill-*.out | sed 's/.*"id":"\([^"]*\)".*/\1/' >"$work/lost.ids"

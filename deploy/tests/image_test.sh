@@ -78,7 +78,8 @@ echo "image_test: image built in $((SECONDS - started)) s"
 for artifact in oci/index.json neuroposed-oci.tar; do
   [ -s "$image_dir/$artifact" ] || fail "build-rootfs.sh made no $artifact"
 done
-tar -tf "$image_dir/neuroposed-oci.tar" | grep -qx 'index.json' ||
+# grep reads the whole listing: with pipefail, `grep -q` quitting early would SIGPIPE tar.
+tar -tf "$image_dir/neuroposed-oci.tar" | grep -x 'index.json' >/dev/null ||
   fail "neuroposed-oci.tar has no index.json at its top"
 
 # 2. A runtime bundle from the OCI image, and what its config says.
