@@ -28,8 +28,16 @@ ABSL_FLAG(double, confidence, 0.99, "Confidence of adaptive stopping (NeuroPnP a
 ABSL_FLAG(bool, local_optimization, false, "NeuroPnP: refit on the inliers by the network");
 ABSL_FLAG(bool, spectral_step, false,
           "NeuroPnP: per-hypothesis step size 1 / (||Q_z||_inf + 1) instead of --alpha");
-ABSL_FLAG(std::string, verification, "algebraic",
-          "NeuroPnP verification: algebraic (paper) or reprojection");
+ABSL_FLAG(std::string, verification, "",
+          "NeuroPnP verification: algebraic or reprojection; empty = the network's own "
+          "(paper: algebraic, v2: reprojection)");
+ABSL_FLAG(std::string, network, "paper",
+          "NeuroPnP network: paper (the source paper's, bit for bit) or v2 (exact-size samples, "
+          "heavy-ball pose generation, refits until the inliers stop changing; cpu only so far)");
+ABSL_FLAG(int, sample_size, 0, "NeuroPnP v2: m, the correspondences per sample (>= 6); 0 = 6");
+ABSL_FLAG(
+    double, momentum_gap, 0,
+    "NeuroPnP v2: the relative spectral gap g the heavy-ball weights are tuned for; 0 = 1e-3");
 ABSL_FLAG(bool, fast, false,
           "NeuroPnP: --halting --adaptive --local_optimization "
           "--verification=reprojection together");
@@ -41,6 +49,23 @@ namespace {
 
 // Applies the flags to one backend's options; values of 0 keep the backend's own.
 absl::Status ApplyFlags(neuropnp::NeuroPnPOptions& o) {
+  const std::string network = absl::GetFlag(FLAGS_network);
+  if (network == "v2") {
+    // The backend's own M stays (cpu 1, loihi2 10); the rest is v2's.
+    const double norm = o.norm;
+    o = neuropnp::V2Options();
+    o.norm = norm;
+  } else if (network != "paper") {
+    return absl::InvalidArgumentError("--network must be paper or v2");
+  }
+  if (const int m = absl::GetFlag(FLAGS_sample_size); m != 0) {
+    if (network != "v2") return absl::InvalidArgumentError("--sample_size needs --network v2");
+    o.sample_size = m;
+  }
+  if (const double gap = absl::GetFlag(FLAGS_momentum_gap); gap != 0) {
+    if (network != "v2") return absl::InvalidArgumentError("--momentum_gap needs --network v2");
+    o.momentum_gap = gap;
+  }
   if (absl::GetFlag(FLAGS_fast)) {
     const neuropnp::NeuroPnPOptions fast = neuropnp::FastOptions();
     o.halt_on_convergence = fast.halt_on_convergence;
@@ -72,7 +97,9 @@ absl::Status ApplyFlags(neuropnp::NeuroPnPOptions& o) {
   const std::string verification = absl::GetFlag(FLAGS_verification);
   if (verification == "reprojection") {
     o.verification = neuropnp::Verification::kReprojection;
-  } else if (verification != "algebraic") {
+  } else if (verification == "algebraic") {
+    o.verification = neuropnp::Verification::kAlgebraic;
+  } else if (!verification.empty()) {
     return absl::InvalidArgumentError("--verification must be algebraic or reprojection");
   }
   if (!(o.confidence > 0 && o.confidence < 1)) {
@@ -110,10 +137,10 @@ absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags() {
 
 absl::StatusOr<std::unique_ptr<backends::PoseBackend>> MakeMethod(
     const std::string& label, const backends::BackendConfig& config) {
-  if (label != "cpu-fast") return backends::MakeBackend(label, config);
-  backends::BackendConfig fast = config;
-  fast.neuropnp = neuropnp::FastOptions();
-  return backends::MakeBackend("cpu", fast);
+  if (label != "cpu-fast" && label != "cpu-v2") return backends::MakeBackend(label, config);
+  backends::BackendConfig variant = config;
+  variant.neuropnp = label == "cpu-v2" ? neuropnp::V2Options() : neuropnp::FastOptions();
+  return backends::MakeBackend("cpu", variant);
 }
 
 }  // namespace neuropose::client

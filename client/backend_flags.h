@@ -12,8 +12,9 @@ namespace neuropose::client {
 // The BackendConfig the flags describe; INVALID_ARGUMENT for a bad flag value.
 absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags();
 
-// A backend by method label: a registry name, or "cpu-fast" (cpu with every beyond-paper
-// option, neuropnp::FastOptions()). INVALID_ARGUMENT for an unknown label.
+// A backend by method label: a registry name, "cpu-fast" (cpu with every beyond-paper option
+// of the paper's network, neuropnp::FastOptions()) or "cpu-v2" (cpu running the v2 network,
+// neuropnp::V2Options()). INVALID_ARGUMENT for an unknown label.
 absl::StatusOr<std::unique_ptr<backends::PoseBackend>> MakeMethod(
     const std::string& label, const backends::BackendConfig& config);
 

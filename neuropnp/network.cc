@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
 #include "geometry/problem_validation.h"
+#include "neuropnp/sampling.h"
 
 namespace neuropose::neuropnp {
 namespace {
@@ -38,6 +40,19 @@ absl::StatusOr<NeuroPnPNetwork> BuildNetwork(const geometry::PnPProblem& problem
     return absl::InvalidArgumentError(
         "NeuroPnP takes alpha <= 1, beta <= 100, M <= 1e4, K <= 1e5, G <= 1e6, L <= 1e6");
   }
+  const int n = static_cast<int>(problem.points2d.size());
+  if (options.network == NetworkVersion::kV2) {
+    if (options.sample_size < geometry::kMinCorrespondences || options.sample_size > n) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("NeuroPnP v2 needs a sample size m in [6, N]; got m = ", options.sample_size,
+                       " for N = ", n));
+    }
+    if (!(options.momentum_gap > 0 && options.momentum_gap <= 1) || options.refit_rounds < 0 ||
+        options.refit_rounds > 100) {
+      return absl::InvalidArgumentError(
+          "NeuroPnP v2 needs a momentum gap in (0, 1] and refit rounds in [0, 100]");
+    }
+  }
   absl::StatusOr<geometry::NormalizedCorrespondences> data =
       geometry::NormalizeCorrespondences(problem);
   if (!data.ok()) return data.status();
@@ -55,7 +70,9 @@ absl::StatusOr<NeuroPnPNetwork> BuildNetwork(const geometry::PnPProblem& problem
     network.verification_rows.push_back(geometry::DltRows(x, X));
   }
   network.sampling_probability =
-      std::min(1.0, options.expected_sample_size / network.correspondences);
+      options.network == NetworkVersion::kV2
+          ? static_cast<double>(options.sample_size) / network.correspondences
+          : std::min(1.0, options.expected_sample_size / network.correspondences);
   const double threshold = problem.threshold_px / network.data.pixels_per_unit;
   network.reprojection_threshold_sq = threshold * threshold;
   // r_i scales with ||p||^2 = M^2.
@@ -78,8 +95,31 @@ double StepSize(const NeuroPnPOptions& options, const geometry::Matrix12d& gated
   return 1.0 / (gated_sum.cwiseAbs().rowwise().sum().maxCoeff() + 1.0);
 }
 
+HeavyBallWeights V2Weights(const NeuroPnPOptions& options, const geometry::Matrix12d& gated_sum) {
+  const double bound = gated_sum.cwiseAbs().rowwise().sum().maxCoeff();
+  const double g = options.momentum_gap;
+  const double b = (1 - g) * (1 - g) / 4;
+  const double r = (1 + std::sqrt(std::max(0.0, 1 - 4 * b))) / 2;
+  HeavyBallWeights weights;
+  // An empty sample (no open gate) has Q_z = 0: any step keeps theta where it is.
+  weights.step = bound > 0 ? 1 / (r * bound) : 0;
+  weights.momentum = b / (r * r);
+  weights.self = 1 + weights.momentum;
+  return weights;
+}
+
 WorkCounts SamplingWork(const Topology& topology, int gated) {
   const NeuronCounts neurons = topology.counts();
+  if (topology.network() == NetworkVersion::kV2) {
+    WorkCounts search = OneStep(topology, neurons.sampling + neurons.orchestration);
+    search.spikes = 1 + neurons.sampling;
+    search.synaptic_ops = 2 * int64_t{neurons.sampling};
+    WorkCounts work = search.Repeated(kSampleKeyBits);
+    WorkCounts open = OneStep(topology, neurons.sampling + neurons.orchestration);
+    open.spikes = gated;
+    open.synaptic_ops = topology.sampling_per_gate().synapses * gated;
+    return work += open;
+  }
   WorkCounts work = OneStep(topology, neurons.sampling + neurons.orchestration);
   // chi invokes the layer; each z_i that fires opens the gates of its relays.
   work.spikes = 1 + gated;
@@ -94,8 +134,9 @@ WorkCounts GradientStepWork(const Topology& topology, int gated) {
   for (int hop = 0; hop < topology.hops_per_gradient_step(); ++hop) {
     work += OneStep(topology, neurons.pose_generation + neurons.orchestration);
   }
-  // Graded spikes: theta (12), the open relays, lambda (1).
-  work.spikes = kPoseParameters + int64_t{topology.relays_per_correspondence()} * gated + 1;
+  // Graded spikes: theta (12), the open relays, lambda (1; not in v2).
+  const int lambda = topology.network() == NetworkVersion::kV2 ? 0 : 1;
+  work.spikes = kPoseParameters + int64_t{topology.relays_per_correspondence()} * gated + lambda;
   work.synaptic_ops =
       topology.gradient_step_always().synapses + topology.gradient_step_per_gate().synapses * gated;
   return work;

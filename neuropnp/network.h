@@ -32,6 +32,27 @@
 //   sample z; then K times { G gradient steps of Topology::hops_per_gradient_step() time steps
 //   each, one per synaptic hop; install p_k+1 = M theta / ||theta|| as bias }; verify: rows a_r.p,
 //   then residuals, threshold and count; the host polls theta and the count.
+//
+// The v2 network (NetworkVersion::kV2, options.h) replaces the inner loop by heavy-ball gradient
+// descent on the DLT cost f(theta) = theta^T Q_z theta / 2, one more state per theta neuron
+// (its previous value):
+//   theta(t+1) = (1 + gamma) theta(t) - alpha_z Q_z theta(t) - gamma theta(t-1)
+// and an install renormalizes theta(t) and theta(t-1) alike to ||theta(t)|| = M. The weights
+// come from L = ||Q_z||_inf >= sigma_max(Q_z) and the chosen gap g in (0, 1]: with
+// b = (1 - g)^2 / 4 and r = (1 + sqrt(1 - 4b)) / 2 (the larger root of r^2 - r + b = 0),
+//   alpha_z = 1 / (r L),  gamma = b / r^2,  so that 1 + gamma = 1 / r.
+// Stability and rate, per eigenpair (sigma, e) of Q_z: the component along e follows
+// z^2 - (1 + gamma - alpha_z sigma) z + gamma = 0.
+//   sigma = 0 (the DLT null direction): roots 1 and gamma; it is kept exactly.
+//   sigma in [g L, L]: |1 + gamma - alpha_z sigma| = |1 - sigma / L| / r <= (1 - g) / r
+//     = 2 sqrt(gamma), so both roots are complex with modulus sqrt(gamma) = (1 - g) / (2r)
+//     ~ 1 - sqrt(2g): every such direction decays at that one rate (1/670 per step is what the
+//     paper's lambda-theta loop gives; g = 1e-3 gives 1/22).
+//   sigma in (0, g L): real roots, both in (gamma, 1): they decay, more slowly; these are
+//     directions the sample hardly constrains.
+// No sigma in [0, L] gives a root outside the unit circle, for any g in (0, 1], so the step is
+// stable without the bound on h that the paper's loop needs. tests/neuropnp_v2_test.cc checks
+// the rates.
 #pragma once
 
 #include <vector>
@@ -71,7 +92,7 @@ struct NeuroPnPNetwork {
 
   // The network's structure as an executor lays it out (the cpu executor: the paper's layout).
   Topology topology(SynapseLayout layout = SynapseLayout::kPaperDense) const {
-    return Topology(correspondences, layout, options.verification);
+    return Topology(correspondences, layout, options.verification, options.network);
   }
 };
 
@@ -89,6 +110,14 @@ geometry::Matrix12d SumGatedBlocks(const NeuroPnPNetwork& network,
 // 1 / (||Q_z||_inf + 1) with options.scale_step_to_spectrum.
 double StepSize(const NeuroPnPOptions& options, const geometry::Matrix12d& gated_sum);
 
+// The v2 weights for a hypothesis whose open gates sum to Q_z (see the header comment).
+struct HeavyBallWeights {
+  double step = 0;      // alpha_z, on the Q_z synapse
+  double self = 0;      // 1 + gamma, theta(t) onto theta(t+1)
+  double momentum = 0;  // gamma, subtracted times theta(t-1)
+};
+HeavyBallWeights V2Weights(const NeuroPnPOptions& options, const geometry::Matrix12d& gated_sum);
+
 // Beyond the paper: the sigma' synapse factored as Q'_i theta = vec([x]_x^T [x]_x (Theta X_i)
 // X_i^T) (Theta = theta as the 3x4 camera matrix). Per correspondence it relays through 9 neurons
 // (s = Theta X~, c = [x]_x s, t = [x]_x^T c) instead of 12 theta' neurons, and its weights are
@@ -98,7 +127,9 @@ double StepSize(const NeuroPnPOptions& options, const geometry::Matrix12d& gated
 
 // The work model: what each phase of the schedule costs in network terms, read off the
 // topology's groups and synapses (one synaptic operation per synapse a message crosses, at one
-// weight slice). `gated` is the number of sampling neurons on (|z|) for the hypothesis.
+// weight slice). `gated` is the number of sampling neurons on (|z|) for the hypothesis. v2's
+// sampling is kSampleKeyBits threshold steps (sampling.h), each counted at its bound: chi's
+// threshold to every z and every z above it back to chi (at most N).
 WorkCounts SamplingWork(const Topology& topology, int gated);
 WorkCounts GradientStepWork(const Topology& topology, int gated);
 WorkCounts InstallBiasWork(const Topology& topology);

@@ -6,6 +6,21 @@
 
 namespace neuropose::neuropnp {
 
+// Which network the options describe. kPaper is the source paper's, bit for bit; kV2 (beyond
+// the paper) changes three layers, each a network a chip can still run:
+//   sampling         a k-winners-take-all over noisy sampling neurons draws exactly m distinct
+//                    correspondences (sampling.h), and adaptive stopping uses that sampler's
+//                    exact clean-sample probability C(I, m) / C(N, m);
+//   pose generation  heavy-ball gradient descent on the DLT cost theta^T Q_z theta, with weights
+//                    from the row-sum bound of Q_z, instead of the lambda-theta loop (network.h
+//                    derives the weights and their stability bound); an install renormalizes
+//                    theta to ||theta|| = M;
+//   the refit        local optimization in the network until the inlier set stops changing,
+//                    then EPnP refits re-verified by reprojection until they stop changing: the
+//                    inliers returned are those the returned pose explains.
+// v2 verifies by reprojection (the exact pixel threshold).
+enum class NetworkVersion { kPaper, kV2 };
+
 enum class Verification {
   // The paper's rule: r_i = ||A_i p||^2 <= eps_in^2, with a constant eps_in converted from the
   // pixel threshold (see NeuroPnPNetwork::algebraic_threshold_sq).
@@ -16,6 +31,7 @@ enum class Verification {
 };
 
 struct NeuroPnPOptions {
+  NetworkVersion network = NetworkVersion::kPaper;
   // Step size of the theta neurons (alpha).
   double alpha = 0.005;
   // Step size of the Lagrange-multiplier neuron lambda (beta).
@@ -62,6 +78,15 @@ struct NeuroPnPOptions {
   // the best hypothesis), while that grows the inlier set, at most local_optimization_rounds.
   bool local_optimization = false;
   int local_optimization_rounds = 3;
+
+  // v2 only (NetworkVersion::kV2).
+  // m: the distinct correspondences each hypothesis draws, 6 <= m <= N.
+  int sample_size = 6;
+  // g: the heavy-ball weights decay every eigen-direction of Q_z above g ||Q_z||_inf at the
+  // same rate, 1 - sqrt(2 g) per step (network.h); directions below it decay slower.
+  double momentum_gap = 1e-3;
+  // Rounds of the final EPnP refit re-verified by reprojection.
+  int refit_rounds = 5;
 };
 
 // The paper's settings with every beyond-paper option on (halting, adaptive L capped at 300, LO,
@@ -76,6 +101,27 @@ inline NeuroPnPOptions FastOptions() {
   // Adaptive stopping decides; the paper's L = 100 draws too few clean Bernoulli samples at
   // 20-30% outliers (docs/results.md), 300 brings the rotation error to EPnP-RANSAC's.
   options.hypotheses = 300;
+  return options;
+}
+
+// The v2 network (NetworkVersion::kV2) with its defaults: k-WTA samples of m = 6, heavy-ball pose
+// generation (G 16 steps between installs, at most K 64 installs, halting when an install moves
+// p by less than outer_tolerance), adaptive stopping
+// capped at L 300, local optimization until the inliers stop changing, reprojection
+// verification and the re-verified EPnP refit.
+inline NeuroPnPOptions V2Options() {
+  NeuroPnPOptions options;
+  options.network = NetworkVersion::kV2;
+  options.verification = Verification::kReprojection;
+  options.inverse_iterations = 64;
+  options.gradient_steps = 16;
+  options.halt_on_convergence = true;
+  options.adaptive_hypotheses = true;
+  options.hypotheses = 300;
+  options.local_optimization = true;
+  options.local_optimization_rounds = 5;
+  // Checked at each install (every G steps): an angle of about 1.4e-4 between installs.
+  options.outer_tolerance = 1e-8;
   return options;
 }
 

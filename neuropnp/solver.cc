@@ -6,8 +6,10 @@
 
 #include "base/status_macros.h"
 #include "geometry/epnp_refinement.h"
+#include "geometry/metrics.h"
 #include "geometry/pose_recovery.h"
 #include "geometry/problem_validation.h"
+#include "neuropnp/sampling.h"
 
 namespace neuropose::neuropnp {
 namespace {
@@ -42,7 +44,93 @@ Verdict VerifyAndAccount(Executor& executor, const Topology& topology,
   return verdict;
 }
 
+// Hypotheses for `confidence` when one draw is clean with chance `good`.
+int HypothesesFor(double good, double confidence) {
+  if (good >= 1) return 1;
+  // log1p keeps tiny probabilities from rounding to log(1) = 0.
+  const double needed = std::log(1 - confidence) / std::log1p(-good);
+  if (!(good > 0) || !std::isfinite(needed) || needed >= std::numeric_limits<int>::max()) {
+    return std::numeric_limits<int>::max();
+  }
+  return std::max(1, static_cast<int>(std::ceil(needed)));
+}
+
+int AdaptiveBudget(const NeuroPnPNetwork& network, int inliers) {
+  const NeuroPnPOptions& o = network.options;
+  return o.network == NetworkVersion::kV2
+             ? RequiredExactSampleHypotheses(network.correspondences, inliers, o.sample_size,
+                                             o.confidence)
+             : RequiredHypotheses(network.correspondences, inliers, network.sampling_probability,
+                                  o.confidence);
+}
+
+// The correspondences `pose` reprojects within the problem's threshold.
+std::vector<int> ReprojectionInliers(const geometry::PnPProblem& problem,
+                                     const geometry::Pose& pose) {
+  const std::vector<double> errors = geometry::ReprojectionErrorsPx(problem, pose);
+  std::vector<int> inliers;
+  for (size_t i = 0; i < errors.size(); ++i) {
+    if (errors[i] <= problem.threshold_px) inliers.push_back(static_cast<int>(i));
+  }
+  return inliers;
+}
+
+// Local optimization: the network refits on the best inlier set (gated by it, warm-started from
+// its p). paper: while that grows the set, at most `rounds`; v2: until the set stops changing.
+absl::Status LocallyOptimize(const NeuroPnPNetwork& network, Executor& executor,
+                             const StopCondition& stop, int hypothesis_budget, Candidate& best,
+                             NeuroPnPResult& result) {
+  const NeuroPnPOptions& options = network.options;
+  const bool v2 = options.network == NetworkVersion::kV2;
+  for (int round = 0; round < options.local_optimization_rounds; ++round) {
+    if (static_cast<int>(best.inliers.size()) < geometry::kMinCorrespondences) break;
+    RETURN_IF_ERROR(stop.Check(result.hypotheses, hypothesis_budget));
+    PoseRequest request;
+    request.gates.assign(static_cast<size_t>(network.correspondences), 0);
+    for (int i : best.inliers) request.gates[static_cast<size_t>(i)] = 1;
+    request.warm_start = best.p;
+    const PoseHypothesis hypothesis = executor.GeneratePoses({&request, 1}).front();
+    ++result.local_optimization_rounds;
+    Verdict verdict = VerifyAndAccount(executor, executor.topology(), hypothesis, result,
+                                       result.local_optimization_steps);
+    const bool grew = verdict.inliers.size() > best.inliers.size();
+    const bool same = verdict.inliers == best.inliers;
+    if (!Better(verdict, best) && !(v2 && same)) break;
+    best = {hypothesis.p, std::move(verdict.inliers), verdict.truncated_cost, true};
+    if (v2 ? same : !grew) break;
+  }
+  return absl::OkStatus();
+}
+
+// v2's final refit: EPnP on the inliers, re-verified by reprojection, refit again while the set
+// changes (at most options.refit_rounds); the inliers are always those of the returned pose.
+void RefitAndReverify(const geometry::PnPProblem& problem, const NeuroPnPOptions& options,
+                      NeuroPnPResult& result) {
+  std::vector<int> inliers = ReprojectionInliers(problem, result.pose);
+  if (options.refine_with_epnp) {
+    std::vector<int> fit_on = result.inliers;
+    for (int round = 0; round < options.refit_rounds; ++round) {
+      if (static_cast<int>(fit_on.size()) < geometry::kMinCorrespondences) break;
+      absl::StatusOr<geometry::Pose> refined = geometry::RefineWithEpnp(problem, fit_on);
+      if (!refined.ok()) break;
+      std::vector<int> explained = ReprojectionInliers(problem, *refined);
+      // Keep the refit unless it explains fewer correspondences than the pose it replaces.
+      if (explained.size() < inliers.size()) break;
+      result.pose = *refined;
+      result.refined = true;
+      inliers = explained;
+      if (explained == fit_on) break;
+      fit_on = std::move(explained);
+    }
+  }
+  result.inliers = std::move(inliers);
+}
+
 }  // namespace
+
+int RequiredExactSampleHypotheses(int correspondences, int inliers, int m, double confidence) {
+  return HypothesesFor(CleanSampleProbability(correspondences, inliers, m), confidence);
+}
 
 int RequiredHypotheses(int correspondences, int inliers, double q, double confidence) {
   const int outliers = correspondences - inliers;
@@ -56,13 +144,7 @@ int RequiredHypotheses(int correspondences, int inliers, double q, double confid
   }
   if (q >= 1) below = inliers >= geometry::kMinCorrespondences ? 0 : 1;
   const double good = std::pow(1 - q, outliers) * std::max(0.0, 1 - below);
-  if (good >= 1) return 1;
-  // log1p keeps tiny probabilities from rounding to log(1) = 0.
-  const double needed = std::log(1 - confidence) / std::log1p(-good);
-  if (!(good > 0) || !std::isfinite(needed) || needed >= std::numeric_limits<int>::max()) {
-    return std::numeric_limits<int>::max();
-  }
-  return std::max(1, static_cast<int>(std::ceil(needed)));
+  return HypothesesFor(good, confidence);
 }
 
 absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
@@ -91,34 +173,17 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
       if (Better(verdict, best)) {
         best = {hypothesis.p, std::move(verdict.inliers), verdict.truncated_cost, true};
         if (options.adaptive_hypotheses) {
-          hypothesis_budget = std::min(
-              options.hypotheses,
-              std::max(
-                  result.hypotheses,
-                  RequiredHypotheses(network.correspondences, static_cast<int>(best.inliers.size()),
-                                     network.sampling_probability, options.confidence)));
+          hypothesis_budget =
+              std::min(options.hypotheses,
+                       std::max(result.hypotheses,
+                                AdaptiveBudget(network, static_cast<int>(best.inliers.size()))));
         }
       }
     }
   }
 
   if (options.local_optimization) {
-    for (int round = 0; round < options.local_optimization_rounds; ++round) {
-      if (static_cast<int>(best.inliers.size()) < geometry::kMinCorrespondences) break;
-      RETURN_IF_ERROR(stop.Check(result.hypotheses, hypothesis_budget));
-      PoseRequest request;
-      request.gates.assign(static_cast<size_t>(network.correspondences), 0);
-      for (int i : best.inliers) request.gates[static_cast<size_t>(i)] = 1;
-      request.warm_start = best.p;
-      const PoseHypothesis hypothesis = executor.GeneratePoses({&request, 1}).front();
-      ++result.local_optimization_rounds;
-      Verdict verdict =
-          VerifyAndAccount(executor, topology, hypothesis, result, result.local_optimization_steps);
-      const bool grew = verdict.inliers.size() > best.inliers.size();
-      if (!Better(verdict, best)) break;
-      best = {hypothesis.p, std::move(verdict.inliers), verdict.truncated_cost, true};
-      if (!grew) break;
-    }
+    RETURN_IF_ERROR(LocallyOptimize(network, executor, stop, hypothesis_budget, best, result));
   }
 
   if (!best.valid || best.inliers.empty()) {
@@ -129,7 +194,9 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
   result.pose = *pose;
   result.p = best.p;
   result.inliers = std::move(best.inliers);
-  if (options.refine_with_epnp) {
+  if (options.network == NetworkVersion::kV2) {
+    RefitAndReverify(problem, options, result);
+  } else if (options.refine_with_epnp) {
     if (absl::StatusOr<geometry::Pose> refined = geometry::RefineWithEpnp(problem, result.inliers);
         refined.ok()) {
       result.pose = *refined;

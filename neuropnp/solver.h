@@ -14,7 +14,8 @@ namespace neuropose::neuropnp {
 
 struct NeuroPnPResult {
   geometry::Pose pose;
-  // Inliers of the best hypothesis (before refinement), ascending.
+  // Ascending. paper: the inliers of the best hypothesis (before refinement); v2: the
+  // correspondences the returned pose reprojects within the threshold.
   std::vector<int> inliers;
   geometry::Vector12d p = geometry::Vector12d::Zero();
   // Hypothesize-and-verify rounds run (L, or fewer when adaptive).
@@ -37,6 +38,9 @@ struct NeuroPnPResult {
 // at least 6 inliers, when each of N neurons fires with probability q and `inliers` of the N
 // are inliers: log(1 - confidence) / log(1 - (1-q)^(N-inliers) P[Binomial(inliers, q) >= 6]).
 int RequiredHypotheses(int correspondences, int inliers, double q, double confidence);
+
+// The same for v2's exact m-samples (sampling.h): log(1 - confidence) / log(1 - C(I, m) / C(N, m)).
+int RequiredExactSampleHypotheses(int correspondences, int inliers, int m, double confidence);
 
 // Runs the network's schedule on the executor. NOT_FOUND when no hypothesis had an inlier;
 // DEADLINE_EXCEEDED or CANCELLED when `stop` says so (checked between batches of hypotheses).

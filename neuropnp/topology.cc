@@ -17,8 +17,9 @@ int64_t Topology::NeuronCount(int64_t correspondences, SynapseLayout layout,
   return PerCorrespondenceNeurons(layout, verification) * correspondences + kFixedNeurons;
 }
 
-Topology::Topology(int correspondences, SynapseLayout layout, Verification verification)
-    : n_(correspondences), layout_(layout) {
+Topology::Topology(int correspondences, SynapseLayout layout, Verification verification,
+                   NetworkVersion network)
+    : n_(correspondences), layout_(layout), network_(network) {
   const int depths = verification == Verification::kReprojection ? n_ : 0;
   const std::array<std::pair<const char*, int>, kGroupCount> sizes = {{
       {"sampling", n_},
@@ -43,8 +44,12 @@ Topology::Topology(int correspondences, SynapseLayout layout, Verification verif
   const NeuronGroup& relays = group(GroupId::kPoseRelays);
   const NeuronGroup& lambda = group(GroupId::kLambda);
   const auto pose_groups = {GroupId::kTheta, GroupId::kPoseRelays, GroupId::kLambda};
-  gradient_always_ = CountFrom(theta.begin, theta.end(), pose_groups);
-  gradient_always_ += CountFrom(lambda.begin, lambda.end(), pose_groups);
+  if (network == NetworkVersion::kV2) {  // no lambda-theta loop: theta into the relays only
+    gradient_always_ = CountFrom(theta.begin, theta.end(), {GroupId::kPoseRelays});
+  } else {
+    gradient_always_ = CountFrom(theta.begin, theta.end(), pose_groups);
+    gradient_always_ += CountFrom(lambda.begin, lambda.end(), pose_groups);
+  }
   // Correspondence 0 stands for every one: their relays are wired alike.
   gradient_per_gate_ =
       CountFrom(relays.begin, relays.begin + relays_per_correspondence(), pose_groups);

@@ -31,6 +31,9 @@
 //   chi -> every other neuron
 // The counter only drives the host, which polls it. In all: 211N + 38 synapses (paper) or
 // 79N + 38 (factored) at one weight slice, 5N more with the depths.
+// The v2 network (options.h) has the same neurons and one more synapse per z_i, z_i -> chi (its
+// k-winners-take-all count, sampling.h); its gradient steps do not use lambda (network.h), which
+// only takes ||theta||^2 at an install.
 #pragma once
 
 #include <array>
@@ -100,7 +103,8 @@ struct SynapseUse {
 class Topology {
  public:
   // N >= 1 correspondences. The depths exist with Verification::kReprojection.
-  Topology(int correspondences, SynapseLayout layout, Verification verification);
+  Topology(int correspondences, SynapseLayout layout, Verification verification,
+           NetworkVersion network = NetworkVersion::kPaper);
 
   // Neurons of a network this size, without building it (for capacity checks on huge N):
   // PerCorrespondenceNeurons(...) * N + kFixedNeurons.
@@ -111,6 +115,7 @@ class Topology {
 
   int correspondences() const { return n_; }
   SynapseLayout layout() const { return layout_; }
+  NetworkVersion network() const { return network_; }
   bool has_depths() const { return group(GroupId::kDepths).size > 0; }
   // 12 theta' or 9 relays (s, c, t) per correspondence.
   int relays_per_correspondence() const;
@@ -150,6 +155,7 @@ class Topology {
 
   int n_;
   SynapseLayout layout_;
+  NetworkVersion network_;
   std::array<NeuronGroup, kGroupCount> groups_;
   SynapseUse gradient_always_, gradient_per_gate_, sampling_per_gate_, verification_always_;
 };
@@ -169,6 +175,7 @@ void Topology::ForEachTarget(int s, Receive&& receive) const {
     const int count = factored ? 3 : kPoseParameters;
     for (int r = 0; r < count; ++r)
       receive(relays.begin + relays_per_correspondence() * s + r, false);
+    if (network_ == NetworkVersion::kV2) receive(chi, false);
   } else if (theta.Holds(s)) {
     const int d = s - theta.begin;
     if (factored) {

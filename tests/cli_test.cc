@@ -129,6 +129,35 @@ TEST(Cli, UsageErrorsAreOneLineAndExitOne) {
   EXPECT_EQ(run.exit_code, 1);
   run = RunCli("solve --verification=fuzzy", "");
   EXPECT_EQ(run.exit_code, 1);
+  run = RunCli("solve --network v3", "");
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.out.find("--network must be paper or v2"), std::string::npos) << run.out;
+  run = RunCli("solve --sample_size 8", "");
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.out.find("--sample_size needs --network v2"), std::string::npos) << run.out;
+}
+
+TEST(Cli, V2SolvesAndRefusesSamplesLargerThanTheProblem) {
+  CliRun run = RunCli("solve --network v2 --seed 4", GoodLine("a") + "\n");
+  ASSERT_EQ(run.exit_code, 0) << run.out;
+  auto lines = Lines(run.out);
+  ASSERT_EQ(lines.size(), 1u);
+  EXPECT_TRUE(lines[0]["ok"]);
+  EXPECT_EQ(lines[0]["inliers"].size(), 10u);
+  EXPECT_NEAR(lines[0]["t"][2].get<double>(), 5.0, 1e-6);
+  run = RunCli("solve --network v2 --sample_size 11", GoodLine("b") + "\n");
+  lines = Lines(run.out);
+  ASSERT_EQ(lines.size(), 1u) << run.out;
+  EXPECT_FALSE(lines[0]["ok"]);
+  EXPECT_NE(lines[0]["error"].get<std::string>().find("m = 11 for N = 10"), std::string::npos)
+      << run.out;
+  // The chip does not run v2 yet; it says so instead of running the paper's network.
+  run = RunCli("solve --backend loihi2 --network v2", GoodLine("c") + "\n");
+  lines = Lines(run.out);
+  ASSERT_EQ(lines.size(), 1u) << run.out;
+  EXPECT_FALSE(lines[0]["ok"]);
+  EXPECT_NE(lines[0]["error"].get<std::string>().find("paper's network only"), std::string::npos)
+      << run.out;
 }
 
 TEST(Cli, Loihi2RefusesOptionsItDoesNotModel) {

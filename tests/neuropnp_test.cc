@@ -319,3 +319,26 @@ TEST(StopCondition, DeadlineAndCancellationEndASolveEarly) {
 
 }  // namespace
 }  // namespace neuropose::backends::cpu
+
+namespace neuropose::neuropnp {
+namespace {
+
+// The paper's network stays what it was when v2 was added (2026-12-21): one solve, pinned to the
+// digits the code gave then, with and without halting.
+TEST(PaperNetwork, PinnedSolveIsUnchanged) {
+  const auto instance = SatelliteInstance(0.3, 1.0, 7);
+  for (bool halting : {false, true}) {
+    NeuroPnPOptions options;
+    options.halt_on_convergence = halting;
+    options.hypotheses = 20;
+    const backends::SolveResult result = CpuBackend{options}.Solve(instance.problem, 7).value();
+    EXPECT_EQ(result.inliers, (std::vector<int>{0, 1, 3, 4, 5, 9, 12})) << halting;
+    EXPECT_NEAR(result.pose.R(0, 0), -0.0094813020987207508, 1e-12) << halting;
+    EXPECT_NEAR(result.pose.t(0), -709.28916198198817, 1e-8) << halting;
+    EXPECT_NEAR(result.pose.t(1), 562.61743707493099, 1e-8) << halting;
+    EXPECT_NEAR(result.pose.t(2), 8922.868887417304, 1e-7) << halting;
+  }
+}
+
+}  // namespace
+}  // namespace neuropose::neuropnp

@@ -7,6 +7,7 @@
 
 #include "backends/cpu/gradient_lanes.h"
 #include "geometry/pose_recovery.h"
+#include "neuropnp/sampling.h"
 
 namespace neuropose::backends::cpu {
 namespace {
@@ -17,10 +18,6 @@ using geometry::Vector12d;
 // Halting is checked at block boundaries only (neuropnp::HaltCheckInterval), to keep the stepping
 // loop branch-free.
 using neuropnp::HaltCheckInterval;
-
-// A uniform double in [0, 1) from the generator's 53 high bits: unlike
-// std::uniform_real_distribution, the same on every standard library.
-double Uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
 
 int CountOpen(const std::vector<uint8_t>& gates) {
   return static_cast<int>(std::count_if(gates.begin(), gates.end(), [](uint8_t g) { return g; }));
@@ -61,10 +58,13 @@ Vector12d CpuExecutor::DefaultStart() const {
 }
 
 std::vector<uint8_t> CpuExecutor::Sample() {
-  std::vector<uint8_t> gates(static_cast<size_t>(network_.correspondences));
-  for (auto& gate : gates) gate = Uniform01(rng_) < network_.sampling_probability ? 1 : 0;
-  return gates;
+  if (v2()) {
+    return neuropnp::SampleExactly(rng_, network_.correspondences, network_.options.sample_size);
+  }
+  return neuropnp::SampleBernoulli(rng_, network_.correspondences, network_.sampling_probability);
 }
+
+bool CpuExecutor::v2() const { return network_.options.network == neuropnp::NetworkVersion::kV2; }
 
 // Twice the lanes: with halting, hypotheses end at different times and a lane that finishes
 // early takes the next request instead of idling until the slowest one is done.
@@ -72,10 +72,13 @@ int CpuExecutor::preferred_batch() const { return stepping_ == Stepping::kFused 
 
 std::vector<neuropnp::PoseHypothesis> CpuExecutor::GeneratePoses(
     std::span<const neuropnp::PoseRequest> requests) {
-  if (stepping_ == Stepping::kFused) return GenerateFused(requests);
+  if (stepping_ == Stepping::kFused)
+    return v2() ? GenerateFusedV2(requests) : GenerateFused(requests);
   std::vector<neuropnp::PoseHypothesis> out;
   out.reserve(requests.size());
-  for (const auto& request : requests) out.push_back(GenerateNeuronByNeuron(request));
+  for (const auto& request : requests) {
+    out.push_back(v2() ? GenerateNeuronByNeuronV2(request) : GenerateNeuronByNeuron(request));
+  }
   return out;
 }
 
@@ -215,6 +218,132 @@ neuropnp::PoseHypothesis CpuExecutor::GenerateNeuronByNeuron(const neuropnp::Pos
     const bool converged = OuterConverged(o, p_k, p_next);
     p_k = theta = p_next;
     if (converged || !(norm > 0)) break;
+  }
+  result.p = p_k;
+  return result;
+}
+
+// v2 (neuropnp/network.h): heavy-ball steps on alpha_z Q_z; every G steps an install
+// renormalizes theta and its previous value to ||theta|| = M; a lane ends after K installs or,
+// with halting, at the install that moved p by less than the outer tolerance. (A test on the
+// step itself would not do: with sigma_min(Q_z) > 0 the norm keeps shrinking slowly.)
+std::vector<neuropnp::PoseHypothesis> CpuExecutor::GenerateFusedV2(
+    std::span<const neuropnp::PoseRequest> requests) {
+  const neuropnp::NeuroPnPOptions& o = network_.options;
+  const neuropnp::Topology& topology = topology_;
+  auto state = std::make_unique<GradientLanes>();
+  *state = GradientLanes{};
+  std::vector<neuropnp::PoseHypothesis> out(requests.size());
+  Lane lanes[kLanes];
+  size_t next_request = 0;
+
+  auto set_theta = [&](int l, const Vector12d& theta, const Vector12d& previous) {
+    for (int d = 0; d < kParams; ++d) {
+      state->theta[d][l] = theta(d);
+      state->previous[d][l] = previous(d);
+    }
+  };
+  auto load = [&](int l) {
+    Lane& lane = lanes[l];
+    lane = Lane{};
+    if (next_request == requests.size()) {
+      for (auto& row : state->synapse) row[l] = 0;
+      set_theta(l, Vector12d::Zero(), Vector12d::Zero());
+      state->self[l] = state->momentum[l] = 0;
+      return;
+    }
+    const neuropnp::PoseRequest& request = requests[next_request];
+    lane.request = static_cast<int>(next_request++);
+    lane.result.gated = CountOpen(request.gates);
+    const Matrix12d Q = neuropnp::SumGatedBlocks(network_, request.gates);
+    const neuropnp::HeavyBallWeights weights = neuropnp::V2Weights(o, Q);
+    lane.alpha = weights.step;
+    state->self[l] = weights.self;
+    state->momentum[l] = weights.momentum;
+    for (int d = 0; d < kParams; ++d) {
+      for (int e = 0; e < kParams; ++e) state->synapse[d * kParams + e][l] = weights.step * Q(d, e);
+    }
+    lane.p_k = request.warm_start.value_or(DefaultStart());
+    set_theta(l, lane.p_k, lane.p_k);
+  };
+  for (int l = 0; l < kLanes; ++l) load(l);
+
+  // Lanes start and install together: every block is G steps.
+  while (std::any_of(std::begin(lanes), std::end(lanes),
+                     [](const Lane& x) { return x.request >= 0; })) {
+    StepHeavyBallLanes(*state, o.gradient_steps);
+    for (int l = 0; l < kLanes; ++l) {
+      Lane& lane = lanes[l];
+      if (lane.request < 0) continue;
+      lane.result.gradient_steps += o.gradient_steps;
+      lane.result.work +=
+          neuropnp::GradientStepWork(topology, lane.result.gated).Repeated(o.gradient_steps);
+      Vector12d theta, previous;
+      for (int d = 0; d < kParams; ++d) {
+        theta(d) = state->theta[d][l];
+        previous(d) = state->previous[d][l];
+      }
+      const double norm = theta.norm();
+      const double scale = norm > 0 ? o.norm / norm : 0;
+      const Vector12d p_next = norm > 0 ? Vector12d(scale * theta) : lane.p_k;
+      lane.result.work += neuropnp::InstallBiasWork(topology);
+      ++lane.result.inverse_iterations;
+      const bool settled = OuterConverged(o, lane.p_k, p_next);
+      lane.p_k = p_next;
+      if (settled || !(norm > 0) || lane.result.inverse_iterations >= o.inverse_iterations) {
+        lane.result.p = p_next;
+        out[static_cast<size_t>(lane.request)] = lane.result;
+        load(l);
+        continue;
+      }
+      set_theta(l, scale * theta, scale * previous);
+    }
+  }
+  return out;
+}
+
+neuropnp::PoseHypothesis CpuExecutor::GenerateNeuronByNeuronV2(
+    const neuropnp::PoseRequest& request) {
+  const neuropnp::NeuroPnPOptions& o = network_.options;
+  const int n = network_.correspondences;
+  const size_t gated_size = static_cast<size_t>(kParams) * static_cast<size_t>(n);
+  const neuropnp::HeavyBallWeights weights =
+      neuropnp::V2Weights(o, neuropnp::SumGatedBlocks(network_, request.gates));
+  // sigma' = alpha_z [Q'_1 ... Q'_N]: 12 x 12N, one column per theta' neuron.
+  Eigen::MatrixXd sigma(kParams, static_cast<Eigen::Index>(gated_size));
+  for (int i = 0; i < n; ++i) {
+    sigma.block<kParams, kParams>(0, kParams * i) =
+        weights.step * network_.gated_blocks[static_cast<size_t>(i)];
+  }
+  neuropnp::PoseHypothesis result;
+  result.gated = CountOpen(request.gates);
+  Vector12d p_k = request.warm_start.value_or(DefaultStart());
+  Vector12d theta = p_k;
+  Vector12d previous = theta;
+  Eigen::VectorXd theta_gated(static_cast<Eigen::Index>(gated_size));
+  for (int k = 0; k < o.inverse_iterations; ++k) {
+    for (int g = 0; g < o.gradient_steps; ++g) {
+      // theta'_{i,d} <- z_i theta_d
+      for (int i = 0; i < n; ++i) {
+        theta_gated.segment<kParams>(kParams * i) =
+            request.gates[static_cast<size_t>(i)] ? theta : Vector12d::Zero();
+      }
+      const Vector12d next =
+          weights.self * theta - sigma * theta_gated - weights.momentum * previous;
+      previous = theta;
+      theta = next;
+      ++result.gradient_steps;
+      result.work += neuropnp::GradientStepWork(topology_, result.gated);
+    }
+    const double norm = theta.norm();
+    result.work += neuropnp::InstallBiasWork(topology_);
+    ++result.inverse_iterations;
+    if (!(norm > 0)) break;
+    theta *= o.norm / norm;
+    previous *= o.norm / norm;
+    const bool settled = OuterConverged(o, p_k, theta);
+    p_k = theta;
+    if (settled) break;
   }
   result.p = p_k;
   return result;

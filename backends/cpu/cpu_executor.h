@@ -40,6 +40,10 @@ class CpuExecutor final : public neuropnp::Executor {
   std::vector<neuropnp::PoseHypothesis> GenerateFused(
       std::span<const neuropnp::PoseRequest> requests);
   neuropnp::PoseHypothesis GenerateNeuronByNeuron(const neuropnp::PoseRequest& request);
+  std::vector<neuropnp::PoseHypothesis> GenerateFusedV2(
+      std::span<const neuropnp::PoseRequest> requests);
+  neuropnp::PoseHypothesis GenerateNeuronByNeuronV2(const neuropnp::PoseRequest& request);
+  bool v2() const;
 
   const neuropnp::NeuroPnPNetwork& network_;
   neuropnp::Topology topology_;

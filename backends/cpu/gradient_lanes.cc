@@ -53,4 +53,27 @@ void StepGradientLanes(GradientLanes& lanes, int steps, const StepConstants& con
   }
 }
 
+void StepHeavyBallLanes(GradientLanes& lanes, int steps) {
+  alignas(64) double next[kParams][kLanes];
+  for (int t = 0; t < steps; ++t) {
+    for (int d = 0; d < kParams; ++d) {
+      double acc[kLanes];
+      for (int l = 0; l < kLanes; ++l) {
+        acc[l] = lanes.self[l] * lanes.theta[d][l] - lanes.momentum[l] * lanes.previous[d][l];
+      }
+      const double(*row)[kLanes] = &lanes.synapse[d * kParams];
+      for (int e = 0; e < kParams; ++e) {
+        for (int l = 0; l < kLanes; ++l) acc[l] -= row[e][l] * lanes.theta[e][l];
+      }
+      for (int l = 0; l < kLanes; ++l) next[d][l] = acc[l];
+    }
+    for (int d = 0; d < kParams; ++d) {
+      for (int l = 0; l < kLanes; ++l) {
+        lanes.previous[d][l] = lanes.theta[d][l];
+        lanes.theta[d][l] = next[d][l];
+      }
+    }
+  }
+}
+
 }  // namespace neuropose::backends::cpu

@@ -17,6 +17,10 @@ struct alignas(64) GradientLanes {
   double lambda[kLanes];
   // 2 alpha_z: the lambda-theta synapse, per hypothesis.
   double two_alpha[kLanes];
+  // v2 (heavy ball): theta(t-1) and the weights 1 + gamma and gamma; synapse is alpha_z Q_z.
+  double previous[kParams][kLanes];
+  double self[kLanes];
+  double momentum[kLanes];
 };
 
 struct StepConstants {
@@ -36,5 +40,10 @@ struct BlockChange {
 // on every lane, and reports the last step's change.
 void StepGradientLanes(GradientLanes& lanes, int steps, const StepConstants& constants,
                        BlockChange& change);
+
+// v2: runs `steps` >= 1 synchronous steps of
+//   theta <- self theta - synapse theta - momentum previous,  previous <- theta
+// on every lane (neuropnp/network.h derives the weights).
+void StepHeavyBallLanes(GradientLanes& lanes, int steps);
 
 }  // namespace neuropose::backends::cpu
