@@ -1,15 +1,18 @@
 // Time per solve for every backend on the same instances, and the emulation's arithmetic
 // throughput against this machine's fp64 peak. Run: tools/setup.sh bench
+#include <algorithm>
 #include <memory>
 #include <random>
 #include <vector>
 
 #include <benchmark/benchmark.h>
 
+#include "backends/cpu/cpu_executor.h"
 #include "backends/cpu/gradient_lanes.h"
 #include "backends/registry.h"
 #include "eval/instances.h"
 #include "geometry/camera.h"
+#include "neuropnp/network.h"
 
 namespace neuropose {
 namespace {
@@ -21,7 +24,7 @@ std::vector<eval::PnPInstance> MakeInstances(int n, int count) {
   return eval::RandomCubeInstances(n, count, 1000 + n);
 }
 
-enum Config { kCpuPaper, kCpuHalting, kCpuFast, kOpencvEpnp, kOpencvLm, kLoihi2 };
+enum Config { kCpuPaper, kCpuHalting, kCpuFast, kOpencvEpnp, kOpencvLm, kLoihi2, kCpuV2 };
 
 std::unique_ptr<backends::PoseBackend> MakeConfigured(Config config) {
   backends::BackendConfig settings;
@@ -31,6 +34,9 @@ std::unique_ptr<backends::PoseBackend> MakeConfigured(Config config) {
       break;
     case kCpuFast:
       settings.neuropnp = neuropnp::FastOptions();
+      break;
+    case kCpuV2:
+      settings.neuropnp = neuropnp::V2Options();
       break;
     default:
       break;
@@ -42,37 +48,100 @@ std::unique_ptr<backends::PoseBackend> MakeConfigured(Config config) {
   return *backends::MakeBackend(name, settings);
 }
 
-void BM_Solve(benchmark::State& state) {
-  const auto config = static_cast<Config>(state.range(0));
-  const int n = static_cast<int>(state.range(1));
-  const std::vector<eval::PnPInstance> instances = MakeInstances(n, 8);
+// Solves the instances round-robin on one backend; counters per solve.
+void RunSolves(benchmark::State& state, Config config,
+               const std::vector<eval::PnPInstance>& instances) {
   const std::unique_ptr<backends::PoseBackend> backend = MakeConfigured(config);
   size_t k = 0;
-  int64_t steps = 0, time_steps = 0;
+  int64_t steps = 0, time_steps = 0, hypotheses = 0;
   for (auto _ : state) {
     auto result = backend->Solve(instances[k % instances.size()].problem, k);
     if (result.ok() && result->network) {
       steps += result->network->gradient_steps;
       time_steps += result->network->work.time_steps;
+      hypotheses += result->hypotheses + result->network->local_optimization_rounds;
     }
     benchmark::DoNotOptimize(result);
     ++k;
   }
   state.counters["grad_steps_per_solve"] =
       benchmark::Counter(static_cast<double>(steps) / static_cast<double>(k));
+  state.counters["hypotheses_per_solve"] =
+      benchmark::Counter(static_cast<double>(hypotheses) / static_cast<double>(k));
   // The network's barrier-synchronized time steps emulated per second of wall time.
   state.counters["time_steps_per_s"] =
       benchmark::Counter(static_cast<double>(time_steps), benchmark::Counter::kIsRate);
 }
 
+void BM_Solve(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(1));
+  RunSolves(state, static_cast<Config>(state.range(0)), MakeInstances(n, 8));
+}
+
 void SolveArguments(benchmark::internal::Benchmark* b) {
-  for (int config : {kCpuPaper, kCpuHalting, kCpuFast, kOpencvEpnp, kOpencvLm, kLoihi2}) {
+  for (int config : {kCpuPaper, kCpuHalting, kCpuFast, kOpencvEpnp, kOpencvLm, kLoihi2, kCpuV2}) {
     for (int n : {15, 25, 100}) b->Args({config, n});
   }
-  b->ArgNames({"config(0=cpu,1=cpu-halting,2=cpu-fast,3=opencv-epnp,4=opencv-lm,5=loihi2)", "N"});
+  b->ArgNames(
+      {"config(0=cpu,1=cpu-halting,2=cpu-fast,3=opencv-epnp,4=opencv-lm,5=loihi2,6=cpu-v2)", "N"});
   b->Unit(benchmark::kMillisecond);
 }
 BENCHMARK(BM_Solve)->Apply(SolveArguments);
+
+// v2 against the classical solvers at every outlier ratio the issue names (10/30/50%).
+void BM_SolveAtOutlierRatio(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(1));
+  const double eta = static_cast<double>(state.range(2)) / 100;
+  RunSolves(state, static_cast<Config>(state.range(0)),
+            eval::RandomCubeInstances(n, 8, 1000 + n, eta));
+}
+
+void OutlierRatioArguments(benchmark::internal::Benchmark* b) {
+  for (int config : {kCpuV2, kOpencvEpnp, kOpencvLm}) {
+    for (int n : {15, 25, 100}) {
+      for (int eta : {10, 30, 50}) b->Args({config, n, eta});
+    }
+  }
+  b->ArgNames({"config(6=cpu-v2,3=opencv-epnp,4=opencv-lm)", "N", "outliers_pct"});
+  b->Unit(benchmark::kMillisecond);
+}
+BENCHMARK(BM_SolveAtOutlierRatio)->Apply(OutlierRatioArguments);
+
+// The distribution of gradient steps per v2 hypothesis at the FRESH setting (the built-in
+// satellite, sigma 3 px, 30% outliers of 10-50 px): every hypothesis of 8 instances' solves.
+void BM_V2StepsPerHypothesisFresh(benchmark::State& state) {
+  std::vector<int64_t> steps;
+  for (auto _ : state) {
+    steps.clear();
+    for (uint64_t seed = 0; seed < 8; ++seed) {
+      const eval::ObjectScene scene = eval::BuiltinScene("fresh-satellite", 1, seed);
+      std::mt19937_64 rng(seed);
+      const eval::PnPInstance instance =
+          eval::PerturbInstance(scene.camera, scene.landmarks, scene.keypoints.front(),
+                                scene.poses.front(), eval::FreshSetting(), 0.3, rng);
+      neuropnp::NeuroPnPOptions options = neuropnp::V2Options();
+      options.seed = seed;
+      const neuropnp::NeuroPnPNetwork network =
+          neuropnp::BuildNetwork(instance.problem, options).value();
+      backends::cpu::CpuExecutor executor(network);
+      std::vector<neuropnp::PoseRequest> requests(64);
+      for (auto& request : requests) request.gates = executor.Sample();
+      for (const auto& hypothesis : executor.GeneratePoses(requests)) {
+        steps.push_back(hypothesis.gradient_steps);
+      }
+    }
+  }
+  std::sort(steps.begin(), steps.end());
+  const auto at = [&](double q) {
+    return static_cast<double>(
+        steps[static_cast<size_t>(q * static_cast<double>(steps.size() - 1))]);
+  };
+  state.counters["p10"] = at(0.1);
+  state.counters["median"] = at(0.5);
+  state.counters["p90"] = at(0.9);
+  state.counters["max"] = at(1.0);
+}
+BENCHMARK(BM_V2StepsPerHypothesisFresh)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 // Gradient steps of 8 independent hypotheses per call, the fused executor's hot loop.
 void BM_GradientSteps(benchmark::State& state) {

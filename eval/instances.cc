@@ -147,7 +147,8 @@ ObjectScene BuiltinScene(const std::string& name, int poses, uint64_t seed) {
   return scene;
 }
 
-std::vector<PnPInstance> RandomCubeInstances(int n, int count, uint64_t seed) {
+std::vector<PnPInstance> RandomCubeInstances(int n, int count, uint64_t seed,
+                                             double outlier_ratio) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> coordinate(-0.5, 0.5);
   geometry::CameraIntrinsics camera;
@@ -162,7 +163,7 @@ std::vector<PnPInstance> RandomCubeInstances(int n, int count, uint64_t seed) {
     const geometry::Pose pose = RandomViewingPose(camera, 640, 480, 0.87, rng);
     instances.push_back(PerturbInstance(camera, landmarks,
                                         geometry::ProjectToPixels(camera, pose, landmarks), pose,
-                                        setting, 0.3, rng));
+                                        setting, outlier_ratio, rng));
   }
   return instances;
 }

@@ -58,8 +58,10 @@ geometry::Pose RandomViewingPose(const geometry::CameraIntrinsics& camera, int w
                                  double object_radius, std::mt19937_64& rng);
 
 // The benchmarks' instances: N random landmarks in a 1 m cube seen by a 640x480 camera
-// (f = 800 px), 1 px noise, 30% outliers of 10-50 px, 3 px threshold; `count` of them.
-std::vector<PnPInstance> RandomCubeInstances(int n, int count, uint64_t seed);
+// (f = 800 px), 1 px noise, outliers of 10-50 px (30% unless told), 3 px threshold; `count` of
+// them.
+std::vector<PnPInstance> RandomCubeInstances(int n, int count, uint64_t seed,
+                                             double outlier_ratio = 0.3);
 
 // Built-in objects, no files needed:
 //  "epose-bottle": 25 landmarks on a 0.19 m bottle-like shape, E-POSE's DAVIS346 camera.

@@ -105,7 +105,7 @@ inline NeuroPnPOptions FastOptions() {
 }
 
 // The v2 network (NetworkVersion::kV2) with its defaults: k-WTA samples of m = 6, heavy-ball pose
-// generation (G 16 steps between installs, at most K 64 installs, halting when an install moves
+// generation (G 16 steps between installs, at most K 24 installs, halting when an install moves
 // p by less than outer_tolerance), adaptive stopping
 // capped at L 300, local optimization until the inliers stop changing, reprojection
 // verification and the re-verified EPnP refit.
@@ -113,7 +113,7 @@ inline NeuroPnPOptions V2Options() {
   NeuroPnPOptions options;
   options.network = NetworkVersion::kV2;
   options.verification = Verification::kReprojection;
-  options.inverse_iterations = 64;
+  options.inverse_iterations = 24;
   options.gradient_steps = 16;
   options.halt_on_convergence = true;
   options.adaptive_hypotheses = true;

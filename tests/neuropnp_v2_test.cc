@@ -131,7 +131,7 @@ TEST(CpuExecutorV2, FusedLanesStepTheSameNetworkAsNeuronByNeuron) {
   for (bool halting : {false, true}) {
     NeuroPnPOptions options = V2Options();
     options.halt_on_convergence = halting;
-    options.inverse_iterations = 8;
+    options.inverse_iterations = 8;  // some lanes halt, some run out
     const NeuroPnPNetwork network = BuildNetwork(instance.problem, options).value();
     CpuExecutor fused(network, Stepping::kFused);
     CpuExecutor reference(network, Stepping::kNeuronByNeuron);
@@ -170,10 +170,10 @@ TEST(CpuExecutorV2, ConvergesToTheDltSolutionOfACleanSample) {
         SumGatedBlocks(network, requests[k].gates).cwiseAbs().rowwise().sum().maxCoeff();
     if (sigma(1) - sigma(0) > options.momentum_gap * bound) {
       EXPECT_GT(cosine, 1 - 1e-6) << k;
-      EXPECT_LT(hypotheses[k].gradient_steps, int64_t{64} * 16) << k << ": halting ends it";
+      EXPECT_LT(hypotheses[k].gradient_steps, int64_t{24} * 16) << k << ": halting ends it";
       ++converged;
     }
-    EXPECT_LE(hypotheses[k].gradient_steps, int64_t{64} * 16);
+    EXPECT_LE(hypotheses[k].gradient_steps, int64_t{24} * 16);
   }
   // Six points of a satellite are often nearly degenerate; these seeds give 4 of 16 above g.
   EXPECT_GE(converged, 4);
