@@ -23,6 +23,7 @@ set(NEUROPOSE_SANITIZE "" CACHE STRING "Sanitizers to build with: 'address,undef
 # Every dependency is a Debian 12 package (tools/setup.sh installs them).
 find_package(Eigen3 3.4 REQUIRED CONFIG)
 find_package(OpenCV 4 REQUIRED COMPONENTS core calib3d imgproc imgcodecs)
+find_package(opengv REQUIRED CONFIG)
 find_package(absl REQUIRED CONFIG)
 find_package(nlohmann_json 3 REQUIRED CONFIG)
 find_package(GTest REQUIRED)

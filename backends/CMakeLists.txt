@@ -8,10 +8,11 @@ add_library(neuropose_backends
   cpu/cpu_executor.cc
   cpu/gradient_lanes.cc
   opencv/opencv_ransac_backend.cc
+  opengv/opengv_backend.cc
   solve_job.cc)
 target_link_libraries(neuropose_backends
   PUBLIC neuropose_neuropnp neuropose_loihi2 absl::statusor
-  PRIVATE absl::strings absl::str_format opencv_core opencv_calib3d)
+  PRIVATE absl::strings absl::str_format opencv_core opencv_calib3d opengv)
 add_subdirectory(loihi2)
 
 # SPose's executors, apart from the PnP backends so that the daemon links events only when it

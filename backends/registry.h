@@ -1,4 +1,5 @@
-// Backends by name: cpu, loihi2, opencv-epnp, opencv-lm.
+// Backends by name: the NeuroPnP network on cpu or loihi2, and the classical peers opencv-epnp,
+// opencv-lm, opencv-p3p, opencv-usac and opengv.
 #pragma once
 
 #include <memory>
@@ -29,6 +30,9 @@ struct BackendConfig {
 };
 
 std::vector<std::string> BackendNames();
+
+// cpu and loihi2 run the NeuroPnP network; the rest are classical peers.
+bool IsNetworkBackend(std::string_view name);
 
 // INVALID_ARGUMENT naming the known backends when `name` is not one of them.
 absl::StatusOr<std::unique_ptr<PoseBackend>> MakeBackend(std::string_view name,

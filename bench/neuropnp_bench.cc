@@ -24,7 +24,18 @@ std::vector<eval::PnPInstance> MakeInstances(int n, int count) {
   return eval::RandomCubeInstances(n, count, 1000 + n);
 }
 
-enum Config { kCpuPaper, kCpuHalting, kCpuFast, kOpencvEpnp, kOpencvLm, kLoihi2, kCpuV2 };
+enum Config {
+  kCpuPaper,
+  kCpuHalting,
+  kCpuFast,
+  kOpencvEpnp,
+  kOpencvLm,
+  kLoihi2,
+  kCpuV2,
+  kOpencvP3p,
+  kOpencvUsac,
+  kOpengv,
+};
 
 std::unique_ptr<backends::PoseBackend> MakeConfigured(Config config) {
   backends::BackendConfig settings;
@@ -41,10 +52,13 @@ std::unique_ptr<backends::PoseBackend> MakeConfigured(Config config) {
     default:
       break;
   }
-  const char* name = config == kOpencvEpnp ? "opencv-epnp"
-                     : config == kOpencvLm ? "opencv-lm"
-                     : config == kLoihi2   ? "loihi2"
-                                           : "cpu";
+  const char* name = config == kOpencvEpnp   ? "opencv-epnp"
+                     : config == kOpencvLm   ? "opencv-lm"
+                     : config == kOpencvP3p  ? "opencv-p3p"
+                     : config == kOpencvUsac ? "opencv-usac"
+                     : config == kOpengv     ? "opengv"
+                     : config == kLoihi2     ? "loihi2"
+                                             : "cpu";
   return *backends::MakeBackend(name, settings);
 }
 
@@ -88,7 +102,7 @@ void SolveArguments(benchmark::internal::Benchmark* b) {
 }
 BENCHMARK(BM_Solve)->Apply(SolveArguments);
 
-// v2 against the classical solvers at every outlier ratio the issue names (10/30/50%).
+// v2 against every classical peer at 10, 30 and 50% outliers.
 void BM_SolveAtOutlierRatio(benchmark::State& state) {
   const int n = static_cast<int>(state.range(1));
   const double eta = static_cast<double>(state.range(2)) / 100;
@@ -97,12 +111,13 @@ void BM_SolveAtOutlierRatio(benchmark::State& state) {
 }
 
 void OutlierRatioArguments(benchmark::internal::Benchmark* b) {
-  for (int config : {kCpuV2, kOpencvEpnp, kOpencvLm}) {
+  for (int config : {kCpuV2, kOpencvEpnp, kOpencvLm, kOpencvP3p, kOpencvUsac, kOpengv}) {
     for (int n : {15, 25, 100}) {
       for (int eta : {10, 30, 50}) b->Args({config, n, eta});
     }
   }
-  b->ArgNames({"config(6=cpu-v2,3=opencv-epnp,4=opencv-lm)", "N", "outliers_pct"});
+  b->ArgNames({"config(6=cpu-v2,3=opencv-epnp,4=opencv-lm,7=opencv-p3p,8=opencv-usac,9=opengv)",
+               "N", "outliers_pct"});
   b->Unit(benchmark::kMillisecond);
 }
 BENCHMARK(BM_SolveAtOutlierRatio)->Apply(OutlierRatioArguments);

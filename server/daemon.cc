@@ -70,6 +70,7 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
     if (pool.name == "cpu") {
       if (pool.settings == "halting") backend_config.neuropnp.halt_on_convergence = true;
       if (pool.settings == "fast") backend_config.neuropnp = neuropnp::FastOptions();
+      if (pool.settings == "v2") backend_config.neuropnp = neuropnp::V2Options();
     }
     ASSIGN_OR_RETURN(std::unique_ptr<backends::PoseBackend> backend,
                      make_backend(pool.name, backend_config));

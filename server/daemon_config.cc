@@ -128,10 +128,10 @@ absl::StatusOr<DaemonConfig> ParseDocument(const std::string& json_text,
       RETURN_IF_ERROR(ReadString(entry, "name", at, pool.name));
       RETURN_IF_ERROR(ReadInt(entry, "workers", at, 1, 1024, pool.workers));
       RETURN_IF_ERROR(ReadString(entry, "settings", at, pool.settings));
-      pool.serves_any = pool.name.rfind("opencv", 0) != 0;
+      pool.serves_any = backends::IsNetworkBackend(pool.name);
       RETURN_IF_ERROR(ReadBool(entry, "serves_any", at, pool.serves_any));
       RETURN_IF_ERROR(ReadBool(entry, "pack", at, pool.pack));
-      if (pool.name == "cpu" && pool.settings.empty()) pool.settings = "halting";
+      if (pool.name == "cpu" && pool.settings.empty()) pool.settings = "v2";
       config.backends.push_back(std::move(pool));
     }
   }
@@ -230,8 +230,9 @@ absl::Status ValidateDaemonConfig(const DaemonConfig& config) {
     }
     if (pool.workers < 1) return Bad("backends", "workers must be >= 1");
     if (pool.name == "cpu") {
-      if (pool.settings != "paper" && pool.settings != "halting" && pool.settings != "fast") {
-        return Bad("backends", "cpu settings must be paper, halting or fast");
+      if (pool.settings != "v2" && pool.settings != "paper" && pool.settings != "halting" &&
+          pool.settings != "fast") {
+        return Bad("backends", "cpu settings must be v2, paper, halting or fast");
       }
     } else if (!pool.settings.empty()) {
       return Bad("backends", absl::StrCat("'", pool.name, "' takes no settings"));

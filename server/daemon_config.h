@@ -11,10 +11,10 @@
 namespace neuropose::server {
 
 struct BackendPoolConfig {
-  std::string name;        // a registry name: cpu, loihi2, opencv-epnp, opencv-lm
+  std::string name;        // a registry name (backends::BackendNames())
   int workers = 1;         // threads, or emulated chips for loihi2
-  std::string settings;    // cpu: "paper", "halting" (default) or "fast"; others: ""
-  bool serves_any = true;  // takes requests that name "any"
+  std::string settings;    // cpu: "v2" (default), "paper", "halting" or "fast"; others: ""
+  bool serves_any = true;  // takes requests that name "any" (default: the NeuroPnP backends)
   // loihi2: pack several small networks onto one emulated chip when they are queued together.
   bool pack = true;
 };
@@ -33,7 +33,7 @@ struct DaemonConfig {
   // serves grpc.health.v1 alone, for probes that cannot speak TLS (the kubelet's grpc probe).
   std::string health_listen;
   std::vector<BackendPoolConfig> backends = {
-      {.name = "cpu", .workers = 2, .settings = "halting"},
+      {.name = "cpu", .workers = 2, .settings = "v2"},
       {.name = "loihi2", .workers = 1, .settings = ""},
       {.name = "opencv-epnp", .workers = 1, .settings = "", .serves_any = false},
   };

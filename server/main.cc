@@ -94,7 +94,7 @@ int main(int argc, char** argv) {
     }
     auto pool = find_pool("cpu");
     if (pool == config.backends.end()) {
-      config.backends.push_back({.name = "cpu", .workers = workers, .settings = "halting"});
+      config.backends.push_back({.name = "cpu", .workers = workers, .settings = "v2"});
     } else {
       pool->workers = workers;
     }

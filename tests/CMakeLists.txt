@@ -18,6 +18,7 @@ set(NEUROPOSE_TEST_LIBS neuropose_backends neuropose_eval)
 neuropose_test(geometry_test geometry_test.cc)
 neuropose_test(neuropnp_test neuropnp_test.cc)
 neuropose_test(neuropnp_v2_test neuropnp_v2_test.cc)
+neuropose_test(classical_backends_test classical_backends_test.cc)
 neuropose_test(topology_test topology_test.cc)
 
 neuropose_test(cli_test cli_test.cc)

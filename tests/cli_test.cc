@@ -88,7 +88,8 @@ TEST_P(CliBackendTest, SolvesEveryLineInOrder) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, CliBackendTest,
-                         ::testing::Values("cpu", "loihi2", "opencv-epnp", "opencv-lm"),
+                         ::testing::Values("cpu", "loihi2", "opencv-epnp", "opencv-lm",
+                                           "opencv-p3p", "opencv-usac", "opengv"),
                          [](const ::testing::TestParamInfo<std::string>& param) {
                            std::string name = param.param;
                            std::erase(name, '-');

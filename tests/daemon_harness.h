@@ -116,10 +116,10 @@ inline geometry::Pose PoseOf(const v1::PoseResult& result) {
 }
 
 // The service adds nothing to a solve: the backend that ran it, in process, with the same seed,
-// gives the same pose and inliers (daemon cpu pools run the "halting" settings by default).
+// gives the same pose and inliers (daemon cpu pools run the "v2" settings by default).
 inline void ExpectSameAsInProcess(const v1::SolveRequest& request, const v1::PoseResult& result) {
   backends::BackendConfig in_process;
-  if (result.backend() == "cpu") in_process.neuropnp.halt_on_convergence = true;
+  if (result.backend() == "cpu") in_process.neuropnp = neuropnp::V2Options();  // the pool default
   auto local = *backends::MakeBackend(result.backend(), in_process);
   const auto problem = *server::ProblemFromRequest(request, server::InputLimits{});
   const auto expected = *local->Solve(problem, request.options().seed());

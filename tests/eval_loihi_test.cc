@@ -326,11 +326,11 @@ TEST(EvalLoihiCli, RunsEndToEnd) {
   EXPECT_NE(run.out.find("eval loihi"), std::string::npos) << run.out;
   std::ifstream file(json_path);
   const nlohmann::json json = nlohmann::json::parse(file);
-  ASSERT_EQ(json["methods"].size(), 3u);
-  EXPECT_EQ(json["methods"][0]["method"], "loihi2");
+  const std::vector<std::string> expected = {"loihi2",     "cpu",         "cpu-v2", "opencv-epnp",
+                                             "opencv-p3p", "opencv-usac", "opengv"};
+  ASSERT_EQ(json["methods"].size(), expected.size());
+  for (size_t m = 0; m < expected.size(); ++m) EXPECT_EQ(json["methods"][m]["method"], expected[m]);
   EXPECT_EQ(json["methods"][0]["power_w"]["kind"], "modeled");
-  EXPECT_EQ(json["methods"][1]["method"], "cpu");
-  EXPECT_EQ(json["methods"][2]["method"], "opencv-epnp");
   EXPECT_EQ(json["config"]["trials"], 1);
   EXPECT_GT(std::filesystem::file_size(png_path), 10000u);
   std::filesystem::remove(json_path);

@@ -22,7 +22,7 @@ readonly PACKAGES=(
   libgrpc++-dev protobuf-compiler-grpc protobuf-compiler libprotobuf-dev grpc-proto
   prometheus-cpp-dev prometheus openssl curl
   nginx jq debootstrap umoci
-  liblz4-dev libzstd-dev libflatbuffers-dev flatbuffers-compiler
+  liblz4-dev libzstd-dev libflatbuffers-dev flatbuffers-compiler libopengv-dev
 )
 # Tools that may already be on the machine from elsewhere (a vendor's kubectl, NodeSource's
 # Node.js): Debian's package only when the command is missing, since the two conflict.

@@ -9,6 +9,36 @@
 #include "geometry/problem_validation.h"
 
 namespace neuropose::backends::opencv {
+namespace {
+
+int PnPFlag(MinimalSolver solver) {
+  switch (solver) {
+    case MinimalSolver::kEpnp:
+      return cv::SOLVEPNP_EPNP;
+    case MinimalSolver::kP3p:
+      return cv::SOLVEPNP_P3P;
+    case MinimalSolver::kIterativeLm:
+    case MinimalSolver::kUsacMagsac:
+      break;
+  }
+  return cv::SOLVEPNP_ITERATIVE;
+}
+
+}  // namespace
+
+std::string_view OpencvRansacBackend::name() const {
+  switch (solver_) {
+    case MinimalSolver::kEpnp:
+      return "opencv-epnp";
+    case MinimalSolver::kIterativeLm:
+      return "opencv-lm";
+    case MinimalSolver::kP3p:
+      return "opencv-p3p";
+    case MinimalSolver::kUsacMagsac:
+      return "opencv-usac";
+  }
+  return "opencv";
+}
 
 absl::StatusOr<SolveResult> OpencvRansacBackend::Solve(const geometry::PnPProblem& problem,
                                                        uint64_t seed) const {
@@ -27,10 +57,22 @@ absl::StatusOr<SolveResult> OpencvRansacBackend::Solve(const geometry::PnPProble
   cv::theRNG() = cv::RNG(seed);
   bool found = false;
   try {
-    found = cv::solvePnPRansac(
-        object, image, K, problem.camera.distortion, rvec, tvec, false, settings_.iterations,
-        static_cast<float>(problem.threshold_px), settings_.confidence, inliers,
-        solver_ == MinimalSolver::kEpnp ? cv::SOLVEPNP_EPNP : cv::SOLVEPNP_ITERATIVE);
+    if (solver_ == MinimalSolver::kUsacMagsac) {
+      cv::UsacParams usac;
+      usac.confidence = settings_.confidence;
+      usac.maxIterations = settings_.iterations;
+      usac.threshold = problem.threshold_px;
+      usac.score = cv::SCORE_METHOD_MAGSAC;
+      usac.loMethod = cv::LOCAL_OPTIM_INNER_AND_ITER_LO;
+      usac.randomGeneratorState = static_cast<int>(seed & 0x7fffffff);
+      usac.isParallel = false;
+      found = cv::solvePnPRansac(object, image, K, problem.camera.distortion, rvec, tvec, inliers,
+                                 usac);
+    } else {
+      found = cv::solvePnPRansac(object, image, K, problem.camera.distortion, rvec, tvec, false,
+                                 settings_.iterations, static_cast<float>(problem.threshold_px),
+                                 settings_.confidence, inliers, PnPFlag(solver_));
+    }
   } catch (const cv::Exception& e) {
     return absl::InternalError(absl::StrCat("cv::solvePnPRansac failed: ", e.what()));
   }
