@@ -36,6 +36,8 @@ using FrontStage = std::function<absl::StatusOr<FrontStageResult>(const std::str
 struct SolveJob {
   geometry::PnPProblem problem;  // solved as it is, unless front_stage supplies it
   uint64_t seed = 0;
+  // The NeuroPnP network the request asked for: "" (the pool's own), "paper" or "v2".
+  std::string network;
   FrontStage front_stage;  // null: none
 };
 

@@ -31,9 +31,10 @@ ABSL_FLAG(bool, spectral_step, false,
 ABSL_FLAG(std::string, verification, "",
           "NeuroPnP verification: algebraic or reprojection; empty = the network's own "
           "(paper: algebraic, v2: reprojection)");
-ABSL_FLAG(std::string, network, "paper",
+ABSL_FLAG(std::string, network, "",
           "NeuroPnP network: paper (the source paper's, bit for bit) or v2 (exact-size samples, "
-          "heavy-ball pose generation, refits until the inliers stop changing; cpu only so far)");
+          "heavy-ball pose generation, refits until the inliers stop changing; cpu only so far); "
+          "empty: paper when solving here, the pool's own (v2 on cpu) on a daemon (--server)");
 ABSL_FLAG(int, sample_size, 0, "NeuroPnP v2: m, the correspondences per sample (>= 6); 0 = 6");
 ABSL_FLAG(
     double, momentum_gap, 0,
@@ -49,7 +50,8 @@ namespace {
 
 // Applies the flags to one backend's options; values of 0 keep the backend's own.
 absl::Status ApplyFlags(neuropnp::NeuroPnPOptions& o) {
-  const std::string network = absl::GetFlag(FLAGS_network);
+  const std::string network =
+      absl::GetFlag(FLAGS_network).empty() ? "paper" : absl::GetFlag(FLAGS_network);
   if (network == "v2") {
     // The backend's own M stays (cpu 1, loihi2 10); the rest is v2's.
     const double norm = o.norm;

@@ -27,6 +27,7 @@ ABSL_FLAG(
     "frames went unanswered");
 ABSL_DECLARE_FLAG(std::string, backend);
 ABSL_DECLARE_FLAG(uint64_t, seed);
+ABSL_DECLARE_FLAG(std::string, network);
 
 namespace neuropose::client {
 namespace {
@@ -129,6 +130,8 @@ v1::SolveOptions OptionsFromFlags() {
   options.set_priority(static_cast<uint32_t>(std::max(0, absl::GetFlag(FLAGS_priority))));
   options.set_fallback_to_cpu(absl::GetFlag(FLAGS_fallback));
   options.set_seed(absl::GetFlag(FLAGS_seed));
+  // Empty leaves the choice to the daemon's pool (v2 on cpu).
+  options.set_network(absl::GetFlag(FLAGS_network));
   return options;
 }
 

@@ -24,6 +24,22 @@ constexpr char kServiceName[] = "neuropose.v1.PoseService";
 constexpr int kMetricsThreads = 8;
 constexpr int kMetricsRequestTimeoutMs = 2000;
 
+// The backend config of a NeuroPnP pool for a request that names `network`: v2 at its defaults;
+// the paper's network at the pool's settings when they are the paper network's (paper,
+// halting, fast), else with halting (the daemon's cpu default before v2).
+backends::BackendConfig NetworkVariant(const BackendPoolConfig& pool, const std::string& network) {
+  backends::BackendConfig config;
+  if (network == "v2") {
+    config.neuropnp = neuropnp::V2Options();
+    config.loihi2.network = neuropnp::NetworkVersion::kV2;
+  } else if (pool.settings == "fast") {
+    config.neuropnp = neuropnp::FastOptions();
+  } else if (pool.settings != "paper") {
+    config.neuropnp.halt_on_convergence = true;
+  }
+  return config;
+}
+
 std::string KindOf(const std::string& name) {
   if (name == "cpu") return "neuropnp-cpu";
   if (name == "loihi2") return "neuropnp-loihi2-emulated";
@@ -104,6 +120,12 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
       };
     }
     pool_backends[pool.name] = std::move(backend);
+    if (backends::IsNetworkBackend(pool.name)) {
+      for (const std::string network : {"paper", "v2"}) {
+        ASSIGN_OR_RETURN(pool_backends[SolveJobs::BackendKey(pool.name, network)],
+                         make_backend(pool.name, NetworkVariant(pool, network)));
+      }
+    }
     pools.push_back(scheduler::PoolConfig{
         .name = pool.name,
         .kind = KindOf(pool.name),

@@ -109,10 +109,12 @@ class SolveReactor final : public grpc::ServerUnaryReactor {
     bool cancel_now = false;
     {
       std::lock_guard lock(mu_);
-      absl::StatusOr<scheduler::JobId> submitted = service.SubmitSolve(
-          std::move(admission->spec),
-          backends::SolveJob{.problem = std::move(admission->problem), .seed = admission->seed},
-          [this](JobOutcome outcome) { OnJobDone(std::move(outcome)); });
+      absl::StatusOr<scheduler::JobId> submitted =
+          service.SubmitSolve(std::move(admission->spec),
+                              backends::SolveJob{.problem = std::move(admission->problem),
+                                                 .seed = admission->seed,
+                                                 .network = admission->network},
+                              [this](JobOutcome outcome) { OnJobDone(std::move(outcome)); });
       if (!submitted.ok()) {
         Reject(submitted.status());
         return;
@@ -417,6 +419,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
     return SubmitLocked(
         index, slot, std::move(spec),
         backends::SolveJob{.seed = event_options_.seed(),
+                           .network = event_options_.network(),
                            .front_stage = MakeSPoseFrontStage(
                                std::move(state), service_.host_cpu_power().watts_per_core)});
   }
@@ -426,9 +429,10 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
     ASSIGN_OR_RETURN(PoseServiceImpl::Admission admission,
                      service_.Admit(identity_, frame_.request(), DeadlineOf(context_)));
     slot.correspondences = static_cast<int>(admission.problem.points2d.size());
-    return SubmitLocked(
-        index, slot, std::move(admission.spec),
-        backends::SolveJob{.problem = std::move(admission.problem), .seed = admission.seed});
+    return SubmitLocked(index, slot, std::move(admission.spec),
+                        backends::SolveJob{.problem = std::move(admission.problem),
+                                           .seed = admission.seed,
+                                           .network = admission.network});
   }
 
   // Queues slot `index`'s job. The queue never calls back from inside Submit, so holding mu_
@@ -615,6 +619,17 @@ absl::StatusOr<scheduler::JobSpec> PoseServiceImpl::JobSpecFor(const ClientIdent
                                                      "'; ListBackends names those served"));
     }
   }
+  if (const std::string& network = options.network();
+      !network.empty() && network != "paper" && network != "v2") {
+    return absl::InvalidArgumentError(absl::StrCat("options.network: unknown network '",
+                                                   network.substr(0, 64),
+                                                   "'; known: paper, v2 (empty: the pool's own)"));
+  }
+  if (!options.network().empty() && !backend.empty() && backend != scheduler::kAnyBackend &&
+      !backends::IsNetworkBackend(backend)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("options.network: '", backend, "' is a classical solver and runs no network"));
+  }
   const int priority =
       options.priority() == 0 ? config_.default_priority : static_cast<int>(options.priority());
   if (options.priority() > static_cast<uint32_t>(config_.priority_levels)) {
@@ -647,6 +662,7 @@ absl::StatusOr<PoseServiceImpl::Admission> PoseServiceImpl::Admit(const ClientId
   admission.spec = *std::move(spec);
   admission.problem = *std::move(problem);
   admission.seed = request.options().seed();
+  admission.network = request.options().network();
   return admission;
 }
 

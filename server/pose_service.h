@@ -62,6 +62,7 @@ class PoseServiceImpl final : public PoseServiceBase {
     scheduler::JobSpec spec;
     geometry::PnPProblem problem;
     uint64_t seed = 0;
+    std::string network;
   };
   absl::StatusOr<ClientIdentity> Authenticate(grpc::CallbackServerContext* context) const;
   absl::StatusOr<Admission> Admit(const ClientIdentity& identity, const v1::SolveRequest& request,

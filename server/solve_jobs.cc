@@ -21,10 +21,12 @@ absl::StatusOr<scheduler::JobId> SolveJobs::Submit(scheduler::AccessQueue& queue
   auto state = std::make_shared<JobState>();
   state->job = std::move(job);
   spec.run = [backends = backends_, power = power_, state](const scheduler::RunContext& context) {
-    const auto backend = backends->find(context.pool);
+    const auto backend = backends->find(BackendKey(context.pool, state->job.network));
     if (backend == backends->end()) {
-      state->solved.result =
-          absl::InternalError(absl::StrCat("pool ", context.pool, " has no backend"));
+      // Admission lets a network through only to pools that run one; a classical pool reached
+      // by fallback or "any" never is one.
+      state->solved.result = absl::InvalidArgumentError(absl::StrCat(
+          "options.network: pool '", context.pool, "' has no '", state->job.network, "' network"));
       return;
     }
     state->solved =

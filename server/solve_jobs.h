@@ -33,8 +33,12 @@ using SolveCallback = std::function<void(JobOutcome)>;
 
 class SolveJobs {
  public:
-  // The backend of each pool, by pool name.
+  // The backend of each pool, by BackendKey(pool, network): the pool's own under its name, and
+  // for a NeuroPnP pool one per network a request may name.
   using Backends = std::map<std::string, std::shared_ptr<const backends::PoseBackend>>;
+  static std::string BackendKey(const std::string& pool, const std::string& network) {
+    return network.empty() ? pool : pool + "/" + network;
+  }
   SolveJobs(Backends backends, backends::HostCpuPower power)
       : backends_(std::make_shared<const Backends>(std::move(backends))),
         power_(std::move(power)) {}

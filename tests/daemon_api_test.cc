@@ -48,6 +48,46 @@ TEST(DaemonApiTest, UnaryRoundTripOnEachBackend) {
   }
 }
 
+TEST(DaemonApiTest, RequestsNameTheNetwork) {
+  auto daemon = StartDaemon(TestConfig());
+  ASSERT_NE(daemon, nullptr);
+  auto stub = StubFor(*daemon);
+  const std::vector<Frame> frames = SceneFrames(1, "");
+  std::map<std::string, uint64_t> steps;
+  for (const std::string network : {"paper", "v2", ""}) {
+    v1::SolveRequest request = frames[0].request;
+    request.mutable_options()->set_backend("cpu");
+    request.mutable_options()->set_network(network);
+    v1::PoseResult result;
+    ASSERT_TRUE(Solve(*stub, request, &result).ok()) << network;
+    ASSERT_EQ(result.status().code(), 0) << network << ": " << result.status().message();
+    ExpectSameAsInProcess(request, result);
+    steps[network] = result.figures().network().gradient_steps();
+  }
+  // The pool's own network is v2; the paper's takes far more gradient steps.
+  EXPECT_EQ(steps[""], steps["v2"]);
+  EXPECT_GT(steps["paper"], 10 * steps["v2"]);
+  const auto status_of = [&](const std::string& backend, const std::string& network) {
+    v1::SolveRequest request = frames[0].request;
+    request.mutable_options()->set_backend(backend);
+    request.mutable_options()->set_network(network);
+    v1::PoseResult result;
+    const grpc::Status status = Solve(*stub, request, &result);
+    return status.ok()
+               ? std::make_pair(result.status().code(), result.status().message())
+               : std::make_pair(static_cast<int>(status.error_code()), status.error_message());
+  };
+  auto [code, message] = status_of("loihi2", "v2");
+  EXPECT_EQ(code, grpc::StatusCode::UNIMPLEMENTED) << message;
+  EXPECT_NE(message.find("paper's network only"), std::string::npos) << message;
+  std::tie(code, message) = status_of("cpu", "v3");
+  EXPECT_EQ(code, grpc::StatusCode::INVALID_ARGUMENT) << message;
+  EXPECT_NE(message.find("options.network: unknown network 'v3'"), std::string::npos) << message;
+  std::tie(code, message) = status_of("opencv-epnp", "paper");
+  EXPECT_EQ(code, grpc::StatusCode::INVALID_ARGUMENT) << message;
+  EXPECT_NE(message.find("runs no network"), std::string::npos) << message;
+}
+
 TEST(DaemonApiTest, ListBackendsHealthAndReflection) {
   auto daemon = StartDaemon(TestConfig());
   ASSERT_NE(daemon, nullptr);

@@ -116,10 +116,17 @@ inline geometry::Pose PoseOf(const v1::PoseResult& result) {
 }
 
 // The service adds nothing to a solve: the backend that ran it, in process, with the same seed,
-// gives the same pose and inliers (daemon cpu pools run the "v2" settings by default).
+// gives the same pose and inliers (a default cpu pool runs v2, and the paper's network with
+// halting when a request names "paper"; options.network, server/daemon.cc).
 inline void ExpectSameAsInProcess(const v1::SolveRequest& request, const v1::PoseResult& result) {
   backends::BackendConfig in_process;
-  if (result.backend() == "cpu") in_process.neuropnp = neuropnp::V2Options();  // the pool default
+  if (result.backend() == "cpu") {
+    if (request.options().network() == "paper") {
+      in_process.neuropnp.halt_on_convergence = true;
+    } else {
+      in_process.neuropnp = neuropnp::V2Options();
+    }
+  }
   auto local = *backends::MakeBackend(result.backend(), in_process);
   const auto problem = *server::ProblemFromRequest(request, server::InputLimits{});
   const auto expected = *local->Solve(problem, request.options().seed());

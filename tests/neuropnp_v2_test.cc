@@ -12,6 +12,8 @@
 
 #include "backends/cpu/cpu_backend.h"
 #include "backends/cpu/cpu_executor.h"
+#include "eval/instances.h"
+#include "geometry/camera.h"
 #include "geometry/metrics.h"
 #include "neuropnp/network.h"
 #include "neuropnp/sampling.h"
@@ -214,6 +216,48 @@ TEST(CpuBackendV2, ReturnsTheInliersItsPoseExplains) {
       }
       EXPECT_EQ(result.inliers, explained) << seed << " " << eta;
     }
+  }
+}
+
+// A robot's stream: 25 points of a 1 m object at about 4 m, f 800 px, 1 px noise, 3 px
+// threshold; outliers either anywhere in the 640 x 480 image or, with far_outliers, 3D points up
+// to 1000 m away (the outliers must rule neither the preconditioning nor the refit).
+geometry::PnPProblem RobotFrame(std::mt19937_64& rng, bool far_outliers, geometry::Pose& truth) {
+  std::uniform_real_distribution<double> unit(-0.5, 0.5), u(0, 640), v(0, 480), far(-1000, 1000);
+  std::normal_distribution<double> noise(0, 1);
+  geometry::PnPProblem problem;
+  problem.camera.K << 800, 0, 320, 0, 800, 240, 0, 0, 1;
+  problem.threshold_px = 3;
+  truth = eval::RandomViewingPose(problem.camera, 640, 480, 0.87, rng);
+  truth.t = Eigen::Vector3d(0.1 * unit(rng), 0.1 * unit(rng), 4.0);
+  for (int i = 0; i < 25; ++i) problem.points3d.emplace_back(unit(rng), unit(rng), unit(rng));
+  problem.points2d = geometry::ProjectToPixels(problem.camera, truth, problem.points3d);
+  for (auto& x : problem.points2d) x += Eigen::Vector2d(noise(rng), noise(rng));
+  for (int i = 0; i < 8; ++i) {  // 30%
+    if (far_outliers) {
+      problem.points3d[static_cast<size_t>(i)] = Eigen::Vector3d(far(rng), far(rng), far(rng));
+    } else {
+      problem.points2d[static_cast<size_t>(i)] = Eigen::Vector2d(u(rng), v(rng));
+    }
+  }
+  return problem;
+}
+
+TEST(CpuBackendV2, ARobotLikeStreamLosesNoFrame) {
+  const CpuBackend backend{V2Options()};
+  for (bool far_outliers : {false, true}) {
+    std::mt19937_64 rng(far_outliers ? 11 : 7);
+    double sum = 0;
+    for (int frame = 0; frame < 60; ++frame) {
+      geometry::Pose truth;
+      const geometry::PnPProblem problem = RobotFrame(rng, far_outliers, truth);
+      const backends::SolveResult result = backend.Solve(problem, frame).value();
+      const double error = geometry::RotationErrorDeg(result.pose.R, truth.R);
+      EXPECT_LT(error, 5.0) << far_outliers << " frame " << frame;
+      sum += error;
+    }
+    // 1 px noise on a 1 m object at 4 m: EPnP-RANSAC gives about 0.4 deg on this class.
+    EXPECT_LT(sum / 60, 1.0) << far_outliers;
   }
 }
 
