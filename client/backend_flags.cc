@@ -35,6 +35,10 @@ ABSL_FLAG(std::string, network, "",
           "NeuroPnP network: paper (the source paper's, bit for bit) or v2 (exact-size samples, "
           "heavy-ball pose generation, refits until the inliers stop changing; cpu only so far); "
           "empty: paper when solving here, the pool's own (v2 on cpu) on a daemon (--server)");
+ABSL_FLAG(double, outer_tolerance, 0,
+          "NeuroPnP halting: end a hypothesis' outer loop once an install moves p by less than "
+          "this (1 - |p . p'| / M^2); 0 = the network's own (paper 1e-6, v2 1e-8 on cpu, 1e-5 on "
+          "loihi2)");
 ABSL_FLAG(int, sample_size, 0, "NeuroPnP v2: m, the correspondences per sample (>= 6); 0 = 6");
 ABSL_FLAG(
     double, momentum_gap, 0,
@@ -49,14 +53,12 @@ namespace neuropose::client {
 namespace {
 
 // Applies the flags to one backend's options; values of 0 keep the backend's own.
-absl::Status ApplyFlags(neuropnp::NeuroPnPOptions& o) {
+// `v2` is the backend's own v2 configuration, taken whole with --network v2.
+absl::Status ApplyFlags(neuropnp::NeuroPnPOptions& o, const neuropnp::NeuroPnPOptions& v2) {
   const std::string network =
       absl::GetFlag(FLAGS_network).empty() ? "paper" : absl::GetFlag(FLAGS_network);
   if (network == "v2") {
-    // The backend's own M stays (cpu 1, loihi2 10); the rest is v2's.
-    const double norm = o.norm;
-    o = neuropnp::V2Options();
-    o.norm = norm;
+    o = v2;
   } else if (network != "paper") {
     return absl::InvalidArgumentError("--network must be paper or v2");
   }
@@ -67,6 +69,12 @@ absl::Status ApplyFlags(neuropnp::NeuroPnPOptions& o) {
   if (const double gap = absl::GetFlag(FLAGS_momentum_gap); gap != 0) {
     if (network != "v2") return absl::InvalidArgumentError("--momentum_gap needs --network v2");
     o.momentum_gap = gap;
+  }
+  if (const double tolerance = absl::GetFlag(FLAGS_outer_tolerance); tolerance != 0) {
+    if (!(tolerance > 0 && tolerance < 1)) {
+      return absl::InvalidArgumentError("--outer_tolerance must be in (0, 1)");
+    }
+    o.outer_tolerance = tolerance;
   }
   if (absl::GetFlag(FLAGS_fast)) {
     const neuropnp::NeuroPnPOptions fast = neuropnp::FastOptions();
@@ -117,8 +125,8 @@ absl::Status ApplyFlags(neuropnp::NeuroPnPOptions& o) {
 
 absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags() {
   backends::BackendConfig config;
-  RETURN_IF_ERROR(ApplyFlags(config.neuropnp));
-  RETURN_IF_ERROR(ApplyFlags(config.loihi2));
+  RETURN_IF_ERROR(ApplyFlags(config.neuropnp, neuropnp::V2Options()));
+  RETURN_IF_ERROR(ApplyFlags(config.loihi2, backends::loihi2::Loihi2V2Options()));
   const std::string layout = absl::GetFlag(FLAGS_loihi2_layout);
   if (layout == "paper") {
     config.loihi2_layout = neuropnp::SynapseLayout::kPaperDense;
@@ -139,8 +147,12 @@ absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags() {
 
 absl::StatusOr<std::unique_ptr<backends::PoseBackend>> MakeMethod(
     const std::string& label, const backends::BackendConfig& config) {
-  if (label != "cpu-fast" && label != "cpu-v2") return backends::MakeBackend(label, config);
   backends::BackendConfig variant = config;
+  if (label == "loihi2-v2") {
+    variant.loihi2 = backends::loihi2::Loihi2V2Options();
+    return backends::MakeBackend("loihi2", variant);
+  }
+  if (label != "cpu-fast" && label != "cpu-v2") return backends::MakeBackend(label, config);
   variant.neuropnp = label == "cpu-v2" ? neuropnp::V2Options() : neuropnp::FastOptions();
   return backends::MakeBackend("cpu", variant);
 }

@@ -14,7 +14,8 @@ absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags();
 
 // A backend by method label: a registry name, "cpu-fast" (cpu with every beyond-paper option
 // of the paper's network, neuropnp::FastOptions()) or "cpu-v2" (cpu running the v2 network,
-// neuropnp::V2Options()). INVALID_ARGUMENT for an unknown label.
+// neuropnp::V2Options()) or "loihi2-v2" (loihi2 running v2, loihi2::Loihi2V2Options()).
+// INVALID_ARGUMENT for an unknown label.
 absl::StatusOr<std::unique_ptr<backends::PoseBackend>> MakeMethod(
     const std::string& label, const backends::BackendConfig& config);
 

@@ -48,9 +48,9 @@ ABSL_FLAG(int, threads, 0, "Worker threads; 0 = one per core");
 ABSL_FLAG(std::string, methods,
           "cpu,cpu-fast,cpu-v2,opencv-epnp,opencv-lm,opencv-p3p,opencv-usac,opengv",
           "Comma-separated methods: cpu (paper settings), cpu-fast (every beyond-paper option), "
-          "cpu-v2 (the v2 network), loihi2, and the classical peers opencv-epnp, opencv-lm, "
-          "opencv-p3p, opencv-usac, opengv (eval loihi, when not given: "
-          "loihi2,cpu,cpu-v2,opencv-epnp,opencv-p3p,opencv-usac,opengv)");
+          "cpu-v2 (the v2 network), loihi2, loihi2-v2, and the classical peers opencv-epnp, "
+          "opencv-lm, opencv-p3p, opencv-usac, opengv (eval loihi, when not given: "
+          "loihi2,loihi2-v2,cpu,cpu-v2,opencv-epnp,opencv-p3p,opencv-usac,opengv)");
 ABSL_FLAG(int, trials, 30,
           "eval loihi: solver seeds per instance (the paper: 30). eval loihi runs on one thread, "
           "since the CPU energy meter is process-wide");
@@ -119,7 +119,7 @@ int RunEvalLoihi(const backends::BackendConfig& config) {
   }
   // eval loihi compares the paper's three unless told otherwise.
   const std::string labels =
-      MethodsOr("loihi2,cpu,cpu-v2,opencv-epnp,opencv-p3p,opencv-usac,opengv");
+      MethodsOr("loihi2,loihi2-v2,cpu,cpu-v2,opencv-epnp,opencv-p3p,opencv-usac,opengv");
   std::vector<std::unique_ptr<backends::PoseBackend>> backends_owned;
   std::vector<eval::Method> methods;
   if (absl::Status status = MakeMethods(labels, config, backends_owned, methods); !status.ok()) {

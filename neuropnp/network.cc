@@ -95,6 +95,13 @@ double StepSize(const NeuroPnPOptions& options, const geometry::Matrix12d& gated
   return 1.0 / (gated_sum.cwiseAbs().rowwise().sum().maxCoeff() + 1.0);
 }
 
+double V2Momentum(const NeuroPnPOptions& options) {
+  const double g = options.momentum_gap;
+  const double b = (1 - g) * (1 - g) / 4;
+  const double r = (1 + std::sqrt(std::max(0.0, 1 - 4 * b))) / 2;
+  return b / (r * r);
+}
+
 HeavyBallWeights V2Weights(const NeuroPnPOptions& options, const geometry::Matrix12d& gated_sum) {
   const double bound = gated_sum.cwiseAbs().rowwise().sum().maxCoeff();
   const double g = options.momentum_gap;

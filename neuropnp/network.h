@@ -117,6 +117,8 @@ struct HeavyBallWeights {
   double momentum = 0;  // gamma, subtracted times theta(t-1)
 };
 HeavyBallWeights V2Weights(const NeuroPnPOptions& options, const geometry::Matrix12d& gated_sum);
+// gamma alone: it depends on g only.
+double V2Momentum(const NeuroPnPOptions& options);
 
 // Beyond the paper: the sigma' synapse factored as Q'_i theta = vec([x]_x^T [x]_x (Theta X_i)
 // X_i^T) (Theta = theta as the 3x4 camera matrix). Per correspondence it relays through 9 neurons

@@ -31,7 +31,7 @@ backends::BackendConfig NetworkVariant(const BackendPoolConfig& pool, const std:
   backends::BackendConfig config;
   if (network == "v2") {
     config.neuropnp = neuropnp::V2Options();
-    config.loihi2.network = neuropnp::NetworkVersion::kV2;
+    config.loihi2 = backends::loihi2::Loihi2V2Options();
   } else if (pool.settings == "fast") {
     config.neuropnp = neuropnp::FastOptions();
   } else if (pool.settings != "paper") {

@@ -152,13 +152,15 @@ TEST(Cli, V2SolvesAndRefusesSamplesLargerThanTheProblem) {
   EXPECT_FALSE(lines[0]["ok"]);
   EXPECT_NE(lines[0]["error"].get<std::string>().find("m = 11 for N = 10"), std::string::npos)
       << run.out;
-  // The chip does not run v2 yet; it says so instead of running the paper's network.
-  run = RunCli("solve --backend loihi2 --network v2", GoodLine("c") + "\n");
+  // The chip runs v2 too, and prices it.
+  run = RunCli("solve --backend loihi2 --network v2 --seed 4", GoodLine("c") + "\n");
+  ASSERT_EQ(run.exit_code, 0) << run.out;
   lines = Lines(run.out);
   ASSERT_EQ(lines.size(), 1u) << run.out;
-  EXPECT_FALSE(lines[0]["ok"]);
-  EXPECT_NE(lines[0]["error"].get<std::string>().find("paper's network only"), std::string::npos)
-      << run.out;
+  EXPECT_TRUE(lines[0]["ok"]);
+  EXPECT_EQ(lines[0]["inliers"].size(), 10u);
+  EXPECT_NEAR(lines[0]["t"][2].get<double>(), 5.0, 1e-6);
+  EXPECT_GT(lines[0]["chip"]["time_steps"].get<double>(), 0);
 }
 
 TEST(Cli, Loihi2RefusesOptionsItDoesNotModel) {

@@ -78,8 +78,7 @@ TEST(DaemonApiTest, RequestsNameTheNetwork) {
                : std::make_pair(static_cast<int>(status.error_code()), status.error_message());
   };
   auto [code, message] = status_of("loihi2", "v2");
-  EXPECT_EQ(code, grpc::StatusCode::UNIMPLEMENTED) << message;
-  EXPECT_NE(message.find("paper's network only"), std::string::npos) << message;
+  EXPECT_EQ(code, 0) << message;
   std::tie(code, message) = status_of("cpu", "v3");
   EXPECT_EQ(code, grpc::StatusCode::INVALID_ARGUMENT) << message;
   EXPECT_NE(message.find("options.network: unknown network 'v3'"), std::string::npos) << message;

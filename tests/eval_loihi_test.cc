@@ -326,8 +326,8 @@ TEST(EvalLoihiCli, RunsEndToEnd) {
   EXPECT_NE(run.out.find("eval loihi"), std::string::npos) << run.out;
   std::ifstream file(json_path);
   const nlohmann::json json = nlohmann::json::parse(file);
-  const std::vector<std::string> expected = {"loihi2",     "cpu",         "cpu-v2", "opencv-epnp",
-                                             "opencv-p3p", "opencv-usac", "opengv"};
+  const std::vector<std::string> expected = {"loihi2",      "loihi2-v2",  "cpu",         "cpu-v2",
+                                             "opencv-epnp", "opencv-p3p", "opencv-usac", "opengv"};
   ASSERT_EQ(json["methods"].size(), expected.size());
   for (size_t m = 0; m < expected.size(); ++m) EXPECT_EQ(json["methods"][m]["method"], expected[m]);
   EXPECT_EQ(json["methods"][0]["power_w"]["kind"], "modeled");

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
 
 #include "backends/cpu/cpu_executor.h"
@@ -455,6 +456,70 @@ TEST(Loihi2Executor, AgreesWithFloatOnTheIntegerInstances) {
   EXPECT_LE(differ, hypotheses / 50);
   EXPECT_LT(angle / hypotheses * 180 / M_PI, 0.05);
   EXPECT_GE(paper_differ, hypotheses / 4);
+}
+
+}  // namespace
+}  // namespace neuropose::backends::loihi2
+
+namespace neuropose::backends::loihi2 {
+namespace {
+
+// v2 on the integer datapath (loihi2_executor.h): exact m-samples from the neurons' generators,
+// heavy-ball hypotheses close to cpu's from the same gates, exact noise-free poses.
+TEST(Loihi2ExecutorV2, SamplesExactlyMAndFollowsTheFloatDynamics) {
+  const HardwareProfile& profile = DefaultLoihi2Profile();
+  const auto instance = test_support::SatelliteInstance(0.0, 0.0, 5);
+  neuropnp::NeuroPnPOptions options = Loihi2V2Options(profile);
+  options.halt_on_convergence = false;  // same schedule on both: K G steps
+  const neuropnp::NeuroPnPNetwork network =
+      neuropnp::BuildNetwork(instance.problem, options).value();
+  for (auto layout : {neuropnp::SynapseLayout::kFactored, neuropnp::SynapseLayout::kPaperDense}) {
+    Loihi2Executor chip(network, profile, layout);
+    cpu::CpuExecutor reference(network, cpu::Stepping::kNeuronByNeuron);
+    int compared = 0;
+    for (int k = 0; k < 16; ++k) {
+      const neuropnp::PoseRequest request{chip.Sample(), std::nullopt};
+      ASSERT_EQ(std::count(request.gates.begin(), request.gates.end(), 1), 6);
+      const auto a = chip.GeneratePoses({&request, 1}).front();
+      const auto b = reference.GeneratePoses({&request, 1}).front();
+      EXPECT_EQ(a.gradient_steps, b.gradient_steps);
+      EXPECT_NEAR(a.p.norm(), options.norm, 1e-3 * options.norm);
+      // Samples with a gap above the band's edge converge (network.h); nearly degenerate ones
+      // converge on neither datapath.
+      const geometry::Matrix12d Q = neuropnp::SumGatedBlocks(network, request.gates);
+      const Eigen::SelfAdjointEigenSolver<geometry::Matrix12d> eigen(Q);
+      const double bound = Q.cwiseAbs().rowwise().sum().maxCoeff();
+      if (eigen.eigenvalues()(1) - eigen.eigenvalues()(0) < options.momentum_gap * bound) continue;
+      // The 8-bit weights perturb Q_z, and e_1 with it by about their error over the gap: the
+      // hypotheses agree to 1e-3, and their inlier counts to one correspondence at the 2 px
+      // threshold (a 6-point DLT puts some true inliers right at it).
+      EXPECT_GT(std::abs(a.p.normalized().dot(b.p.normalized())), 1 - 1e-3)
+          << static_cast<int>(layout) << " " << k;
+      const auto on_chip = chip.Verify(a.p).inliers.size();
+      const auto in_float = reference.Verify(b.p).inliers.size();
+      EXPECT_LE(std::max(on_chip, in_float) - std::min(on_chip, in_float), 1u)
+          << static_cast<int>(layout) << " " << k;
+      ++compared;
+    }
+    EXPECT_GE(compared, 3) << static_cast<int>(layout);
+  }
+}
+
+TEST(Loihi2ExecutorV2, NoiseFreeDataGiveTheExactPoseAndInliers) {
+  const Loihi2Backend backend(Loihi2V2Options(), DefaultLoihi2Profile(),
+                              neuropnp::SynapseLayout::kFactored, 1);
+  for (uint64_t seed : {21, 22}) {
+    const auto instance = test_support::SatelliteInstance(0.3, 0.0, seed);
+    const SolveResult result = backend.Solve(instance.problem, seed).value();
+    EXPECT_LT(geometry::RotationErrorDeg(result.pose.R, instance.truth.R), 1e-5) << seed;
+    std::vector<int> truth;
+    for (size_t i = 0; i < instance.is_outlier.size(); ++i) {
+      if (!instance.is_outlier[i]) truth.push_back(static_cast<int>(i));
+    }
+    EXPECT_EQ(result.inliers, truth) << seed;
+    ASSERT_TRUE(result.chip.has_value());
+    EXPECT_GT(result.chip->time_steps, 0);
+  }
 }
 
 }  // namespace

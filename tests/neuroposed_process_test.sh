@@ -43,13 +43,11 @@ expect_exit 0 "$client_bin" stream --server "$address" --demo-frames 4 --backend
 [ "$(grep -c '"chip":' "$work/out")" -eq 4 ] || fail "loihi2 results carry chip figures"
 [ "$(grep -o '"sequence":[0-9]*' "$work/out" | tr '\n' ' ')" = '"sequence":1 "sequence":2 "sequence":3 "sequence":4 ' ] ||
   fail "stream order: $(cat "$work/out")"
-# The request names the network: the paper's on cpu, and v2 on loihi2, which says it does not
-# run it yet.
+# The request names the network: the paper's on cpu, v2 on loihi2.
 expect_exit 0 "$client_bin" stream --server "$address" --demo-frames 2 --backend cpu --network paper
 [ "$(grep -c '"ok":true' "$work/out")" -eq 2 ] || fail "paper network on cpu: $(cat "$work/out")"
-expect_exit 3 "$client_bin" stream --server "$address" --demo-frames 1 --backend loihi2 --network v2
-grep -q '"code":12,"error":"the loihi2 backend runs the paper.s network only' "$work/out" ||
-  fail "v2 on loihi2: $(cat "$work/out")"
+expect_exit 0 "$client_bin" stream --server "$address" --demo-frames 2 --backend loihi2 --network v2
+[ "$(grep -c '"chip":' "$work/out")" -eq 2 ] || fail "v2 on loihi2: $(cat "$work/out")"
 
 kill -TERM "$daemon_pid"
 for _ in $(seq 100); do kill -0 "$daemon_pid" 2>/dev/null || break; sleep 0.1; done

@@ -26,11 +26,6 @@ absl::StatusOr<SolveResult> Loihi2Backend::SolveUntil(const geometry::PnPProblem
         "the loihi2 backend does not model the spectral step (--spectral_step, --fast): use it "
         "with cpu");
   }
-  if (options_.network == neuropnp::NetworkVersion::kV2) {
-    return absl::UnimplementedError(
-        "the loihi2 backend runs the paper's network only so far: use --network paper with "
-        "loihi2, or v2 with cpu");
-  }
   // On a chip the lanes' hypotheses finish together: an adaptive stop mid-round is not a schedule
   // the lanes can run.
   if (lanes_ != 1 && options_.adaptive_hypotheses) {

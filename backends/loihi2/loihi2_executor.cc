@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "geometry/normalization.h"
+#include "neuropnp/sampling.h"
 
 namespace neuropose::backends::loihi2 {
 namespace {
@@ -106,6 +107,8 @@ Loihi2Executor::Loihi2Executor(const neuropnp::NeuroPnPNetwork& network,
         datapath_.beta_exp + kBetaExtraBits};
   }
   const double alpha = alpha_.value();
+  momentum_ =
+      NormalizedMultiplier(neuropnp::V2Momentum(o), std::max(datapath_.step_mantissa_bits, 8));
   // ||theta||^2 reaches M^2 (and 4 M^2 with the state headroom): it gets its own fraction bits.
   norm_fraction_bits_ = datapath_.state_bits - 1 -
                         static_cast<int>(std::ceil(std::log2(std::max(o.norm * o.norm, 1.0)))) -
@@ -210,6 +213,13 @@ Loihi2Executor::State Loihi2Executor::SynapticInput(const std::vector<uint8_t>& 
 }
 
 std::vector<uint8_t> Loihi2Executor::Sample() {
+  if (network_.options.network == neuropnp::NetworkVersion::kV2) {
+    std::vector<uint32_t> keys(generators_.size());
+    for (size_t i = 0; i < keys.size(); ++i) {
+      keys[i] = XorShift32(generators_[i]) >> (32 - neuropnp::kSampleKeyBits);
+    }
+    return neuropnp::KWinners(keys, network_.options.sample_size);
+  }
   std::vector<uint8_t> gates(generators_.size());
   for (size_t i = 0; i < gates.size(); ++i) {
     gates[i] = (XorShift32(generators_[i]) >> (32 - kRandomBits)) < firing_threshold_ ? 1 : 0;
@@ -239,20 +249,95 @@ std::vector<neuropnp::PoseHypothesis> Loihi2Executor::GeneratePoses(
   return out;
 }
 
-Loihi2Executor::State Loihi2Executor::Install(const State& theta) {
+int64_t Loihi2Executor::InverseNorm(const State& theta) const {
   uint64_t norm_sq = 0;
   for (int64_t t : theta) norm_sq += static_cast<uint64_t>(t * t);
-  const int64_t inverse_norm = inverse_sqrt_(norm_sq, kInverseSqrtBits);
+  return inverse_sqrt_(norm_sq, kInverseSqrtBits);
+}
+
+Loihi2Executor::State Loihi2Executor::Renormalize(const State& x, int64_t inverse_norm) {
   State p;
   for (size_t d = 0; d < kPoseSize; ++d) {
-    p[d] = Saturate(ShiftBy(theta[d] * norm_q8_ * inverse_norm,
+    p[d] = Saturate(ShiftBy(x[d] * norm_q8_ * inverse_norm,
                             fraction_bits_ - kInverseSqrtBits - kNormFractionBits),
                     datapath_.state_bits, overflow_);
   }
   return p;
 }
 
+Loihi2Executor::State Loihi2Executor::Install(const State& theta) {
+  return Renormalize(theta, InverseNorm(theta));
+}
+
+neuropnp::PoseHypothesis Loihi2Executor::GenerateV2(const neuropnp::PoseRequest& request) {
+  const neuropnp::NeuroPnPOptions& o = network_.options;
+  const neuropnp::Topology& topology = topology_;
+  const int F = fraction_bits_;
+  const int bits = datapath_.state_bits;
+  neuropnp::PoseHypothesis result;
+  result.gated = static_cast<int>(std::count(request.gates.begin(), request.gates.end(), 1));
+  neuropnp::WorkCounts step_work = neuropnp::GradientStepWork(topology, result.gated);
+  neuropnp::SynapseUse step_use = topology.gradient_step_always();
+  step_use.synapses += topology.gradient_step_per_gate().synapses * result.gated;
+  step_use.data += topology.gradient_step_per_gate().data * result.gated;
+  step_work.synaptic_ops += ExtraSliceOps(step_use, datapath_.weight_slices);
+
+  // The host writes the start state and the step gain kappa_z = alpha_z / alpha.
+  const neuropnp::HeavyBallWeights weights =
+      neuropnp::V2Weights(o, neuropnp::SumGatedBlocks(network_, request.gates));
+  const double kappa = weights.step / alpha_.value();
+  const Multiplier gain =
+      kappa > 0 ? NormalizedMultiplier(kappa, std::max(datapath_.step_mantissa_bits, 8))
+                : Multiplier{};
+  result.work += neuropnp::InstallBiasWork(topology);
+  State p =
+      ToState(request.warm_start.value_or(Vector12d::Constant(o.norm / std::sqrt(double{kPose}))));
+  State theta = p, previous = p;
+  for (int k = 0; k < o.inverse_iterations; ++k) {
+    for (int g = 0; g < o.gradient_steps; ++g) {
+      const State synaptic = SynapticInput(request.gates, theta);
+      State next;
+      for (size_t d = 0; d < kPoseSize; ++d) {
+        const int64_t input = Wrap(synaptic[d], datapath_.accumulator_bits, overflow_);
+        const int64_t step = ShiftBy(gain.mantissa * input, -gain.shift);
+        const int64_t momentum =
+            ShiftBy(momentum_.mantissa * (theta[d] - previous[d]), -momentum_.shift);
+        next[d] = Saturate(theta[d] - step + momentum, bits, overflow_);
+      }
+      previous = theta;
+      theta = next;
+    }
+    result.gradient_steps += o.gradient_steps;
+    result.work += step_work.Repeated(o.gradient_steps);
+    const int64_t inverse_norm = InverseNorm(theta);
+    const State installed = Renormalize(theta, inverse_norm);
+    ++result.inverse_iterations;
+    result.work += neuropnp::InstallBiasWork(topology);
+    if (std::all_of(installed.begin(), installed.end(), [](int64_t v) { return v == 0; })) {
+      break;  // theta collapsed: keep the last p, as cpu does
+    }
+    bool settled = false;
+    if (o.halt_on_convergence) {
+      int64_t dot = 0;
+      for (size_t d = 0; d < kPoseSize; ++d) {
+        dot += Saturate(ShiftBy(p[d] * installed[d], norm_fraction_bits_ - 2 * F),
+                        datapath_.spike_payload_bits, overflow_);
+      }
+      dot = Wrap(dot, datapath_.accumulator_bits, overflow_);
+      result.work += neuropnp::OuterHaltCheckWork(topology);
+      settled = static_cast<double>(norm_sq_ - std::abs(dot)) <
+                o.outer_tolerance * static_cast<double>(norm_sq_);
+    }
+    previous = Renormalize(previous, inverse_norm);
+    p = theta = installed;
+    if (settled) break;
+  }
+  result.p = FromState(p);
+  return result;
+}
+
 neuropnp::PoseHypothesis Loihi2Executor::Generate(const neuropnp::PoseRequest& request) {
+  if (network_.options.network == neuropnp::NetworkVersion::kV2) return GenerateV2(request);
   const neuropnp::NeuroPnPOptions& o = network_.options;
   const neuropnp::Topology& topology = topology_;
   const int F = fraction_bits_;

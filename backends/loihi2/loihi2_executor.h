@@ -23,6 +23,13 @@
 //     norm_tolerance M^2, at an install 1 - |p . p'| / M^2 against outer_tolerance; each check
 //     is booked as a time step (neuropnp::InnerHaltCheckWork, OuterHaltCheckWork). The 13
 //     synapses the flags take into chi are not in the chip mapping (< 1% of its synapses).
+//   - the v2 network (neuropnp/network.h): the k-winners-take-all sampler on the same
+//     generators' 24-bit keys; heavy-ball steps theta + gamma (theta - theta(t-1)) - kappa_z
+//     (alpha Q_z theta), where the weights carry the profile's alpha as for the paper, gamma is a
+//     multiplier of step_mantissa_bits, and kappa_z = alpha_z / alpha is a per-hypothesis gain
+//     on the synaptic input that the host writes with the sample (alpha_z from ||Q_z||_inf, as on
+//     cpu), booked as one install; an install renormalizes theta and theta(t-1) by one factor.
+//     The extra state of the 12 theta neurons is not a constraint the chip mapping models.
 // The shift mu must be 0.
 #pragma once
 
@@ -62,6 +69,10 @@ class Loihi2Executor final : public neuropnp::Executor {
   using State = std::array<int64_t, neuropnp::kPoseParameters>;
 
   neuropnp::PoseHypothesis Generate(const neuropnp::PoseRequest& request);
+  neuropnp::PoseHypothesis GenerateV2(const neuropnp::PoseRequest& request);
+  // ||theta||^-1 as the install applies it, and x scaled by it to norm M.
+  int64_t InverseNorm(const State& theta) const;
+  State Renormalize(const State& x, int64_t inverse_norm);
   // The pose-generation synapse's input to theta from the open gates, in state units.
   State SynapticInput(const std::vector<uint8_t>& gates, const State& theta);
   State Install(const State& theta);
@@ -72,9 +83,10 @@ class Loihi2Executor final : public neuropnp::Executor {
   const DatapathProfile& datapath_;
   neuropnp::Topology topology_;
   int fraction_bits_;
-  // alpha, and beta / M^2, as mantissa * 2^-shift.
+  // alpha, and beta / M^2, as mantissa * 2^-shift; v2's momentum gamma.
   Multiplier alpha_;
   Multiplier beta_;
+  Multiplier momentum_;
   int norm_fraction_bits_;  // of ||theta||^2
   int64_t norm_sq_;         // M^2 with norm_fraction_bits_
   int64_t norm_q8_;         // M with 8 fraction bits

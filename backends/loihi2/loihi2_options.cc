@@ -15,4 +15,15 @@ neuropnp::NeuroPnPOptions Loihi2PaperOptions(const HardwareProfile& profile) {
   return options;
 }
 
+neuropnp::NeuroPnPOptions Loihi2V2Options(const HardwareProfile& profile) {
+  neuropnp::NeuroPnPOptions options = neuropnp::V2Options();
+  options.norm = profile.neuropnp.norm;
+  options.alpha = profile.neuropnp.alpha;
+  // The install's |p . p'| is held with 12 fraction bits of M^2 at M = 10 (2.4e-6 of it), so
+  // the cpu's 1e-8 never passes; 1e-5 gave the same accuracy on eval loihi with 14% fewer time
+  // steps (1e-4 lost accuracy).
+  options.outer_tolerance = 1e-5;
+  return options;
+}
+
 }  // namespace neuropose::backends::loihi2

@@ -14,4 +14,9 @@ namespace neuropose::backends::loihi2 {
 neuropnp::NeuroPnPOptions Loihi2PaperOptions(
     const HardwareProfile& profile = DefaultLoihi2Profile());
 
+// The v2 network (neuropnp::V2Options) at the profile's M and alpha: alpha sets the scale of the
+// pose-generation weights, and each hypothesis' step is a gain on it (loihi2_executor.h); the
+// halting tolerance fits the datapath's resolution.
+neuropnp::NeuroPnPOptions Loihi2V2Options(const HardwareProfile& profile = DefaultLoihi2Profile());
+
 }  // namespace neuropose::backends::loihi2
