@@ -31,10 +31,12 @@ ABSL_FLAG(bool, spectral_step, false,
 ABSL_FLAG(std::string, verification, "",
           "NeuroPnP verification: algebraic or reprojection; empty = the network's own "
           "(paper: algebraic, v2: reprojection)");
-ABSL_FLAG(std::string, network, "",
-          "NeuroPnP network: paper (the source paper's, bit for bit) or v2 (exact-size samples, "
-          "heavy-ball pose generation, refits until the inliers stop changing; cpu only so far); "
-          "empty: paper when solving here, the pool's own (v2 on cpu) on a daemon (--server)");
+ABSL_FLAG(
+    std::string, network, "",
+    "NeuroPnP network: paper (the source paper's, bit for bit) or v2 (exact-size samples, "
+    "heavy-ball pose generation, refits until the inliers stop changing); empty: v2 for solve "
+    "and pose, paper for eval and demo (whose methods name their network), the pool's own "
+    "(v2 on cpu) on a daemon (--server)");
 ABSL_FLAG(double, outer_tolerance, 0,
           "NeuroPnP halting: end a hypothesis' outer loop once an install moves p by less than "
           "this (1 - |p . p'| / M^2); 0 = the network's own (paper 1e-6, v2 1e-8 on cpu, 1e-5 on "
@@ -54,9 +56,10 @@ namespace {
 
 // Applies the flags to one backend's options; values of 0 keep the backend's own.
 // `v2` is the backend's own v2 configuration, taken whole with --network v2.
-absl::Status ApplyFlags(neuropnp::NeuroPnPOptions& o, const neuropnp::NeuroPnPOptions& v2) {
+absl::Status ApplyFlags(neuropnp::NeuroPnPOptions& o, const neuropnp::NeuroPnPOptions& v2,
+                        const std::string& default_network) {
   const std::string network =
-      absl::GetFlag(FLAGS_network).empty() ? "paper" : absl::GetFlag(FLAGS_network);
+      absl::GetFlag(FLAGS_network).empty() ? default_network : absl::GetFlag(FLAGS_network);
   if (network == "v2") {
     o = v2;
   } else if (network != "paper") {
@@ -123,10 +126,10 @@ absl::Status ApplyFlags(neuropnp::NeuroPnPOptions& o, const neuropnp::NeuroPnPOp
 
 }  // namespace
 
-absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags() {
+absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags(const std::string& default_network) {
   backends::BackendConfig config;
-  RETURN_IF_ERROR(ApplyFlags(config.neuropnp, neuropnp::V2Options()));
-  RETURN_IF_ERROR(ApplyFlags(config.loihi2, backends::loihi2::Loihi2V2Options()));
+  RETURN_IF_ERROR(ApplyFlags(config.neuropnp, neuropnp::V2Options(), default_network));
+  RETURN_IF_ERROR(ApplyFlags(config.loihi2, backends::loihi2::Loihi2V2Options(), default_network));
   const std::string layout = absl::GetFlag(FLAGS_loihi2_layout);
   if (layout == "paper") {
     config.loihi2_layout = neuropnp::SynapseLayout::kPaperDense;

@@ -9,8 +9,10 @@
 
 namespace neuropose::client {
 
-// The BackendConfig the flags describe; INVALID_ARGUMENT for a bad flag value.
-absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags();
+// The BackendConfig the flags describe, running `default_network` ("paper" or "v2") unless
+// --network names one; INVALID_ARGUMENT for a bad flag value.
+absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags(
+    const std::string& default_network = "paper");
 
 // A backend by method label: a registry name, "cpu-fast" (cpu with every beyond-paper option
 // of the paper's network, neuropnp::FastOptions()) or "cpu-v2" (cpu running the v2 network,

@@ -58,12 +58,12 @@ int RunDemo(const std::vector<std::string>& args) {
     std::string label;
     std::string method;
   };
-  const Entry entries[] = {{"cpu (paper)", "cpu"},
-                           {"cpu (fast)", "cpu-fast"},
-                           {"loihi2", "loihi2"},
-                           {"opencv-epnp", "opencv-epnp"},
-                           {"opencv-lm", "opencv-lm"}};
-  std::optional<backends::ChipFigures> chip;
+  const Entry entries[] = {{"cpu (paper)", "cpu"},         {"cpu (fast)", "cpu-fast"},
+                           {"cpu (v2)", "cpu-v2"},         {"loihi2", "loihi2"},
+                           {"loihi2 (v2)", "loihi2-v2"},   {"opencv-epnp", "opencv-epnp"},
+                           {"opencv-lm", "opencv-lm"},     {"opencv-p3p", "opencv-p3p"},
+                           {"opencv-usac", "opencv-usac"}, {"opengv", "opengv"}};
+  std::vector<std::pair<std::string, backends::ChipFigures>> chips;
   std::printf("%-14s %9s %10s %9s %9s %10s %12s  %s\n", "backend", "rot[deg]", "trans[mm]", "rel.t",
               "inliers", "time[ms]", "grad.steps", "pose");
   for (const Entry& entry : entries) {
@@ -90,19 +90,21 @@ int RunDemo(const std::vector<std::string>& args) {
                 result->compute_ms,
                 result->network ? std::to_string(result->network->gradient_steps).c_str() : "-",
                 FormatPose(result->pose).c_str());
-    if (result->chip) chip = result->chip;
+    if (result->chip) chips.emplace_back(entry.label, *result->chip);
   }
-  if (chip) {
+  if (!chips.empty()) std::printf("\n");
+  for (const auto& [label, chip] : chips) {
     std::printf(
-        "\nloihi2 on the chip (%s, %s; host time above is the emulation's): %.1f ms, "
+        "%s on the chip (%s, %s; host time above is the emulation's): %.1f ms, "
         "%lld time steps on %d cores, %.2f mJ dynamic (%.1f mW), %lld saturations\n",
-        chip->source.c_str(), chip->profile.c_str(), 1e3 * chip->chip_time_s,
-        static_cast<long long>(chip->time_steps), chip->cores, 1e3 * chip->dynamic_energy_j,
-        1e3 * chip->dynamic_power_w, static_cast<long long>(chip->saturations));
+        label.c_str(), chip.source.c_str(), chip.profile.c_str(), 1e3 * chip.chip_time_s,
+        static_cast<long long>(chip.time_steps), chip.cores, 1e3 * chip.dynamic_energy_j,
+        1e3 * chip.dynamic_power_w, static_cast<long long>(chip.saturations));
   }
   std::printf(
-      "\ninliers: true inliers / reported inliers. NeuroPnP (cpu) runs the paper's "
-      "network, emulated in float64; its\nnetwork has 16N+15 = %zu neurons.\n",
+      "\ninliers: true inliers / reported inliers. NeuroPnP (cpu) runs the paper's network, or "
+      "v2 (docs/cli.md), emulated in\nfloat64; the paper's network has 16N+15 = %zu "
+      "neurons.\n",
       16 * instance.problem.points2d.size() + 15);
   return kExitOk;
 }

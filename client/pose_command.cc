@@ -196,7 +196,7 @@ int RunPose(const std::vector<std::string>& args) {
   const std::string backend = absl::GetFlag(FLAGS_backend);
   absl::StatusOr<std::string> solver_name = SolverBackendName(backend, absl::GetFlag(FLAGS_solver));
   if (!solver_name.ok()) return Fail(std::string(solver_name.status().message()));
-  absl::StatusOr<backends::BackendConfig> config = BackendConfigFromFlags();
+  absl::StatusOr<backends::BackendConfig> config = BackendConfigFromFlags("v2");
   if (!config.ok()) return Fail(std::string(config.status().message()));
   absl::StatusOr<std::unique_ptr<backends::PoseBackend>> solver =
       backends::MakeBackend(*solver_name, *config);

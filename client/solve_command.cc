@@ -24,7 +24,7 @@ int RunSolve(const std::vector<std::string>& args) {
     return kExitUsage;
   }
   if (!absl::GetFlag(FLAGS_server).empty()) return RunRemoteSolve();
-  absl::StatusOr<backends::BackendConfig> config = BackendConfigFromFlags();
+  absl::StatusOr<backends::BackendConfig> config = BackendConfigFromFlags("v2");
   if (!config.ok()) {
     std::cerr << "neuropose solve: " << config.status().message() << "\n";
     return kExitUsage;

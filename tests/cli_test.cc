@@ -73,8 +73,9 @@ TEST_P(CliBackendTest, SolvesEveryLineInOrder) {
     EXPECT_NEAR(line["R"][0][0].get<double>(), 1.0, 1e-6);
     EXPECT_GE(line["time_ms"].get<double>(), 0.0);
   }
+  // solve runs v2, which verifies by reprojection: N depth neurons beyond the paper's 16N + 15.
   if (GetParam() == "cpu") {
-    EXPECT_EQ(lines[0]["network"]["neurons"], 16 * 10 + 15);
+    EXPECT_EQ(lines[0]["network"]["neurons"], 17 * 10 + 15);
   }
   if (GetParam() == "loihi2") {
     const auto& chip = lines[0]["chip"];
@@ -83,7 +84,7 @@ TEST_P(CliBackendTest, SolvesEveryLineInOrder) {
     EXPECT_GT(chip["dynamic_energy_j"].get<double>(), 0.0);
     EXPECT_GE(chip["cores"].get<int>(), 1);
     EXPECT_GE(chip["problems_per_chip"].get<int>(), 1);
-    EXPECT_EQ(lines[0]["network"]["neurons"], 13 * 10 + 15);  // the factored layout
+    EXPECT_EQ(lines[0]["network"]["neurons"], 14 * 10 + 15);  // the factored layout, depths
   }
 }
 
@@ -133,7 +134,7 @@ TEST(Cli, UsageErrorsAreOneLineAndExitOne) {
   run = RunCli("solve --network v3", "");
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.out.find("--network must be paper or v2"), std::string::npos) << run.out;
-  run = RunCli("solve --sample_size 8", "");
+  run = RunCli("solve --network paper --sample_size 8", "");
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.out.find("--sample_size needs --network v2"), std::string::npos) << run.out;
 }
@@ -146,6 +147,12 @@ TEST(Cli, V2SolvesAndRefusesSamplesLargerThanTheProblem) {
   EXPECT_TRUE(lines[0]["ok"]);
   EXPECT_EQ(lines[0]["inliers"].size(), 10u);
   EXPECT_NEAR(lines[0]["t"][2].get<double>(), 5.0, 1e-6);
+  // solve's own network is v2; the paper's is one flag away (16N + 15 neurons, no depths).
+  run = RunCli("solve --network paper --hypotheses 20 --inverse_iterations 10 --gradient_steps 200",
+               GoodLine("p") + "\n");
+  lines = Lines(run.out);
+  ASSERT_EQ(lines.size(), 1u) << run.out;
+  EXPECT_EQ(lines[0]["network"]["neurons"], 16 * 10 + 15);
   run = RunCli("solve --network v2 --sample_size 11", GoodLine("b") + "\n");
   lines = Lines(run.out);
   ASSERT_EQ(lines.size(), 1u) << run.out;
@@ -178,9 +185,11 @@ TEST(Cli, DemoPrintsEveryBackend) {
       RunCli("demo --hypotheses 20 --inverse_iterations 10 --gradient_steps 200", "");
   ASSERT_EQ(run.exit_code, 0) << run.out;
   for (const char* name :
-       {"cpu (paper)", "cpu (fast)", "loihi2", "opencv-epnp", "opencv-lm", "modeled"}) {
+       {"cpu (paper)", "cpu (fast)", "cpu (v2)", "loihi2", "loihi2 (v2)", "opencv-epnp",
+        "opencv-lm", "opencv-p3p", "opencv-usac", "opengv", "modeled"}) {
     EXPECT_NE(run.out.find(name), std::string::npos) << name;
   }
+  EXPECT_EQ(run.out.find("failed"), std::string::npos) << run.out;
 }
 
 }  // namespace
