@@ -93,7 +93,8 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
     std::function<int(const scheduler::JobSpec&)> jobs_per_worker;
     if (pool.name == "loihi2" && pool.pack) {
       const neuropnp::SynapseLayout layout = backend_config.loihi2_layout;
-      const neuropnp::Verification verification = backend_config.loihi2.verification;
+      // Sized for the larger of the networks a request may name: v2's holds every neuron and
+      // synapse of the paper's plus the depths (reprojection) and z -> chi (neuropnp/topology.h).
       // A solve job's size is its correspondences (server/solve_jobs.h). The queue asks for
       // every queued job at every dispatch, under its lock, and the answer needs a chip
       // mapping (O(N)): each size is mapped once. Sizes are bounded by max_points, so is the
@@ -105,16 +106,17 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
       auto capacities = std::make_shared<Capacities>();
       capacities->by_size.assign(static_cast<size_t>(std::clamp(config.max_points, 0, 1 << 20)) + 1,
                                  -1);
-      jobs_per_worker = [layout, verification, capacities](const scheduler::JobSpec& job) {
+      jobs_per_worker = [layout, capacities](const scheduler::JobSpec& job) {
         if (job.size < 1) return 0;
         const auto size = static_cast<size_t>(job.size);
         std::lock_guard lock(capacities->mu);
         if (size < capacities->by_size.size() && capacities->by_size[size] >= 0) {
           return capacities->by_size[size];
         }
-        const int fit =
-            backends::loihi2::ProblemsPerChip(neuropnp::Topology(job.size, layout, verification),
-                                              backends::loihi2::DefaultLoihi2Profile());
+        const int fit = backends::loihi2::ProblemsPerChip(
+            neuropnp::Topology(job.size, layout, neuropnp::Verification::kReprojection,
+                               neuropnp::NetworkVersion::kV2),
+            backends::loihi2::DefaultLoihi2Profile());
         if (size < capacities->by_size.size()) capacities->by_size[size] = fit;
         return fit;
       };
