@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
+#include <random>
 
 #include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
@@ -16,6 +18,8 @@
 #include "eval/loihi_experiment.h"
 #include "geometry/metrics.h"
 #include "neuropnp/solver.h"
+#include "eval/fresh_dataset.h"
+#include "tests/shared_data.h"
 #include "tests/test_scenes.h"
 
 namespace neuropose::backends::loihi2 {
@@ -519,6 +523,35 @@ TEST(Loihi2ExecutorV2, NoiseFreeDataGiveTheExactPoseAndInliers) {
     EXPECT_EQ(result.inliers, truth) << seed;
     ASSERT_TRUE(result.chip.has_value());
     EXPECT_GT(result.chip->time_steps, 0);
+  }
+}
+
+// The class where the paper's network at its Loihi settings failed most: real FRESH geometry,
+// sigma 2 px and 30% outliers anywhere in the 800 x 720 image (it passed 16 of 80; v2 80).
+TEST(Loihi2ExecutorV2, RealFreshWithOutliersAnywhereStaysWithinFiveDegrees) {
+  const std::string path = test_support::SharedDataPath("fresh/satty-4-far.json");
+  if (path.empty()) GTEST_SKIP() << "fresh/satty-4-far.json of the shared data is not here";
+  const eval::ObjectScene scene = eval::LoadFreshScene(path, 20).value();
+  const Loihi2Backend backend(Loihi2V2Options(), DefaultLoihi2Profile(),
+                              neuropnp::SynapseLayout::kFactored, 1);
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> noise(0, 2);
+  std::uniform_real_distribution<double> u(0, eval::kFreshImageWidth),
+      v(0, eval::kFreshImageHeight);
+  for (size_t k = 0; k < scene.poses.size(); ++k) {
+    geometry::PnPProblem problem;
+    problem.camera = scene.camera;
+    problem.points3d = scene.landmarks;
+    problem.threshold_px = 6;
+    problem.points2d = scene.keypoints[k];
+    for (auto& x : problem.points2d) x += Eigen::Vector2d(noise(rng), noise(rng));
+    std::vector<size_t> order(problem.points2d.size());
+    std::iota(order.begin(), order.end(), size_t{0});
+    std::shuffle(order.begin(), order.end(), rng);
+    const auto outliers = static_cast<size_t>(std::lround(0.3 * static_cast<double>(order.size())));
+    for (size_t i = 0; i < outliers; ++i) problem.points2d[order[i]] = {u(rng), v(rng)};
+    const SolveResult result = backend.Solve(problem, k).value();
+    EXPECT_LT(geometry::RotationErrorDeg(result.pose.R, scene.poses[k].R), 5.0) << "pose " << k;
   }
 }
 
