@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
+#include "geometry/camera.h"
 #include "geometry/problem_validation.h"
 #include "neuropnp/sampling.h"
 
@@ -68,6 +69,17 @@ absl::StatusOr<NeuroPnPNetwork> BuildNetwork(const geometry::PnPProblem& problem
     const auto& X = network.data.object[i];
     network.gated_blocks.push_back(geometry::GatedBlock(x, X));
     network.verification_rows.push_back(geometry::DltRows(x, X));
+  }
+  if (options.network == NetworkVersion::kV2) {
+    // A pixel is 1/fx in x and 1/fy in y: weighting the y row (v P3.X - P2.X) by fy and the x
+    // row (P1.X - u P3.X) by fx, over their geometric mean that pixels_per_unit holds, makes
+    // the reprojection rule the pixel threshold whatever the aspect of the focal lengths.
+    const double mean_focal = geometry::GeometricMeanFocal(problem.camera);
+    const double wy = problem.camera.K(1, 1) / mean_focal, wx = problem.camera.K(0, 0) / mean_focal;
+    for (geometry::DltRowPair& rows : network.verification_rows) {
+      rows.row(0) *= wy;
+      rows.row(1) *= wx;
+    }
   }
   network.sampling_probability =
       options.network == NetworkVersion::kV2

@@ -261,6 +261,43 @@ TEST(CpuBackendV2, ARobotLikeStreamLosesNoFrame) {
   }
 }
 
+// The pixel threshold with fx != fy: v2 verifies the true camera matrix exactly as the pixel
+// rule does, whatever the aspect (the paper's one mean focal length admits too much in one axis
+// and too little in the other).
+TEST(CpuExecutorV2, VerificationIsThePixelRuleForAnisotropicFocalLengths) {
+  for (double aspect : {1.0, 20.0, 0.05}) {
+    std::mt19937_64 rng(8);
+    std::uniform_real_distribution<double> unit(-0.5, 0.5), jitter(-6, 6);
+    geometry::PnPProblem problem;
+    problem.camera.K << 800, 0, 320, 0, 800 * aspect, 240, 0, 0, 1;
+    problem.threshold_px = 3;
+    const geometry::Pose truth{Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.05, -0.02, 4.0)};
+    for (int i = 0; i < 40; ++i) problem.points3d.emplace_back(unit(rng), unit(rng), unit(rng));
+    problem.points2d = geometry::ProjectToPixels(problem.camera, truth, problem.points3d);
+    // Pixel errors up to 6 px in one axis: about half within the 3 px threshold.
+    for (size_t i = 0; i < problem.points2d.size(); ++i) {
+      problem.points2d[i][i % 2] += jitter(rng);
+    }
+    const NeuroPnPNetwork network = BuildNetwork(problem, V2Options()).value();
+    // The true camera matrix in the network's preconditioned coordinates.
+    Eigen::Matrix<double, 3, 4> Rt;
+    Rt << truth.R, truth.t;
+    const Eigen::Matrix<double, 3, 4> P = network.data.image_transform.AsMatrix() * Rt *
+                                          network.data.object_transform.AsMatrix().inverse();
+    Vector12d p = geometry::ToParameterVector(P);
+    p *= network.options.norm / p.norm();
+    CpuExecutor executor(network);
+    const std::vector<double> errors = geometry::ReprojectionErrorsPx(problem, truth);
+    std::vector<int> within;
+    for (size_t i = 0; i < errors.size(); ++i) {
+      if (errors[i] <= problem.threshold_px) within.push_back(static_cast<int>(i));
+    }
+    ASSERT_GT(within.size(), 5u);
+    ASSERT_LT(within.size(), 35u);
+    EXPECT_EQ(executor.Verify(p).inliers, within) << "fy / fx = " << aspect;
+  }
+}
+
 TEST(BuildNetworkV2, RefusesSamplesAndWeightsItCannotRun) {
   const auto instance = SatelliteInstance(0.0, 1.0, 1);  // N = 18
   const auto refused = [&](auto edit, const std::string& field) {
