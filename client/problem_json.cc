@@ -50,6 +50,13 @@ absl::StatusOr<geometry::PnPProblem> ParseProblem(const json& doc, double defaul
   for (Eigen::Index i = 0; i < object.rows(); ++i) {
     problem.points3d.emplace_back(object.row(i).transpose());
   }
+  if (auto weights = doc.find("weights"); weights != doc.end()) {
+    if (!weights->is_array()) return Invalid("\"weights\" must be an array of numbers");
+    for (const json& w : *weights) {
+      if (!w.is_number()) return Invalid("\"weights\" must be an array of numbers");
+      problem.weights.push_back(w.get<double>());
+    }
+  }
   problem.threshold_px = default_threshold_px;
   if (auto threshold = doc.find("threshold"); threshold != doc.end()) {
     if (!threshold->is_number() || !(threshold->get<double>() > 0)) {

@@ -99,6 +99,26 @@ absl::Status ValidateProblem(const PnPProblem& problem) {
           absl::StrCat("points3d[", i, "] is beyond +-", kMaxObjectCoordinate, " units"));
     }
   }
+  if (!problem.weights.empty()) {
+    if (problem.weights.size() != n) {
+      return absl::InvalidArgumentError(absl::StrCat("weights has ", problem.weights.size(),
+                                                     " entries for ", n, " correspondences"));
+    }
+    int positive = 0;
+    for (size_t i = 0; i < n; ++i) {
+      const double w = problem.weights[i];
+      if (!std::isfinite(w) || w < 0 || w > 1e12) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("weights[", i, "] must be a finite number in [0, 1e12]"));
+      }
+      positive += w > 0 ? 1 : 0;
+    }
+    if (positive < kMinCorrespondences) {
+      return absl::InvalidArgumentError(absl::StrCat("weights: only ", positive,
+                                                     " are positive; a sample needs ",
+                                                     kMinCorrespondences));
+    }
+  }
   const Eigen::Vector2d& first = problem.points2d[0];
   if (std::all_of(problem.points2d.begin(), problem.points2d.end(),
                   [&](const Eigen::Vector2d& x) { return x == first; })) {

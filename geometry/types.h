@@ -32,6 +32,10 @@ struct PnPProblem {
   std::vector<Eigen::Vector3d> points3d;
   // Inlier threshold on the reprojection error, in pixels.
   double threshold_px = 8.0;
+  // Optional prior per correspondence (e.g. a landmark detector's confidence), >= 0, one per
+  // point; empty means all alike. NeuroPnP v2's sampler draws in proportion to it
+  // (neuropnp/sampling.h); the other solvers ignore it.
+  std::vector<double> weights;
 };
 
 }  // namespace neuropose::geometry

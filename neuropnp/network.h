@@ -85,6 +85,8 @@ struct NeuroPnPNetwork {
   std::vector<geometry::DltRowPair> verification_rows;
   // Firing probability of each sampling neuron.
   double sampling_probability = 0;
+  // v2: the problem's prior per correspondence (PnPProblem::weights); empty: all alike.
+  std::vector<double> weights;
   // eps_in^2 of the paper's algebraic rule, in preconditioned units.
   double algebraic_threshold_sq = 0;
   // eps^2 of the depth-weighted (reprojection) rule, in preconditioned image units.

@@ -55,13 +55,18 @@ int HypothesesFor(double good, double confidence) {
   return std::max(1, static_cast<int>(std::ceil(needed)));
 }
 
-int AdaptiveBudget(const NeuroPnPNetwork& network, int inliers) {
+int AdaptiveBudget(const NeuroPnPNetwork& network, const std::vector<int>& inliers) {
   const NeuroPnPOptions& o = network.options;
-  return o.network == NetworkVersion::kV2
-             ? RequiredExactSampleHypotheses(network.correspondences, inliers, o.sample_size,
-                                             o.confidence)
-             : RequiredHypotheses(network.correspondences, inliers, network.sampling_probability,
-                                  o.confidence);
+  const int count = static_cast<int>(inliers.size());
+  if (o.network != NetworkVersion::kV2) {
+    return RequiredHypotheses(network.correspondences, count, network.sampling_probability,
+                              o.confidence);
+  }
+  if (!network.weights.empty()) {
+    return RequiredWeightedSampleHypotheses(network.weights, inliers, o.sample_size, o.confidence);
+  }
+  return RequiredExactSampleHypotheses(network.correspondences, count, o.sample_size,
+                                       o.confidence);
 }
 
 // The correspondences `pose` reprojects within the problem's threshold.
@@ -132,6 +137,11 @@ int RequiredExactSampleHypotheses(int correspondences, int inliers, int m, doubl
   return HypothesesFor(CleanSampleProbability(correspondences, inliers, m), confidence);
 }
 
+int RequiredWeightedSampleHypotheses(std::span<const double> weights, std::span<const int> inliers,
+                                     int m, double confidence) {
+  return HypothesesFor(CleanSampleLowerBound(weights, inliers, m), confidence);
+}
+
 int RequiredHypotheses(int correspondences, int inliers, double q, double confidence) {
   const int outliers = correspondences - inliers;
   // P[Binomial(inliers, q) >= 6] = 1 - sum_{k<6} C(inliers, k) q^k (1-q)^(inliers-k).
@@ -175,8 +185,7 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
         if (options.adaptive_hypotheses) {
           hypothesis_budget =
               std::min(options.hypotheses,
-                       std::max(result.hypotheses,
-                                AdaptiveBudget(network, static_cast<int>(best.inliers.size()))));
+                       std::max(result.hypotheses, AdaptiveBudget(network, best.inliers)));
         }
       }
     }

@@ -2,6 +2,7 @@
 // host-side pose recovery and EPnP refinement.
 #pragma once
 
+#include <span>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -41,6 +42,9 @@ int RequiredHypotheses(int correspondences, int inliers, double q, double confid
 
 // The same for v2's exact m-samples (sampling.h): log(1 - confidence) / log(1 - C(I, m) / C(N, m)).
 int RequiredExactSampleHypotheses(int correspondences, int inliers, int m, double confidence);
+// And for weighted m-samples, from CleanSampleLowerBound (so never fewer than needed).
+int RequiredWeightedSampleHypotheses(std::span<const double> weights, std::span<const int> inliers,
+                                     int m, double confidence);
 
 // Runs the network's schedule on the executor. NOT_FOUND when no hypothesis had an inlier;
 // DEADLINE_EXCEEDED or CANCELLED when `stop` says so (checked between batches of hypotheses).

@@ -46,6 +46,7 @@ absl::StatusOr<LandmarkProblem> ProblemFromLandmarks(
     out.used.push_back(static_cast<int>(i));
     out.problem.points2d.push_back(landmarks[i].point);
     out.problem.points3d.push_back(model.points3d[i]);
+    if (options.confidence_as_prior) out.problem.weights.push_back(landmarks[i].confidence);
   }
   if (out.problem.points2d.size() < 4) {
     return absl::FailedPreconditionError(

@@ -23,6 +23,9 @@ struct StackPoseOptions {
   // Landmarks whose SimCC confidence (product of the two axes' softmax peaks) is below this are
   // not given to PnP.
   double min_confidence = 0.0;
+  // Hands each landmark's confidence to PnP as its prior (PnPProblem::weights), which NeuroPnP
+  // v2 samples by.
+  bool confidence_as_prior = true;
   uint64_t seed = 0;  // the PnP backend's hypothesis sampling
 };
 

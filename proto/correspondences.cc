@@ -20,6 +20,7 @@ v1::Correspondences CorrespondencesFromProblem(const geometry::PnPProblem& probl
     out.add_points3d(p.z());
   }
   out.set_threshold_px(problem.threshold_px);
+  for (double w : problem.weights) out.add_weights(w);
   return out;
 }
 

@@ -66,6 +66,7 @@ absl::StatusOr<geometry::PnPProblem> ProblemFromRequest(const v1::SolveRequest& 
                                   in.points3d(3 * i + 2));
   }
   problem.threshold_px = in.threshold_px() > 0 ? in.threshold_px() : limits.default_threshold_px;
+  problem.weights.assign(in.weights().begin(), in.weights().end());
   RETURN_IF_ERROR(geometry::ValidateProblem(problem));
   return problem;
 }

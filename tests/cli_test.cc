@@ -153,6 +153,19 @@ TEST(Cli, V2SolvesAndRefusesSamplesLargerThanTheProblem) {
   lines = Lines(run.out);
   ASSERT_EQ(lines.size(), 1u) << run.out;
   EXPECT_EQ(lines[0]["network"]["neurons"], 16 * 10 + 15);
+  // A prior per point rides along in "weights"; a bad one is refused naming it.
+  nlohmann::json weighted = nlohmann::json::parse(GoodLine("w"));
+  weighted["weights"] = std::vector<double>(10, 0.5);
+  nlohmann::json negative = weighted;
+  negative["id"] = "n";
+  negative["weights"][2] = -1;
+  run = RunCli("solve --seed 4", weighted.dump() + "\n" + negative.dump() + "\n");
+  lines = Lines(run.out);
+  ASSERT_EQ(lines.size(), 2u) << run.out;
+  EXPECT_TRUE(lines[0]["ok"]) << run.out;
+  EXPECT_EQ(lines[0]["inliers"].size(), 10u);
+  EXPECT_FALSE(lines[1]["ok"]);
+  EXPECT_NE(lines[1]["error"].get<std::string>().find("weights[2]"), std::string::npos) << run.out;
   run = RunCli("solve --network v2 --sample_size 11", GoodLine("b") + "\n");
   lines = Lines(run.out);
   ASSERT_EQ(lines.size(), 1u) << run.out;

@@ -85,6 +85,19 @@ TEST(DaemonApiTest, RequestsNameTheNetwork) {
   std::tie(code, message) = status_of("opencv-epnp", "paper");
   EXPECT_EQ(code, grpc::StatusCode::INVALID_ARGUMENT) << message;
   EXPECT_NE(message.find("runs no network"), std::string::npos) << message;
+  // A prior per point reaches the solver; one of the wrong length is refused naming it.
+  v1::SolveRequest weighted = frames[0].request;
+  weighted.mutable_options()->set_backend("cpu");
+  const int n = weighted.correspondences().points2d_size() / 2;
+  for (int i = 0; i < n; ++i) weighted.mutable_correspondences()->add_weights(1.0 + i % 3);
+  v1::PoseResult result;
+  ASSERT_TRUE(Solve(*stub, weighted, &result).ok());
+  EXPECT_EQ(result.status().code(), 0) << result.status().message();
+  weighted.mutable_correspondences()->add_weights(1.0);
+  const grpc::Status refused = Solve(*stub, weighted, &result);
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(refused.error_message().find("weights has"), std::string::npos)
+      << refused.error_message();
 }
 
 TEST(DaemonApiTest, ListBackendsHealthAndReflection) {

@@ -82,6 +82,75 @@ TEST(KWinnersSampler, CleanSampleProbabilityIsTheHypergeometricOne) {
   EXPECT_EQ(RequiredExactSampleHypotheses(18, 18, 6, 0.99), 1);
 }
 
+TEST(KWinnersSampler, WeightedDrawsFollowThePrior) {
+  // m = 1: one draw, in proportion to w; a zero weight never wins.
+  const std::vector<double> weights = {1, 2, 3, 4, 0, 10};
+  constexpr int kDraws = 40000;
+  std::mt19937_64 rng(4);
+  std::vector<int> hits(weights.size(), 0);
+  for (int draw = 0; draw < kDraws; ++draw) {
+    const std::vector<uint8_t> gates = SampleExactly(rng, 6, 1, weights);
+    ASSERT_EQ(Open(gates), 1);
+    for (size_t i = 0; i < gates.size(); ++i) hits[i] += gates[i];
+  }
+  EXPECT_EQ(hits[4], 0);
+  for (size_t i = 0; i < weights.size(); ++i) {
+    const double p = weights[i] / 20;
+    EXPECT_NEAR(hits[i], kDraws * p, 5 * std::sqrt(kDraws * p * (1 - p)) + 1) << i;
+  }
+  // m = 6 of 8: exactly six distinct, the zero-weight ones never.
+  const std::vector<double> eight = {1, 0, 1, 5, 1, 0, 2, 1};
+  for (int draw = 0; draw < 1000; ++draw) {
+    const std::vector<uint8_t> gates = SampleExactly(rng, 8, 6, eight);
+    ASSERT_EQ(Open(gates), 6);
+    ASSERT_EQ(gates[1] + gates[5], 0);
+  }
+}
+
+TEST(KWinnersSampler, WeightedCleanSampleBoundHoldsAndIsExactForEqualWeights) {
+  const std::vector<int> inliers = {0, 2, 3, 5, 6, 7, 9, 10, 11, 12};
+  EXPECT_NEAR(CleanSampleLowerBound(std::vector<double>(14, 3.0), inliers, 6),
+              CleanSampleProbability(14, 10, 6), 1e-14);
+  std::vector<double> weights(14);
+  for (size_t i = 0; i < weights.size(); ++i) weights[i] = 1 + static_cast<double>(i % 5);
+  const double bound = CleanSampleLowerBound(weights, inliers, 6);
+  std::mt19937_64 rng(6);
+  constexpr int kDraws = 40000;
+  int clean = 0;
+  for (int draw = 0; draw < kDraws; ++draw) {
+    const std::vector<uint8_t> gates = SampleExactly(rng, 14, 6, weights);
+    bool ok = true;
+    for (size_t i = 0; i < gates.size(); ++i) {
+      if (gates[i] && std::find(inliers.begin(), inliers.end(), static_cast<int>(i)) == inliers.end()) {
+        ok = false;
+      }
+    }
+    clean += ok ? 1 : 0;
+  }
+  const double p = static_cast<double>(clean) / kDraws;
+  EXPECT_GT(bound, 0.0);
+  EXPECT_LE(bound, p + 3 * std::sqrt(p * (1 - p) / kDraws)) << "measured " << p;
+}
+
+TEST(CpuBackendV2, APriorThatFavoursInliersNeedsFewerHypotheses) {
+  const CpuBackend backend{V2Options()};
+  int with_prior = 0, without = 0;
+  for (uint64_t seed = 40; seed < 46; ++seed) {
+    auto instance = SatelliteInstance(0.5, 1.0, seed, 4.0);
+    const backends::SolveResult plain = backend.Solve(instance.problem, seed).value();
+    for (bool outlier : instance.is_outlier) instance.problem.weights.push_back(outlier ? 0.1 : 1);
+    const backends::SolveResult guided = backend.Solve(instance.problem, seed).value();
+    std::vector<int> truth;
+    for (size_t i = 0; i < instance.is_outlier.size(); ++i) {
+      if (!instance.is_outlier[i]) truth.push_back(static_cast<int>(i));
+    }
+    EXPECT_EQ(guided.inliers, truth) << seed;
+    with_prior += guided.hypotheses;
+    without += plain.hypotheses;
+  }
+  EXPECT_LT(with_prior * 4, without) << with_prior << " vs " << without;
+}
+
 // theta(t+1) = self theta(t) - step sigma theta(t) - momentum theta(t-1) for one eigenvalue.
 std::vector<double> Trajectory(const HeavyBallWeights& w, double sigma, int steps) {
   std::vector<double> x = {1.0, 1.0};
@@ -316,6 +385,30 @@ TEST(BuildNetworkV2, RefusesSamplesAndWeightsItCannotRun) {
   NeuroPnPOptions all = V2Options();
   all.sample_size = 18;
   EXPECT_TRUE(BuildNetwork(instance.problem, all).ok());
+  // Weights: one per point, finite, >= 0, at least m positive.
+  const auto weighted = [&](std::vector<double> weights, const std::string& field) {
+    geometry::PnPProblem problem = instance.problem;
+    problem.weights = std::move(weights);
+    const absl::Status status = BuildNetwork(problem, V2Options()).status();
+    EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument) << field;
+    EXPECT_NE(status.message().find(field), std::string_view::npos) << status.message();
+  };
+  weighted(std::vector<double>(17, 1.0), "weights has 17 entries for 18");
+  std::vector<double> bad(18, 1.0);
+  bad[3] = -1;
+  weighted(bad, "weights[3]");
+  bad[3] = std::nan("");
+  weighted(bad, "weights[3]");
+  std::vector<double> few(18, 0.0);
+  for (int i = 0; i < 5; ++i) few[static_cast<size_t>(i)] = 1;
+  weighted(few, "only 5 are positive");
+  few[5] = 1;
+  NeuroPnPOptions eight = V2Options();
+  eight.sample_size = 8;
+  geometry::PnPProblem six_positive = instance.problem;
+  six_positive.weights = few;
+  EXPECT_NE(BuildNetwork(six_positive, eight).status().message().find("for samples of m = 8"),
+            std::string_view::npos);
 }
 
 TEST(TopologyV2, CountsTheKWinnersSynapsesAndNoLambdaLoop) {

@@ -35,6 +35,11 @@ TEST(StackPoseTest, StackProblemKeepsTheConfidentLandmarksAndNamesTheStack) {
   ASSERT_EQ(problem->problem.points3d.size(), 4u);
   EXPECT_EQ(problem->problem.points3d[1], Eigen::Vector3d(2, 4, 6));
   EXPECT_EQ(problem->problem.points2d[1], Eigen::Vector2d(20, 1));
+  // The confidences ride along as the sampler's prior, unless told not to.
+  EXPECT_EQ(problem->problem.weights, (std::vector<double>{0.9, 0.8, 0.7, 0.6}));
+  options.confidence_as_prior = false;
+  EXPECT_TRUE(StackProblem(FiveLandmarkModel(), Landmarks({0.9, 0.1, 0.8, 0.7, 0.6}), options, 42)
+                  ->problem.weights.empty());
   // Fewer than 4 confident landmarks: no problem.
   EXPECT_EQ(StackProblem(FiveLandmarkModel(), Landmarks({0.9, 0.1, 0.1, 0.7, 0.6}), options, 1)
                 .status()

@@ -59,7 +59,8 @@ Vector12d CpuExecutor::DefaultStart() const {
 
 std::vector<uint8_t> CpuExecutor::Sample() {
   if (v2()) {
-    return neuropnp::SampleExactly(rng_, network_.correspondences, network_.options.sample_size);
+    return neuropnp::SampleExactly(rng_, network_.correspondences, network_.options.sample_size,
+                                   network_.weights);
   }
   return neuropnp::SampleBernoulli(rng_, network_.correspondences, network_.sampling_probability);
 }

@@ -218,7 +218,9 @@ std::vector<uint8_t> Loihi2Executor::Sample() {
     for (size_t i = 0; i < keys.size(); ++i) {
       keys[i] = XorShift32(generators_[i]) >> (32 - neuropnp::kSampleKeyBits);
     }
-    return neuropnp::KWinners(keys, network_.options.sample_size);
+    return network_.weights.empty()
+               ? neuropnp::KWinners(keys, network_.options.sample_size)
+               : neuropnp::KWinnersWeighted(keys, network_.weights, network_.options.sample_size);
   }
   std::vector<uint8_t> gates(generators_.size());
   for (size_t i = 0; i < gates.size(); ++i) {
