@@ -114,9 +114,8 @@ absl::Status ValidateProblem(const PnPProblem& problem) {
       positive += w > 0 ? 1 : 0;
     }
     if (positive < kMinCorrespondences) {
-      return absl::InvalidArgumentError(absl::StrCat("weights: only ", positive,
-                                                     " are positive; a sample needs ",
-                                                     kMinCorrespondences));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "weights: only ", positive, " are positive; a sample needs ", kMinCorrespondences));
     }
   }
   const Eigen::Vector2d& first = problem.points2d[0];

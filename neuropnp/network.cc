@@ -75,9 +75,8 @@ absl::StatusOr<NeuroPnPNetwork> BuildNetwork(const geometry::PnPProblem& problem
     int positive = 0;
     for (double w : network.weights) positive += w > 0 ? 1 : 0;
     if (!network.weights.empty() && positive < options.sample_size) {
-      return absl::InvalidArgumentError(absl::StrCat("weights: only ", positive,
-                                                     " are positive for samples of m = ",
-                                                     options.sample_size));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "weights: only ", positive, " are positive for samples of m = ", options.sample_size));
     }
     // A pixel is 1/fx in x and 1/fy in y: weighting the y row (v P3.X - P2.X) by fy and the x
     // row (P1.X - u P3.X) by fx, over their geometric mean that pixels_per_unit holds, makes

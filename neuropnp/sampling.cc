@@ -55,8 +55,7 @@ std::vector<uint8_t> SampleExactly(std::mt19937_64& rng, int n, int m,
   return weights.empty() ? KWinners(draws, m) : KWinnersWeighted(draws, weights, m);
 }
 
-double CleanSampleLowerBound(std::span<const double> weights, std::span<const int> inliers,
-                             int m) {
+double CleanSampleLowerBound(std::span<const double> weights, std::span<const int> inliers, int m) {
   if (static_cast<int>(inliers.size()) < m) return 0;
   double total = 0;
   for (double w : weights) total += w;

@@ -65,8 +65,7 @@ int AdaptiveBudget(const NeuroPnPNetwork& network, const std::vector<int>& inlie
   if (!network.weights.empty()) {
     return RequiredWeightedSampleHypotheses(network.weights, inliers, o.sample_size, o.confidence);
   }
-  return RequiredExactSampleHypotheses(network.correspondences, count, o.sample_size,
-                                       o.confidence);
+  return RequiredExactSampleHypotheses(network.correspondences, count, o.sample_size, o.confidence);
 }
 
 // The correspondences `pose` reprojects within the problem's threshold.

@@ -15,10 +15,10 @@
 #include "backends/loihi2/hypothesis_lanes.h"
 #include "backends/loihi2/loihi2_backend.h"
 #include "backends/loihi2/loihi2_options.h"
+#include "eval/fresh_dataset.h"
 #include "eval/loihi_experiment.h"
 #include "geometry/metrics.h"
 #include "neuropnp/solver.h"
-#include "eval/fresh_dataset.h"
 #include "tests/shared_data.h"
 #include "tests/test_scenes.h"
 

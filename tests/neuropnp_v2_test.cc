@@ -121,7 +121,8 @@ TEST(KWinnersSampler, WeightedCleanSampleBoundHoldsAndIsExactForEqualWeights) {
     const std::vector<uint8_t> gates = SampleExactly(rng, 14, 6, weights);
     bool ok = true;
     for (size_t i = 0; i < gates.size(); ++i) {
-      if (gates[i] && std::find(inliers.begin(), inliers.end(), static_cast<int>(i)) == inliers.end()) {
+      if (gates[i] &&
+          std::find(inliers.begin(), inliers.end(), static_cast<int>(i)) == inliers.end()) {
         ok = false;
       }
     }
