@@ -62,6 +62,7 @@ ABSL_DECLARE_FLAG(std::string, models_dir);
 ABSL_DECLARE_FLAG(int, stride);
 ABSL_DECLARE_FLAG(double, threshold);
 ABSL_DECLARE_FLAG(double, min_confidence);
+ABSL_DECLARE_FLAG(bool, confidence_prior);
 
 namespace neuropose::client {
 namespace {
@@ -151,7 +152,7 @@ int RunEvalLoihi(const backends::BackendConfig& config) {
 }
 
 // neuropose eval pipeline: SPose, then each PnP solver, on held-out simulated sequences.
-int RunEvalPipeline() {
+int RunEvalPipeline(const backends::BackendConfig& config) {
   std::string models_dir = absl::GetFlag(FLAGS_models_dir);
   if (models_dir.empty()) models_dir = pipeline::DefaultModelsDirectory();
   absl::StatusOr<pipeline::PoseModel> model =
@@ -184,6 +185,8 @@ int RunEvalPipeline() {
   options.stride = absl::GetFlag(FLAGS_stride);
   options.threshold_px = absl::GetFlag(FLAGS_threshold);
   options.min_confidence = absl::GetFlag(FLAGS_min_confidence);
+  options.confidence_as_prior = absl::GetFlag(FLAGS_confidence_prior);
+  options.backend_config = config;
   if (options.sequences < 1 || options.stride < 1) {
     return Fail("--sequences and --stride must be >= 1");
   }
@@ -215,9 +218,9 @@ int RunEval(const std::vector<std::string>& args) {
         "       neuropose eval pipeline [--model builtin]  (SPose + PnP on held-out sequences, "
         "Table 1)");
   }
-  if (args.front() == "pipeline") return RunEvalPipeline();
   absl::StatusOr<backends::BackendConfig> config = BackendConfigFromFlags();
   if (!config.ok()) return Fail(std::string(config.status().message()));
+  if (args.front() == "pipeline") return RunEvalPipeline(*config);
   if (args.front() == "loihi") return RunEvalLoihi(*config);
 
   std::vector<std::unique_ptr<backends::PoseBackend>> backends_owned;

@@ -33,6 +33,9 @@ ABSL_FLAG(std::string, solver, "neuropnp", "pose: neuropnp or opencv-epnp");
 ABSL_DECLARE_FLAG(std::string, dataset);  // eval_command.cc's
 ABSL_FLAG(double, min_confidence, 0,
           "pose, eval pipeline: landmarks below this SimCC confidence are not given to PnP");
+ABSL_FLAG(bool, confidence_prior, true,
+          "pose, eval pipeline: give PnP each landmark's SimCC confidence as its prior (NeuroPnP "
+          "v2 samples by it)");
 ABSL_DECLARE_FLAG(std::string, backend);
 ABSL_DECLARE_FLAG(std::string, truth);
 ABSL_DECLARE_FLAG(uint64_t, seed);
@@ -218,6 +221,7 @@ int RunPose(const std::vector<std::string>& args) {
   pipeline::StackPoseOptions options;
   options.threshold_px = absl::GetFlag(FLAGS_threshold);
   options.min_confidence = absl::GetFlag(FLAGS_min_confidence);
+  options.confidence_as_prior = absl::GetFlag(FLAGS_confidence_prior);
   options.seed = absl::GetFlag(FLAGS_seed);
   PoseLines lines(*std::move(truth));
   absl::Status failure;

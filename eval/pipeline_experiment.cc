@@ -148,7 +148,7 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
   std::vector<std::unique_ptr<backends::PoseBackend>> solvers;
   for (const std::string& name : options.solvers) {
     ASSIGN_OR_RETURN(std::unique_ptr<backends::PoseBackend> solver,
-                     backends::MakeBackend(name, backends::BackendConfig{}));
+                     backends::MakeBackend(name, options.backend_config));
     solvers.push_back(std::move(solver));
   }
   std::vector<ModelTally> tallies;
@@ -157,6 +157,7 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
   pipeline::StackPoseOptions pose_options;
   pose_options.threshold_px = options.threshold_px;
   pose_options.min_confidence = options.min_confidence;
+  pose_options.confidence_as_prior = options.confidence_as_prior;
 
   PipelineReport report;
   report.sequences = options.sequences;

@@ -13,6 +13,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "absl/status/statusor.h"
+#include "backends/registry.h"
 #include "eval/statistics.h"
 #include "pipeline/pose_model.h"
 #include "sim/object_catalog.h"
@@ -28,7 +29,10 @@ struct PipelineExperimentOptions {
   uint64_t seed = 5'000'000;
   double max_shot_noise_hz = 2.0;  // per sequence, uniform in [0, this], as in training
   double threshold_px = 8.0;
-  double min_confidence = 0.0;  // landmarks below it are not given to PnP
+  double min_confidence = 0.0;      // landmarks below it are not given to PnP
+  bool confidence_as_prior = true;  // pipeline::StackPoseOptions::confidence_as_prior
+  // How the solvers are configured (the paper's settings by default; --network etc.).
+  backends::BackendConfig backend_config;
   // PnP solvers after SPose, by registry name (cpu = NeuroPnP, opencv-epnp = EPnP-RANSAC).
   std::vector<std::string> solvers = {"cpu", "opencv-epnp"};
   int example_stacks = 4;  // stacks kept for the plot
