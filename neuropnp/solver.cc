@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
 #include "geometry/epnp_refinement.h"
 #include "geometry/metrics.h"
@@ -20,6 +21,10 @@ struct Candidate {
   double cost = std::numeric_limits<double>::infinity();
   bool valid = false;
 };
+
+// v2 keeps this many runners-up behind the best: when the best hypothesis' pose explains
+// nothing (a projective DLT that no rotation fits), the next one gets its refit.
+constexpr size_t kRunnersUp = 4;
 
 bool Better(const Verdict& verdict, const Candidate& best) {
   if (!best.valid) return true;
@@ -106,6 +111,17 @@ absl::Status LocallyOptimize(const NeuroPnPNetwork& network, Executor& executor,
   return absl::OkStatus();
 }
 
+// Keeps the kRunnersUp best of the candidates offered, best first.
+void OfferRunnerUp(Candidate candidate, std::vector<Candidate>& runners_up) {
+  const auto worse = [](const Candidate& a, const Candidate& b) {
+    return a.inliers.size() != b.inliers.size() ? a.inliers.size() > b.inliers.size()
+                                                : a.cost < b.cost;
+  };
+  runners_up.insert(std::upper_bound(runners_up.begin(), runners_up.end(), candidate, worse),
+                    std::move(candidate));
+  if (runners_up.size() > kRunnersUp) runners_up.pop_back();
+}
+
 // v2's final refit: EPnP on the inliers, re-verified by reprojection, refit again while the set
 // changes (at most options.refit_rounds); the inliers are always those of the returned pose.
 void RefitAndReverify(const geometry::PnPProblem& problem, const NeuroPnPOptions& options,
@@ -163,6 +179,8 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
   const Topology& topology = executor.topology();
   NeuroPnPResult result;
   Candidate best;
+  const bool v2 = options.network == NetworkVersion::kV2;
+  std::vector<Candidate> runners_up;  // v2 only
   int hypothesis_budget = options.hypotheses;
   const int batch = std::max(1, executor.preferred_batch());
 
@@ -179,13 +197,18 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
       ++result.hypotheses;
       Verdict verdict = VerifyAndAccount(executor, topology, hypothesis, result,
                                          result.hypothesis_steps.emplace_back(0));
-      if (Better(verdict, best)) {
-        best = {hypothesis.p, std::move(verdict.inliers), verdict.truncated_cost, true};
+      const bool better = Better(verdict, best);
+      Candidate candidate{hypothesis.p, std::move(verdict.inliers), verdict.truncated_cost, true};
+      if (better) {
+        if (v2 && best.valid) OfferRunnerUp(std::move(best), runners_up);
+        best = std::move(candidate);
         if (options.adaptive_hypotheses) {
           hypothesis_budget =
               std::min(options.hypotheses,
                        std::max(result.hypotheses, AdaptiveBudget(network, best.inliers)));
         }
+      } else if (v2 && !candidate.inliers.empty()) {
+        OfferRunnerUp(std::move(candidate), runners_up);
       }
     }
   }
@@ -197,14 +220,35 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
   if (!best.valid || best.inliers.empty()) {
     return absl::NotFoundError("no hypothesis explained any correspondence within the threshold");
   }
+  if (v2) {
+    // The first candidate, best first, whose pose after the re-verified refit explains at
+    // least 6 correspondences: a pose only when the pose itself is supported (a DLT of a
+    // degenerate sample, projected onto a rotation, can explain nothing).
+    size_t explained = 0;
+    runners_up.insert(runners_up.begin(), std::move(best));
+    for (Candidate& candidate : runners_up) {
+      absl::StatusOr<geometry::Pose> pose = geometry::RecoverPose(candidate.p, network.data);
+      if (!pose.ok()) continue;
+      NeuroPnPResult refit = result;
+      refit.pose = *pose;
+      refit.p = candidate.p;
+      refit.inliers = std::move(candidate.inliers);
+      RefitAndReverify(problem, options, refit);
+      explained = std::max(explained, refit.inliers.size());
+      if (static_cast<int>(refit.inliers.size()) >= geometry::kMinCorrespondences) {
+        return refit;
+      }
+    }
+    return absl::NotFoundError(absl::StrCat(
+        "the best pose explains ", explained, " of ", network.correspondences,
+        " correspondences within the threshold; a pose needs ", geometry::kMinCorrespondences));
+  }
   absl::StatusOr<geometry::Pose> pose = geometry::RecoverPose(best.p, network.data);
   if (!pose.ok()) return pose.status();
   result.pose = *pose;
   result.p = best.p;
   result.inliers = std::move(best.inliers);
-  if (options.network == NetworkVersion::kV2) {
-    RefitAndReverify(problem, options, result);
-  } else if (options.refine_with_epnp) {
+  if (options.refine_with_epnp) {
     if (absl::StatusOr<geometry::Pose> refined = geometry::RefineWithEpnp(problem, result.inliers);
         refined.ok()) {
       result.pose = *refined;

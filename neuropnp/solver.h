@@ -46,7 +46,8 @@ int RequiredExactSampleHypotheses(int correspondences, int inliers, int m, doubl
 int RequiredWeightedSampleHypotheses(std::span<const double> weights, std::span<const int> inliers,
                                      int m, double confidence);
 
-// Runs the network's schedule on the executor. NOT_FOUND when no hypothesis had an inlier;
+// Runs the network's schedule on the executor. NOT_FOUND when no hypothesis had an inlier (v2:
+// when the returned pose would explain fewer than 6 correspondences);
 // DEADLINE_EXCEEDED or CANCELLED when `stop` says so (checked between batches of hypotheses).
 absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
                                              const geometry::PnPProblem& problem,

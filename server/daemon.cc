@@ -88,6 +88,9 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
       if (pool.settings == "fast") backend_config.neuropnp = neuropnp::FastOptions();
       if (pool.settings == "v2") backend_config.neuropnp = neuropnp::V2Options();
     }
+    if (pool.name == "loihi2" && pool.settings != "paper") {
+      backend_config.loihi2 = backends::loihi2::Loihi2V2Options();
+    }
     ASSIGN_OR_RETURN(std::unique_ptr<backends::PoseBackend> backend,
                      make_backend(pool.name, backend_config));
     std::function<int(const scheduler::JobSpec&)> jobs_per_worker;
@@ -131,7 +134,8 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
     pools.push_back(scheduler::PoolConfig{
         .name = pool.name,
         .kind = KindOf(pool.name),
-        .settings = pool.name == "loihi2" ? "the paper's Loihi settings" : pool.settings,
+        .settings = pool.name == "loihi2" && pool.settings == "paper" ? "the paper's Loihi settings"
+                                                                      : pool.settings,
         .workers = pool.workers,
         .serves_any = pool.serves_any,
         .jobs_per_worker = std::move(jobs_per_worker)});

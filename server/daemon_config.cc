@@ -131,7 +131,7 @@ absl::StatusOr<DaemonConfig> ParseDocument(const std::string& json_text,
       pool.serves_any = backends::IsNetworkBackend(pool.name);
       RETURN_IF_ERROR(ReadBool(entry, "serves_any", at, pool.serves_any));
       RETURN_IF_ERROR(ReadBool(entry, "pack", at, pool.pack));
-      if (pool.name == "cpu" && pool.settings.empty()) pool.settings = "v2";
+      if (backends::IsNetworkBackend(pool.name) && pool.settings.empty()) pool.settings = "v2";
       config.backends.push_back(std::move(pool));
     }
   }
@@ -233,6 +233,10 @@ absl::Status ValidateDaemonConfig(const DaemonConfig& config) {
       if (pool.settings != "v2" && pool.settings != "paper" && pool.settings != "halting" &&
           pool.settings != "fast") {
         return Bad("backends", "cpu settings must be v2, paper, halting or fast");
+      }
+    } else if (pool.name == "loihi2") {
+      if (!pool.settings.empty() && pool.settings != "v2" && pool.settings != "paper") {
+        return Bad("backends", "loihi2 settings must be v2 or paper");
       }
     } else if (!pool.settings.empty()) {
       return Bad("backends", absl::StrCat("'", pool.name, "' takes no settings"));

@@ -11,9 +11,11 @@
 namespace neuropose::server {
 
 struct BackendPoolConfig {
-  std::string name;        // a registry name (backends::BackendNames())
-  int workers = 1;         // threads, or emulated chips for loihi2
-  std::string settings;    // cpu: "v2" (default), "paper", "halting" or "fast"; others: ""
+  std::string name;  // a registry name (backends::BackendNames())
+  int workers = 1;   // threads, or emulated chips for loihi2
+  // cpu: "v2" (default), "paper", "halting" or "fast"; loihi2: "v2" (default) or "paper" (its
+  // Loihi settings); the classical peers: "".
+  std::string settings;
   bool serves_any = true;  // takes requests that name "any" (default: the NeuroPnP backends)
   // loihi2: pack several small networks onto one emulated chip when they are queued together.
   bool pack = true;
@@ -34,7 +36,7 @@ struct DaemonConfig {
   std::string health_listen;
   std::vector<BackendPoolConfig> backends = {
       {.name = "cpu", .workers = 2, .settings = "v2"},
-      {.name = "loihi2", .workers = 1, .settings = ""},
+      {.name = "loihi2", .workers = 1, .settings = "v2"},
       {.name = "opencv-epnp", .workers = 1, .settings = "", .serves_any = false},
   };
   // Queue.

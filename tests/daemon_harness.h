@@ -116,8 +116,8 @@ inline geometry::Pose PoseOf(const v1::PoseResult& result) {
 }
 
 // The service adds nothing to a solve: the backend that ran it, in process, with the same seed,
-// gives the same pose and inliers (a default cpu pool runs v2, and the paper's network with
-// halting when a request names "paper"; options.network, server/daemon.cc).
+// gives the same pose and inliers (default cpu and loihi2 pools run v2; a request naming
+// "paper" gets the paper's network, with halting on cpu; options.network, server/daemon.cc).
 inline void ExpectSameAsInProcess(const v1::SolveRequest& request, const v1::PoseResult& result) {
   backends::BackendConfig in_process;
   if (result.backend() == "cpu") {
@@ -126,6 +126,9 @@ inline void ExpectSameAsInProcess(const v1::SolveRequest& request, const v1::Pos
     } else {
       in_process.neuropnp = neuropnp::V2Options();
     }
+  }
+  if (result.backend() == "loihi2" && request.options().network() != "paper") {
+    in_process.loihi2 = backends::loihi2::Loihi2V2Options();
   }
   auto local = *backends::MakeBackend(result.backend(), in_process);
   const auto problem = *server::ProblemFromRequest(request, server::InputLimits{});

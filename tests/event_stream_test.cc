@@ -124,7 +124,8 @@ class EventStreamTest : public ::testing::Test {
     absl::StatusOr<pipeline::PoseModel> model = pipeline::FindPoseModel("testnet", *root_);
     EXPECT_TRUE(model.ok()) << model.status();
     backends::BackendConfig config;
-    config.neuropnp.halt_on_convergence = true;  // the daemon's cpu pool: "halting"
+    config.neuropnp.halt_on_convergence = true;           // the daemon's cpu pool: "halting"
+    config.loihi2 = backends::loihi2::Loihi2V2Options();  // a default loihi2 pool
     auto solver = *backends::MakeBackend(backend, config);
     auto executor = *pipeline::MakeSPoseExecutor(model->spose.network, backend);
     events::StackOptions options;

@@ -138,7 +138,12 @@ TEST(CpuBackendV2, APriorThatFavoursInliersNeedsFewerHypotheses) {
   int with_prior = 0, without = 0;
   for (uint64_t seed = 40; seed < 46; ++seed) {
     auto instance = SatelliteInstance(0.5, 1.0, seed, 4.0);
-    const backends::SolveResult plain = backend.Solve(instance.problem, seed).value();
+    // Without the prior a clean 6-sample of 9 inliers in 18 has chance 0.45%: the cap of 300
+    // may end without one, and then there is no pose (NOT_FOUND) after all 300.
+    const absl::StatusOr<backends::SolveResult> plain = backend.Solve(instance.problem, seed);
+    if (!plain.ok()) {
+      EXPECT_EQ(plain.status().code(), absl::StatusCode::kNotFound);
+    }
     for (bool outlier : instance.is_outlier) instance.problem.weights.push_back(outlier ? 0.1 : 1);
     const backends::SolveResult guided = backend.Solve(instance.problem, seed).value();
     std::vector<int> truth;
@@ -147,7 +152,7 @@ TEST(CpuBackendV2, APriorThatFavoursInliersNeedsFewerHypotheses) {
     }
     EXPECT_EQ(guided.inliers, truth) << seed;
     with_prior += guided.hypotheses;
-    without += plain.hypotheses;
+    without += plain.ok() ? plain->hypotheses : V2Options().hypotheses;
   }
   EXPECT_LT(with_prior * 4, without) << with_prior << " vs " << without;
 }
@@ -274,10 +279,17 @@ TEST(CpuBackendV2, NoiseFreeDataGiveTheExactPoseAndInliers) {
 
 TEST(CpuBackendV2, ReturnsTheInliersItsPoseExplains) {
   const CpuBackend backend{V2Options()};
+  int solved = 0;
   for (uint64_t seed = 30; seed < 40; ++seed) {
     for (double eta : {0.2, 0.5}) {
       const auto instance = SatelliteInstance(eta, 3.0, seed, 9.0);
-      const backends::SolveResult result = backend.Solve(instance.problem, seed).value();
+      const absl::StatusOr<backends::SolveResult> solve = backend.Solve(instance.problem, seed);
+      if (!solve.ok()) {  // at 50% the cap may end without a clean sample: no pose
+        EXPECT_EQ(solve.status().code(), absl::StatusCode::kNotFound) << seed << " " << eta;
+        continue;
+      }
+      ++solved;
+      const backends::SolveResult& result = *solve;
       const std::vector<double> errors =
           geometry::ReprojectionErrorsPx(instance.problem, result.pose);
       std::vector<int> explained;
@@ -285,8 +297,36 @@ TEST(CpuBackendV2, ReturnsTheInliersItsPoseExplains) {
         if (errors[i] <= instance.problem.threshold_px) explained.push_back(static_cast<int>(i));
       }
       EXPECT_EQ(result.inliers, explained) << seed << " " << eta;
+      EXPECT_GE(result.inliers.size(), 6u) << seed << " " << eta;
     }
   }
+  EXPECT_GE(solved, 15);
+}
+
+// Noise with no pose in it: v2 answers NOT_FOUND rather than a pose that explains (almost)
+// nothing.
+TEST(CpuBackendV2, NoSupportedPoseIsNotFound) {
+  const CpuBackend backend{V2Options()};
+  int not_found = 0;
+  for (uint64_t seed = 0; seed < 6; ++seed) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> unit(-0.5, 0.5), u(0, 640), v(0, 480);
+    geometry::PnPProblem problem;
+    problem.camera.K << 800, 0, 320, 0, 800, 240, 0, 0, 1;
+    problem.threshold_px = 1;
+    for (int i = 0; i < 20; ++i) {
+      problem.points3d.emplace_back(unit(rng), unit(rng), 4 + unit(rng));
+      problem.points2d.emplace_back(u(rng), v(rng));
+    }
+    const absl::StatusOr<backends::SolveResult> result = backend.Solve(problem, seed);
+    if (!result.ok()) {
+      EXPECT_EQ(result.status().code(), absl::StatusCode::kNotFound) << result.status();
+      ++not_found;
+      continue;
+    }
+    EXPECT_GE(result->inliers.size(), 6u) << seed;
+  }
+  EXPECT_GT(not_found, 0);
 }
 
 // A robot's stream: 25 points of a 1 m object at about 4 m, f 800 px, 1 px noise, 3 px
