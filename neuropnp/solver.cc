@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
@@ -22,8 +23,9 @@ struct Candidate {
   bool valid = false;
 };
 
-// v2 keeps this many runners-up behind the best: when the best hypothesis' pose explains
-// nothing (a projective DLT that no rotation fits), the next one gets its refit.
+// v2 keeps this many runners-up behind the best: the best hypothesis' pose can explain nothing
+// (a projective DLT that no rotation fits), so each gets the refit and the most supported pose
+// wins.
 constexpr size_t kRunnersUp = 4;
 
 bool Better(const Verdict& verdict, const Candidate& best) {
@@ -221,10 +223,10 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
     return absl::NotFoundError("no hypothesis explained any correspondence within the threshold");
   }
   if (v2) {
-    // The first candidate, best first, whose pose after the re-verified refit explains at
-    // least 6 correspondences: a pose only when the pose itself is supported (a DLT of a
-    // degenerate sample, projected onto a rotation, can explain nothing).
-    size_t explained = 0;
+    // Of the best hypothesis and its runners-up, the pose that after the re-verified refit
+    // explains the most correspondences (the earlier on ties), and only if that is at least 6:
+    // a DLT of a degenerate sample, projected onto a rotation, can explain nothing.
+    std::optional<NeuroPnPResult> chosen;
     runners_up.insert(runners_up.begin(), std::move(best));
     for (Candidate& candidate : runners_up) {
       absl::StatusOr<geometry::Pose> pose = geometry::RecoverPose(candidate.p, network.data);
@@ -234,14 +236,15 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
       refit.p = candidate.p;
       refit.inliers = std::move(candidate.inliers);
       RefitAndReverify(problem, options, refit);
-      explained = std::max(explained, refit.inliers.size());
-      if (static_cast<int>(refit.inliers.size()) >= geometry::kMinCorrespondences) {
-        return refit;
-      }
+      if (!chosen || refit.inliers.size() > chosen->inliers.size()) chosen = std::move(refit);
     }
-    return absl::NotFoundError(absl::StrCat(
-        "the best pose explains ", explained, " of ", network.correspondences,
-        " correspondences within the threshold; a pose needs ", geometry::kMinCorrespondences));
+    if (!chosen || static_cast<int>(chosen->inliers.size()) < geometry::kMinCorrespondences) {
+      return absl::NotFoundError(absl::StrCat(
+          "the best pose explains ", chosen ? chosen->inliers.size() : 0, " of ",
+          network.correspondences, " correspondences within the threshold; a pose needs ",
+          geometry::kMinCorrespondences));
+    }
+    return *std::move(chosen);
   }
   absl::StatusOr<geometry::Pose> pose = geometry::RecoverPose(best.p, network.data);
   if (!pose.ok()) return pose.status();
