@@ -24,9 +24,10 @@ struct Candidate {
 };
 
 // v2 keeps this many runners-up behind the best: the best hypothesis' pose can explain nothing
-// (a projective DLT that no rotation fits), so each gets the refit and the most supported pose
-// wins.
-constexpr size_t kRunnersUp = 4;
+// (a projective DLT that no rotation fits), so the refit goes down the list until a pose is as
+// supported as the best hypothesis was, and the most supported pose wins (16: at 50% outliers
+// on real FRESH, 4 left 3 of 60 solves without a pose and 16 left 1, 3-run eval).
+constexpr size_t kRunnersUp = 16;
 
 bool Better(const Verdict& verdict, const Candidate& best) {
   if (!best.valid) return true;
@@ -226,9 +227,13 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
     // Of the best hypothesis and its runners-up, the pose that after the re-verified refit
     // explains the most correspondences (the earlier on ties), and only if that is at least 6:
     // a DLT of a degenerate sample, projected onto a rotation, can explain nothing.
+    // A pose that explains as many as the network verified for the best hypothesis ends the
+    // search (the usual case: the first).
     std::optional<NeuroPnPResult> chosen;
+    const size_t enough = std::max(best.inliers.size(), size_t{geometry::kMinCorrespondences});
     runners_up.insert(runners_up.begin(), std::move(best));
     for (Candidate& candidate : runners_up) {
+      if (chosen && chosen->inliers.size() >= enough) break;
       absl::StatusOr<geometry::Pose> pose = geometry::RecoverPose(candidate.p, network.data);
       if (!pose.ok()) continue;
       NeuroPnPResult refit = result;
