@@ -67,21 +67,25 @@ void RunSolves(benchmark::State& state, Config config,
                const std::vector<eval::PnPInstance>& instances) {
   const std::unique_ptr<backends::PoseBackend> backend = MakeConfigured(config);
   size_t k = 0;
-  int64_t steps = 0, time_steps = 0, hypotheses = 0;
+  int64_t steps = 0, time_steps = 0, hypotheses = 0, posed = 0;
   for (auto _ : state) {
     auto result = backend->Solve(instances[k % instances.size()].problem, k);
     if (result.ok() && result->network) {
       steps += result->network->gradient_steps;
       time_steps += result->network->work.time_steps;
       hypotheses += result->hypotheses + result->network->local_optimization_rounds;
+      ++posed;
     }
     benchmark::DoNotOptimize(result);
     ++k;
   }
-  state.counters["grad_steps_per_solve"] =
-      benchmark::Counter(static_cast<double>(steps) / static_cast<double>(k));
+  // Per solve that found a pose (a NOT_FOUND reports no counts); and how many did not.
+  const double solved = static_cast<double>(std::max<int64_t>(posed, 1));
+  state.counters["grad_steps_per_solve"] = benchmark::Counter(static_cast<double>(steps) / solved);
   state.counters["hypotheses_per_solve"] =
-      benchmark::Counter(static_cast<double>(hypotheses) / static_cast<double>(k));
+      benchmark::Counter(static_cast<double>(hypotheses) / solved);
+  state.counters["no_pose"] = benchmark::Counter(
+      static_cast<double>(static_cast<int64_t>(k) - posed) / static_cast<double>(k));
   // The network's barrier-synchronized time steps emulated per second of wall time.
   state.counters["time_steps_per_s"] =
       benchmark::Counter(static_cast<double>(time_steps), benchmark::Counter::kIsRate);
