@@ -21,6 +21,15 @@ WorkCounts OneStep(const Topology& topology, int active) {
   return work;
 }
 
+// b = (1 - g)^2 / 4 and r, the larger root of r^2 - r + b (network.h).
+struct HeavyBallConstants {
+  double b, r;
+};
+HeavyBallConstants HeavyBallFor(double gap) {
+  const double b = (1 - gap) * (1 - gap) / 4;
+  return {b, (1 + std::sqrt(std::max(0.0, 1 - 4 * b))) / 2};
+}
+
 }  // namespace
 
 absl::StatusOr<NeuroPnPNetwork> BuildNetwork(const geometry::PnPProblem& problem,
@@ -115,21 +124,17 @@ double StepSize(const NeuroPnPOptions& options, const geometry::Matrix12d& gated
 }
 
 double V2Momentum(const NeuroPnPOptions& options) {
-  const double g = options.momentum_gap;
-  const double b = (1 - g) * (1 - g) / 4;
-  const double r = (1 + std::sqrt(std::max(0.0, 1 - 4 * b))) / 2;
+  const auto [b, r] = HeavyBallFor(options.momentum_gap);
   return b / (r * r);
 }
 
 HeavyBallWeights V2Weights(const NeuroPnPOptions& options, const geometry::Matrix12d& gated_sum) {
   const double bound = gated_sum.cwiseAbs().rowwise().sum().maxCoeff();
-  const double g = options.momentum_gap;
-  const double b = (1 - g) * (1 - g) / 4;
-  const double r = (1 + std::sqrt(std::max(0.0, 1 - 4 * b))) / 2;
+  const double r = HeavyBallFor(options.momentum_gap).r;
   HeavyBallWeights weights;
   // An empty sample (no open gate) has Q_z = 0: any step keeps theta where it is.
   weights.step = bound > 0 ? 1 / (r * bound) : 0;
-  weights.momentum = b / (r * r);
+  weights.momentum = V2Momentum(options);
   weights.self = 1 + weights.momentum;
   return weights;
 }

@@ -14,18 +14,27 @@ std::vector<uint8_t> SampleBernoulli(std::mt19937_64& rng, int n, double q) {
   return gates;
 }
 
-std::vector<uint8_t> KWinners(std::span<const uint32_t> keys, int m) {
+namespace {
+
+// Gates of the m largest keys, ties to the lower index: the k-WTA circuit's outcome.
+template <typename Key>
+std::vector<uint8_t> LargestKeys(std::span<const Key> keys, int m) {
   std::vector<int> order(keys.size());
   std::iota(order.begin(), order.end(), 0);
   const auto before = [&](int a, int b) {
-    return keys[static_cast<size_t>(a)] != keys[static_cast<size_t>(b)]
-               ? keys[static_cast<size_t>(a)] > keys[static_cast<size_t>(b)]
-               : a < b;
+    const Key ka = keys[static_cast<size_t>(a)], kb = keys[static_cast<size_t>(b)];
+    return ka != kb ? ka > kb : a < b;
   };
   std::nth_element(order.begin(), order.begin() + m, order.end(), before);
   std::vector<uint8_t> gates(keys.size(), 0);
   for (int k = 0; k < m; ++k) gates[static_cast<size_t>(order[static_cast<size_t>(k)])] = 1;
   return gates;
+}
+
+}  // namespace
+
+std::vector<uint8_t> KWinners(std::span<const uint32_t> keys, int m) {
+  return LargestKeys(keys, m);
 }
 
 std::vector<uint8_t> KWinnersWeighted(std::span<const uint32_t> draws,
@@ -36,16 +45,7 @@ std::vector<uint8_t> KWinnersWeighted(std::span<const uint32_t> draws,
     keys[i] = weights[i] > 0 ? std::log(weights[i]) - std::log(-std::log(u))
                              : -std::numeric_limits<double>::infinity();
   }
-  std::vector<int> order(keys.size());
-  std::iota(order.begin(), order.end(), 0);
-  const auto before = [&](int a, int b) {
-    const double ka = keys[static_cast<size_t>(a)], kb = keys[static_cast<size_t>(b)];
-    return ka != kb ? ka > kb : a < b;
-  };
-  std::nth_element(order.begin(), order.begin() + m, order.end(), before);
-  std::vector<uint8_t> gates(keys.size(), 0);
-  for (int k = 0; k < m; ++k) gates[static_cast<size_t>(order[static_cast<size_t>(k)])] = 1;
-  return gates;
+  return LargestKeys(std::span<const double>(keys), m);
 }
 
 std::vector<uint8_t> SampleExactly(std::mt19937_64& rng, int n, int m,

@@ -127,26 +127,31 @@ void OfferRunnerUp(Candidate candidate, std::vector<Candidate>& runners_up) {
 
 // v2's final refit: EPnP on the inliers, re-verified by reprojection, refit again while the set
 // changes (at most options.refit_rounds); the inliers are always those of the returned pose.
-void RefitAndReverify(const geometry::PnPProblem& problem, const NeuroPnPOptions& options,
-                      NeuroPnPResult& result) {
-  std::vector<int> inliers = ReprojectionInliers(problem, result.pose);
-  if (options.refine_with_epnp) {
-    std::vector<int> fit_on = result.inliers;
-    for (int round = 0; round < options.refit_rounds; ++round) {
-      if (static_cast<int>(fit_on.size()) < geometry::kMinCorrespondences) break;
-      absl::StatusOr<geometry::Pose> refined = geometry::RefineWithEpnp(problem, fit_on);
-      if (!refined.ok()) break;
-      std::vector<int> explained = ReprojectionInliers(problem, *refined);
-      // Keep the refit unless it explains fewer correspondences than the pose it replaces.
-      if (explained.size() < inliers.size()) break;
-      result.pose = *refined;
-      result.refined = true;
-      inliers = explained;
-      if (explained == fit_on) break;
-      fit_on = std::move(explained);
-    }
+struct Refit {
+  geometry::Pose pose;
+  std::vector<int> inliers;  // those `pose` explains
+  bool refined = false;
+  geometry::Vector12d p = geometry::Vector12d::Zero();
+};
+
+Refit RefitAndReverify(const geometry::PnPProblem& problem, const NeuroPnPOptions& options,
+                       const geometry::Pose& start, std::vector<int> fit_on) {
+  Refit out{start, ReprojectionInliers(problem, start)};
+  if (!options.refine_with_epnp) return out;
+  for (int round = 0; round < options.refit_rounds; ++round) {
+    if (static_cast<int>(fit_on.size()) < geometry::kMinCorrespondences) break;
+    absl::StatusOr<geometry::Pose> refined = geometry::RefineWithEpnp(problem, fit_on);
+    if (!refined.ok()) break;
+    std::vector<int> explained = ReprojectionInliers(problem, *refined);
+    // Keep the refit unless it explains fewer correspondences than the pose it replaces.
+    if (explained.size() < out.inliers.size()) break;
+    out.pose = *refined;
+    out.refined = true;
+    out.inliers = explained;
+    if (explained == fit_on) break;
+    fit_on = std::move(explained);
   }
-  result.inliers = std::move(inliers);
+  return out;
 }
 
 }  // namespace
@@ -229,18 +234,15 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
     // a DLT of a degenerate sample, projected onto a rotation, can explain nothing.
     // A pose that explains as many as the network verified for the best hypothesis ends the
     // search (the usual case: the first).
-    std::optional<NeuroPnPResult> chosen;
+    std::optional<Refit> chosen;
     const size_t enough = std::max(best.inliers.size(), size_t{geometry::kMinCorrespondences});
     runners_up.insert(runners_up.begin(), std::move(best));
     for (Candidate& candidate : runners_up) {
       if (chosen && chosen->inliers.size() >= enough) break;
       absl::StatusOr<geometry::Pose> pose = geometry::RecoverPose(candidate.p, network.data);
       if (!pose.ok()) continue;
-      NeuroPnPResult refit = result;
-      refit.pose = *pose;
+      Refit refit = RefitAndReverify(problem, options, *pose, std::move(candidate.inliers));
       refit.p = candidate.p;
-      refit.inliers = std::move(candidate.inliers);
-      RefitAndReverify(problem, options, refit);
       if (!chosen || refit.inliers.size() > chosen->inliers.size()) chosen = std::move(refit);
     }
     if (!chosen || static_cast<int>(chosen->inliers.size()) < geometry::kMinCorrespondences) {
@@ -249,7 +251,11 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
           network.correspondences, " correspondences within the threshold; a pose needs ",
           geometry::kMinCorrespondences));
     }
-    return *std::move(chosen);
+    result.pose = chosen->pose;
+    result.p = chosen->p;
+    result.inliers = std::move(chosen->inliers);
+    result.refined = chosen->refined;
+    return result;
   }
   absl::StatusOr<geometry::Pose> pose = geometry::RecoverPose(best.p, network.data);
   if (!pose.ok()) return pose.status();

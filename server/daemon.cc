@@ -24,9 +24,9 @@ constexpr char kServiceName[] = "neuropose.v1.PoseService";
 constexpr int kMetricsThreads = 8;
 constexpr int kMetricsRequestTimeoutMs = 2000;
 
-// The backend config of a NeuroPnP pool for a request that names `network`: v2 at its defaults;
-// the paper's network at the pool's settings when they are the paper network's (paper,
-// halting, fast), else with halting (the daemon's cpu default before v2).
+// The backend config of a NeuroPnP pool running `network` (its own, or the one a request names):
+// v2 at its defaults; the paper's network at the pool's settings when they are the paper
+// network's (paper, halting, fast), else with halting (the daemon's cpu default before v2).
 backends::BackendConfig NetworkVariant(const BackendPoolConfig& pool, const std::string& network) {
   backends::BackendConfig config;
   if (network == "v2") {
@@ -38,6 +38,12 @@ backends::BackendConfig NetworkVariant(const BackendPoolConfig& pool, const std:
     config.neuropnp.halt_on_convergence = true;
   }
   return config;
+}
+
+// The network a NeuroPnP pool runs for a request that names none: v2 unless its settings are
+// the paper network's (a loihi2 pool's empty settings are v2's).
+std::string OwnNetwork(const BackendPoolConfig& pool) {
+  return pool.settings == "v2" || (pool.name == "loihi2" && pool.settings.empty()) ? "v2" : "paper";
 }
 
 std::string KindOf(const std::string& name) {
@@ -82,16 +88,10 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
   std::vector<scheduler::PoolConfig> pools;
   SolveJobs::Backends pool_backends;
   for (const BackendPoolConfig& pool : config.backends) {
-    backends::BackendConfig backend_config;
-    if (pool.name == "cpu") {
-      if (pool.settings == "halting") backend_config.neuropnp.halt_on_convergence = true;
-      if (pool.settings == "fast") backend_config.neuropnp = neuropnp::FastOptions();
-      if (pool.settings == "v2") backend_config.neuropnp = neuropnp::V2Options();
-    }
-    if (pool.name == "loihi2" && pool.settings != "paper") {
-      backend_config.loihi2 = backends::loihi2::Loihi2V2Options();
-    }
-    ASSIGN_OR_RETURN(std::unique_ptr<backends::PoseBackend> backend,
+    const bool network_pool = backends::IsNetworkBackend(pool.name);
+    const backends::BackendConfig backend_config =
+        network_pool ? NetworkVariant(pool, OwnNetwork(pool)) : backends::BackendConfig{};
+    ASSIGN_OR_RETURN(std::shared_ptr<const backends::PoseBackend> backend,
                      make_backend(pool.name, backend_config));
     std::function<int(const scheduler::JobSpec&)> jobs_per_worker;
     if (pool.name == "loihi2" && pool.pack) {
@@ -124,11 +124,16 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
         return fit;
       };
     }
-    pool_backends[pool.name] = std::move(backend);
-    if (backends::IsNetworkBackend(pool.name)) {
+    pool_backends[pool.name] = backend;
+    if (network_pool) {
+      // The pool's own network is the backend above; only the other one is made.
       for (const std::string network : {"paper", "v2"}) {
-        ASSIGN_OR_RETURN(pool_backends[SolveJobs::BackendKey(pool.name, network)],
-                         make_backend(pool.name, NetworkVariant(pool, network)));
+        auto& variant = pool_backends[SolveJobs::BackendKey(pool.name, network)];
+        if (network == OwnNetwork(pool)) {
+          variant = backend;
+        } else {
+          ASSIGN_OR_RETURN(variant, make_backend(pool.name, NetworkVariant(pool, network)));
+        }
       }
     }
     pools.push_back(scheduler::PoolConfig{

@@ -271,18 +271,36 @@ Loihi2Executor::State Loihi2Executor::Install(const State& theta) {
   return Renormalize(theta, InverseNorm(theta));
 }
 
+neuropnp::WorkCounts Loihi2Executor::StepWork(int gated) const {
+  neuropnp::WorkCounts work = neuropnp::GradientStepWork(topology_, gated);
+  neuropnp::SynapseUse use = topology_.gradient_step_always();
+  use.synapses += topology_.gradient_step_per_gate().synapses * gated;
+  use.data += topology_.gradient_step_per_gate().data * gated;
+  work.synaptic_ops += ExtraSliceOps(use, datapath_.weight_slices);
+  return work;
+}
+
+bool Loihi2Executor::OuterSettled(const State& p, const State& next, neuropnp::WorkCounts& work) {
+  // 1 - |p . p'| / M^2 < outer_tolerance, the products summed as ||theta||^2 is.
+  const int F = fraction_bits_;
+  int64_t dot = 0;
+  for (size_t d = 0; d < kPoseSize; ++d) {
+    dot += Saturate(ShiftBy(p[d] * next[d], norm_fraction_bits_ - 2 * F),
+                    datapath_.spike_payload_bits, overflow_);
+  }
+  dot = Wrap(dot, datapath_.accumulator_bits, overflow_);
+  work += neuropnp::OuterHaltCheckWork(topology_);
+  return static_cast<double>(norm_sq_ - std::abs(dot)) <
+         network_.options.outer_tolerance * static_cast<double>(norm_sq_);
+}
+
 neuropnp::PoseHypothesis Loihi2Executor::GenerateV2(const neuropnp::PoseRequest& request) {
   const neuropnp::NeuroPnPOptions& o = network_.options;
   const neuropnp::Topology& topology = topology_;
-  const int F = fraction_bits_;
   const int bits = datapath_.state_bits;
   neuropnp::PoseHypothesis result;
   result.gated = static_cast<int>(std::count(request.gates.begin(), request.gates.end(), 1));
-  neuropnp::WorkCounts step_work = neuropnp::GradientStepWork(topology, result.gated);
-  neuropnp::SynapseUse step_use = topology.gradient_step_always();
-  step_use.synapses += topology.gradient_step_per_gate().synapses * result.gated;
-  step_use.data += topology.gradient_step_per_gate().data * result.gated;
-  step_work.synaptic_ops += ExtraSliceOps(step_use, datapath_.weight_slices);
+  const neuropnp::WorkCounts step_work = StepWork(result.gated);
 
   // The host writes the start state and the step gain kappa_z = alpha_z / alpha.
   const neuropnp::HeavyBallWeights weights =
@@ -318,18 +336,7 @@ neuropnp::PoseHypothesis Loihi2Executor::GenerateV2(const neuropnp::PoseRequest&
     if (std::all_of(installed.begin(), installed.end(), [](int64_t v) { return v == 0; })) {
       break;  // theta collapsed: keep the last p, as cpu does
     }
-    bool settled = false;
-    if (o.halt_on_convergence) {
-      int64_t dot = 0;
-      for (size_t d = 0; d < kPoseSize; ++d) {
-        dot += Saturate(ShiftBy(p[d] * installed[d], norm_fraction_bits_ - 2 * F),
-                        datapath_.spike_payload_bits, overflow_);
-      }
-      dot = Wrap(dot, datapath_.accumulator_bits, overflow_);
-      result.work += neuropnp::OuterHaltCheckWork(topology);
-      settled = static_cast<double>(norm_sq_ - std::abs(dot)) <
-                o.outer_tolerance * static_cast<double>(norm_sq_);
-    }
+    const bool settled = o.halt_on_convergence && OuterSettled(p, installed, result.work);
     previous = Renormalize(previous, inverse_norm);
     p = theta = installed;
     if (settled) break;
@@ -346,11 +353,7 @@ neuropnp::PoseHypothesis Loihi2Executor::Generate(const neuropnp::PoseRequest& r
   const int bits = datapath_.state_bits;
   neuropnp::PoseHypothesis result;
   result.gated = static_cast<int>(std::count(request.gates.begin(), request.gates.end(), 1));
-  neuropnp::WorkCounts step_work = neuropnp::GradientStepWork(topology, result.gated);
-  neuropnp::SynapseUse step_use = topology.gradient_step_always();
-  step_use.synapses += topology.gradient_step_per_gate().synapses * result.gated;
-  step_use.data += topology.gradient_step_per_gate().data * result.gated;
-  step_work.synaptic_ops += ExtraSliceOps(step_use, datapath_.weight_slices);
+  const neuropnp::WorkCounts step_work = StepWork(result.gated);
 
   State p =
       ToState(request.warm_start.value_or(Vector12d::Constant(o.norm / std::sqrt(double{kPose}))));
@@ -402,19 +405,7 @@ neuropnp::PoseHypothesis Loihi2Executor::Generate(const neuropnp::PoseRequest& r
       result.work += neuropnp::InstallBiasWork(topology);
       break;
     }
-    bool outer_settled = false;
-    if (halting) {
-      // 1 - |p . p'| / M^2 < outer_tolerance, the products summed as ||theta||^2 is.
-      int64_t dot = 0;
-      for (size_t d = 0; d < kPoseSize; ++d) {
-        dot += Saturate(ShiftBy(p[d] * next[d], norm_fraction_bits_ - 2 * F),
-                        datapath_.spike_payload_bits, overflow_);
-      }
-      dot = Wrap(dot, datapath_.accumulator_bits, overflow_);
-      result.work += neuropnp::OuterHaltCheckWork(topology);
-      outer_settled = static_cast<double>(norm_sq_ - std::abs(dot)) <
-                      o.outer_tolerance * static_cast<double>(norm_sq_);
-    }
+    const bool outer_settled = halting && OuterSettled(p, next, result.work);
     p = theta = next;
     ++result.inverse_iterations;
     result.work += neuropnp::InstallBiasWork(topology);
