@@ -11,9 +11,10 @@
 
 #include "absl/status/statusor.h"
 #include "backends/host_meters.h"
+#include "cost/figures.h"
+#include "cost/work_counts.h"
 #include "geometry/types.h"
 #include "neuropnp/stop_condition.h"
-#include "neuropnp/work_counts.h"
 
 namespace neuropose::backends {
 
@@ -23,32 +24,7 @@ struct NetworkFigures {
   int64_t inverse_iterations = 0;
   int64_t gradient_steps = 0;
   int local_optimization_rounds = 0;
-  neuropnp::WorkCounts work;
-};
-
-// Figures of a backend that models a neuromorphic chip. Every time and energy here is modeled
-// (see `source`) from the work counts and the named hardware profile's constants.
-struct ChipFigures {
-  std::string profile;
-  std::string source = "modeled";
-  int cores = 0;
-  // Networks of this size that fit one chip together (the daemon's queue can pack them).
-  int problems_per_chip = 0;
-  // Hypothesis lanes the solve was priced on (copies of the network working at once).
-  int lanes = 1;
-  // Jobs that shared the chip in this run (the daemon packs small ones); static energy is this
-  // job's share.
-  int jobs_on_chip = 1;
-  int64_t time_steps = 0;
-  double chip_time_s = 0;
-  double dynamic_energy_j = 0;
-  double static_energy_j = 0;
-  double dynamic_power_w = 0;
-  // Times the integer datapath clipped or wrapped (state saturations, accumulator wraps,
-  // weight clips).
-  int64_t saturations = 0;
-  int64_t wraps = 0;
-  int64_t weight_clips = 0;
+  cost::WorkCounts work;
 };
 
 struct SolveResult {
@@ -63,7 +39,7 @@ struct SolveResult {
   // Wall time of Solve, milliseconds.
   double compute_ms = 0;
   std::optional<NetworkFigures> network;
-  std::optional<ChipFigures> chip;
+  std::optional<cost::ChipFigures> chip;  // when the backend models a chip
 };
 
 class PoseBackend {

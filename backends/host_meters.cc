@@ -56,9 +56,12 @@ void CpuEnergyMeter::Restart() {
   start_cpu_s_ = ProcessCpuSeconds();
 }
 
-CpuEnergy CpuEnergyMeter::Read() const {
-  CpuEnergy energy;
-  energy.cpu_seconds = std::max(0.0, ProcessCpuSeconds() - start_cpu_s_);
+double CpuEnergyMeter::CpuSeconds() const {
+  return std::max(0.0, ProcessCpuSeconds() - start_cpu_s_);
+}
+
+cost::Energy CpuEnergyMeter::Read() const {
+  cost::Energy energy;
   if (!zones_.empty()) {
     double microjoules = 0;
     bool ok = true;
@@ -74,14 +77,16 @@ CpuEnergy CpuEnergyMeter::Read() const {
     }
     if (ok) {
       energy.joules = microjoules * 1e-6;
-      energy.source = absl::StrCat("measured: RAPL package energy (", zones_.size(),
+      energy.source = "measured";
+      energy.detail = absl::StrCat("RAPL package energy (", zones_.size(),
                                    " powercap intel-rapl zone(s), every process on the package)");
       return energy;
     }
   }
-  energy.joules = energy.cpu_seconds * power_.watts_per_core;
-  energy.source = absl::StrCat("modeled: process CPU time x ", power_.watts_per_core,
-                               " W per core (", power_.source, "; RAPL not readable)");
+  energy.joules = CpuSeconds() * power_.watts_per_core;
+  energy.source = "modeled";
+  energy.detail = absl::StrCat("process CPU time x ", power_.watts_per_core, " W per core (",
+                               power_.source, "; RAPL not readable)");
   return energy;
 }
 

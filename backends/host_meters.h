@@ -8,6 +8,8 @@
 
 #include <time.h>
 
+#include "cost/figures.h"
+
 namespace neuropose::backends {
 
 class Stopwatch {
@@ -38,14 +40,6 @@ struct HostCpuPower {
 // The process's CPU time (user + system, every thread), in seconds.
 double ProcessCpuSeconds();
 
-// Energy drawn by the host CPU over an interval.
-struct CpuEnergy {
-  double joules = 0;
-  // "measured: ..." (RAPL package counters) or "modeled: ..." (CPU time x power per core).
-  std::string source;
-  double cpu_seconds = 0;  // this process's CPU time over the interval (user + system)
-};
-
 // Meters the host CPU's energy from construction (or Restart) to Read.
 //   - Measured when Linux powercap RAPL counters are readable: the sum over the package zones
 //     <powercap_root>/intel-rapl:<n>/energy_uj (read-only; sub-zones intel-rapl:<n>:<m> are parts
@@ -60,7 +54,11 @@ class CpuEnergyMeter {
   explicit CpuEnergyMeter(HostCpuPower power, std::string powercap_root = "/sys/class/powercap");
 
   void Restart();
-  CpuEnergy Read() const;
+  // The energy since the (re)start: source "measured" with RAPL, else "modeled"; the detail says
+  // how.
+  cost::Energy Read() const;
+  // This process's CPU time since the (re)start (user + system, every thread).
+  double CpuSeconds() const;
   // True when the RAPL counters were readable at the last (re)start.
   bool measuring() const { return !zones_.empty(); }
 

@@ -14,7 +14,7 @@ namespace {
 // modeled energy took out of the thread's CPU time.
 absl::StatusOr<SolveResult> StageThenSolve(const PoseBackend& backend, const std::string& pool,
                                            SolveJob& job, const neuropnp::StopCondition& stop,
-                                           std::optional<JobEnergy>& front_energy,
+                                           std::optional<cost::Energy>& front_energy,
                                            double& front_cpu_seconds) {
   if (job.front_stage) {
     const double cpu_start = ThreadCpuSeconds();
@@ -34,7 +34,7 @@ SolveJobResult RunSolveJob(const PoseBackend& backend, const std::string& pool, 
   SolveJobResult out;
   const double cpu_start = ThreadCpuSeconds();
   double front_cpu_seconds = 0;
-  std::optional<JobEnergy> front_energy;
+  std::optional<cost::Energy> front_energy;
   // A backend that throws fails its job, not the worker: the daemon goes on serving.
   try {
     out.result = StageThenSolve(backend, pool, job, stop, front_energy, front_cpu_seconds);
@@ -45,21 +45,21 @@ SolveJobResult RunSolveJob(const PoseBackend& backend, const std::string& pool, 
   }
   const double cpu_seconds = ThreadCpuSeconds() - cpu_start - front_cpu_seconds;
   if (out.result.ok() && out.result->chip) {
-    ChipFigures& chip = *out.result->chip;
+    cost::ChipFigures& chip = *out.result->chip;
     // Jobs packed on one chip share its static power: each pays its share over its own run.
     chip.jobs_on_chip = jobs_on_worker;
     chip.static_energy_j /= jobs_on_worker;
-    out.energy = JobEnergy{
+    out.energy = cost::Energy{
         .joules = chip.dynamic_energy_j + chip.static_energy_j,
         .source = "modeled",
         .detail = absl::StrCat("chip dynamic + static energy (static power shared by ",
                                jobs_on_worker, " job(s) on the chip), profile ", chip.profile)};
   } else {
-    out.energy =
-        JobEnergy{.joules = cpu_seconds * power.watts_per_core,
-                  .source = "modeled",
-                  .detail = absl::StrFormat("worker thread CPU time %.3f ms x %.1f W per core (%s)",
-                                            cpu_seconds * 1e3, power.watts_per_core, power.source)};
+    out.energy = cost::Energy{
+        .joules = cpu_seconds * power.watts_per_core,
+        .source = "modeled",
+        .detail = absl::StrFormat("worker thread CPU time %.3f ms x %.1f W per core (%s)",
+                                  cpu_seconds * 1e3, power.watts_per_core, power.source)};
   }
   // Both parts are modeled (a front stage only hands over modeled energy), so the sum is too.
   if (front_energy) {

@@ -11,16 +11,11 @@
 #include "absl/status/statusor.h"
 #include "backends/backend.h"
 #include "backends/host_meters.h"
+#include "cost/figures.h"
 #include "geometry/types.h"
 #include "neuropnp/stop_condition.h"
 
 namespace neuropose::backends {
-
-struct JobEnergy {
-  double joules = 0;
-  std::string source;  // "measured" or "modeled"
-  std::string detail;
-};
 
 // A stage a worker runs before the PnP solve when the job's problem comes out of an earlier
 // network. It is given the pool's name (so it can run on the same kind of backend) and returns
@@ -29,7 +24,7 @@ struct FrontStageResult {
   geometry::PnPProblem problem;
   // Set when the stage's energy is modeled (a chip): added to the job's, and the stage's CPU
   // time is left out of the job's CPU energy. Unset: its CPU time counts with the solve's.
-  std::optional<JobEnergy> modeled_energy;
+  std::optional<cost::Energy> modeled_energy;
 };
 using FrontStage = std::function<absl::StatusOr<FrontStageResult>(const std::string& pool)>;
 
@@ -43,7 +38,7 @@ struct SolveJob {
 
 struct SolveJobResult {
   absl::StatusOr<SolveResult> result = absl::UnknownError("the job did not run");
-  JobEnergy energy;
+  cost::Energy energy;
 };
 
 // Runs `job` on the calling thread with `backend`, the backend of pool `pool`, until `stop`

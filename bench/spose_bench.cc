@@ -139,7 +139,7 @@ void BM_SPoseStackLoihi2(benchmark::State& state) {
   const backends::loihi2::SPoseChipReport& report = (*executor)->chip_report();
   state.SetLabel(
       absl::StrCat("loihi2 emulation (modeled chip figures: ", report.profile, "), ", f.label));
-  state.counters["chip_time_us"] = out->chip->time_s * 1e6;
+  state.counters["chip_time_us"] = out->chip->chip_time_s * 1e6;
   state.counters["dynamic_uJ"] = out->chip->dynamic_energy_j * 1e6;
   state.counters["static_uJ"] = out->chip->static_energy_j * 1e6;
   state.counters["cores"] = report.cores;

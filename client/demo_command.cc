@@ -63,7 +63,7 @@ int RunDemo(const std::vector<std::string>& args) {
                            {"loihi2 (v2)", "loihi2-v2"},   {"opencv-epnp", "opencv-epnp"},
                            {"opencv-lm", "opencv-lm"},     {"opencv-p3p", "opencv-p3p"},
                            {"opencv-usac", "opencv-usac"}, {"opengv", "opengv"}};
-  std::vector<std::pair<std::string, backends::ChipFigures>> chips;
+  std::vector<std::pair<std::string, cost::ChipFigures>> chips;
   std::printf("%-14s %9s %10s %9s %9s %10s %12s  %s\n", "backend", "rot[deg]", "trans[mm]", "rel.t",
               "inliers", "time[ms]", "grad.steps", "pose");
   for (const Entry& entry : entries) {

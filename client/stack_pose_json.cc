@@ -32,30 +32,30 @@ nlohmann::json StackPoseToJson(const pipeline::StackPose& pose, std::string_view
   out["points2d"] = points;
   out["confidence"] = confidence;
   out["used"] = pose.used;
-  out["time_ms"] = pose.spose_cost.time_ms + pose.pnp_cost.time_ms;
-  const neuropnp::WorkCounts& w = pose.spose.work;
-  out["spose"] = {{"time_ms", pose.spose_cost.time_ms},
+  out["time_ms"] = pose.spose_ms + pose.pnp_ms;
+  const cost::WorkCounts& w = pose.spose.work;
+  out["spose"] = {{"time_ms", pose.spose_ms},
                   {"synaptic_ops", w.synaptic_ops},
                   {"spikes", w.spikes},
                   {"neuron_updates", w.neuron_updates_active + w.neuron_updates_inactive}};
   if (pose.spose.chip) {
-    const spose::ModeledChipCost& c = *pose.spose.chip;
+    const cost::ChipFigures& c = *pose.spose.chip;
     out["spose"]["chip"] = {{"profile", c.profile},
                             {"source", c.source},
                             {"cores", c.cores},
                             {"chips", c.chips},
                             {"time_steps", c.time_steps},
-                            {"chip_time_s", c.time_s},
+                            {"chip_time_s", c.chip_time_s},
                             {"dynamic_energy_j", c.dynamic_energy_j},
                             {"static_energy_j", c.static_energy_j},
                             {"saturations", c.saturations},
                             {"wraps", c.wraps}};
   }
-  out["energy"] = {{"spose_j", pose.spose_cost.energy_j},
-                   {"spose_source", pose.spose_cost.source},
-                   {"pnp_j", pose.pnp_cost.energy_j},
-                   {"pnp_source", pose.pnp_cost.source},
-                   {"total_j", pose.spose_cost.energy_j + pose.pnp_cost.energy_j}};
+  out["energy"] = {{"spose_j", pose.spose_energy.joules},
+                   {"spose_source", cost::SourceAndDetail(pose.spose_energy)},
+                   {"pnp_j", pose.pnp_energy.joules},
+                   {"pnp_source", cost::SourceAndDetail(pose.pnp_energy)},
+                   {"total_j", pose.spose_energy.joules + pose.pnp_energy.joules}};
   return out;
 }
 

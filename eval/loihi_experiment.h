@@ -97,7 +97,7 @@ struct LoihiSolveRecord {
   double host_energy_j = 0;  // CpuEnergyMeter over the solve
   double host_cpu_s = 0;
   // The chip model's figures, when the backend gives them.
-  std::optional<backends::ChipFigures> chip;
+  std::optional<cost::ChipFigures> chip;
 };
 
 // A cost figure (per solve) and its provenance.

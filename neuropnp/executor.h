@@ -9,10 +9,10 @@
 #include <string_view>
 #include <vector>
 
+#include "cost/work_counts.h"
 #include "geometry/dlt.h"
 #include "neuropnp/network.h"
 #include "neuropnp/topology.h"
-#include "neuropnp/work_counts.h"
 
 namespace neuropose::neuropnp {
 
@@ -30,14 +30,14 @@ struct PoseHypothesis {
   int gated = 0;
   int inverse_iterations = 0;
   int64_t gradient_steps = 0;
-  WorkCounts work;
+  cost::WorkCounts work;
 };
 
 struct Verdict {
   std::vector<int> inliers;  // ascending indices
   // Truncated residual sum over all correspondences (lower is better); breaks inlier ties.
   double truncated_cost = 0;
-  WorkCounts work;
+  cost::WorkCounts work;
 };
 
 class Executor {

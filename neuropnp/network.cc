@@ -13,8 +13,8 @@ namespace neuropose::neuropnp {
 namespace {
 
 // One barrier-synchronized time step of the whole network with `active` neurons invoked.
-WorkCounts OneStep(const Topology& topology, int active) {
-  WorkCounts work;
+cost::WorkCounts OneStep(const Topology& topology, int active) {
+  cost::WorkCounts work;
   work.time_steps = 1;
   work.neuron_updates_active = active;
   work.neuron_updates_inactive = topology.neurons() - active;
@@ -139,29 +139,29 @@ HeavyBallWeights V2Weights(const NeuroPnPOptions& options, const geometry::Matri
   return weights;
 }
 
-WorkCounts SamplingWork(const Topology& topology, int gated) {
+cost::WorkCounts SamplingWork(const Topology& topology, int gated) {
   const NeuronCounts neurons = topology.counts();
   if (topology.network() == NetworkVersion::kV2) {
-    WorkCounts search = OneStep(topology, neurons.sampling + neurons.orchestration);
+    cost::WorkCounts search = OneStep(topology, neurons.sampling + neurons.orchestration);
     search.spikes = 1 + neurons.sampling;
     search.synaptic_ops = 2 * int64_t{neurons.sampling};
-    WorkCounts work = search.Repeated(kSampleKeyBits);
-    WorkCounts open = OneStep(topology, neurons.sampling + neurons.orchestration);
+    cost::WorkCounts work = search.Repeated(kSampleKeyBits);
+    cost::WorkCounts open = OneStep(topology, neurons.sampling + neurons.orchestration);
     open.spikes = gated;
     open.synaptic_ops = topology.sampling_per_gate().synapses * gated;
     return work += open;
   }
-  WorkCounts work = OneStep(topology, neurons.sampling + neurons.orchestration);
+  cost::WorkCounts work = OneStep(topology, neurons.sampling + neurons.orchestration);
   // chi invokes the layer; each z_i that fires opens the gates of its relays.
   work.spikes = 1 + gated;
   work.synaptic_ops = neurons.sampling + topology.sampling_per_gate().synapses * gated;
   return work;
 }
 
-WorkCounts GradientStepWork(const Topology& topology, int gated) {
+cost::WorkCounts GradientStepWork(const Topology& topology, int gated) {
   const NeuronCounts neurons = topology.counts();
   // One barrier-synchronized time step per synaptic hop, the pose-generation layer active.
-  WorkCounts work;
+  cost::WorkCounts work;
   for (int hop = 0; hop < topology.hops_per_gradient_step(); ++hop) {
     work += OneStep(topology, neurons.pose_generation + neurons.orchestration);
   }
@@ -173,18 +173,18 @@ WorkCounts GradientStepWork(const Topology& topology, int gated) {
   return work;
 }
 
-WorkCounts InstallBiasWork(const Topology& topology) {
-  WorkCounts work = OneStep(topology, kPoseParameters + 1 + topology.counts().orchestration);
+cost::WorkCounts InstallBiasWork(const Topology& topology) {
+  cost::WorkCounts work = OneStep(topology, kPoseParameters + 1 + topology.counts().orchestration);
   work.spikes = kPoseParameters + 1;
   work.synaptic_ops = kPoseParameters;
   return work;
 }
 
-WorkCounts VerificationWork(const Topology& topology, int inliers) {
+cost::WorkCounts VerificationWork(const Topology& topology, int inliers) {
   const NeuronCounts neurons = topology.counts();
   // Step 1: theta -> the rows (and depths). Step 2: those -> the residual/threshold neurons ->
   // the counter.
-  WorkCounts work = OneStep(topology, neurons.verification + neurons.orchestration);
+  cost::WorkCounts work = OneStep(topology, neurons.verification + neurons.orchestration);
   work += OneStep(topology, neurons.verification + neurons.orchestration);
   const int senders = topology.group(GroupId::kRows).size + topology.group(GroupId::kDepths).size;
   work.spikes = kPoseParameters + senders + inliers + 1;
@@ -192,15 +192,15 @@ WorkCounts VerificationWork(const Topology& topology, int inliers) {
   return work;
 }
 
-WorkCounts InnerHaltCheckWork(const Topology& topology, int unsettled) {
-  WorkCounts work = OneStep(topology, kPoseParameters + 1 + topology.counts().orchestration);
+cost::WorkCounts InnerHaltCheckWork(const Topology& topology, int unsettled) {
+  cost::WorkCounts work = OneStep(topology, kPoseParameters + 1 + topology.counts().orchestration);
   work.spikes = unsettled;
   work.synaptic_ops = unsettled;
   return work;
 }
 
-WorkCounts OuterHaltCheckWork(const Topology& topology) {
-  WorkCounts work = OneStep(topology, kPoseParameters + topology.counts().orchestration);
+cost::WorkCounts OuterHaltCheckWork(const Topology& topology) {
+  cost::WorkCounts work = OneStep(topology, kPoseParameters + topology.counts().orchestration);
   work.spikes = kPoseParameters;
   work.synaptic_ops = kPoseParameters;
   return work;

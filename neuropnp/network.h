@@ -58,12 +58,12 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "cost/work_counts.h"
 #include "geometry/dlt.h"
 #include "geometry/normalization.h"
 #include "geometry/types.h"
 #include "neuropnp/options.h"
 #include "neuropnp/topology.h"
-#include "neuropnp/work_counts.h"
 
 namespace neuropose::neuropnp {
 
@@ -134,16 +134,16 @@ double V2Momentum(const NeuroPnPOptions& options);
 // weight slice). `gated` is the number of sampling neurons on (|z|) for the hypothesis. v2's
 // sampling is kSampleKeyBits threshold steps (sampling.h), each counted at its bound: chi's
 // threshold to every z and every z above it back to chi (at most N).
-WorkCounts SamplingWork(const Topology& topology, int gated);
-WorkCounts GradientStepWork(const Topology& topology, int gated);
-WorkCounts InstallBiasWork(const Topology& topology);
-WorkCounts VerificationWork(const Topology& topology, int inliers);
+cost::WorkCounts SamplingWork(const Topology& topology, int gated);
+cost::WorkCounts GradientStepWork(const Topology& topology, int gated);
+cost::WorkCounts InstallBiasWork(const Topology& topology);
+cost::WorkCounts VerificationWork(const Topology& topology, int inliers);
 // Halting (NeuroPnPOptions::halt_on_convergence) on a chip: every HaltCheckInterval steps one
 // time step in which the theta neurons and lambda that have not settled flag it to chi
 // (`unsettled` spikes, one synapse each), which ends the inner loop when none does; and at an
 // install, one step in which the 12 theta neurons send p_d * p'_d to chi for the outer test.
-WorkCounts InnerHaltCheckWork(const Topology& topology, int unsettled);
-WorkCounts OuterHaltCheckWork(const Topology& topology);
+cost::WorkCounts InnerHaltCheckWork(const Topology& topology, int unsettled);
+cost::WorkCounts OuterHaltCheckWork(const Topology& topology);
 
 // Halting is checked every HaltCheckInterval(G) gradient steps: the largest interval <= 16 that
 // divides G (so that batched executors step whole blocks on one shared grid).

@@ -43,7 +43,7 @@ Verdict VerifyAndAccount(Executor& executor, const Topology& topology,
                          const PoseHypothesis& hypothesis, NeuroPnPResult& result, int64_t& steps) {
   result.inverse_iterations += hypothesis.inverse_iterations;
   result.gradient_steps += hypothesis.gradient_steps;
-  const WorkCounts sampling = SamplingWork(topology, hypothesis.gated);
+  const cost::WorkCounts sampling = SamplingWork(topology, hypothesis.gated);
   result.work += sampling;
   result.work += hypothesis.work;
   Verdict verdict = executor.Verify(hypothesis.p);

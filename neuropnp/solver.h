@@ -26,7 +26,7 @@ struct NeuroPnPResult {
   int64_t gradient_steps = 0;
   // True when the final pose came from EPnP on the inliers.
   bool refined = false;
-  WorkCounts work;
+  cost::WorkCounts work;
   // Time steps of each hypothesize-and-verify round (its sampling, pose generation and
   // verification), in draw order, and of the local optimization rounds after them (each starts
   // from the best so far, so they run one after another): what a schedule that runs several

@@ -9,18 +9,14 @@
 namespace neuropose::pipeline {
 namespace {
 
-// A stage's energy: the modeled chip's dynamic + static energy when the stage ran on one (both
-// chip figure types name these fields alike), else what the CPU meter read.
-template <typename Chip>
-void SetEnergy(StageCost& cost, const Chip* chip, const backends::CpuEnergyMeter& meter) {
-  if (chip != nullptr) {
-    cost.energy_j = chip->dynamic_energy_j + chip->static_energy_j;
-    cost.source = absl::StrCat(chip->source, " (", chip->profile, ")");
-    return;
-  }
-  const backends::CpuEnergy energy = meter.Read();
-  cost.energy_j = energy.joules;
-  cost.source = energy.source;
+// A stage's energy: the modeled chip's dynamic + static energy when the stage ran on one, else
+// what the CPU meter read.
+cost::Energy StageEnergy(const std::optional<cost::ChipFigures>& chip,
+                         const backends::CpuEnergyMeter& meter) {
+  if (!chip) return meter.Read();
+  return {.joules = chip->dynamic_energy_j + chip->static_energy_j,
+          .source = chip->source,
+          .detail = absl::StrCat("chip dynamic + static energy, profile ", chip->profile)};
 }
 
 }  // namespace
@@ -88,8 +84,8 @@ absl::StatusOr<StackPose> EstimateStackPose(const PoseModel& model, spose::SPose
   const backends::Stopwatch watch;
   absl::StatusOr<spose::SPoseOutput> landmarks = spose.Run(stack);
   if (!landmarks.ok()) return landmarks.status();
-  out.spose_cost.time_ms = watch.ElapsedMs();
-  SetEnergy(out.spose_cost, landmarks->chip ? &*landmarks->chip : nullptr, meter);
+  out.spose_ms = watch.ElapsedMs();
+  out.spose_energy = StageEnergy(landmarks->chip, meter);
   out.spose = *std::move(landmarks);
   out.landmarks = out.spose.landmarks;
 
@@ -103,8 +99,8 @@ absl::StatusOr<StackPose> EstimateStackPose(const PoseModel& model, spose::SPose
   meter.Restart();
   const backends::Stopwatch solve_watch;
   out.solve = solver.Solve(problem->problem, options.seed);
-  out.pnp_cost.time_ms = solve_watch.ElapsedMs();
-  SetEnergy(out.pnp_cost, out.solve.ok() && out.solve->chip ? &*out.solve->chip : nullptr, meter);
+  out.pnp_ms = solve_watch.ElapsedMs();
+  out.pnp_energy = StageEnergy(out.solve.ok() ? out.solve->chip : std::nullopt, meter);
   if (out.solve.ok()) InliersToLandmarks(out.used, out.solve->inliers);
   return out;
 }

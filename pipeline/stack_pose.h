@@ -12,6 +12,7 @@
 
 #include "absl/status/statusor.h"
 #include "backends/backend.h"
+#include "cost/figures.h"
 #include "events/event_stack.h"
 #include "pipeline/pose_model.h"
 #include "spose/executor.h"
@@ -29,21 +30,16 @@ struct StackPoseOptions {
   uint64_t seed = 0;  // the PnP backend's hypothesis sampling
 };
 
-// What each stage cost; energy is measured or modeled as `source` says.
-struct StageCost {
-  double time_ms = 0;
-  double energy_j = 0;
-  std::string source;
-};
-
 struct StackPose {
   int64_t stack = 0, start_t_us = 0, t_us = 0;  // the stack's index and span; t_us = its end
   int64_t events = 0;
   std::vector<spose::DecodedLandmark> landmarks;  // SPose's estimate, one per model landmark
   std::vector<int> used;                          // the landmarks given to PnP
   spose::SPoseOutput spose;                       // logits, per-layer activity, work counts
-  StageCost spose_cost;
-  StageCost pnp_cost;  // modeled chip energy (dynamic + static) when the solver models a chip
+  // Each stage's wall time and energy (the modeled chip's dynamic + static energy when the stage
+  // ran on one, else the CPU's, measured or modeled).
+  double spose_ms = 0, pnp_ms = 0;
+  cost::Energy spose_energy, pnp_energy;
   // The pose, or why there is none (NOT_FOUND: no pose explains the landmarks; FAILED_PRECONDITION:
   // too few confident landmarks). Inliers index the model's landmarks.
   absl::StatusOr<backends::SolveResult> solve = absl::UnknownError("not solved");

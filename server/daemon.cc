@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <memory>
-#include <mutex>
 #include <thread>
 #include <vector>
 
@@ -14,6 +13,7 @@
 #include "backends/loihi2/chip_mapping.h"
 #include "backends/loihi2/hardware_profile.h"
 #include "backends/registry.h"
+#include "base/mutex.h"
 #include "base/status_macros.h"
 #include "io/text_file.h"
 
@@ -103,16 +103,19 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
       // mapping (O(N)): each size is mapped once. Sizes are bounded by max_points, so is the
       // cache.
       struct Capacities {
-        std::mutex mu;
-        std::vector<int> by_size;  // -1: not mapped yet
+        base::Mutex mu;
+        std::vector<int> by_size ABSL_GUARDED_BY(mu);  // -1: not mapped yet
       };
       auto capacities = std::make_shared<Capacities>();
-      capacities->by_size.assign(static_cast<size_t>(std::clamp(config.max_points, 0, 1 << 20)) + 1,
-                                 -1);
+      {
+        base::MutexLock lock(&capacities->mu);
+        capacities->by_size.assign(
+            static_cast<size_t>(std::clamp(config.max_points, 0, 1 << 20)) + 1, -1);
+      }
       jobs_per_worker = [layout, capacities](const scheduler::JobSpec& job) {
         if (job.size < 1) return 0;
         const auto size = static_cast<size_t>(job.size);
-        std::lock_guard lock(capacities->mu);
+        base::MutexLock lock(&capacities->mu);
         if (size < capacities->by_size.size() && capacities->by_size[size] >= 0) {
           return capacities->by_size[size];
         }
@@ -236,9 +239,9 @@ void Daemon::SetServing(bool serving) {
 
 int Daemon::Shutdown() {
   {
-    std::unique_lock lock(shutdown_mu_);
+    base::MutexLock lock(&shutdown_mu_);
     if (shutting_down_) {
-      shutdown_cv_.wait(lock, [&] { return shut_down_; });
+      while (!shut_down_) shutdown_cv_.Wait(&shutdown_mu_);
       return failed_at_shutdown_;
     }
     shutting_down_ = true;
@@ -273,17 +276,17 @@ int Daemon::Shutdown() {
   // civetweb's listener notices the stop on its next poll: up to ~2 s.
   exposer_.reset();
   {
-    std::lock_guard lock(shutdown_mu_);
+    base::MutexLock lock(&shutdown_mu_);
     failed_at_shutdown_ = failed;
     shut_down_ = true;
   }
-  shutdown_cv_.notify_all();
+  shutdown_cv_.SignalAll();
   return failed;
 }
 
 void Daemon::Wait() {
-  std::unique_lock lock(shutdown_mu_);
-  shutdown_cv_.wait(lock, [&] { return shut_down_; });
+  base::MutexLock lock(&shutdown_mu_);
+  while (!shut_down_) shutdown_cv_.Wait(&shutdown_mu_);
 }
 
 std::shared_ptr<grpc::Channel> Daemon::InProcessChannel() const {

@@ -13,6 +13,7 @@
 
 #include "absl/status/statusor.h"
 #include "backends/registry.h"
+#include "base/mutex.h"
 #include "scheduler/access_queue.h"
 #include "server/daemon_config.h"
 #include "server/pose_service.h"
@@ -80,11 +81,11 @@ class Daemon {
   std::string metrics_address_;
   std::vector<std::string> unavailable_models_;
   std::string health_address_;
-  std::mutex shutdown_mu_;
-  std::condition_variable shutdown_cv_;
-  bool shut_down_ = false;
-  bool shutting_down_ = false;
-  int failed_at_shutdown_ = 0;
+  base::Mutex shutdown_mu_;
+  base::CondVar shutdown_cv_;
+  bool shut_down_ ABSL_GUARDED_BY(shutdown_mu_) = false;
+  bool shutting_down_ ABSL_GUARDED_BY(shutdown_mu_) = false;
+  int failed_at_shutdown_ ABSL_GUARDED_BY(shutdown_mu_) = 0;
 };
 
 }  // namespace neuropose::server

@@ -9,6 +9,7 @@
 #include "absl/strings/str_join.h"
 #include "base/status_macros.h"
 #include "events/raw_format.h"
+#include "server/proto_convert.h"
 
 namespace neuropose::server {
 
@@ -187,7 +188,7 @@ backends::FrontStage MakeSPoseFrontStage(std::shared_ptr<StackJobState> state,
     state->output = *std::move(output);
     backends::FrontStageResult result;
     if (state->output.chip) {
-      const spose::ModeledChipCost& chip = *state->output.chip;
+      const cost::ChipFigures& chip = *state->output.chip;
       state->spose_energy = {.joules = chip.dynamic_energy_j + chip.static_energy_j,
                              .source = "modeled",
                              .detail = absl::StrFormat(
@@ -221,26 +222,14 @@ void FillStackResult(const StackJobState& state, v1::PoseResult& out) {
   }
   for (const int u : state.used) f.add_used(static_cast<uint32_t>(u));
   f.set_compute_ms(state.spose_ms);
-  const neuropnp::WorkCounts& w = state.output.work;
+  const cost::WorkCounts& w = state.output.work;
   f.set_synaptic_ops(static_cast<uint64_t>(w.synaptic_ops));
   f.set_spikes(static_cast<uint64_t>(w.spikes));
   f.set_neuron_updates(static_cast<uint64_t>(w.neuron_updates_active + w.neuron_updates_inactive));
-  f.mutable_energy()->set_joules(state.spose_energy.joules);
-  f.mutable_energy()->set_source(state.spose_energy.source);
-  f.mutable_energy()->set_detail(state.spose_energy.detail);
+  EnergyToProto(state.spose_energy, *f.mutable_energy());
   if (state.output.chip) {
-    const spose::ModeledChipCost& c = *state.output.chip;
-    v1::ChipFigures& chip = *f.mutable_chip();
-    chip.set_profile(c.profile);
-    chip.set_cores(static_cast<uint32_t>(c.cores));
-    chip.set_time_steps(static_cast<uint64_t>(c.time_steps));
-    chip.set_chip_time_s(c.time_s);
-    chip.set_dynamic_energy_j(c.dynamic_energy_j);
-    chip.set_static_energy_j(c.static_energy_j);
-    chip.set_dynamic_power_w(c.time_s > 0 ? c.dynamic_energy_j / c.time_s : 0);
-    chip.set_saturations(static_cast<uint64_t>(c.saturations));
-    chip.set_wraps(static_cast<uint64_t>(c.wraps));
-    f.set_chips(static_cast<uint32_t>(c.chips));
+    ChipFiguresToProto(*state.output.chip, *f.mutable_chip());
+    f.set_chips(static_cast<uint32_t>(state.output.chip->chips));
   }
 }
 

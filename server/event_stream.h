@@ -101,7 +101,7 @@ struct StackJobState {
   std::vector<int> used;
   std::string spose_backend;
   double spose_ms = 0;
-  backends::JobEnergy spose_energy;
+  cost::Energy spose_energy;
 };
 backends::FrontStage MakeSPoseFrontStage(std::shared_ptr<StackJobState> state,
                                          double cpu_power_per_core_w);

@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 #include "backends/registry.h"
+#include "base/mutex.h"
 #include "base/status_macros.h"
 
 namespace neuropose::server {
@@ -108,7 +109,7 @@ class SolveReactor final : public grpc::ServerUnaryReactor {
     scheduler::JobId id = 0;
     bool cancel_now = false;
     {
-      std::lock_guard lock(mu_);
+      base::MutexLock lock(&mu_);
       absl::StatusOr<scheduler::JobId> submitted =
           service.SubmitSolve(std::move(admission->spec),
                               backends::SolveJob{.problem = std::move(admission->problem),
@@ -130,7 +131,7 @@ class SolveReactor final : public grpc::ServerUnaryReactor {
   void OnCancel() override {
     scheduler::JobId id = 0;
     {
-      std::lock_guard lock(mu_);
+      base::MutexLock lock(&mu_);
       cancelled_ = true;
       if (!submitted_) return;
       id = job_id_;
@@ -151,7 +152,7 @@ class SolveReactor final : public grpc::ServerUnaryReactor {
   void OnJobDone(JobOutcome outcome) {
     grpc::Status status;
     {
-      std::lock_guard lock(mu_);  // waits for the constructor to have stored the id
+      base::MutexLock lock(&mu_);  // waits for the constructor to have stored the id
       service_.metrics().RecordJob(outcome, correspondences_);
       service_.metrics().RecordRequest("SolvePnP", outcome.pool.empty() ? kNoBackend : outcome.pool,
                                        outcome.result.status());
@@ -165,13 +166,14 @@ class SolveReactor final : public grpc::ServerUnaryReactor {
 
   PoseServiceImpl& service_;
   grpc::ByteBuffer* raw_response_;
-  v1::PoseResult response_;
   const absl::Time start_;
-  int correspondences_ = 0;
-  std::mutex mu_;
-  bool submitted_ = false;
-  bool cancelled_ = false;
-  scheduler::JobId job_id_ = 0;
+  // The constructor fills these before the job can finish; the lock orders that hand-over.
+  base::Mutex mu_;
+  v1::PoseResult response_ ABSL_GUARDED_BY(mu_);
+  int correspondences_ ABSL_GUARDED_BY(mu_) = 0;
+  bool submitted_ ABSL_GUARDED_BY(mu_) = false;
+  bool cancelled_ ABSL_GUARDED_BY(mu_) = false;
+  scheduler::JobId job_id_ ABSL_GUARDED_BY(mu_) = 0;
 };
 
 }  // namespace
@@ -186,35 +188,35 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
 
   // Called by the method handler once the service has admitted the stream.
   void Start(const ClientIdentity& identity) {
-    std::lock_guard lock(mu_);
+    base::MutexLock lock(&mu_);
     if (finished_) return;  // a drain that began meanwhile already ended the call
     if (service_.draining()) {
-      return FinishLocked(
+      return EndCall(
           grpc::Status(grpc::StatusCode::UNAVAILABLE, "the daemon is draining; retry elsewhere"));
     }
     identity_ = identity;
     last_activity_ = absl::Now();
-    StartReadLocked();
+    StartReading();
   }
 
   // Ends the call at once with `status`; for the method handler.
   void Reject(const grpc::Status& status) {
-    std::lock_guard lock(mu_);
-    if (!finished_) FinishLocked(status);
+    base::MutexLock lock(&mu_);
+    if (!finished_) EndCall(status);
   }
 
   // Stops reading. Returns the status to Finish with now, if the stream has nothing left to
   // answer; the caller must then call Finish (outside its locks: OnDone may run inline).
   std::optional<grpc::Status> Drain() {
-    std::lock_guard lock(mu_);
+    base::MutexLock lock(&mu_);
     draining_ = true;
-    return TakeFinishLocked();
+    return TakeFinish();
   }
 
   // When the stream has waited for a frame for longer than `timeout` with nothing in flight:
   // marks it finished and returns the status to Finish with (as Drain does).
   std::optional<grpc::Status> TakeIdleFinish(absl::Time now, absl::Duration timeout) {
-    std::lock_guard lock(mu_);
+    base::MutexLock lock(&mu_);
     if (finished_ || !reading_ || writing_ || in_flight_ > 0 || outstanding_jobs_ > 0 ||
         now - last_activity_ < timeout) {
       return std::nullopt;
@@ -229,7 +231,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
   }
 
   void OnReadDone(bool ok) override {
-    std::lock_guard lock(mu_);
+    base::MutexLock lock(&mu_);
     reading_ = false;
     last_activity_ = absl::Now();
     // A frame that arrives after the call was finished (drain) is not taken: the client saw
@@ -237,18 +239,18 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
     if (finished_) return;
     if (!ok) {
       reads_done_ = true;
-      return MaybeFinishLocked();
+      return MaybeFinish();
     }
     frame_.Clear();
     if (!ParseRaw(read_buffer_, frame_)) {
-      FailFrameLocked(absl::InvalidArgumentError(
+      FailFrame(absl::InvalidArgumentError(
           absl::StrCat("frame ", next_index_, " of this stream (", read_buffer_.Length(),
                        " bytes) is not a neuropose.v1.PoseFrame (protobuf); it was skipped")));
     } else if (frame_.has_events() && frame_.has_request()) {
-      FailFrameLocked(absl::InvalidArgumentError(
+      FailFrame(absl::InvalidArgumentError(
           "a frame carries either `request` or `events`, not both; it was skipped"));
     } else if (frame_.has_events()) {
-      ReadEventsLocked();
+      ReadEvents();
     } else {
       const uint64_t index = next_index_++;
       ++in_flight_;
@@ -257,33 +259,33 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
       slot.result.set_sequence(frame_.sequence());
       slot.result.set_id(frame_.request().id());
       slot.result.set_requested_backend(frame_.request().options().backend());
-      absl::Status admitted = AdmitLocked(index, slot);
-      if (!admitted.ok()) FailSlotLocked(slot, admitted);
+      absl::Status admitted = AdmitFrame(index, slot);
+      if (!admitted.ok()) FailSlot(slot, admitted);
     }
-    if (!cancelled_ && !draining_ && in_flight_ < service_.stream_window()) StartReadLocked();
-    TryWriteLocked();
+    if (!cancelled_ && !draining_ && in_flight_ < service_.stream_window()) StartReading();
+    TryWrite();
   }
 
   void OnWriteDone(bool ok) override {
-    std::lock_guard lock(mu_);
+    base::MutexLock lock(&mu_);
     writing_ = false;
     --in_flight_;
     if (!ok) {
       // The client went away: nothing more can be delivered.
-      CancelQueuedLocked();
+      CancelQueued();
     }
     if (!reading_ && !reads_done_ && !cancelled_ && !draining_ && !finished_ &&
         in_flight_ < service_.stream_window()) {
-      StartReadLocked();
+      StartReading();
     }
-    TryWriteLocked();
-    MaybeFinishLocked();
+    TryWrite();
+    MaybeFinish();
   }
 
   void OnCancel() override {
-    std::lock_guard lock(mu_);
-    CancelQueuedLocked();
-    MaybeFinishLocked();
+    base::MutexLock lock(&mu_);
+    CancelQueued();
+    MaybeFinish();
   }
 
   void OnDone() override {
@@ -302,23 +304,23 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
     std::shared_ptr<StackJobState> stack;  // event input: the stack and SPose's output
   };
 
-  void FailSlotLocked(Slot& slot, const absl::Status& status) {
+  void FailSlot(Slot& slot, const absl::Status& status) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     service_.metrics().RecordRequest("StreamPoses", kNoBackend, status);
     SetStatus(status, slot.result);
     slot.ready = true;
   }
 
   // A frame refused as a whole: one answer, echoing what could be read of it.
-  void FailFrameLocked(const absl::Status& status) {
+  void FailFrame(const absl::Status& status) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     const uint64_t index = next_index_++;
     ++in_flight_;
     Slot& slot = slots_[index];
     slot.result.set_sequence(frame_.sequence());
-    FailSlotLocked(slot, status);
+    FailSlot(slot, status);
   }
 
   // The checks every frame passes before its work is queued.
-  absl::Status CheckFrameLocked() {
+  absl::Status CheckFrame() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     if (cancelled_) return absl::CancelledError("the stream was cancelled");
     if (draining_) return absl::UnavailableError("the daemon is draining; retry elsewhere");
     if (has_sequence_ && frame_.sequence() <= last_sequence_) {
@@ -332,9 +334,9 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
 
   // An event chunk: one slot per stack it completes (none is possible), or one slot with the
   // chunk's error.
-  void ReadEventsLocked() {
+  void ReadEvents() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     const v1::EventChunk& chunk = frame_.events();
-    absl::Status status = CheckFrameLocked();
+    absl::Status status = CheckFrame();
     if (status.ok() && events_ == nullptr) {
       if (!events_refused_.ok() && chunk.model().empty()) {
         status = absl::FailedPreconditionError(
@@ -374,7 +376,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
       Slot& slot = slots_[index];
       slot.result.set_sequence(frame_.sequence());
       slot.result.set_requested_backend(chunk.options().backend());
-      FailSlotLocked(slot, fed.ok() ? status : fed.status());
+      FailSlot(slot, fed.ok() ? status : fed.status());
       if (!fed.ok()) return;
     }
     for (EventStream::Completed& done : fed->completed) {
@@ -392,12 +394,12 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
       info.set_end_t_us(done.end_t_us);
       if (done.stack != nullptr) info.set_events(static_cast<uint64_t>(done.stack->info().events));
       if (done.stack == nullptr) {
-        FailSlotLocked(
-            slot, absl::FailedPreconditionError(absl::StrCat(
-                      done.last_index == done.first_index
-                          ? absl::StrCat("stack ", done.first_index)
-                          : absl::StrCat("stacks ", done.first_index, "..", done.last_index),
-                      " (", done.start_t_us, "..", done.end_t_us, " us) had no events: no pose")));
+        FailSlot(slot,
+                 absl::FailedPreconditionError(absl::StrCat(
+                     done.last_index == done.first_index
+                         ? absl::StrCat("stack ", done.first_index)
+                         : absl::StrCat("stacks ", done.first_index, "..", done.last_index),
+                     " (", done.start_t_us, "..", done.end_t_us, " us) had no events: no pose")));
         continue;
       }
       auto state = std::make_shared<StackJobState>();
@@ -407,16 +409,17 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
       state->options.seed = event_options_.seed();
       slot.stack = state;
       slot.correspondences = static_cast<int>(events_->model().points3d.size());
-      absl::Status admitted = SubmitStackLocked(index, slot, std::move(state));
-      if (!admitted.ok()) FailSlotLocked(slot, admitted);
+      absl::Status admitted = SubmitStack(index, slot, std::move(state));
+      if (!admitted.ok()) FailSlot(slot, admitted);
     }
   }
 
-  absl::Status SubmitStackLocked(uint64_t index, Slot& slot, std::shared_ptr<StackJobState> state) {
+  absl::Status SubmitStack(uint64_t index, Slot& slot, std::shared_ptr<StackJobState> state)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     ASSIGN_OR_RETURN(scheduler::JobSpec spec,
                      service_.JobSpecFor(identity_, event_options_, DeadlineOf(context_)));
     // The front stage supplies the problem.
-    return SubmitLocked(
+    return SubmitJob(
         index, slot, std::move(spec),
         backends::SolveJob{.seed = event_options_.seed(),
                            .network = event_options_.network(),
@@ -424,21 +427,21 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
                                std::move(state), service_.host_cpu_power().watts_per_core)});
   }
 
-  absl::Status AdmitLocked(uint64_t index, Slot& slot) {
-    RETURN_IF_ERROR(CheckFrameLocked());
+  absl::Status AdmitFrame(uint64_t index, Slot& slot) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    RETURN_IF_ERROR(CheckFrame());
     ASSIGN_OR_RETURN(PoseServiceImpl::Admission admission,
                      service_.Admit(identity_, frame_.request(), DeadlineOf(context_)));
     slot.correspondences = static_cast<int>(admission.problem.points2d.size());
-    return SubmitLocked(index, slot, std::move(admission.spec),
-                        backends::SolveJob{.problem = std::move(admission.problem),
-                                           .seed = admission.seed,
-                                           .network = admission.network});
+    return SubmitJob(index, slot, std::move(admission.spec),
+                     backends::SolveJob{.problem = std::move(admission.problem),
+                                        .seed = admission.seed,
+                                        .network = admission.network});
   }
 
   // Queues slot `index`'s job. The queue never calls back from inside Submit, so holding mu_
   // here is safe.
-  absl::Status SubmitLocked(uint64_t index, Slot& slot, scheduler::JobSpec spec,
-                            backends::SolveJob job) {
+  absl::Status SubmitJob(uint64_t index, Slot& slot, scheduler::JobSpec spec,
+                         backends::SolveJob job) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     ASSIGN_OR_RETURN(
         scheduler::JobId id,
         service_.SubmitSolve(std::move(spec), std::move(job), [this, index](JobOutcome outcome) {
@@ -453,35 +456,37 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
   // On a worker thread (not a gRPC reaction): Finish is called after mu_ is released, because
   // OnDone, which deletes this, may run as soon as it is.
   void OnJobDone(uint64_t index, JobOutcome outcome) {
-    std::unique_lock lock(mu_);
-    --outstanding_jobs_;
-    Slot& slot = slots_[index];
-    slot.queued = false;
-    service_.metrics().RecordJob(outcome, slot.correspondences);
-    service_.metrics().RecordRequest(
-        "StreamPoses", outcome.pool.empty() ? kNoBackend : outcome.pool, outcome.result.status());
-    if (slot.stack && outcome.result.ok()) {
-      pipeline::InliersToLandmarks(slot.stack->used, outcome.result->inliers);
+    std::optional<grpc::Status> finish;
+    {
+      base::MutexLock lock(&mu_);
+      --outstanding_jobs_;
+      Slot& slot = slots_[index];
+      slot.queued = false;
+      service_.metrics().RecordJob(outcome, slot.correspondences);
+      service_.metrics().RecordRequest(
+          "StreamPoses", outcome.pool.empty() ? kNoBackend : outcome.pool, outcome.result.status());
+      if (slot.stack && outcome.result.ok()) {
+        pipeline::InliersToLandmarks(slot.stack->used, outcome.result->inliers);
+      }
+      FillResult(outcome, absl::ToDoubleMilliseconds(absl::Now() - slot.start), slot.result);
+      if (slot.stack) {
+        FillStackResult(*slot.stack, slot.result);
+        slot.stack.reset();  // its stack's bytes go back to the budgets once the job lets go too
+        service_.metrics().SetStackMemory(service_.stack_memory()->total_bytes());
+      }
+      slot.ready = true;
+      TryWrite();
+      finish = TakeFinish();
     }
-    FillResult(outcome, absl::ToDoubleMilliseconds(absl::Now() - slot.start), slot.result);
-    if (slot.stack) {
-      FillStackResult(*slot.stack, slot.result);
-      slot.stack.reset();  // its stack's bytes go back to the budgets once the job lets go too
-      service_.metrics().SetStackMemory(service_.stack_memory()->total_bytes());
-    }
-    slot.ready = true;
-    TryWriteLocked();
-    std::optional<grpc::Status> finish = TakeFinishLocked();
-    lock.unlock();
     if (finish) Finish(*finish);
   }
 
-  void StartReadLocked() {
+  void StartReading() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     reading_ = true;
     StartRead(&read_buffer_);
   }
 
-  void TryWriteLocked() {
+  void TryWrite() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     if (writing_ || finished_ || cancelled_) return;
     auto it = slots_.find(next_write_);
     if (it == slots_.end() || !it->second.ready) return;
@@ -495,21 +500,21 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
 
   // Withdraws this stream's queued jobs. Their callbacks come from inside Cancel, and take
   // mu_, so it is released around each call.
-  void CancelQueuedLocked() {
+  void CancelQueued() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     cancelled_ = true;
     std::vector<scheduler::JobId> queued;
     for (const auto& [index, slot] : slots_) {
       if (slot.queued) queued.push_back(slot.job);
     }
-    mu_.unlock();
+    mu_.Unlock();
     for (scheduler::JobId id : queued) service_.queue().Cancel(id);
-    mu_.lock();
+    mu_.Lock();
   }
 
   // The status to end the call with when nothing is left to read, write or wait for; marks
   // the call finished so that nobody else finishes it.
   // A read may still be outstanding: gRPC completes it with ok = false after Finish.
-  std::optional<grpc::Status> TakeFinishLocked() {
+  std::optional<grpc::Status> TakeFinish() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     if (finished_ || writing_ || outstanding_jobs_ > 0) return std::nullopt;
     std::optional<grpc::Status> status;
     if (cancelled_) {
@@ -530,39 +535,40 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
   }
 
   // Inside a gRPC reaction, which holds the call alive until it returns.
-  void MaybeFinishLocked() {
-    if (std::optional<grpc::Status> status = TakeFinishLocked()) Finish(*status);
+  void MaybeFinish() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (std::optional<grpc::Status> status = TakeFinish()) Finish(*status);
   }
 
-  void FinishLocked(const grpc::Status& status) {
+  void EndCall(const grpc::Status& status) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     finished_ = true;
     Finish(status);
   }
 
   PoseServiceImpl& service_;
   grpc::CallbackServerContext* context_;
-  ClientIdentity identity_;
-  std::mutex mu_;
-  grpc::ByteBuffer read_buffer_;
-  v1::PoseFrame frame_;  // read_buffer_, parsed
-  grpc::ByteBuffer write_buffer_;
-  std::unique_ptr<EventStream> events_;  // from the first event chunk
-  v1::SolveOptions event_options_;
-  absl::Status events_refused_;  // why the stream's first event chunk was refused
-  std::map<uint64_t, Slot> slots_;
-  uint64_t next_index_ = 0;
-  uint64_t next_write_ = 0;
-  int in_flight_ = 0;
-  int outstanding_jobs_ = 0;
-  bool has_sequence_ = false;
-  uint64_t last_sequence_ = 0;
-  absl::Time last_activity_;  // the last frame read, or the start
-  bool reading_ = false;
-  bool writing_ = false;
-  bool reads_done_ = false;
-  bool cancelled_ = false;
-  bool draining_ = false;
-  bool finished_ = false;
+  base::Mutex mu_;
+  ClientIdentity identity_ ABSL_GUARDED_BY(mu_);
+  grpc::ByteBuffer read_buffer_ ABSL_GUARDED_BY(mu_);
+  v1::PoseFrame frame_ ABSL_GUARDED_BY(mu_);  // read_buffer_, parsed
+  grpc::ByteBuffer write_buffer_ ABSL_GUARDED_BY(mu_);
+  std::unique_ptr<EventStream> events_ ABSL_GUARDED_BY(mu_);  // from the first event chunk
+  v1::SolveOptions event_options_ ABSL_GUARDED_BY(mu_);
+  absl::Status events_refused_
+      ABSL_GUARDED_BY(mu_);  // why the stream's first event chunk was refused
+  std::map<uint64_t, Slot> slots_ ABSL_GUARDED_BY(mu_);
+  uint64_t next_index_ ABSL_GUARDED_BY(mu_) = 0;
+  uint64_t next_write_ ABSL_GUARDED_BY(mu_) = 0;
+  int in_flight_ ABSL_GUARDED_BY(mu_) = 0;
+  int outstanding_jobs_ ABSL_GUARDED_BY(mu_) = 0;
+  bool has_sequence_ ABSL_GUARDED_BY(mu_) = false;
+  uint64_t last_sequence_ ABSL_GUARDED_BY(mu_) = 0;
+  absl::Time last_activity_ ABSL_GUARDED_BY(mu_);  // the last frame read, or the start
+  bool reading_ ABSL_GUARDED_BY(mu_) = false;
+  bool writing_ ABSL_GUARDED_BY(mu_) = false;
+  bool reads_done_ ABSL_GUARDED_BY(mu_) = false;
+  bool cancelled_ ABSL_GUARDED_BY(mu_) = false;
+  bool draining_ ABSL_GUARDED_BY(mu_) = false;
+  bool finished_ ABSL_GUARDED_BY(mu_) = false;
 };
 
 PoseServiceImpl::PoseServiceImpl(const DaemonConfig& config, scheduler::AccessQueue* queue,
@@ -579,14 +585,18 @@ PoseServiceImpl::PoseServiceImpl(const DaemonConfig& config, scheduler::AccessQu
                                               int64_t{config.max_stack_mib_per_client} << 20)) {
   if (config_.stream_idle_timeout_ms > 0) {
     // Checks a few times per timeout, at most once a second.
-    const auto period =
-        std::chrono::milliseconds(std::clamp(config_.stream_idle_timeout_ms / 4, 10, 1000));
+    const absl::Duration period =
+        absl::Milliseconds(std::clamp(config_.stream_idle_timeout_ms / 4, 10, 1000));
     reaper_ = std::thread([this, period] {
-      std::unique_lock lock(reaper_mu_);
-      while (!reaper_cv_.wait_for(lock, period, [this] { return stop_reaper_; })) {
-        lock.unlock();
+      for (;;) {
+        {
+          base::MutexLock lock(&reaper_mu_);
+          const absl::Time wake = absl::Now() + period;
+          while (!stop_reaper_ && !reaper_cv_.WaitWithDeadline(&reaper_mu_, wake)) {
+          }
+          if (stop_reaper_) return;
+        }
         ReapIdleStreams();
-        lock.lock();
       }
     });
   }
@@ -594,10 +604,10 @@ PoseServiceImpl::PoseServiceImpl(const DaemonConfig& config, scheduler::AccessQu
 
 PoseServiceImpl::~PoseServiceImpl() {
   {
-    std::lock_guard lock(reaper_mu_);
+    base::MutexLock lock(&reaper_mu_);
     stop_reaper_ = true;
   }
-  reaper_cv_.notify_all();
+  reaper_cv_.SignalAll();
   if (reaper_.joinable()) reaper_.join();
 }
 
@@ -676,7 +686,7 @@ grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* PoseServiceImpl::St
     grpc::CallbackServerContext* context) {
   auto* stream = new PoseStreamReactor(*this, context);
   {
-    std::lock_guard lock(streams_mu_);
+    base::MutexLock lock(&streams_mu_);
     streams_.insert(stream);
   }
   open_streams_.fetch_add(1);
@@ -694,7 +704,7 @@ grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* PoseServiceImpl::St
 
 absl::Status PoseServiceImpl::AdmitStream(const ClientIdentity& identity,
                                           PoseStreamReactor* stream) {
-  std::lock_guard lock(streams_mu_);
+  base::MutexLock lock(&streams_mu_);
   if (static_cast<int>(admitted_.size()) >= config_.max_streams) {
     metrics_->BudgetRefused("max_streams");
     return absl::ResourceExhaustedError(absl::StrCat(
@@ -715,7 +725,7 @@ absl::Status PoseServiceImpl::AdmitStream(const ClientIdentity& identity,
 
 void PoseServiceImpl::StreamEnded(PoseStreamReactor* stream) {
   {
-    std::lock_guard lock(streams_mu_);
+    base::MutexLock lock(&streams_mu_);
     streams_.erase(stream);
     if (auto it = admitted_.find(stream); it != admitted_.end()) {
       auto client = client_streams_.find(it->second);
@@ -733,7 +743,7 @@ void PoseServiceImpl::ReapIdleStreams() {
   // As in BeginDrain: a stream marked finished cannot end before its Finish below.
   std::vector<std::pair<PoseStreamReactor*, grpc::Status>> to_finish;
   {
-    std::lock_guard lock(streams_mu_);
+    base::MutexLock lock(&streams_mu_);
     for (PoseStreamReactor* stream : streams_) {
       if (std::optional<grpc::Status> status = stream->TakeIdleFinish(now, timeout)) {
         to_finish.emplace_back(stream, *status);
@@ -749,7 +759,7 @@ void PoseServiceImpl::BeginDrain() {
   // valid after streams_mu_ is released.
   std::vector<std::pair<PoseStreamReactor*, grpc::Status>> to_finish;
   {
-    std::lock_guard lock(streams_mu_);
+    base::MutexLock lock(&streams_mu_);
     for (PoseStreamReactor* stream : streams_) {
       if (std::optional<grpc::Status> status = stream->Drain()) {
         to_finish.emplace_back(stream, *status);

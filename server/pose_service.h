@@ -3,14 +3,13 @@
 #pragma once
 
 #include <atomic>
-#include <condition_variable>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <set>
 #include <string>
 #include <thread>
 
+#include "base/mutex.h"
 #include "neuropose/v1/pose_service.grpc.pb.h"
 #include "scheduler/access_queue.h"
 #include "server/client_identity.h"
@@ -102,13 +101,14 @@ class PoseServiceImpl final : public PoseServiceBase {
   const std::shared_ptr<StackMemoryLedger> stack_memory_;
   std::atomic<bool> draining_{false};
   std::atomic<int> open_streams_{0};
-  std::mutex streams_mu_;
-  std::set<PoseStreamReactor*> streams_;
-  std::map<PoseStreamReactor*, std::string> admitted_;  // admitted streams and their client
-  std::map<std::string, int> client_streams_;           // admitted streams per client
-  std::mutex reaper_mu_;
-  std::condition_variable reaper_cv_;
-  bool stop_reaper_ = false;
+  base::Mutex streams_mu_;
+  std::set<PoseStreamReactor*> streams_ ABSL_GUARDED_BY(streams_mu_);
+  // Admitted streams and their client, and admitted streams per client.
+  std::map<PoseStreamReactor*, std::string> admitted_ ABSL_GUARDED_BY(streams_mu_);
+  std::map<std::string, int> client_streams_ ABSL_GUARDED_BY(streams_mu_);
+  base::Mutex reaper_mu_;
+  base::CondVar reaper_cv_;
+  bool stop_reaper_ ABSL_GUARDED_BY(reaper_mu_) = false;
   std::thread reaper_;
 };
 

@@ -71,6 +71,28 @@ absl::StatusOr<geometry::PnPProblem> ProblemFromRequest(const v1::SolveRequest& 
   return problem;
 }
 
+void EnergyToProto(const cost::Energy& energy, v1::Energy& out) {
+  out.set_joules(energy.joules);
+  out.set_source(energy.source);
+  out.set_detail(energy.detail);
+}
+
+void ChipFiguresToProto(const cost::ChipFigures& c, v1::ChipFigures& chip) {
+  chip.set_profile(c.profile);
+  chip.set_cores(static_cast<uint32_t>(c.cores));
+  chip.set_problems_per_chip(static_cast<uint32_t>(c.problems_per_chip));
+  chip.set_time_steps(static_cast<uint64_t>(c.time_steps));
+  chip.set_chip_time_s(c.chip_time_s);
+  chip.set_dynamic_energy_j(c.dynamic_energy_j);
+  chip.set_static_energy_j(c.static_energy_j);
+  chip.set_dynamic_power_w(c.dynamic_power_w);
+  chip.set_saturations(static_cast<uint64_t>(c.saturations));
+  chip.set_wraps(static_cast<uint64_t>(c.wraps));
+  chip.set_weight_clips(static_cast<uint64_t>(c.weight_clips));
+  chip.set_jobs_on_chip(static_cast<uint32_t>(c.jobs_on_chip));
+  chip.set_lanes(static_cast<uint32_t>(c.lanes));
+}
+
 void SetStatus(const absl::Status& status, v1::PoseResult& out) {
   out.mutable_status()->set_code(static_cast<int>(status.code()));
   out.mutable_status()->set_message(ValidUtf8(status.message()));
@@ -137,10 +159,7 @@ void FillResult(const JobOutcome& outcome, double total_ms, v1::PoseResult& out)
   pose.mutable_quaternion()->set_y(q.y());
   pose.mutable_quaternion()->set_z(q.z());
   for (int index : result.inliers) out.add_inliers(static_cast<uint32_t>(index));
-  v1::Energy& energy = *out.mutable_energy();
-  energy.set_joules(outcome.energy.joules);
-  energy.set_source(outcome.energy.source);
-  energy.set_detail(outcome.energy.detail);
+  EnergyToProto(outcome.energy, *out.mutable_energy());
   v1::BackendFigures& figures = *out.mutable_figures();
   figures.set_hypotheses(static_cast<uint32_t>(result.hypotheses));
   figures.set_refined(result.refined);
@@ -157,23 +176,7 @@ void FillResult(const JobOutcome& outcome, double total_ms, v1::PoseResult& out)
     net.set_synaptic_ops(static_cast<uint64_t>(n.work.synaptic_ops));
     net.set_spikes(static_cast<uint64_t>(n.work.spikes));
   }
-  if (result.chip) {
-    const backends::ChipFigures& c = *result.chip;
-    v1::ChipFigures& chip = *figures.mutable_chip();
-    chip.set_profile(c.profile);
-    chip.set_cores(static_cast<uint32_t>(c.cores));
-    chip.set_problems_per_chip(static_cast<uint32_t>(c.problems_per_chip));
-    chip.set_time_steps(static_cast<uint64_t>(c.time_steps));
-    chip.set_chip_time_s(c.chip_time_s);
-    chip.set_dynamic_energy_j(c.dynamic_energy_j);
-    chip.set_static_energy_j(c.static_energy_j);
-    chip.set_dynamic_power_w(c.dynamic_power_w);
-    chip.set_saturations(static_cast<uint64_t>(c.saturations));
-    chip.set_wraps(static_cast<uint64_t>(c.wraps));
-    chip.set_weight_clips(static_cast<uint64_t>(c.weight_clips));
-    chip.set_jobs_on_chip(static_cast<uint32_t>(c.jobs_on_chip));
-    chip.set_lanes(static_cast<uint32_t>(c.lanes));
-  }
+  if (result.chip) ChipFiguresToProto(*result.chip, *figures.mutable_chip());
 }
 
 }  // namespace neuropose::server

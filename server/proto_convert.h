@@ -5,6 +5,7 @@
 
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "cost/figures.h"
 #include "geometry/types.h"
 #include "neuropose/v1/pose_service.pb.h"
 #include "server/solve_jobs.h"
@@ -24,6 +25,11 @@ absl::StatusOr<geometry::PnPProblem> ProblemFromRequest(const v1::SolveRequest& 
 
 // Fills the pose, inliers, backend and figures of `out` from a finished job (status OK).
 void FillResult(const JobOutcome& outcome, double total_ms, v1::PoseResult& out);
+
+// The one conversion of each cost type to the wire (chips' `chips` travels beside, in
+// SPoseFigures, and the report-only breakdown stays behind).
+void EnergyToProto(const cost::Energy& energy, v1::Energy& out);
+void ChipFiguresToProto(const cost::ChipFigures& chip, v1::ChipFigures& out);
 
 // The status, its message made valid UTF-8 (ValidUtf8): a message can quote what a client sent
 // (a RAW header line), and a proto3 string that is not UTF-8 makes the whole PoseResult

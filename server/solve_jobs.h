@@ -24,7 +24,7 @@ struct JobOutcome {
   std::string fallback_reason;
   double queue_ms = 0;
   double compute_ms = 0;  // the front stage's and the solve's
-  backends::JobEnergy energy;
+  cost::Energy energy;
   // Jobs the worker took together (packed onto one emulated chip); 1 when alone.
   int jobs_on_worker = 1;
 };

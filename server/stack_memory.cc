@@ -23,7 +23,7 @@ StackMemoryLedger::Charge::~Charge() {
 
 absl::StatusOr<std::unique_ptr<StackMemoryLedger::Charge>> StackMemoryLedger::Take(
     const std::string& client, const StreamTotal& stream, int64_t bytes, const char** refused_by) {
-  std::lock_guard lock(mu_);
+  base::MutexLock lock(&mu_);
   if (*stream + bytes > per_stream_) {
     if (refused_by != nullptr) *refused_by = kStreamBudget;
     return absl::ResourceExhaustedError(absl::StrFormat(
@@ -47,7 +47,7 @@ absl::StatusOr<std::unique_ptr<StackMemoryLedger::Charge>> StackMemoryLedger::Ta
 }
 
 void StackMemoryLedger::Return(const std::string& client, int64_t* stream, int64_t bytes) {
-  std::lock_guard lock(mu_);
+  base::MutexLock lock(&mu_);
   *stream -= bytes;
   total_ -= bytes;
   auto it = clients_.find(client);
@@ -55,12 +55,12 @@ void StackMemoryLedger::Return(const std::string& client, int64_t* stream, int64
 }
 
 int64_t StackMemoryLedger::total_bytes() const {
-  std::lock_guard lock(mu_);
+  base::MutexLock lock(&mu_);
   return total_;
 }
 
 int64_t StackMemoryLedger::client_bytes(const std::string& client) const {
-  std::lock_guard lock(mu_);
+  base::MutexLock lock(&mu_);
   auto it = clients_.find(client);
   return it == clients_.end() ? 0 : it->second;
 }

@@ -5,12 +5,12 @@
 
 #include <cstdint>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <unordered_map>
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "base/mutex.h"
 #include "events/event_stack.h"
 
 namespace neuropose::server {
@@ -70,9 +70,9 @@ class StackMemoryLedger : public std::enable_shared_from_this<StackMemoryLedger>
 
   const int64_t per_stream_;
   const int64_t per_client_;
-  mutable std::mutex mu_;
-  int64_t total_ = 0;
-  std::unordered_map<std::string, int64_t> clients_;  // only clients holding bytes
+  mutable base::Mutex mu_;
+  int64_t total_ ABSL_GUARDED_BY(mu_) = 0;
+  std::unordered_map<std::string, int64_t> clients_ ABSL_GUARDED_BY(mu_);  // clients holding bytes
 };
 
 // A completed stack kept for its job: its times and sizes, and per frame its nonzero cells with

@@ -8,8 +8,9 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "cost/figures.h"
+#include "cost/work_counts.h"
 #include "events/event_stack.h"
-#include "neuropnp/work_counts.h"
 #include "spose/simcc.h"
 
 namespace neuropose::spose {
@@ -24,18 +25,6 @@ struct LayerActivity {
   int64_t synaptic_ops = 0;  // weight accumulations done
 };
 
-// A stack's cost on a modeled chip (executors that model one, e.g. loihi2): every figure is
-// modeled from the work counts and the named hardware profile's constants.
-struct ModeledChipCost {
-  std::string profile;
-  std::string source = "modeled";
-  int cores = 0, chips = 0;
-  int64_t time_steps = 0;
-  double time_s = 0, dynamic_energy_j = 0, static_energy_j = 0;
-  // Times the integer datapath saturated a state or wrapped an accumulator during the stack.
-  int64_t saturations = 0, wraps = 0;
-};
-
 struct SPoseOutput {
   // The last frame's logits, [landmarks][x_bins] and [landmarks][y_bins].
   std::vector<float> x_logits;
@@ -44,8 +33,8 @@ struct SPoseOutput {
   std::vector<LayerActivity> layers;
   // Totals over the stack: time_steps = J, synaptic_ops and spikes summed, every neuron
   // updated every step (neuron_updates_active).
-  neuropnp::WorkCounts work;
-  std::optional<ModeledChipCost> chip;
+  cost::WorkCounts work;
+  std::optional<cost::ChipFigures> chip;  // executors that model a chip (loihi2)
 };
 
 class SPoseExecutor {

@@ -365,7 +365,7 @@ TEST(HypothesisLanes, RoundsOfLanesTakeTheLongestHypothesisEach) {
   EXPECT_EQ(LanedWork(result, 1, neurons), result.work);
   // A fixed schedule: every hypothesis takes as long, so 8 lanes need ceil(20 / 8) = 3 rounds.
   const int64_t per_hypothesis = result.hypothesis_steps.front();
-  const neuropnp::WorkCounts laned = LanedWork(result, 8, neurons);
+  const cost::WorkCounts laned = LanedWork(result, 8, neurons);
   EXPECT_EQ(laned.time_steps, 3 * per_hypothesis + result.local_optimization_steps);
   EXPECT_EQ(laned.synaptic_ops, result.work.synaptic_ops);
   EXPECT_EQ(laned.spikes, result.work.spikes);

@@ -294,14 +294,14 @@ TEST(EnergyModelTest, ModelCostEqualsTheHandComputedSums) {
   EXPECT_DOUBLE_EQ(BarrierNs(mapping, profile), 160);
   EXPECT_DOUBLE_EQ(SpikeEnergyPj(mapping, profile), 2 * 2 + 1 * 3 + 0.5 * 4);
 
-  const neuropnp::WorkCounts work{.time_steps = 10,
-                                  .neuron_updates_active = 1000,
-                                  .neuron_updates_inactive = 500,
-                                  .synaptic_ops = 2000,
-                                  .spikes = 100};
-  const ChipCost cost = ModelCost(work, mapping, profile);
+  const cost::WorkCounts work{.time_steps = 10,
+                              .neuron_updates_active = 1000,
+                              .neuron_updates_inactive = 500,
+                              .synaptic_ops = 2000,
+                              .spikes = 100};
+  const cost::ChipFigures cost = ModelCost(work, mapping, profile);
   // max((1000 * 8 + 500 * 4) * 0.5, 2000 * 2 * 0.25) + 10 * 160 = 5000 + 1600 ns.
-  EXPECT_DOUBLE_EQ(cost.time_s, 6600e-9);
+  EXPECT_DOUBLE_EQ(cost.chip_time_s, 6600e-9);
   EXPECT_DOUBLE_EQ(cost.barrier_time_s, 1600e-9);
   // 1000 * 80 + 500 * 50 + 2000 * 20 + 100 * 9 pJ.
   EXPECT_DOUBLE_EQ(cost.dynamic_energy_j, 145900e-12);
@@ -314,14 +314,14 @@ TEST(EnergyModelTest, ModelCostEqualsTheHandComputedSums) {
   EXPECT_EQ(cost.cores, 10);
 
   // Phases are priced one by one: a synapse-bound phase and a neuron-bound one.
-  const neuropnp::WorkCounts synapse_bound{.time_steps = 1, .synaptic_ops = 10000};
-  const std::vector<neuropnp::WorkCounts> phases = {work, synapse_bound};
-  const ChipCost both = ModelCost(phases, mapping, profile);
-  EXPECT_DOUBLE_EQ(both.time_s, 6600e-9 + (10000 * 2 * 0.25 + 160) * 1e-9);
+  const cost::WorkCounts synapse_bound{.time_steps = 1, .synaptic_ops = 10000};
+  const std::vector<cost::WorkCounts> phases = {work, synapse_bound};
+  const cost::ChipFigures both = ModelCost(phases, mapping, profile);
+  EXPECT_DOUBLE_EQ(both.chip_time_s, 6600e-9 + (10000 * 2 * 0.25 + 160) * 1e-9);
   EXPECT_DOUBLE_EQ(both.dynamic_energy_j, (145900 + 10000 * 20) * 1e-12);
   EXPECT_EQ(both.time_steps, 11);
 
-  EXPECT_DOUBLE_EQ(ModelCost(neuropnp::WorkCounts{}, mapping, profile).dynamic_power_w, 0);
+  EXPECT_DOUBLE_EQ(ModelCost(cost::WorkCounts{}, mapping, profile).dynamic_power_w, 0);
 }
 
 TEST(EnergyModelTest, PaperMappingBarrierAndSpikeEnergy) {
@@ -343,33 +343,33 @@ TEST(EnergyModelTest, PaperSettingsLandInAPlausibleRegime) {
   // The expected sample: 6 gates open; 3 to 6 outliers of 15 leave ~11 inliers.
   const int gated = 6, inliers = 11;
   const int64_t L = paper.hypotheses, K = paper.inverse_iterations, G = paper.gradient_steps;
-  const std::vector<neuropnp::WorkCounts> phases = {
+  const std::vector<cost::WorkCounts> phases = {
       neuropnp::SamplingWork(neurons, gated).Repeated(L),
       neuropnp::GradientStepWork(neurons, gated).Repeated(L * K * G),
       neuropnp::InstallBiasWork(neurons).Repeated(L * K),
       neuropnp::VerificationWork(neurons, inliers).Repeated(L)};
-  const ChipCost cost = ModelCost(phases, *mapping, profile);
+  const cost::ChipFigures cost = ModelCost(phases, *mapping, profile);
   EXPECT_EQ(cost.time_steps, L * (1 + K * (2 * G + 1) + 2));
   EXPECT_EQ(cost.source, "modeled");
   EXPECT_EQ(cost.profile, "loihi2-davies2018");
 
-  neuropnp::WorkCounts total;
-  for (const neuropnp::WorkCounts& phase : phases) total += phase;
-  const ChipCost aggregated = ModelCost(total, *mapping, profile);
+  cost::WorkCounts total;
+  for (const cost::WorkCounts& phase : phases) total += phase;
+  const cost::ChipFigures aggregated = ModelCost(total, *mapping, profile);
   // The max of sums never exceeds the sum of per-phase maxes.
-  EXPECT_LE(aggregated.time_s, cost.time_s * (1 + 1e-12));
+  EXPECT_LE(aggregated.chip_time_s, cost.chip_time_s * (1 + 1e-12));
   EXPECT_DOUBLE_EQ(aggregated.dynamic_energy_j, cost.dynamic_energy_j);
 
   std::printf(
       "[paper settings N=15 L=100 K=10 G=50 |z|=6] steps %lld, cores %d, time %.2f ms "
       "(barriers %.2f ms; aggregated %.2f ms), dynamic energy %.3f mJ, static energy %.2f mJ, "
       "dynamic power %.2f mW\n",
-      static_cast<long long>(cost.time_steps), cost.cores, cost.time_s * 1e3,
-      cost.barrier_time_s * 1e3, aggregated.time_s * 1e3, cost.dynamic_energy_j * 1e3,
+      static_cast<long long>(cost.time_steps), cost.cores, cost.chip_time_s * 1e3,
+      cost.barrier_time_s * 1e3, aggregated.chip_time_s * 1e3, cost.dynamic_energy_j * 1e3,
       cost.static_energy_j * 1e3, cost.dynamic_power_w * 1e3);
   // The paper measured ~20 ms and a few mW on a chip; the model must land within orders of it.
-  EXPECT_GT(cost.time_s, 1e-3);
-  EXPECT_LT(cost.time_s, 1.0);
+  EXPECT_GT(cost.chip_time_s, 1e-3);
+  EXPECT_LT(cost.chip_time_s, 1.0);
   EXPECT_GT(cost.dynamic_power_w, 1e-4);
   EXPECT_LT(cost.dynamic_power_w, 0.1);
 }
@@ -378,14 +378,13 @@ TEST(CpuEnergyMeterTest, ReportsANonNegativeLabeledFigure) {
   CpuEnergyMeter meter(HostCpuPowerOf());
   volatile double sink = 0;
   for (int i = 0; i < 2000000; ++i) sink = sink + i * 1e-9;
-  const CpuEnergy energy = meter.Read();
+  const cost::Energy energy = meter.Read();
   EXPECT_GE(energy.joules, 0);
-  EXPECT_GE(energy.cpu_seconds, 0);
-  EXPECT_TRUE(energy.source.rfind("measured", 0) == 0 || energy.source.rfind("modeled", 0) == 0)
-      << energy.source;
-  EXPECT_EQ(meter.measuring(), energy.source.rfind("measured", 0) == 0);
-  std::printf("[cpu meter] %.6f J over %.4f s CPU: %s\n", energy.joules, energy.cpu_seconds,
-              energy.source.c_str());
+  EXPECT_GE(meter.CpuSeconds(), 0);
+  EXPECT_TRUE(energy.source == "measured" || energy.source == "modeled") << energy.source;
+  EXPECT_EQ(meter.measuring(), energy.source == "measured");
+  std::printf("[cpu meter] %.6f J over %.4f s CPU: %s\n", energy.joules, meter.CpuSeconds(),
+              cost::SourceAndDetail(energy).c_str());
 }
 
 void WriteFile(const std::filesystem::path& path, const std::string& text) {
@@ -406,15 +405,15 @@ TEST(CpuEnergyMeterTest, SumsRaplPackageZonesAcrossAWrap) {
   ASSERT_TRUE(meter.measuring());
   WriteFile(root / "intel-rapl:0" / "energy_uj", "500\n");  // wrapped: 10000 - 1000 + 500
   WriteFile(root / "intel-rapl:1" / "energy_uj", "150\n");
-  const CpuEnergy energy = meter.Read();
+  const cost::Energy energy = meter.Read();
   EXPECT_DOUBLE_EQ(energy.joules, (9500 + 100) * 1e-6);
-  EXPECT_TRUE(Contains(energy.source, "measured: RAPL"));
+  EXPECT_TRUE(Contains(cost::SourceAndDetail(energy), "measured: RAPL"));
 
   // An unreadable counter (root-only on recent kernels) falls back to the model.
   std::filesystem::remove(root / "intel-rapl:1" / "energy_uj");
   CpuEnergyMeter fallback(HostCpuPowerOf(), root.string());
   EXPECT_FALSE(fallback.measuring());
-  EXPECT_TRUE(Contains(fallback.Read().source, "modeled: process CPU time"));
+  EXPECT_TRUE(Contains(cost::SourceAndDetail(fallback.Read()), "modeled: process CPU time"));
   std::filesystem::remove_all(root);
 }
 

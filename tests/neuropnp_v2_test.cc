@@ -466,7 +466,7 @@ TEST(TopologyV2, CountsTheKWinnersSynapsesAndNoLambdaLoop) {
           z, [&](int target, bool) { to_chi += target == v2.group(GroupId::kChi).begin ? 1 : 0; });
     }
     EXPECT_EQ(to_chi, 20);
-    const WorkCounts sampling = SamplingWork(v2, 6);
+    const cost::WorkCounts sampling = SamplingWork(v2, 6);
     EXPECT_EQ(sampling.time_steps, kSampleKeyBits + 1);
     EXPECT_EQ(GradientStepWork(paper, 6).spikes - GradientStepWork(v2, 6).spikes, 1);
   }

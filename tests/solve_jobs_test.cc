@@ -135,8 +135,7 @@ TEST(SolveJobsTest, FrontStageRunsOnTheWorkerBeforeTheSolve) {
       if (fail) return absl::FailedPreconditionError("too few landmarks");
       backends::FrontStageResult result;
       result.problem = Problem(id + "-solved");
-      result.modeled_energy =
-          backends::JobEnergy{.joules = 0.5, .source = "modeled", .detail = "stage"};
+      result.modeled_energy = cost::Energy{.joules = 0.5, .source = "modeled", .detail = "stage"};
       return result;
     };
     ASSERT_TRUE(f.jobs.Submit(*f.queue, Spec("loihi2"), std::move(job), f.outcomes.For(id)).ok());

@@ -47,7 +47,7 @@ TEST(SPoseLoihi2, IntegerDatapathEqualsTheFloatExecutorOnGridWeights) {
         const SPoseChipReport& report = (*loihi)->chip_report();
         EXPECT_EQ(b->work.time_steps, 5 + report.depth - 1);
         EXPECT_EQ(b->chip->source, "modeled");
-        EXPECT_GT(b->chip->time_s, 0);
+        EXPECT_GT(b->chip->chip_time_s, 0);
         EXPECT_GT(b->chip->dynamic_energy_j, 0);
       }
     }

@@ -80,12 +80,12 @@ TEST(TopologyTest, WorkModelReadsTheSynapsesOffTheTopology) {
   const Topology paper(n, SynapseLayout::kPaperDense, Verification::kAlgebraic);
   const Topology factored(n, SynapseLayout::kFactored, Verification::kAlgebraic);
   // theta -> theta' (12N), open theta' -> theta (144 |z|), lambda <-> theta (24).
-  const WorkCounts dense_step = GradientStepWork(paper, gated);
+  const cost::WorkCounts dense_step = GradientStepWork(paper, gated);
   EXPECT_EQ(dense_step.synaptic_ops, 12 * n + 144 * gated + 24);
   EXPECT_EQ(dense_step.spikes, 12 + 12 * gated + 1);
   EXPECT_EQ(dense_step.time_steps, 2);
   // theta -> s (12N), s -> c, c -> t and t -> theta (24 |z|), lambda <-> theta (24).
-  const WorkCounts factored_step = GradientStepWork(factored, gated);
+  const cost::WorkCounts factored_step = GradientStepWork(factored, gated);
   EXPECT_EQ(factored_step.synaptic_ops, 12 * n + 24 * gated + 24);
   EXPECT_EQ(factored_step.spikes, 12 + 9 * gated + 1);
   EXPECT_EQ(factored_step.time_steps, 4);

@@ -42,8 +42,8 @@ double SpikeEnergyPj(const ChipMapping& mapping, const HardwareProfile& profile)
          mapping.hops_north_south_per_spike * costs.hop_north_south_pj;
 }
 
-ChipCost ModelCost(const neuropnp::WorkCounts& work, const ChipMapping& mapping,
-                   const HardwareProfile& profile) {
+cost::ChipFigures ModelCost(const cost::WorkCounts& work, const ChipMapping& mapping,
+                            const HardwareProfile& profile) {
   const EventCosts& costs = profile.costs;
   const auto active = static_cast<double>(work.neuron_updates_active);
   const auto inactive = static_cast<double>(work.neuron_updates_inactive);
@@ -57,37 +57,37 @@ ChipCost ModelCost(const neuropnp::WorkCounts& work, const ChipMapping& mapping,
   const double synapse_ns = synops * costs.synaptic_op_ns * mapping.busiest_synapse_share;
   const double barrier_ns = steps * BarrierNs(mapping, profile);
 
-  ChipCost cost;
+  cost::ChipFigures cost;
   cost.profile = profile.name;
   cost.time_steps = work.time_steps;
   cost.cores = mapping.cores;
   cost.barrier_time_s = barrier_ns * kNanoToUnit;
-  cost.time_s = (std::max(neuron_ns, synapse_ns) + barrier_ns) * kNanoToUnit;
+  cost.chip_time_s = (std::max(neuron_ns, synapse_ns) + barrier_ns) * kNanoToUnit;
   cost.dynamic_energy_j =
       (active * costs.neuron_update_active_pj + inactive * costs.neuron_update_inactive_pj +
        synops * costs.synaptic_op_pj + spikes * SpikeEnergyPj(mapping, profile)) *
       kPicoToUnit;
-  cost.static_energy_j = costs.static_power_w * cost.time_s;
-  cost.dynamic_power_w = cost.time_s > 0 ? cost.dynamic_energy_j / cost.time_s : 0;
+  cost.static_energy_j = costs.static_power_w * cost.chip_time_s;
+  cost.dynamic_power_w = cost.chip_time_s > 0 ? cost.dynamic_energy_j / cost.chip_time_s : 0;
   cost.tile_hops = spikes * (mapping.hops_east_west_per_spike + mapping.hops_north_south_per_spike);
   return cost;
 }
 
-ChipCost ModelCost(std::span<const neuropnp::WorkCounts> phases, const ChipMapping& mapping,
-                   const HardwareProfile& profile) {
-  ChipCost total;
+cost::ChipFigures ModelCost(std::span<const cost::WorkCounts> phases, const ChipMapping& mapping,
+                            const HardwareProfile& profile) {
+  cost::ChipFigures total;
   total.profile = profile.name;
   total.cores = mapping.cores;
-  for (const neuropnp::WorkCounts& phase : phases) {
-    const ChipCost cost = ModelCost(phase, mapping, profile);
-    total.time_s += cost.time_s;
+  for (const cost::WorkCounts& phase : phases) {
+    const cost::ChipFigures cost = ModelCost(phase, mapping, profile);
+    total.chip_time_s += cost.chip_time_s;
     total.dynamic_energy_j += cost.dynamic_energy_j;
     total.static_energy_j += cost.static_energy_j;
     total.time_steps += cost.time_steps;
     total.barrier_time_s += cost.barrier_time_s;
     total.tile_hops += cost.tile_hops;
   }
-  total.dynamic_power_w = total.time_s > 0 ? total.dynamic_energy_j / total.time_s : 0;
+  total.dynamic_power_w = total.chip_time_s > 0 ? total.dynamic_energy_j / total.chip_time_s : 0;
   return total;
 }
 

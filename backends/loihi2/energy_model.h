@@ -1,7 +1,7 @@
 // Time and energy of NeuroPnP's work on a Loihi 2 chip (modeled), and of the host CPU
 // (measured with RAPL where readable, else modeled).
 //
-// Chip model, from the work counts (neuropnp::WorkCounts), the mapping and the profile's per-event
+// Chip model, from the work counts (cost::WorkCounts), the mapping and the profile's per-event
 // costs (all constants in profiles/loihi2.json, each with its source):
 //   per step    t = max(t_neurons, t_synapses) + t_barrier
 //     t_neurons  = (active * neuron_update_active_ns + inactive * neuron_update_inactive_ns)
@@ -37,23 +37,10 @@
 
 #include "backends/loihi2/chip_mapping.h"
 #include "backends/loihi2/hardware_profile.h"
-#include "neuropnp/work_counts.h"
+#include "cost/figures.h"
+#include "cost/work_counts.h"
 
 namespace neuropose::backends::loihi2 {
-
-struct ChipCost {
-  double time_s = 0;            // modeled chip time of the work
-  double dynamic_energy_j = 0;  // event energy
-  double static_energy_j = 0;   // static_power_w * time_s
-  double dynamic_power_w = 0;   // dynamic_energy_j / time_s (0 when time_s is 0)
-  std::string source = "modeled";
-  std::string profile;  // HardwareProfile::name
-  int64_t time_steps = 0;
-  int cores = 0;  // cores the mapping uses
-  // Breakdown, for reports.
-  double barrier_time_s = 0;  // the time_steps barriers, included in time_s
-  double tile_hops = 0;       // estimated tile hops travelled by all spikes
-};
 
 // The barrier of one time step for a mapping, in ns.
 double BarrierNs(const ChipMapping& mapping, const HardwareProfile& profile);
@@ -61,11 +48,13 @@ double BarrierNs(const ChipMapping& mapping, const HardwareProfile& profile);
 // The dynamic energy of one average spike of a mapping (messages and hops), in pJ.
 double SpikeEnergyPj(const ChipMapping& mapping, const HardwareProfile& profile);
 
-ChipCost ModelCost(const neuropnp::WorkCounts& work, const ChipMapping& mapping,
-                   const HardwareProfile& profile);
+// The chip figures of `work` on `mapping`: time steps, cores, time, energy, power and their
+// breakdown. What the counts do not say (lanes, packing, overflow counts) is the caller's to add.
+cost::ChipFigures ModelCost(const cost::WorkCounts& work, const ChipMapping& mapping,
+                            const HardwareProfile& profile);
 
 // The sum of the phases' costs, each priced on its own (see the approximations above).
-ChipCost ModelCost(std::span<const neuropnp::WorkCounts> phases, const ChipMapping& mapping,
-                   const HardwareProfile& profile);
+cost::ChipFigures ModelCost(std::span<const cost::WorkCounts> phases, const ChipMapping& mapping,
+                            const HardwareProfile& profile);
 
 }  // namespace neuropose::backends::loihi2

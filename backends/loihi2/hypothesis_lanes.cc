@@ -4,9 +4,9 @@
 
 namespace neuropose::backends::loihi2 {
 
-neuropnp::WorkCounts LanedWork(const neuropnp::NeuroPnPResult& result, int lanes,
-                               int neurons_per_lane) {
-  neuropnp::WorkCounts work = result.work;
+cost::WorkCounts LanedWork(const neuropnp::NeuroPnPResult& result, int lanes,
+                           int neurons_per_lane) {
+  cost::WorkCounts work = result.work;
   if (lanes <= 1) return work;
   const std::vector<int64_t>& steps = result.hypothesis_steps;
   int64_t in_rounds = 0, laned = 0;

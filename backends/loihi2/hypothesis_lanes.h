@@ -14,14 +14,13 @@
 // the accuracy of any lane count the accuracy of one.
 #pragma once
 
+#include "cost/work_counts.h"
 #include "neuropnp/solver.h"
-#include "neuropnp/work_counts.h"
 
 namespace neuropose::backends::loihi2 {
 
 // `lanes` >= 1; lanes = 1 gives result.work unchanged. `neurons_per_lane` is one copy's neuron
 // count (neuropnp::Topology::neurons()).
-neuropnp::WorkCounts LanedWork(const neuropnp::NeuroPnPResult& result, int lanes,
-                               int neurons_per_lane);
+cost::WorkCounts LanedWork(const neuropnp::NeuroPnPResult& result, int lanes, int neurons_per_lane);
 
 }  // namespace neuropose::backends::loihi2

@@ -47,22 +47,16 @@ absl::StatusOr<SolveResult> Loihi2Backend::SolveUntil(const geometry::PnPProblem
                    neuropnp::SolveNeuroPnP(network, problem, executor, stop));
 
   // Priced before the result is moved out of `solved`.
-  const ChipCost cost = ModelCost(LanedWork(solved, lanes, topology.neurons()), mapping, profile_);
+  cost::ChipFigures chip =
+      ModelCost(LanedWork(solved, lanes, topology.neurons()), mapping, profile_);
   SolveResult result = FromNeuroPnP(std::string(name()), std::move(solved), topology.neurons());
   const OverflowCounts& overflow = executor.overflow();
-  result.chip = ChipFigures{.profile = profile_.name,
-                            .source = cost.source,
-                            .cores = cost.cores,
-                            .problems_per_chip = ProblemsPerChip(topology, profile_) / lanes,
-                            .lanes = lanes,
-                            .time_steps = cost.time_steps,
-                            .chip_time_s = cost.time_s,
-                            .dynamic_energy_j = cost.dynamic_energy_j,
-                            .static_energy_j = cost.static_energy_j,
-                            .dynamic_power_w = cost.dynamic_power_w,
-                            .saturations = overflow.state_saturations,
-                            .wraps = overflow.accumulator_wraps,
-                            .weight_clips = overflow.weight_clips};
+  chip.problems_per_chip = ProblemsPerChip(topology, profile_) / lanes;
+  chip.lanes = lanes;
+  chip.saturations = overflow.state_saturations;
+  chip.wraps = overflow.accumulator_wraps;
+  chip.weight_clips = overflow.weight_clips;
+  result.chip = std::move(chip);
   result.compute_ms = stopwatch.ElapsedMs();
   return result;
 }

@@ -271,8 +271,8 @@ Loihi2Executor::State Loihi2Executor::Install(const State& theta) {
   return Renormalize(theta, InverseNorm(theta));
 }
 
-neuropnp::WorkCounts Loihi2Executor::StepWork(int gated) const {
-  neuropnp::WorkCounts work = neuropnp::GradientStepWork(topology_, gated);
+cost::WorkCounts Loihi2Executor::StepWork(int gated) const {
+  cost::WorkCounts work = neuropnp::GradientStepWork(topology_, gated);
   neuropnp::SynapseUse use = topology_.gradient_step_always();
   use.synapses += topology_.gradient_step_per_gate().synapses * gated;
   use.data += topology_.gradient_step_per_gate().data * gated;
@@ -280,7 +280,7 @@ neuropnp::WorkCounts Loihi2Executor::StepWork(int gated) const {
   return work;
 }
 
-bool Loihi2Executor::OuterSettled(const State& p, const State& next, neuropnp::WorkCounts& work) {
+bool Loihi2Executor::OuterSettled(const State& p, const State& next, cost::WorkCounts& work) {
   // 1 - |p . p'| / M^2 < outer_tolerance, the products summed as ||theta||^2 is.
   const int F = fraction_bits_;
   int64_t dot = 0;
@@ -300,7 +300,7 @@ neuropnp::PoseHypothesis Loihi2Executor::GenerateV2(const neuropnp::PoseRequest&
   const int bits = datapath_.state_bits;
   neuropnp::PoseHypothesis result;
   result.gated = static_cast<int>(std::count(request.gates.begin(), request.gates.end(), 1));
-  const neuropnp::WorkCounts step_work = StepWork(result.gated);
+  const cost::WorkCounts step_work = StepWork(result.gated);
 
   // The host writes the start state and the step gain kappa_z = alpha_z / alpha.
   const neuropnp::HeavyBallWeights weights =
@@ -353,7 +353,7 @@ neuropnp::PoseHypothesis Loihi2Executor::Generate(const neuropnp::PoseRequest& r
   const int bits = datapath_.state_bits;
   neuropnp::PoseHypothesis result;
   result.gated = static_cast<int>(std::count(request.gates.begin(), request.gates.end(), 1));
-  const neuropnp::WorkCounts step_work = StepWork(result.gated);
+  const cost::WorkCounts step_work = StepWork(result.gated);
 
   State p =
       ToState(request.warm_start.value_or(Vector12d::Constant(o.norm / std::sqrt(double{kPose}))));

@@ -71,10 +71,10 @@ class Loihi2Executor final : public neuropnp::Executor {
   neuropnp::PoseHypothesis Generate(const neuropnp::PoseRequest& request);
   neuropnp::PoseHypothesis GenerateV2(const neuropnp::PoseRequest& request);
   // One gradient step's work with `gated` open gates, the extra weight slices included.
-  neuropnp::WorkCounts StepWork(int gated) const;
+  cost::WorkCounts StepWork(int gated) const;
   // The install's outer halting test, 1 - |p . next| / M^2 < outer_tolerance in the datapath;
   // books its time step in `work`.
-  bool OuterSettled(const State& p, const State& next, neuropnp::WorkCounts& work);
+  bool OuterSettled(const State& p, const State& next, cost::WorkCounts& work);
   // ||theta||^-1 as the install applies it, and x scaled by it to norm M.
   int64_t InverseNorm(const State& theta) const;
   State Renormalize(const State& x, int64_t inverse_norm);

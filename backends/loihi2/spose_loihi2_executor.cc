@@ -270,19 +270,13 @@ absl::StatusOr<spose::SPoseOutput> SPoseLoihi2Executor::Run(const events::EventS
   output.landmarks =
       spose::DecodeSimcc(output.x_logits, output.y_logits, L, {heads.split_ratio, pool});
 
-  const ChipCost cost = ModelCost(output.work, report_.mapping, profile_);
-  spose::ModeledChipCost chip;
-  chip.profile = profile_.name;
-  chip.source = cost.source;
+  cost::ChipFigures chip = ModelCost(output.work, report_.mapping, profile_);
   chip.cores = report_.cores;
   chip.chips = report_.chips;
-  chip.time_steps = output.work.time_steps;
-  chip.time_s = cost.time_s;
-  chip.dynamic_energy_j = cost.dynamic_energy_j;
-  chip.static_energy_j = cost.static_energy_j * report_.chips;
+  chip.static_energy_j *= report_.chips;  // every chip the network spans idles along
   chip.saturations = saturations_;
   chip.wraps = wraps_;
-  output.chip = chip;
+  output.chip = std::move(chip);
   return output;
 }
 

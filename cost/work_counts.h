@@ -4,7 +4,7 @@
 
 #include <cstdint>
 
-namespace neuropose::neuropnp {
+namespace neuropose::cost {
 
 struct WorkCounts {
   // Barrier-synchronized time steps of the whole network.
@@ -34,4 +34,4 @@ struct WorkCounts {
   friend bool operator==(const WorkCounts&, const WorkCounts&) = default;
 };
 
-}  // namespace neuropose::neuropnp
+}  // namespace neuropose::cost
