@@ -5,9 +5,9 @@ target_link_libraries(neuropnp_bench PRIVATE neuropose_backends neuropose_eval b
 add_executable(service_bench service_bench.cc)
 target_link_libraries(service_bench PRIVATE neuropose_server neuropose_wire neuropose_eval absl::strings)
 
-# Both find the reference data as everything else does (sim::SharedDataDirectory).
+# Both find the reference data as everything else does (objects::SharedDataDirectory).
 add_executable(events_bench events_bench.cc)
-target_link_libraries(events_bench PRIVATE neuropose_events neuropose_sim benchmark::benchmark)
+target_link_libraries(events_bench PRIVATE neuropose_events neuropose_objects benchmark::benchmark)
 
 add_executable(sim_bench sim_bench.cc)
 target_link_libraries(sim_bench PRIVATE neuropose_sim benchmark::benchmark)

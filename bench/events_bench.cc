@@ -19,7 +19,7 @@
 #include "events/event_decoder.h"
 #include "events/event_encoder.h"
 #include "events/event_stack.h"
-#include "sim/object_catalog.h"
+#include "objects/object_catalog.h"
 
 namespace neuropose::events {
 namespace {
@@ -37,7 +37,7 @@ class CountingSink : public EventSink {
   int64_t count = 0;
 };
 
-std::string SharedData() { return sim::SharedDataDirectory(); }
+std::string SharedData() { return objects::SharedDataDirectory(); }
 
 std::string ReadFile(const std::string& path) {
   if (!std::filesystem::exists(path)) return "";

@@ -10,19 +10,27 @@
 
 #include <benchmark/benchmark.h>
 
+#include "objects/object_catalog.h"
+#include "objects/object_files.h"
+#include "objects/triangle_mesh.h"
 #include "sim/contrast_event_model.h"
 #include "sim/default_scene.h"
 #include "sim/event_simulator.h"
-#include "sim/object_catalog.h"
 #include "sim/renderer.h"
 #include "sim/scene_files.h"
-#include "sim/triangle_mesh.h"
 
 namespace neuropose::sim {
 namespace {
 
+using objects::Bounds;
+using objects::LoadLandmarks;
+using objects::LoadMesh;
+using objects::ParseCameraJson;
+using objects::ParseLandmarksJson;
+using objects::ParseObj;
+
 std::string SharedData(const std::string& relative) {
-  const std::string path = SharedDataDirectory() + "/" + relative;
+  const std::string path = objects::SharedDataDirectory() + "/" + relative;
   return std::filesystem::exists(path) ? path : "";
 }
 
@@ -30,9 +38,9 @@ std::string SharedData(const std::string& relative) {
 std::optional<Scene> MeshScene(const std::string& relative) {
   const std::string path = SharedData(relative);
   if (path.empty()) return std::nullopt;
-  absl::StatusOr<TriangleMesh> mesh = LoadMesh(path);
+  absl::StatusOr<objects::TriangleMesh> mesh = LoadMesh(path);
   if (!mesh.ok()) return std::nullopt;
-  SimCamera camera;
+  objects::Camera camera;
   std::vector<PoseKeyframe> keyframes;
   const Scene reference = DefaultScene();
   if (relative.find("fresh") != std::string::npos) {

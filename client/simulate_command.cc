@@ -18,6 +18,8 @@
 #include "events/event_encoder.h"
 #include "events/event_file.h"
 #include "io/output_file.h"
+#include "objects/object_files.h"
+#include "objects/triangle_mesh.h"
 #include "sim/default_scene.h"
 #include "sim/event_simulator.h"
 #include "sim/scene_files.h"
@@ -72,10 +74,10 @@ absl::StatusOr<sim::Scene> LoadScene() {
         absl::StrCat("a scene needs all four files (or none, for the built-in one); missing ",
                      absl::StrJoin(missing, ", ")));
   }
-  ASSIGN_OR_RETURN(sim::TriangleMesh m, sim::LoadMesh(mesh));
-  ASSIGN_OR_RETURN(std::vector<Eigen::Vector3d> l, sim::LoadLandmarks(landmarks));
+  ASSIGN_OR_RETURN(objects::TriangleMesh m, objects::LoadMesh(mesh));
+  ASSIGN_OR_RETURN(std::vector<Eigen::Vector3d> l, objects::LoadLandmarks(landmarks));
   ASSIGN_OR_RETURN(sim::PoseTrajectory t, sim::LoadTrajectory(trajectory));
-  ASSIGN_OR_RETURN(sim::SimCamera c, sim::LoadCamera(camera));
+  ASSIGN_OR_RETURN(objects::Camera c, objects::LoadCamera(camera));
   return sim::Scene{std::move(m), std::move(l), c, std::move(t)};
 }
 

@@ -27,6 +27,10 @@ set_tests_properties(deploy_systemd_test PROPERTIES
   SKIP_RETURN_CODE 77
   TIMEOUT 120)
 
+# The Containerfile's build stage copies every source folder the daemon's build reads.
+add_test(NAME deploy_containerfile_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/containerfile_test.sh)
+set_tests_properties(deploy_containerfile_test PROPERTIES TIMEOUT 30)
+
 # The registry-free image (deploy/image/build-rootfs.sh): debootstrap from the apt mirror, umoci,
 # then the image started in namespaces with chroot and used over loopback. Needs root, debootstrap
 # and umoci; skips (77) when not root or when the mirror cannot be reached. Set

@@ -32,6 +32,13 @@ absl::StatusOr<Eigen::MatrixXd> ReadNumberRows(const nlohmann::json& value,
   return matrix;
 }
 
+absl::StatusOr<Eigen::Matrix3d> ReadMatrix3(const nlohmann::json& doc, const char* field) {
+  if (!doc.contains(field)) return absl::InvalidArgumentError(absl::StrCat("no \"", field, "\""));
+  absl::StatusOr<Eigen::MatrixXd> m = ReadNumberRows(doc[field], field, 3, 3);
+  if (!m.ok()) return m.status();
+  return Eigen::Matrix3d(*m);
+}
+
 nlohmann::json NumberRows(const Eigen::MatrixXd& matrix) {
   nlohmann::json rows = nlohmann::json::array();
   for (Eigen::Index r = 0; r < matrix.rows(); ++r) {

@@ -17,6 +17,9 @@ namespace neuropose::io {
 absl::StatusOr<Eigen::MatrixXd> ReadNumberRows(const nlohmann::json& value,
                                                const std::string& field, int rows, int cols);
 
+// The 3x3 matrix at doc[field]; INVALID_ARGUMENT naming the field when it is absent or is not one.
+absl::StatusOr<Eigen::Matrix3d> ReadMatrix3(const nlohmann::json& doc, const char* field);
+
 // The inverse: a matrix as an array of rows, e.g. R as [[r00, r01, r02], ...].
 nlohmann::json NumberRows(const Eigen::MatrixXd& matrix);
 

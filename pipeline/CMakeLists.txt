@@ -3,7 +3,7 @@
 add_library(neuropose_pipeline pose_model.cc stack_pose.cc executor_pool.cc)
 target_link_libraries(neuropose_pipeline
   PUBLIC neuropose_spose neuropose_spose_backends neuropose_backends neuropose_events
-    neuropose_sim absl::statusor
+    neuropose_objects absl::statusor
   PRIVATE absl::strings)
 target_compile_definitions(neuropose_pipeline PRIVATE
   NEUROPOSE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")

@@ -7,8 +7,8 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "base/status_macros.h"
-#include "sim/object_catalog.h"
-#include "sim/scene_files.h"
+#include "objects/object_catalog.h"
+#include "objects/object_files.h"
 
 namespace neuropose::pipeline {
 namespace {
@@ -22,15 +22,16 @@ absl::StatusOr<std::vector<Eigen::Vector3d>> LandmarksFromDataset(PoseModel& mod
                                                                   const std::string& dataset) {
   const nlohmann::json& meta = model.spose.metadata;
   const auto file = meta.find("dataset");
-  if (!file->is_string() || sim::DatasetFileOf(model.scene).empty()) {
+  if (!file->is_string() || objects::DatasetFileOf(model.scene).empty()) {
     return Invalid(model.directory,
                    "\"dataset\" must name the file of a \"scene\" read from reference data");
   }
   const std::string path =
       dataset.empty()
-          ? (std::filesystem::path(sim::SharedDataDirectory()) / file->get<std::string>()).string()
+          ? (std::filesystem::path(objects::SharedDataDirectory()) / file->get<std::string>())
+                .string()
           : dataset;
-  absl::StatusOr<sim::SimObject> object = sim::LoadSimObject(model.scene, path);
+  absl::StatusOr<objects::ReferenceObject> object = objects::LoadReferenceObject(model.scene, path);
   if (absl::IsNotFound(object.status())) {
     return absl::FailedPreconditionError(
         absl::StrCat("model ", model.name, " reads its landmarks from ", path,
@@ -54,7 +55,7 @@ absl::StatusOr<PoseModel> LoadPoseModel(const std::string& directory, std::strin
   const nlohmann::json& meta = model.spose.metadata;
   if (auto it = meta.find("object"); it != meta.end() && it->is_string()) model.object = *it;
   if (auto it = meta.find("scene"); it != meta.end()) {
-    const std::vector<std::string> names = sim::SimObjectNames();
+    const std::vector<std::string> names = objects::ObjectNames();
     if (!it->is_string() || std::find(names.begin(), names.end(), *it) == names.end()) {
       return Invalid(directory,
                      absl::StrCat("\"scene\" must be one of ", absl::StrJoin(names, ", ")));
@@ -69,7 +70,7 @@ absl::StatusOr<PoseModel> LoadPoseModel(const std::string& directory, std::strin
     model.frame_us = it->get<int64_t>();
   }
   if (!meta.contains("camera")) return Invalid(directory, "metadata has no \"camera\"");
-  absl::StatusOr<sim::SimCamera> camera = sim::ParseCameraJson(meta["camera"]);
+  absl::StatusOr<objects::Camera> camera = objects::ParseCameraJson(meta["camera"]);
   if (!camera.ok()) return Invalid(directory, absl::StrCat("camera: ", camera.status().message()));
   model.sensor_width = camera->width;
   model.sensor_height = camera->height;
@@ -80,7 +81,7 @@ absl::StatusOr<PoseModel> LoadPoseModel(const std::string& directory, std::strin
     points = LandmarksFromDataset(model, dataset);
     if (!points.ok()) return points.status();
   } else {
-    points = sim::ParseLandmarksJson(meta);
+    points = objects::ParseLandmarksJson(meta);
   }
   const spose::SPoseNetwork& net = model.spose.network;
   if (!points.ok() || points->size() != static_cast<size_t>(net.heads.landmarks)) {

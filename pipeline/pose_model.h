@@ -1,11 +1,11 @@
 // A served SPose model: the network and what turns its landmarks into a pose (the camera it
 // was trained for and the landmarks' 3D coordinates), read from a model directory
 // (spose/model_file.h) whose metadata holds
-//   "camera": the simulator's camera shape (sim/scene_files.h: width, height, K, optional dist),
+//   "camera": the camera file shape (objects/object_files.h: width, height, K, optional dist),
 //   "points3d": [[X, Y, Z], ...]   one per landmark, in the object's frame and unit, or, for an
 //               object of the reference data, "dataset": its file relative to the shared data
-//               directory (sim/object_catalog.h), which the landmarks are read from,
-//   "scene": the object's name in sim/object_catalog.h (optional: builtin),
+//               directory (objects/object_catalog.h), which the landmarks are read from,
+//   "scene": the object's name in objects/object_catalog.h (optional: builtin),
 //   "frame_us": γ of the training stacks (optional: the paper's 10 ms),
 //   "object": "what the model was trained on" (optional).
 #pragma once
@@ -26,7 +26,7 @@ struct PoseModel {
   std::string name;               // as served and reported, e.g. "builtin"
   std::string directory;          // where it was read from
   std::string object;             // the metadata's "object", or empty
-  std::string scene = "builtin";  // sim/object_catalog.h's name of the object
+  std::string scene = "builtin";  // objects/object_catalog.h's name of the object
   std::string dataset;            // the reference file the landmarks were read from, or empty
   spose::SPoseModel spose;
   geometry::CameraIntrinsics camera;

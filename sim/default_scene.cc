@@ -8,7 +8,7 @@ namespace neuropose::sim {
 namespace {
 
 // A box's 8 corners and 12 triangles, appended to the mesh.
-void AddBox(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, TriangleMesh& mesh,
+void AddBox(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, objects::TriangleMesh& mesh,
             std::vector<Eigen::Vector3d>* corners) {
   const int base = static_cast<int>(mesh.vertices.size());
   for (int i = 0; i < 8; ++i) {
@@ -29,7 +29,7 @@ void AddBox(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, TriangleMesh& 
 }  // namespace
 
 Scene DefaultScene() {
-  TriangleMesh mesh;
+  objects::TriangleMesh mesh;
   std::vector<Eigen::Vector3d> landmarks;
   AddBox({-0.5, -0.4, -0.6}, {0.5, 0.4, 0.6}, mesh, &landmarks);
   // Solar panels: thin plates on booms left and right of the body.
@@ -54,7 +54,7 @@ Scene DefaultScene() {
   AddBox({-0.25, -1.14, 0.09}, {0.25, -1.1, 0.59}, mesh, nullptr);
   landmarks.emplace_back(0.0, -1.14, 0.34);  // the dish's centre
 
-  SimCamera camera;
+  objects::Camera camera;
   camera.width = 346;
   camera.height = 260;
   camera.intrinsics.K << 292.52, 0, 172.61, 0, 293.19, 130.125, 0, 0, 1;

@@ -1,128 +1,17 @@
 #include "sim/object_catalog.h"
 
-#include <algorithm>
-#include <cstdlib>
-#include <filesystem>
-#include <limits>
-
-#include <Eigen/SVD>
-#include <nlohmann/json.hpp>
-
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "base/status_macros.h"
-#include "io/text_file.h"
+#include "objects/object_catalog.h"
 #include "sim/default_scene.h"
-#include "sim/scene_files.h"
 
 namespace neuropose::sim {
-namespace {
-
-constexpr int kMustardLandmarks = 25;
-
-// The nearest rotation (the annotations store float poses).
-Eigen::Matrix3d Orthonormalized(const Eigen::Matrix3d& m) {
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d r = svd.matrixU() * svd.matrixV().transpose();
-  if (r.determinant() < 0) {
-    Eigen::Matrix3d flip = Eigen::Matrix3d::Identity();
-    flip(2, 2) = -1;
-    r = svd.matrixU() * flip * svd.matrixV().transpose();
-  }
-  return r;
-}
-
-absl::Status Bad(const std::string& path, absl::string_view what) {
-  return absl::InvalidArgumentError(absl::StrCat(path, ": ", what));
-}
-
-absl::StatusOr<SimObject> LoadFresh(const std::string& path) {
-  ASSIGN_OR_RETURN(std::string text, io::ReadTextFile(path));
-  const nlohmann::json doc = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (doc.is_discarded() || !doc.is_object()) return Bad(path, "not a JSON object");
-  SimObject object;
-  absl::StatusOr<TriangleMesh> mesh = MeshFromFreshJson(doc);
-  if (!mesh.ok()) return Bad(path, mesh.status().message());
-  absl::StatusOr<std::vector<Eigen::Vector3d>> landmarks = ParseLandmarksJson(doc);
-  if (!landmarks.ok()) return Bad(path, landmarks.status().message());
-  // The rectified event camera: K from the file, the sensor size from the dataset's paper.
-  nlohmann::json camera = {{"width", 800}, {"height", 720}};
-  if (doc.contains("intrinsics")) camera["K"] = doc["intrinsics"];
-  absl::StatusOr<SimCamera> parsed = ParseCameraJson(camera);
-  if (!parsed.ok()) return Bad(path, absl::StrCat("intrinsics: ", parsed.status().message()));
-  const auto annotations = doc.find("annotations");
-  if (annotations == doc.end() || !annotations->is_array() || annotations->empty()) {
-    return Bad(path, "no \"annotations\"");
-  }
-  for (size_t i = 0; i < annotations->size(); ++i) {
-    const nlohmann::json& pose = (*annotations)[i].value("pose", nlohmann::json());
-    Eigen::Matrix3d r;
-    bool ok = pose.is_array() && pose.size() >= 3;
-    for (int row = 0; ok && row < 3; ++row) {
-      ok = pose[row].is_array() && pose[row].size() >= 3;
-      for (int col = 0; ok && col < 3; ++col) {
-        ok = pose[row][col].is_number();
-        if (ok) r(row, col) = pose[row][col].get<double>();
-      }
-    }
-    if (!ok || !r.allFinite()) return Bad(path, absl::StrCat("annotations[", i, "].pose"));
-    object.motion.start_attitudes.push_back(Orthonormalized(r));
-  }
-  object.name = "fresh";
-  object.description = "FRESH spacecraft mock-up (satty-4-far annotations)";
-  object.dataset = path;
-  object.mesh = *std::move(mesh);
-  object.landmarks = *std::move(landmarks);
-  object.camera = *parsed;
-  object.motion.min_depth = 600;
-  object.motion.max_depth = 750;
-  object.motion.max_angular_rate = 1.0;
-  object.motion.max_speed = 60;  // mm/s
-  object.motion.attitude_spread_deg = 30;
-  return object;
-}
-
-absl::StatusOr<SimObject> LoadMustard(const std::string& path) {
-  absl::StatusOr<TriangleMesh> mesh = LoadMesh(path);
-  if (!mesh.ok()) return mesh.status();
-  SimObject object;
-  object.name = "mustard";
-  object.description = "YCB mustard bottle (google_16k mesh), E-POSE's DAVIS346";
-  object.dataset = path;
-  object.camera.width = 346;
-  object.camera.height = 260;
-  // ../shared/data/README.md (E-POSE's calibration).
-  object.camera.intrinsics.K << 292.52, 0, 172.61, 0, 293.19, 130.125, 0, 0, 1;
-  object.camera.intrinsics.distortion = {-0.362, 0.115, 0.00096, 4.6e-6, 0.130};
-  object.landmarks = FarthestPointLandmarks(*mesh, kMustardLandmarks);
-  object.mesh = *std::move(mesh);
-  object.motion.min_depth = 0.35;
-  object.motion.max_depth = 0.6;
-  object.motion.max_angular_rate = 2.0;
-  object.motion.max_speed = 0.08;  // m/s
-  return object;
-}
-
-}  // namespace
-
-std::vector<std::string> SimObjectNames() { return {"builtin", "fresh", "mustard"}; }
-
-std::string SharedDataDirectory() {
-  if (const char* env = std::getenv("NEUROPOSE_SHARED_DATA"); env != nullptr && *env != '\0') {
-    return env;
-  }
-  return NEUROPOSE_SHARED_DATA_DIR;
-}
-
-std::string DatasetFileOf(const std::string& name) {
-  if (name == "fresh") return "fresh/satty-4-far.json";
-  if (name == "mustard") return "meshes/mustard_bottle.obj";
-  return "";
-}
 
 absl::StatusOr<SimObject> LoadSimObject(const std::string& name, const std::string& dataset) {
+  SimObject object;
+  object.name = name;
   if (name == "builtin") {
-    SimObject object;
-    object.name = name;
     object.description = "the simulator's built-in scene (sim/default_scene.h)";
     Scene scene = DefaultScene();
     object.mesh = std::move(scene.mesh);
@@ -131,46 +20,29 @@ absl::StatusOr<SimObject> LoadSimObject(const std::string& name, const std::stri
     return object;
   }
   if (name != "fresh" && name != "mustard") {
-    return absl::InvalidArgumentError(
-        absl::StrCat("unknown object '", name, "' (builtin, fresh, mustard)"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "unknown object '", name, "' (", absl::StrJoin(objects::ObjectNames(), ", "), ")"));
   }
-  const std::string path =
-      dataset.empty()
-          ? (std::filesystem::path(SharedDataDirectory()) / DatasetFileOf(name)).string()
-          : dataset;
-  if (!std::filesystem::exists(path)) {
-    return absl::NotFoundError(absl::StrCat("object ", name, " needs ", path,
-                                            " (the reference data, not shipped): pass "
-                                            "--dataset PATH or set NEUROPOSE_SHARED_DATA"));
+  ASSIGN_OR_RETURN(objects::ReferenceObject loaded, objects::LoadReferenceObject(name, dataset));
+  object.description = std::move(loaded.description);
+  object.dataset = std::move(loaded.dataset);
+  object.mesh = std::move(loaded.mesh);
+  object.landmarks = std::move(loaded.landmarks);
+  object.camera = loaded.camera;
+  if (name == "fresh") {
+    object.motion.start_attitudes = std::move(loaded.annotated_attitudes);
+    object.motion.min_depth = 600;
+    object.motion.max_depth = 750;
+    object.motion.max_angular_rate = 1.0;
+    object.motion.max_speed = 60;  // mm/s
+    object.motion.attitude_spread_deg = 30;
+  } else {
+    object.motion.min_depth = 0.35;
+    object.motion.max_depth = 0.6;
+    object.motion.max_angular_rate = 2.0;
+    object.motion.max_speed = 0.08;  // m/s
   }
-  return name == "fresh" ? LoadFresh(path) : LoadMustard(path);
-}
-
-std::vector<Eigen::Vector3d> FarthestPointLandmarks(const TriangleMesh& mesh, int count) {
-  const std::vector<Eigen::Vector3d>& v = mesh.vertices;
-  std::vector<Eigen::Vector3d> chosen;
-  if (v.empty() || count <= 0) return chosen;
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const Eigen::Vector3d& p : v) centroid += p;
-  centroid /= static_cast<double>(v.size());
-  size_t first = 0;
-  for (size_t i = 1; i < v.size(); ++i) {
-    if ((v[i] - centroid).squaredNorm() > (v[first] - centroid).squaredNorm()) first = i;
-  }
-  // distance[i]: vertex i's squared distance to the nearest chosen vertex.
-  std::vector<double> distance(v.size(), std::numeric_limits<double>::infinity());
-  for (size_t next = first; static_cast<int>(chosen.size()) < count;) {
-    chosen.push_back(v[next]);
-    for (size_t i = 0; i < v.size(); ++i) {
-      distance[i] = std::min(distance[i], (v[i] - v[next]).squaredNorm());
-    }
-    next = 0;
-    for (size_t i = 1; i < v.size(); ++i) {
-      if (distance[i] > distance[next]) next = i;
-    }
-    if (distance[next] <= 0) break;  // every distinct vertex chosen
-  }
-  return chosen;
+  return object;
 }
 
 }  // namespace neuropose::sim

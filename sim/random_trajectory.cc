@@ -8,7 +8,7 @@
 
 namespace neuropose::sim {
 
-PoseTrajectory RandomTrajectory(const SimCamera& camera, const RandomMotionOptions& o,
+PoseTrajectory RandomTrajectory(const objects::Camera& camera, const RandomMotionOptions& o,
                                 std::mt19937_64& rng) {
   std::uniform_real_distribution<double> unit(0, 1);
   std::normal_distribution<double> normal;

@@ -28,7 +28,7 @@ struct RandomMotionOptions {
 };
 
 // Draws from `rng` in a fixed order, so a seed gives the same trajectory everywhere.
-PoseTrajectory RandomTrajectory(const SimCamera& camera, const RandomMotionOptions& options,
+PoseTrajectory RandomTrajectory(const objects::Camera& camera, const RandomMotionOptions& options,
                                 std::mt19937_64& rng);
 
 }  // namespace neuropose::sim

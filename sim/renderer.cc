@@ -20,7 +20,8 @@ bool InUnit(double x) { return x >= 0 && x <= 1; }
 
 }  // namespace
 
-absl::StatusOr<Renderer> Renderer::Create(const SimCamera& camera, const TriangleMesh& mesh,
+absl::StatusOr<Renderer> Renderer::Create(const objects::Camera& camera,
+                                          const objects::TriangleMesh& mesh,
                                           const ShadingOptions& shading) {
   if (!InUnit(shading.albedo) || !InUnit(shading.ambient) || !InUnit(shading.background)) {
     return absl::InvalidArgumentError("albedo, ambient and background must lie in [0, 1]");
@@ -34,10 +35,10 @@ absl::StatusOr<Renderer> Renderer::Create(const SimCamera& camera, const Triangl
   if (!shading.light_direction.allFinite() || shading.light_direction.norm() == 0) {
     return absl::InvalidArgumentError("the light direction must be a non-zero vector");
   }
-  if (camera.width < 1 || camera.height < 1 || camera.width > kMaxSensorSide ||
-      camera.height > kMaxSensorSide) {
+  if (camera.width < 1 || camera.height < 1 || camera.width > objects::kMaxSensorSide ||
+      camera.height > objects::kMaxSensorSide) {
     return absl::InvalidArgumentError(
-        absl::StrCat("sensor sides must be in [1, ", kMaxSensorSide, "]"));
+        absl::StrCat("sensor sides must be in [1, ", objects::kMaxSensorSide, "]"));
   }
   Renderer r;
   r.camera_ = camera;

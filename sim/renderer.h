@@ -21,8 +21,8 @@
 
 #include "absl/status/statusor.h"
 #include "geometry/types.h"
+#include "objects/triangle_mesh.h"
 #include "sim/scene.h"
-#include "sim/triangle_mesh.h"
 
 namespace neuropose::sim {
 
@@ -42,7 +42,8 @@ struct ShadingOptions {
 class Renderer {
  public:
   // INVALID_ARGUMENT for options outside their ranges.
-  static absl::StatusOr<Renderer> Create(const SimCamera& camera, const TriangleMesh& mesh,
+  static absl::StatusOr<Renderer> Create(const objects::Camera& camera,
+                                         const objects::TriangleMesh& mesh,
                                          const ShadingOptions& shading);
 
   // Renders the mesh under `pose` (object to camera): intensity is resized to height × width,
@@ -66,8 +67,8 @@ class Renderer {
   double SampleU(double u) const { return (u - canvas_u0_ + 0.5) * ss_ - 0.5; }
   double SampleV(double v) const { return (v - canvas_v0_ + 0.5) * ss_ - 0.5; }
 
-  SimCamera camera_;
-  TriangleMesh mesh_;
+  objects::Camera camera_;
+  objects::TriangleMesh mesh_;
   ShadingOptions shading_;
   Eigen::Vector3d light_;
   int ss_ = 1;

@@ -79,6 +79,7 @@ neuropose_script_test(prometheus_scrape_test 120 $<TARGET_FILE:neuroposed>
 
 neuropose_script_test(neuroposed_process_test 120 $<TARGET_FILE:neuroposed>
   $<TARGET_FILE:neuropose> ${PROJECT_SOURCE_DIR}/server/neuroposed.json)
+neuropose_script_test(daemon_layers_test 60 $<TARGET_FILE:neuroposed>)
 
 neuropose_test(event_stack_test event_stack_test.cc)
 target_link_libraries(event_stack_test PRIVATE neuropose_events)

@@ -1,4 +1,4 @@
-// The objects SPose models are trained on (sim/object_catalog.h) and models whose landmarks
+// The objects SPose models are trained on (objects/object_catalog.h) and models whose landmarks
 // stay in the reference data (pipeline/pose_model.h): read from the file they name, refused
 // clearly when it is missing, and left unserved by the daemon rather than failing it. The
 // synthetic FRESH-shaped file written here needs no ../shared/data; the real files are checked
@@ -16,6 +16,7 @@
 
 #include "geometry/metrics.h"
 #include "io/json_numbers.h"
+#include "objects/object_catalog.h"
 #include "pipeline/pose_model.h"
 #include "server/event_stream.h"
 #include "sim/random_trajectory.h"
@@ -93,7 +94,7 @@ class SharedDataDir {
 };
 
 TEST(ObjectCatalog, FarthestPointSamplingPicksTheBoxCornersFirst) {
-  sim::TriangleMesh mesh;
+  objects::TriangleMesh mesh;
   for (int i = 0; i < 8; ++i) {
     mesh.vertices.emplace_back((i & 1) ? 1 : -1, (i & 2) ? 1 : -1, (i & 4) ? 1 : -1);
   }
@@ -106,13 +107,13 @@ TEST(ObjectCatalog, FarthestPointSamplingPicksTheBoxCornersFirst) {
     }
   }
   mesh.triangles.push_back({0, 1, 2});
-  const std::vector<Eigen::Vector3d> eight = sim::FarthestPointLandmarks(mesh, 8);
+  const std::vector<Eigen::Vector3d> eight = objects::FarthestPointLandmarks(mesh, 8);
   ASSERT_EQ(eight.size(), 8u);
   for (const Eigen::Vector3d& p : eight) EXPECT_DOUBLE_EQ(p.cwiseAbs().sum(), 3.0) << p.transpose();
   // The first is vertex 0 (ties to the lower index), the second its opposite corner.
   EXPECT_EQ(eight[0], mesh.vertices[0]);
   EXPECT_EQ(eight[1], mesh.vertices[7]);
-  EXPECT_EQ(sim::FarthestPointLandmarks(mesh, 100).size(), 14u);  // every vertex, once
+  EXPECT_EQ(objects::FarthestPointLandmarks(mesh, 100).size(), 14u);  // every vertex, once
 }
 
 TEST(ObjectCatalog, UnknownAndMissingObjectsSayWhat) {
@@ -158,9 +159,9 @@ TEST(ObjectCatalog, FreshShapedFileGivesMeshLandmarksCameraAndAttitudes) {
 }
 
 TEST(ObjectCatalog, RealReferenceFiles) {
-  const fs::path shared = sim::SharedDataDirectory();
-  if (!fs::exists(shared / sim::DatasetFileOf("fresh")) ||
-      !fs::exists(shared / sim::DatasetFileOf("mustard"))) {
+  const fs::path shared = objects::SharedDataDirectory();
+  if (!fs::exists(shared / objects::DatasetFileOf("fresh")) ||
+      !fs::exists(shared / objects::DatasetFileOf("mustard"))) {
     GTEST_SKIP() << "reference data absent under " << shared;
   }
   absl::StatusOr<sim::SimObject> fresh = sim::LoadSimObject("fresh");

@@ -12,16 +12,24 @@
 #include "geometry/camera.h"
 #include "geometry/se3.h"
 #include "io/text_file.h"
+#include "objects/object_files.h"
+#include "objects/triangle_mesh.h"
 #include "sim/contrast_event_model.h"
 #include "sim/default_scene.h"
 #include "sim/event_simulator.h"
 #include "sim/renderer.h"
 #include "sim/scene_files.h"
-#include "sim/triangle_mesh.h"
 #include "tests/shared_data.h"
 
 namespace neuropose::sim {
 namespace {
+
+using objects::Bounds;
+using objects::LoadLandmarks;
+using objects::LoadMesh;
+using objects::ParseCameraJson;
+using objects::ParseLandmarksJson;
+using objects::ParseObj;
 
 using geometry::Pose;
 using geometry::Vector6d;
@@ -106,7 +114,7 @@ TEST(SceneFiles, TrajectoryLinesParseAndErrorsNameTheLine) {
 }
 
 TEST(SceneFiles, CameraAndLandmarkShapes) {
-  absl::StatusOr<SimCamera> camera = ParseCameraJson(nlohmann::json::parse(
+  absl::StatusOr<objects::Camera> camera = ParseCameraJson(nlohmann::json::parse(
       R"({"width": 346, "height": 260, "K": [[292.5,0,172.6],[0,293.2,130.1],[0,0,1]],
           "dist": [-0.362, 0.115, 0.00096, 4.6e-6, 0.130]})"));
   ASSERT_TRUE(camera.ok()) << camera.status();
@@ -133,7 +141,7 @@ TEST(SceneFiles, CameraAndLandmarkShapes) {
 }
 
 TEST(TriangleMesh, ObjPolygonsIndexFormsAndErrors) {
-  absl::StatusOr<TriangleMesh> mesh = ParseObj(
+  absl::StatusOr<objects::TriangleMesh> mesh = ParseObj(
       "# a unit square and a triangle\n"
       "o square\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\n"
       "f 1/1/1 2/1/1 3//1 4\n"
@@ -153,7 +161,7 @@ TEST(TriangleMesh, ObjPolygonsIndexFormsAndErrors) {
 TEST(TriangleMesh, LoadsTheYcbMustardBottle) {
   const std::string path = test_support::SharedDataPath("meshes/mustard_bottle.obj");
   if (path.empty()) GTEST_SKIP() << "../shared/data/meshes/mustard_bottle.obj not present";
-  absl::StatusOr<TriangleMesh> mesh = LoadMesh(path);
+  absl::StatusOr<objects::TriangleMesh> mesh = LoadMesh(path);
   ASSERT_TRUE(mesh.ok()) << mesh.status();
   EXPECT_GT(mesh->triangles.size(), 10'000u);
   const auto [lo, hi] = Bounds(*mesh);
@@ -165,7 +173,7 @@ TEST(TriangleMesh, LoadsTheYcbMustardBottle) {
 TEST(TriangleMesh, LoadsTheFreshWireframeAndLandmarks) {
   const std::string path = test_support::SharedDataPath("fresh/satty-4-far.json");
   if (path.empty()) GTEST_SKIP() << "../shared/data/fresh/satty-4-far.json not present";
-  absl::StatusOr<TriangleMesh> mesh = LoadMesh(path);
+  absl::StatusOr<objects::TriangleMesh> mesh = LoadMesh(path);
   ASSERT_TRUE(mesh.ok()) << mesh.status();
   EXPECT_EQ(mesh->vertices.size(), 508u);
   const nlohmann::json doc = nlohmann::json::parse(*io::ReadTextFile(path));
@@ -178,10 +186,12 @@ TEST(TriangleMesh, LoadsTheFreshWireframeAndLandmarks) {
 }
 
 // A square of side 2 at depth 10 facing the camera, which looks along +z.
-TriangleMesh Square() { return *ParseObj("v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nf 1 2 3 4\n"); }
+objects::TriangleMesh Square() {
+  return *ParseObj("v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nf 1 2 3 4\n");
+}
 
-SimCamera PinholeCamera(int width, int height, double f) {
-  SimCamera camera;
+objects::Camera PinholeCamera(int width, int height, double f) {
+  objects::Camera camera;
   camera.width = width;
   camera.height = height;
   camera.intrinsics.K << f, 0, (width - 1) / 2.0, 0, f, (height - 1) / 2.0, 0, 0, 1;
@@ -189,7 +199,7 @@ SimCamera PinholeCamera(int width, int height, double f) {
 }
 
 TEST(Renderer, ShadesFacesAndCoversTheProjectedArea) {
-  const SimCamera camera = PinholeCamera(64, 48, 100);
+  const objects::Camera camera = PinholeCamera(64, 48, 100);
   ShadingOptions shading;
   shading.light_direction = Eigen::Vector3d(0, 0, -1);  // head-on
   shading.supersample = 4;
@@ -216,7 +226,7 @@ TEST(Renderer, ShadesFacesAndCoversTheProjectedArea) {
 }
 
 TEST(Renderer, VisibilityFollowsDepthSensorAndCamera) {
-  const SimCamera camera = PinholeCamera(64, 48, 100);
+  const objects::Camera camera = PinholeCamera(64, 48, 100);
   absl::StatusOr<Renderer> renderer = Renderer::Create(camera, Square(), ShadingOptions{});
   ASSERT_TRUE(renderer.ok());
   Pose pose;
@@ -236,13 +246,13 @@ TEST(Renderer, VisibilityFollowsDepthSensorAndCamera) {
 }
 
 TEST(Renderer, DistortedImagesPutThingsWhereProjectPointsDoes) {
-  SimCamera camera;
+  objects::Camera camera;
   camera.width = 346;
   camera.height = 260;
   camera.intrinsics.K << 292.52, 0, 172.61, 0, 293.19, 130.125, 0, 0, 1;
   camera.intrinsics.distortion = {-0.362, 0.115, 0.00096, 4.6e-6, 0.130};  // E-POSE DAVIS346
   // A 0.2-wide square (about 6 px at depth 10): its centroid is its centre's image.
-  TriangleMesh square = Square();
+  objects::TriangleMesh square = Square();
   for (Eigen::Vector3d& v : square.vertices) v *= 0.1;
   // 8 x 8 samples a pixel: edges land within 1/16 px, so the centroid can be held to 0.1 px.
   ShadingOptions shading;
@@ -512,7 +522,7 @@ TEST(Simulate, FreshSpacecraftAlongItsAnnotatedPoses) {
   }
   absl::StatusOr<PoseTrajectory> trajectory = PoseTrajectory::Create(keyframes);
   ASSERT_TRUE(trajectory.ok()) << trajectory.status();
-  SimCamera camera;
+  objects::Camera camera;
   camera.width = 800;
   camera.height = 720;
   for (int r = 0; r < 3; ++r) {

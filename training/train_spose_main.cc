@@ -28,7 +28,7 @@
 
 ABSL_FLAG(std::string, out, "", "the model directory to write");
 ABSL_FLAG(std::string, scene, "builtin",
-          "the object (sim/object_catalog.h): builtin, fresh or mustard");
+          "the object (objects/object_catalog.h): builtin, fresh or mustard");
 ABSL_FLAG(std::string, dataset, "",
           "the file fresh or mustard is read from (default: its file under ../shared/data)");
 ABSL_FLAG(int, sequences, 400, "random training trajectories of 0.3 s");
@@ -165,7 +165,7 @@ absl::Status WriteModel(SPoseModule& module, const sim::SimObject& object,
   } else {
     // The landmarks stay in the reference data: the model names the file (relative to the
     // shared data directory) and is loaded with it (pipeline/pose_model.h).
-    model.metadata["dataset"] = sim::DatasetFileOf(object.name);
+    model.metadata["dataset"] = objects::DatasetFileOf(object.name);
   }
   model.metadata["frame_us"] = sim::SimulationOptions{}.frame_us;  // γ of the training stacks
   model.metadata["training"] = training;

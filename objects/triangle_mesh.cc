@@ -1,4 +1,4 @@
-#include "sim/triangle_mesh.h"
+#include "objects/triangle_mesh.h"
 
 #include <charconv>
 #include <cmath>
@@ -13,7 +13,7 @@
 #include "io/json_numbers.h"
 #include "io/text_file.h"
 
-namespace neuropose::sim {
+namespace neuropose::objects {
 namespace {
 
 // A field quoted in an error, cut short: a bad line may be megabytes long.
@@ -159,4 +159,4 @@ std::array<Eigen::Vector3d, 2> Bounds(const TriangleMesh& mesh) {
   return {lo, hi};
 }
 
-}  // namespace neuropose::sim
+}  // namespace neuropose::objects

@@ -1,4 +1,4 @@
-// Triangle meshes for rendering: loaded from Wavefront OBJ or from the FRESH dataset's
+// Triangle meshes of the objects (rendered by sim/, sampled for landmarks): loaded from Wavefront OBJ or from the FRESH dataset's
 // wireframe JSON, in the file's own length unit (FRESH: millimetres; YCB: metres).
 #pragma once
 
@@ -12,7 +12,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 
-namespace neuropose::sim {
+namespace neuropose::objects {
 
 // Invariant (from every loader): at least one triangle, every index in [0, vertices.size()),
 // every coordinate finite. Winding is not relied on: the renderer lights both sides.
@@ -37,4 +37,4 @@ absl::StatusOr<TriangleMesh> LoadMesh(const std::string& path);
 // Axis-aligned bounds, [min, max].
 std::array<Eigen::Vector3d, 2> Bounds(const TriangleMesh& mesh);
 
-}  // namespace neuropose::sim
+}  // namespace neuropose::objects
