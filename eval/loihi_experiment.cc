@@ -126,6 +126,29 @@ std::string SourceKind(const std::string& source) {
   return source.rfind("measured", 0) == 0 ? "measured" : "modeled";
 }
 
+// Says where the runtime, power and energy figures come from: the chip model, or the wall clock
+// and the host meter.
+void LabelCostSources(LoihiMethodResult& result) {
+  if (result.on_chip) {
+    const std::string model =
+        absl::StrCat("modeled: chip energy and latency model, profile ", result.profile);
+    result.runtime_s = {result.runtime_s.value, "modeled",
+                        absl::StrCat(model, " (chip time per solve)")};
+    result.power_w = {result.power_w.value, "modeled",
+                      absl::StrCat(model, " (dynamic power, static excluded)")};
+    result.energy_j = {result.energy_j.value, "modeled",
+                       absl::StrCat(model, " (dynamic energy per solve)")};
+  } else {
+    result.runtime_s = {result.runtime_s.value, "measured",
+                        "measured: wall clock (steady_clock) around Solve, one thread"};
+    const std::string kind = SourceKind(result.host_energy_source);
+    result.energy_j = {result.energy_j.value, kind, result.host_energy_source};
+    result.power_w = {result.power_w.value, kind,
+                      absl::StrCat(result.host_energy_source,
+                                   "; power = that energy over the measured wall time")};
+  }
+}
+
 // Aggregates one method's records (instance-major) into its result.
 void SummarizeMethod(const LoihiExperimentConfig& config, LoihiMethodResult& result) {
   const int trials = config.trials;
@@ -204,24 +227,7 @@ void SummarizeMethod(const LoihiExperimentConfig& config, LoihiMethodResult& res
   result.runtime_s.value = Summarize(runtime);
   result.power_w.value = Summarize(power);
   result.energy_j.value = Summarize(energy);
-  if (result.on_chip) {
-    const std::string model =
-        absl::StrCat("modeled: chip energy and latency model, profile ", result.profile);
-    result.runtime_s = {result.runtime_s.value, "modeled",
-                        absl::StrCat(model, " (chip time per solve)")};
-    result.power_w = {result.power_w.value, "modeled",
-                      absl::StrCat(model, " (dynamic power, static excluded)")};
-    result.energy_j = {result.energy_j.value, "modeled",
-                       absl::StrCat(model, " (dynamic energy per solve)")};
-  } else {
-    result.runtime_s = {result.runtime_s.value, "measured",
-                        "measured: wall clock (steady_clock) around Solve, one thread"};
-    const std::string kind = SourceKind(result.host_energy_source);
-    result.energy_j = {result.energy_j.value, kind, result.host_energy_source};
-    result.power_w = {result.power_w.value, kind,
-                      absl::StrCat(result.host_energy_source,
-                                   "; power = that energy over the measured wall time")};
-  }
+  LabelCostSources(result);
 }
 
 }  // namespace

@@ -147,37 +147,45 @@ uint64_t ExperimentSolverSeed(const ExperimentConfig& config, int object_index, 
   return DeriveSeed(config.seed, kSolverStream, object_index, eta_index, run, instance);
 }
 
-absl::StatusOr<ExperimentReport> RunExperiment(const std::vector<ExperimentObject>& objects,
-                                               const std::vector<Method>& methods,
-                                               const ExperimentConfig& config) {
-  RETURN_IF_ERROR(ValidateInputs(objects, methods, config));
-  const int num_objects = static_cast<int>(objects.size());
-  const int num_etas = static_cast<int>(config.outlier_ratios.size());
-  const int runs = config.runs;
-  const int instances = config.instances_per_object;
-  const size_t num_methods = methods.size();
-  // Job index = ((object * etas + eta) * runs + run) * instances + instance; results are stored
-  // by (job, method) so the worker that ran a job does not matter.
-  const int64_t jobs = static_cast<int64_t>(num_objects) * num_etas * runs * instances;
-  std::vector<SolveRecord> records(static_cast<size_t>(jobs) * num_methods);
+namespace {
 
+// Every (object, eta, run, instance) job of an experiment, numbered
+// ((object * etas + eta) * runs + run) * instances + instance; results are stored by (job,
+// method), so the worker that ran a job does not matter.
+struct JobGrid {
+  int objects = 0, etas = 0, runs = 0, instances = 0;
+  size_t methods = 0;
+  int64_t jobs() const { return static_cast<int64_t>(objects) * etas * runs * instances; }
+  size_t Record(int object, int eta, int run, int instance, size_t method) const {
+    const int64_t job =
+        ((static_cast<int64_t>(object) * etas + eta) * runs + run) * instances + instance;
+    return static_cast<size_t>(job) * methods + method;
+  }
+};
+
+// Solves every job with every method on config.threads threads.
+std::vector<SolveRecord> SolveEveryJob(const std::vector<ExperimentObject>& objects,
+                                       const std::vector<Method>& methods,
+                                       const ExperimentConfig& config, const JobGrid& grid) {
+  const int64_t jobs = grid.jobs();
+  std::vector<SolveRecord> records(static_cast<size_t>(jobs) * grid.methods);
   std::atomic<int64_t> next{0};
   std::mutex progress_mutex;
   int64_t done = 0;
   const auto worker = [&] {
     for (int64_t job = next++; job < jobs; job = next++) {
       int64_t rest = job;
-      const int instance = static_cast<int>(rest % instances);
-      rest /= instances;
-      const int run = static_cast<int>(rest % runs);
-      rest /= runs;
-      const int eta = static_cast<int>(rest % num_etas);
-      const int object = static_cast<int>(rest / num_etas);
+      const int instance = static_cast<int>(rest % grid.instances);
+      rest /= grid.instances;
+      const int run = static_cast<int>(rest % grid.runs);
+      rest /= grid.runs;
+      const int eta = static_cast<int>(rest % grid.etas);
+      const int object = static_cast<int>(rest / grid.etas);
       const PnPInstance pnp = MakeExperimentInstance(objects[static_cast<size_t>(object)], object,
                                                      config, eta, run, instance);
       const uint64_t seed = ExperimentSolverSeed(config, object, eta, run, instance);
-      for (size_t m = 0; m < num_methods; ++m) {
-        records[static_cast<size_t>(job) * num_methods + m] =
+      for (size_t m = 0; m < grid.methods; ++m) {
+        records[grid.Record(object, eta, run, instance, m)] =
             SolveOne(*methods[m].backend, pnp, seed);
       }
       if (config.progress) {
@@ -195,66 +203,84 @@ absl::StatusOr<ExperimentReport> RunExperiment(const std::vector<ExperimentObjec
     for (int64_t t = 0; t < threads; ++t) pool.emplace_back(worker);
     for (std::thread& thread : pool) thread.join();
   }
+  return records;
+}
 
+// One table row's figures: method m on object o at outlier ratio e, over every run.
+RowStats SummarizeRow(const std::vector<SolveRecord>& records, const JobGrid& grid, int o, int e,
+                      size_t m) {
+  RowStats stats;
+  std::vector<double> all_rotations, run_auc, run_rot, run_trans, run_rel, run_time;
+  double time_sum = 0;
+  int below_1deg = 0;
+  for (int r = 0; r < grid.runs; ++r) {
+    SolveMetrics sum;
+    for (int i = 0; i < grid.instances; ++i) {
+      const SolveRecord& record = records[grid.Record(o, e, r, i, m)];
+      const SolveMetrics& x = record.metrics;
+      sum.auc += x.auc;
+      sum.rotation_error_deg += x.rotation_error_deg;
+      sum.translation_error += x.translation_error;
+      sum.relative_translation_error += x.relative_translation_error;
+      sum.time_ms += x.time_ms;
+      all_rotations.push_back(x.rotation_error_deg);
+      time_sum += x.time_ms;
+      if (x.rotation_error_deg < 1.0) ++below_1deg;
+      ++stats.solves;
+      if (!record.ok) {
+        if (stats.failures == 0) stats.first_failure = record.error;
+        ++stats.failures;
+      }
+    }
+    const double n = grid.instances;
+    const SolveMetrics mean{.auc = sum.auc / n,
+                            .rotation_error_deg = sum.rotation_error_deg / n,
+                            .translation_error = sum.translation_error / n,
+                            .relative_translation_error = sum.relative_translation_error / n,
+                            .time_ms = sum.time_ms / n};
+    stats.per_run.push_back(mean);
+    run_auc.push_back(mean.auc);
+    run_rot.push_back(mean.rotation_error_deg);
+    run_trans.push_back(mean.translation_error);
+    run_rel.push_back(mean.relative_translation_error);
+    run_time.push_back(mean.time_ms);
+  }
+  stats.auc = Summarize(run_auc);
+  stats.rotation_error_deg = Summarize(run_rot);
+  stats.translation_error = Summarize(run_trans);
+  stats.relative_translation_error = Summarize(run_rel);
+  stats.time_ms = Summarize(run_time);
+  stats.median_rotation_error_deg = Median(std::move(all_rotations));
+  stats.mean_time_ms = time_sum / stats.solves;
+  stats.fraction_rotation_below_1deg = static_cast<double>(below_1deg) / stats.solves;
+  return stats;
+}
+
+}  // namespace
+
+absl::StatusOr<ExperimentReport> RunExperiment(const std::vector<ExperimentObject>& objects,
+                                               const std::vector<Method>& methods,
+                                               const ExperimentConfig& config) {
+  RETURN_IF_ERROR(ValidateInputs(objects, methods, config));
+  const JobGrid grid{.objects = static_cast<int>(objects.size()),
+                     .etas = static_cast<int>(config.outlier_ratios.size()),
+                     .runs = config.runs,
+                     .instances = config.instances_per_object,
+                     .methods = methods.size()};
+  const std::vector<SolveRecord> records = SolveEveryJob(objects, methods, config, grid);
   ExperimentReport report;
-  for (int o = 0; o < num_objects; ++o) {
+  for (int o = 0; o < grid.objects; ++o) {
     const ExperimentObject& object = objects[static_cast<size_t>(o)];
-    for (size_t m = 0; m < num_methods; ++m) {
-      for (int e = 0; e < num_etas; ++e) {
-        ExperimentRow row{.object = object.scene.name,
+    for (size_t m = 0; m < grid.methods; ++m) {
+      for (int e = 0; e < grid.etas; ++e) {
+        report.rows.push_back(
+            ExperimentRow{.object = object.scene.name,
                           .setting = object.setting.name,
                           .length_unit = object.scene.length_unit,
                           .method = methods[m].label,
                           .backend = std::string(methods[m].backend->name()),
                           .outlier_ratio = config.outlier_ratios[static_cast<size_t>(e)],
-                          .stats = {}};
-        RowStats& stats = row.stats;
-        std::vector<double> all_rotations, run_auc, run_rot, run_trans, run_rel, run_time;
-        double time_sum = 0;
-        int below_1deg = 0;
-        for (int r = 0; r < runs; ++r) {
-          SolveMetrics sum;
-          for (int i = 0; i < instances; ++i) {
-            const int64_t job =
-                ((static_cast<int64_t>(o) * num_etas + e) * runs + r) * instances + i;
-            const SolveRecord& record = records[static_cast<size_t>(job) * num_methods + m];
-            const SolveMetrics& x = record.metrics;
-            sum.auc += x.auc;
-            sum.rotation_error_deg += x.rotation_error_deg;
-            sum.translation_error += x.translation_error;
-            sum.relative_translation_error += x.relative_translation_error;
-            sum.time_ms += x.time_ms;
-            all_rotations.push_back(x.rotation_error_deg);
-            time_sum += x.time_ms;
-            if (x.rotation_error_deg < 1.0) ++below_1deg;
-            ++stats.solves;
-            if (!record.ok) {
-              if (stats.failures == 0) stats.first_failure = record.error;
-              ++stats.failures;
-            }
-          }
-          const double n = instances;
-          const SolveMetrics mean{.auc = sum.auc / n,
-                                  .rotation_error_deg = sum.rotation_error_deg / n,
-                                  .translation_error = sum.translation_error / n,
-                                  .relative_translation_error = sum.relative_translation_error / n,
-                                  .time_ms = sum.time_ms / n};
-          stats.per_run.push_back(mean);
-          run_auc.push_back(mean.auc);
-          run_rot.push_back(mean.rotation_error_deg);
-          run_trans.push_back(mean.translation_error);
-          run_rel.push_back(mean.relative_translation_error);
-          run_time.push_back(mean.time_ms);
-        }
-        stats.auc = Summarize(run_auc);
-        stats.rotation_error_deg = Summarize(run_rot);
-        stats.translation_error = Summarize(run_trans);
-        stats.relative_translation_error = Summarize(run_rel);
-        stats.time_ms = Summarize(run_time);
-        stats.median_rotation_error_deg = Median(std::move(all_rotations));
-        stats.mean_time_ms = time_sum / stats.solves;
-        stats.fraction_rotation_below_1deg = static_cast<double>(below_1deg) / stats.solves;
-        report.rows.push_back(std::move(row));
+                          .stats = SummarizeRow(records, grid, o, e, m)});
       }
     }
   }

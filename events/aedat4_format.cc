@@ -129,6 +129,40 @@ absl::string_view CompressionName(Aedat4Compression compression) {
   return "UNKNOWN";
 }
 
+namespace {
+
+// The <?...?>, <!--...--> or <![CDATA[...]]> at xml[lt], skipped; CDATA's text goes to `open`
+// (the element it sits in, if any). Returns the position after it.
+absl::StatusOr<size_t> SkipMarkup(absl::string_view xml, size_t lt, Element* open) {
+  const absl::string_view rest = xml.substr(lt);
+  const absl::string_view end = rest[1] == '?' ? "?>" : rest[2] == '-' ? "-->" : "]]>";
+  const size_t stop = rest.find(end);
+  if (stop == absl::string_view::npos) return XmlError(lt, "an unterminated <? or <!");
+  if (rest[2] == '[' && open != nullptr) {
+    const absl::string_view data = rest.substr(9, stop - 9);
+    open->text.append(data.data(), data.size());
+  }
+  return lt + stop + end.size();
+}
+
+// A <node> directly under outInfo (at xml offset `at`): its name is a new stream's id.
+absl::Status OpenStreamNode(size_t at, Element& node, std::vector<InfoStream>& streams) {
+  int32_t id = -1;
+  const auto [end, error] =
+      std::from_chars(node.name.data(), node.name.data() + node.name.size(), id);
+  if (error != std::errc() || end != node.name.data() + node.name.size() || id < 0) {
+    return XmlError(at, absl::StrCat("outInfo's node '", node.name, "' is not a stream id"));
+  }
+  for (const InfoStream& stream : streams) {
+    if (stream.id == id) return XmlError(at, absl::StrCat("stream ", id, " twice"));
+  }
+  node.stream = static_cast<int>(streams.size());
+  streams.push_back(InfoStream{.id = id});
+  return absl::OkStatus();
+}
+
+}  // namespace
+
 absl::StatusOr<std::vector<InfoStream>> ParseInfoNode(absl::string_view xml) {
   std::vector<InfoStream> streams;
   std::vector<Element> stack;
@@ -166,14 +200,7 @@ absl::StatusOr<std::vector<InfoStream>> ParseInfoNode(absl::string_view xml) {
     const absl::string_view rest = xml.substr(lt);
     if (absl::StartsWith(rest, "<?") || absl::StartsWith(rest, "<!--") ||
         absl::StartsWith(rest, "<![CDATA[")) {
-      const absl::string_view end = rest[1] == '?' ? "?>" : rest[2] == '-' ? "-->" : "]]>";
-      const size_t stop = rest.find(end);
-      if (stop == absl::string_view::npos) return XmlError(lt, "an unterminated <? or <!");
-      if (rest[2] == '[' && !stack.empty()) {
-        const absl::string_view data = rest.substr(9, stop - 9);
-        stack.back().text.append(data.data(), data.size());
-      }
-      i = lt + stop + end.size();
+      ASSIGN_OR_RETURN(i, SkipMarkup(xml, lt, stack.empty() ? nullptr : &stack.back()));
       continue;
     }
     const size_t gt = xml.find('>', lt);
@@ -203,17 +230,7 @@ absl::StatusOr<std::vector<InfoStream>> ParseInfoNode(absl::string_view xml) {
     if (stack.size() == 2 && top.tag == "node" && top.name == "outInfo") seen_out_info = true;
     if (stack.size() == 3 && stack[1].tag == "node" && stack[1].name == "outInfo" &&
         top.tag == "node") {
-      int32_t id = -1;
-      const auto [end, error] =
-          std::from_chars(top.name.data(), top.name.data() + top.name.size(), id);
-      if (error != std::errc() || end != top.name.data() + top.name.size() || id < 0) {
-        return XmlError(lt, absl::StrCat("outInfo's node '", top.name, "' is not a stream id"));
-      }
-      for (const InfoStream& stream : streams) {
-        if (stream.id == id) return XmlError(lt, absl::StrCat("stream ", id, " twice"));
-      }
-      top.stream = static_cast<int>(streams.size());
-      streams.push_back(InfoStream{.id = id});
+      RETURN_IF_ERROR(OpenStreamNode(lt, top, streams));
     }
     if (empty) {
       close(stack.back());

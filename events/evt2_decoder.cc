@@ -22,6 +22,8 @@ class Evt2Decoder final : public RawDecoder {
   bool have_time_ = false;
 };
 
+// One loop on purpose: the decoder's hot path (bench/events_bench.cc), its state in locals
+// (see Evt3Decoder::DecodeWords).
 void Evt2Decoder::DecodeWords(const uint8_t* data, size_t words, EventSink& sink) {
   CdEvent* const out_begin = batch_.data();
   CdEvent* const out_limit = out_begin + kBatchEvents;

@@ -35,6 +35,9 @@ class Evt3Decoder final : public RawDecoder {
   bool have_base_ = false;
 };
 
+// One loop on purpose: the decoder's hot path (bench/events_bench.cc), with its state copied into
+// locals so that every word type's case updates registers; split, the state would go back to
+// memory at each call.
 void Evt3Decoder::DecodeWords(const uint8_t* data, size_t words, EventSink& sink) {
   CdEvent* const out_begin = batch_.data();
   CdEvent* const out_limit = out_begin + kBatchEvents;

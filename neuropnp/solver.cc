@@ -154,6 +154,39 @@ Refit RefitAndReverify(const geometry::PnPProblem& problem, const NeuroPnPOption
   return out;
 }
 
+// v2's last step: of the best hypothesis and its runners-up, the pose that after the
+// re-verified refit explains the most correspondences (the earlier on ties), into `result`, and
+// only if that is at least 6 (NOT_FOUND otherwise): a DLT of a degenerate sample, projected onto
+// a rotation, can explain nothing. A pose that explains as many as the network verified for the
+// best hypothesis ends the search (the usual case: the first).
+absl::Status ChooseRefitPose(const NeuroPnPNetwork& network, const geometry::PnPProblem& problem,
+                             Candidate best, std::vector<Candidate> runners_up,
+                             NeuroPnPResult& result) {
+  const NeuroPnPOptions& options = network.options;
+  std::optional<Refit> chosen;
+  const size_t enough = std::max(best.inliers.size(), size_t{geometry::kMinCorrespondences});
+  runners_up.insert(runners_up.begin(), std::move(best));
+  for (Candidate& candidate : runners_up) {
+    if (chosen && chosen->inliers.size() >= enough) break;
+    absl::StatusOr<geometry::Pose> pose = geometry::RecoverPose(candidate.p, network.data);
+    if (!pose.ok()) continue;
+    Refit refit = RefitAndReverify(problem, options, *pose, std::move(candidate.inliers));
+    refit.p = candidate.p;
+    if (!chosen || refit.inliers.size() > chosen->inliers.size()) chosen = std::move(refit);
+  }
+  if (!chosen || static_cast<int>(chosen->inliers.size()) < geometry::kMinCorrespondences) {
+    return absl::NotFoundError(absl::StrCat(
+        "the best pose explains ", chosen ? chosen->inliers.size() : 0, " of ",
+        network.correspondences, " correspondences within the threshold; a pose needs ",
+        geometry::kMinCorrespondences));
+  }
+  result.pose = chosen->pose;
+  result.p = chosen->p;
+  result.inliers = std::move(chosen->inliers);
+  result.refined = chosen->refined;
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 int RequiredExactSampleHypotheses(int correspondences, int inliers, int m, double confidence) {
@@ -229,32 +262,8 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
     return absl::NotFoundError("no hypothesis explained any correspondence within the threshold");
   }
   if (v2) {
-    // Of the best hypothesis and its runners-up, the pose that after the re-verified refit
-    // explains the most correspondences (the earlier on ties), and only if that is at least 6:
-    // a DLT of a degenerate sample, projected onto a rotation, can explain nothing.
-    // A pose that explains as many as the network verified for the best hypothesis ends the
-    // search (the usual case: the first).
-    std::optional<Refit> chosen;
-    const size_t enough = std::max(best.inliers.size(), size_t{geometry::kMinCorrespondences});
-    runners_up.insert(runners_up.begin(), std::move(best));
-    for (Candidate& candidate : runners_up) {
-      if (chosen && chosen->inliers.size() >= enough) break;
-      absl::StatusOr<geometry::Pose> pose = geometry::RecoverPose(candidate.p, network.data);
-      if (!pose.ok()) continue;
-      Refit refit = RefitAndReverify(problem, options, *pose, std::move(candidate.inliers));
-      refit.p = candidate.p;
-      if (!chosen || refit.inliers.size() > chosen->inliers.size()) chosen = std::move(refit);
-    }
-    if (!chosen || static_cast<int>(chosen->inliers.size()) < geometry::kMinCorrespondences) {
-      return absl::NotFoundError(absl::StrCat(
-          "the best pose explains ", chosen ? chosen->inliers.size() : 0, " of ",
-          network.correspondences, " correspondences within the threshold; a pose needs ",
-          geometry::kMinCorrespondences));
-    }
-    result.pose = chosen->pose;
-    result.p = chosen->p;
-    result.inliers = std::move(chosen->inliers);
-    result.refined = chosen->refined;
+    RETURN_IF_ERROR(
+        ChooseRefitPose(network, problem, std::move(best), std::move(runners_up), result));
     return result;
   }
   absl::StatusOr<geometry::Pose> pose = geometry::RecoverPose(best.p, network.data);

@@ -74,6 +74,81 @@ std::string HostOf(const std::string& address) {
   return colon == std::string::npos ? address : address.substr(0, colon);
 }
 
+// How many jobs of a size fit one loihi2 worker's chip, for a packing pool. Sized for the larger
+// of the networks a request may name: v2's holds every neuron and synapse of the paper's plus
+// the depths (reprojection) and z -> chi (neuropnp/topology.h). A solve job's size is its
+// correspondences (server/solve_jobs.h). The queue asks for every queued job at every dispatch,
+// under its lock, and the answer needs a chip mapping (O(N)): each size is mapped once. Sizes
+// are bounded by max_points, so is the cache.
+std::function<int(const scheduler::JobSpec&)> Loihi2JobsPerWorker(neuropnp::SynapseLayout layout,
+                                                                  int max_points) {
+  struct Capacities {
+    base::Mutex mu;
+    std::vector<int> by_size ABSL_GUARDED_BY(mu);  // -1: not mapped yet
+  };
+  auto capacities = std::make_shared<Capacities>();
+  {
+    base::MutexLock lock(&capacities->mu);
+    capacities->by_size.assign(static_cast<size_t>(std::clamp(max_points, 0, 1 << 20)) + 1, -1);
+  }
+  return [layout, capacities](const scheduler::JobSpec& job) {
+    if (job.size < 1) return 0;
+    const auto size = static_cast<size_t>(job.size);
+    base::MutexLock lock(&capacities->mu);
+    if (size < capacities->by_size.size() && capacities->by_size[size] >= 0) {
+      return capacities->by_size[size];
+    }
+    const int fit = backends::loihi2::ProblemsPerChip(
+        neuropnp::Topology(job.size, layout, neuropnp::Verification::kReprojection,
+                           neuropnp::NetworkVersion::kV2),
+        backends::loihi2::DefaultLoihi2Profile());
+    if (size < capacities->by_size.size()) capacities->by_size[size] = fit;
+    return fit;
+  };
+}
+
+// The queue's pools and the backends behind them: each pool's own, and for a NeuroPnP pool the
+// variant of the other network too.
+struct Pools {
+  std::vector<scheduler::PoolConfig> configs;
+  SolveJobs::Backends backends;
+};
+absl::StatusOr<Pools> MakePools(const DaemonConfig& config,
+                                const Daemon::BackendFactory& make_backend) {
+  Pools out;
+  for (const BackendPoolConfig& pool : config.backends) {
+    const bool network_pool = backends::IsNetworkBackend(pool.name);
+    const backends::BackendConfig backend_config =
+        network_pool ? NetworkVariant(pool, OwnNetwork(pool)) : backends::BackendConfig{};
+    ASSIGN_OR_RETURN(std::shared_ptr<const backends::PoseBackend> backend,
+                     make_backend(pool.name, backend_config));
+    out.backends[pool.name] = backend;
+    if (network_pool) {
+      // The pool's own network is the backend above; only the other one is made.
+      for (const std::string network : {"paper", "v2"}) {
+        auto& variant = out.backends[SolveJobs::BackendKey(pool.name, network)];
+        if (network == OwnNetwork(pool)) {
+          variant = backend;
+        } else {
+          ASSIGN_OR_RETURN(variant, make_backend(pool.name, NetworkVariant(pool, network)));
+        }
+      }
+    }
+    out.configs.push_back(scheduler::PoolConfig{
+        .name = pool.name,
+        .kind = KindOf(pool.name),
+        .settings = pool.name == "loihi2" && pool.settings == "paper" ? "the paper's Loihi settings"
+                                                                      : pool.settings,
+        .workers = pool.workers,
+        .serves_any = pool.serves_any,
+        .jobs_per_worker =
+            pool.name == "loihi2" && pool.pack
+                ? Loihi2JobsPerWorker(backend_config.loihi2_layout, config.max_points)
+                : nullptr});
+  }
+  return out;
+}
+
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config) {
@@ -84,78 +159,15 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
                                                       const BackendFactory& make_backend) {
   RETURN_IF_ERROR(ValidateDaemonConfig(config));
   std::unique_ptr<Daemon> daemon(new Daemon(config));
-
-  std::vector<scheduler::PoolConfig> pools;
-  SolveJobs::Backends pool_backends;
-  for (const BackendPoolConfig& pool : config.backends) {
-    const bool network_pool = backends::IsNetworkBackend(pool.name);
-    const backends::BackendConfig backend_config =
-        network_pool ? NetworkVariant(pool, OwnNetwork(pool)) : backends::BackendConfig{};
-    ASSIGN_OR_RETURN(std::shared_ptr<const backends::PoseBackend> backend,
-                     make_backend(pool.name, backend_config));
-    std::function<int(const scheduler::JobSpec&)> jobs_per_worker;
-    if (pool.name == "loihi2" && pool.pack) {
-      const neuropnp::SynapseLayout layout = backend_config.loihi2_layout;
-      // Sized for the larger of the networks a request may name: v2's holds every neuron and
-      // synapse of the paper's plus the depths (reprojection) and z -> chi (neuropnp/topology.h).
-      // A solve job's size is its correspondences (server/solve_jobs.h). The queue asks for
-      // every queued job at every dispatch, under its lock, and the answer needs a chip
-      // mapping (O(N)): each size is mapped once. Sizes are bounded by max_points, so is the
-      // cache.
-      struct Capacities {
-        base::Mutex mu;
-        std::vector<int> by_size ABSL_GUARDED_BY(mu);  // -1: not mapped yet
-      };
-      auto capacities = std::make_shared<Capacities>();
-      {
-        base::MutexLock lock(&capacities->mu);
-        capacities->by_size.assign(
-            static_cast<size_t>(std::clamp(config.max_points, 0, 1 << 20)) + 1, -1);
-      }
-      jobs_per_worker = [layout, capacities](const scheduler::JobSpec& job) {
-        if (job.size < 1) return 0;
-        const auto size = static_cast<size_t>(job.size);
-        base::MutexLock lock(&capacities->mu);
-        if (size < capacities->by_size.size() && capacities->by_size[size] >= 0) {
-          return capacities->by_size[size];
-        }
-        const int fit = backends::loihi2::ProblemsPerChip(
-            neuropnp::Topology(job.size, layout, neuropnp::Verification::kReprojection,
-                               neuropnp::NetworkVersion::kV2),
-            backends::loihi2::DefaultLoihi2Profile());
-        if (size < capacities->by_size.size()) capacities->by_size[size] = fit;
-        return fit;
-      };
-    }
-    pool_backends[pool.name] = backend;
-    if (network_pool) {
-      // The pool's own network is the backend above; only the other one is made.
-      for (const std::string network : {"paper", "v2"}) {
-        auto& variant = pool_backends[SolveJobs::BackendKey(pool.name, network)];
-        if (network == OwnNetwork(pool)) {
-          variant = backend;
-        } else {
-          ASSIGN_OR_RETURN(variant, make_backend(pool.name, NetworkVariant(pool, network)));
-        }
-      }
-    }
-    pools.push_back(scheduler::PoolConfig{
-        .name = pool.name,
-        .kind = KindOf(pool.name),
-        .settings = pool.name == "loihi2" && pool.settings == "paper" ? "the paper's Loihi settings"
-                                                                      : pool.settings,
-        .workers = pool.workers,
-        .serves_any = pool.serves_any,
-        .jobs_per_worker = std::move(jobs_per_worker)});
-  }
+  ASSIGN_OR_RETURN(Pools pools, MakePools(config, make_backend));
   const backends::loihi2::HardwareProfile& profile = backends::loihi2::DefaultLoihi2Profile();
   scheduler::QueueOptions queue_options{.max_queued = config.max_queued,
                                         .max_queued_per_client = config.max_queued_per_client,
                                         .priority_levels = config.priority_levels};
-  auto solve_jobs = std::make_unique<SolveJobs>(std::move(pool_backends),
+  auto solve_jobs = std::make_unique<SolveJobs>(std::move(pools.backends),
                                                 backends::loihi2::HostCpuPowerOf(profile));
   ASSIGN_OR_RETURN(std::unique_ptr<scheduler::AccessQueue> queue,
-                   scheduler::AccessQueue::Create(queue_options, std::move(pools)));
+                   scheduler::AccessQueue::Create(queue_options, std::move(pools.configs)));
   daemon->queue_ = std::move(queue);
   daemon->metrics_ = std::make_unique<ServiceMetrics>(daemon->queue_.get());
   ASSIGN_OR_RETURN(ServedModels models,
@@ -166,33 +178,43 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
   daemon->service_ =
       std::make_unique<PoseServiceImpl>(config, daemon->queue_.get(), daemon->solve_jobs_.get(),
                                         daemon->metrics_.get(), std::move(models));
+  RETURN_IF_ERROR(daemon->ServeMetrics());
+  RETURN_IF_ERROR(daemon->ServeGrpc());
+  daemon->SetServing(true);
+  return daemon;
+}
 
-  if (!config.metrics_listen.empty()) {
-    try {
-      // civetweb serves one connection per thread: a client that sends half a request holds
-      // its thread until request_timeout_ms. More threads and a short timeout keep a few such
-      // clients from blocking the scrape (a scrape itself takes milliseconds).
-      daemon->exposer_ = std::make_unique<prometheus::Exposer>(std::vector<std::string>{
-          "listening_ports", config.metrics_listen, "num_threads", std::to_string(kMetricsThreads),
-          "request_timeout_ms", std::to_string(kMetricsRequestTimeoutMs)});
-    } catch (const std::exception& e) {
-      return absl::UnavailableError(
-          absl::StrCat("cannot serve metrics on ", config.metrics_listen, ": ", e.what()));
-    }
-    daemon->exposer_->RegisterCollectable(daemon->metrics_->registry());
-    daemon->exposer_->RegisterCollectable(daemon->metrics_->pool_collector());
-    const std::vector<int> ports = daemon->exposer_->GetListeningPorts();
-    if (ports.empty()) return absl::UnavailableError("metrics endpoint bound no port");
-    daemon->metrics_address_ = absl::StrCat(HostOf(config.metrics_listen), ":", ports.front());
+absl::Status Daemon::ServeMetrics() {
+  const DaemonConfig& config = config_;
+  if (config.metrics_listen.empty()) return absl::OkStatus();
+  try {
+    // civetweb serves one connection per thread: a client that sends half a request holds
+    // its thread until request_timeout_ms. More threads and a short timeout keep a few such
+    // clients from blocking the scrape (a scrape itself takes milliseconds).
+    exposer_ = std::make_unique<prometheus::Exposer>(std::vector<std::string>{
+        "listening_ports", config.metrics_listen, "num_threads", std::to_string(kMetricsThreads),
+        "request_timeout_ms", std::to_string(kMetricsRequestTimeoutMs)});
+  } catch (const std::exception& e) {
+    return absl::UnavailableError(
+        absl::StrCat("cannot serve metrics on ", config.metrics_listen, ": ", e.what()));
   }
+  exposer_->RegisterCollectable(metrics_->registry());
+  exposer_->RegisterCollectable(metrics_->pool_collector());
+  const std::vector<int> ports = exposer_->GetListeningPorts();
+  if (ports.empty()) return absl::UnavailableError("metrics endpoint bound no port");
+  metrics_address_ = absl::StrCat(HostOf(config.metrics_listen), ":", ports.front());
+  return absl::OkStatus();
+}
 
+absl::Status Daemon::ServeGrpc() {
+  const DaemonConfig& config = config_;
   ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials, Credentials(config));
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   int port = 0;
   builder.AddListeningPort(config.listen, credentials, &port);
-  builder.RegisterService(daemon->service_.get());
+  builder.RegisterService(service_.get());
   builder.SetMaxReceiveMessageSize(config.max_message_bytes);
   builder.SetMaxSendMessageSize(config.max_message_bytes);
   // Robots on flaky links: detect dead peers within ~40 s, and accept clients' keepalive pings
@@ -204,11 +226,11 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PING_STRIKES, 0);
   // A port another daemon holds is an error, not a silent share (gRPC's default on Linux).
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
-  daemon->server_ = builder.BuildAndStart();
-  if (daemon->server_ == nullptr || port == 0) {
+  server_ = builder.BuildAndStart();
+  if (server_ == nullptr || port == 0) {
     return absl::UnavailableError(absl::StrCat("cannot listen on ", config.listen));
   }
-  daemon->address_ = absl::StrCat(HostOf(config.listen), ":", port);
+  address_ = absl::StrCat(HostOf(config.listen), ":", port);
   if (!config.health_listen.empty()) {
     // A server with no service of its own: the default health service is all it has.
     grpc::ServerBuilder health_builder;
@@ -216,14 +238,13 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
     health_builder.AddListeningPort(config.health_listen, grpc::InsecureServerCredentials(),
                                     &health_port);
     health_builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
-    daemon->health_server_ = health_builder.BuildAndStart();
-    if (daemon->health_server_ == nullptr || health_port == 0) {
+    health_server_ = health_builder.BuildAndStart();
+    if (health_server_ == nullptr || health_port == 0) {
       return absl::UnavailableError(absl::StrCat("cannot listen on ", config.health_listen));
     }
-    daemon->health_address_ = absl::StrCat(HostOf(config.health_listen), ":", health_port);
+    health_address_ = absl::StrCat(HostOf(config.health_listen), ":", health_port);
   }
-  daemon->SetServing(true);
-  return daemon;
+  return absl::OkStatus();
 }
 
 Daemon::~Daemon() { Shutdown(); }

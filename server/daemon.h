@@ -66,6 +66,10 @@ class Daemon {
 
  private:
   explicit Daemon(DaemonConfig config) : config_(std::move(config)) {}
+  // The steps of Start after the service exists: the Prometheus endpoint (when configured),
+  // then the gRPC server and the plaintext health server (when configured).
+  absl::Status ServeMetrics();
+  absl::Status ServeGrpc();
   // grpc.health.v1 for "" and the pose service, on every server this daemon runs.
   void SetServing(bool serving);
 

@@ -104,6 +104,103 @@ absl::Status ParseTokens(const json& tokens, const std::string& where,
   return absl::OkStatus();
 }
 
+// The "backends" array: one pool per entry.
+absl::Status ParseBackends(const json& backends, DaemonConfig& config) {
+  if (!backends.is_array()) return Bad("backends", "must be an array");
+  config.backends.clear();
+  for (size_t i = 0; i < backends.size(); ++i) {
+    const std::string at = absl::StrCat("backends[", i, "].");
+    const json& entry = backends[i];
+    RETURN_IF_ERROR(OnlyKeys(entry, at.substr(0, at.size() - 1),
+                             {"name", "workers", "settings", "serves_any", "pack"}));
+    BackendPoolConfig pool;
+    RETURN_IF_ERROR(ReadString(entry, "name", at, pool.name));
+    RETURN_IF_ERROR(ReadInt(entry, "workers", at, 1, 1024, pool.workers));
+    RETURN_IF_ERROR(ReadString(entry, "settings", at, pool.settings));
+    pool.serves_any = backends::IsNetworkBackend(pool.name);
+    RETURN_IF_ERROR(ReadBool(entry, "serves_any", at, pool.serves_any));
+    RETURN_IF_ERROR(ReadBool(entry, "pack", at, pool.pack));
+    if (backends::IsNetworkBackend(pool.name) && pool.settings.empty()) pool.settings = "v2";
+    config.backends.push_back(std::move(pool));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ParseQueue(const json& queue, DaemonConfig& config) {
+  RETURN_IF_ERROR(OnlyKeys(queue, "queue",
+                           {"max_queued", "max_queued_per_client", "priority_levels",
+                            "default_priority", "default_timeout_ms"}));
+  RETURN_IF_ERROR(ReadInt(queue, "max_queued", "queue.", 1, 1 << 20, config.max_queued));
+  RETURN_IF_ERROR(
+      ReadInt(queue, "max_queued_per_client", "queue.", 1, 1 << 20, config.max_queued_per_client));
+  RETURN_IF_ERROR(ReadInt(queue, "priority_levels", "queue.", 1, 16, config.priority_levels));
+  RETURN_IF_ERROR(ReadInt(queue, "default_priority", "queue.", 1, 16, config.default_priority));
+  RETURN_IF_ERROR(ReadInt(queue, "default_timeout_ms", "queue.", 1, 24 * 3600 * 1000,
+                          config.default_timeout_ms));
+  return absl::OkStatus();
+}
+
+absl::Status ParseStreams(const json& streams, DaemonConfig& config) {
+  RETURN_IF_ERROR(
+      OnlyKeys(streams, "streams",
+               {"max_in_flight", "max_streams", "max_streams_per_client", "idle_timeout_ms",
+                "max_stack_mib_per_stream", "max_stack_mib_per_client"}));
+  RETURN_IF_ERROR(
+      ReadInt(streams, "max_in_flight", "streams.", 1, 1024, config.stream_max_in_flight));
+  RETURN_IF_ERROR(ReadInt(streams, "max_streams", "streams.", 1, 1 << 16, config.max_streams));
+  RETURN_IF_ERROR(ReadInt(streams, "max_streams_per_client", "streams.", 1, 1 << 16,
+                          config.max_streams_per_client));
+  RETURN_IF_ERROR(ReadInt(streams, "idle_timeout_ms", "streams.", 0, 24 * 3600 * 1000,
+                          config.stream_idle_timeout_ms));
+  RETURN_IF_ERROR(ReadInt(streams, "max_stack_mib_per_stream", "streams.", 1, 1 << 20,
+                          config.max_stack_mib_per_stream));
+  RETURN_IF_ERROR(ReadInt(streams, "max_stack_mib_per_client", "streams.", 1, 1 << 20,
+                          config.max_stack_mib_per_client));
+  return absl::OkStatus();
+}
+
+// A relative path in the config is relative to the config file's folder.
+void ResolvePath(const std::filesystem::path& base_dir, std::string& path) {
+  if (!path.empty() && std::filesystem::path(path).is_relative()) path = (base_dir / path).string();
+}
+
+absl::Status ParseTls(const json& tls, const std::filesystem::path& base_dir,
+                      DaemonConfig& config) {
+  RETURN_IF_ERROR(
+      OnlyKeys(tls, "tls", {"cert_file", "key_file", "client_ca_file", "require_client_cert"}));
+  RETURN_IF_ERROR(ReadString(tls, "cert_file", "tls.", config.tls_cert_file));
+  RETURN_IF_ERROR(ReadString(tls, "key_file", "tls.", config.tls_key_file));
+  RETURN_IF_ERROR(ReadString(tls, "client_ca_file", "tls.", config.tls_client_ca_file));
+  RETURN_IF_ERROR(ReadBool(tls, "require_client_cert", "tls.", config.require_client_cert));
+  ResolvePath(base_dir, config.tls_cert_file);
+  ResolvePath(base_dir, config.tls_key_file);
+  ResolvePath(base_dir, config.tls_client_ca_file);
+  return absl::OkStatus();
+}
+
+// Tokens inline ("tokens") and from a file ("tokens_file"), both kept.
+absl::Status ParseAuth(const json& auth, const std::filesystem::path& base_dir,
+                       DaemonConfig& config) {
+  RETURN_IF_ERROR(OnlyKeys(auth, "auth", {"tokens", "tokens_file"}));
+  if (auto tokens = auth.find("tokens"); tokens != auth.end()) {
+    RETURN_IF_ERROR(ParseTokens(*tokens, "auth.tokens", config.tokens));
+  }
+  std::string tokens_file;
+  RETURN_IF_ERROR(ReadString(auth, "tokens_file", "auth.", tokens_file));
+  if (!tokens_file.empty()) {
+    ResolvePath(base_dir, tokens_file);
+    absl::StatusOr<std::string> text = io::ReadTextFile(tokens_file);
+    if (!text.ok()) return absl::NotFoundError(absl::StrCat("config: ", text.status().message()));
+    const json tokens = json::parse(*text, nullptr, /*allow_exceptions=*/false);
+    if (tokens.is_discarded()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("config: ", tokens_file, " is not valid JSON"));
+    }
+    RETURN_IF_ERROR(ParseTokens(tokens, "auth.tokens_file", config.tokens));
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<DaemonConfig> ParseDocument(const std::string& json_text,
                                            const std::filesystem::path& base_dir) {
   const json doc = json::parse(json_text, nullptr, /*allow_exceptions=*/false);
@@ -117,52 +214,13 @@ absl::StatusOr<DaemonConfig> ParseDocument(const std::string& json_text,
   RETURN_IF_ERROR(ReadString(doc, "metrics_listen", "", config.metrics_listen));
   RETURN_IF_ERROR(ReadString(doc, "health_listen", "", config.health_listen));
   if (auto backends = doc.find("backends"); backends != doc.end()) {
-    if (!backends->is_array()) return Bad("backends", "must be an array");
-    config.backends.clear();
-    for (size_t i = 0; i < backends->size(); ++i) {
-      const std::string at = absl::StrCat("backends[", i, "].");
-      const json& entry = (*backends)[i];
-      RETURN_IF_ERROR(OnlyKeys(entry, at.substr(0, at.size() - 1),
-                               {"name", "workers", "settings", "serves_any", "pack"}));
-      BackendPoolConfig pool;
-      RETURN_IF_ERROR(ReadString(entry, "name", at, pool.name));
-      RETURN_IF_ERROR(ReadInt(entry, "workers", at, 1, 1024, pool.workers));
-      RETURN_IF_ERROR(ReadString(entry, "settings", at, pool.settings));
-      pool.serves_any = backends::IsNetworkBackend(pool.name);
-      RETURN_IF_ERROR(ReadBool(entry, "serves_any", at, pool.serves_any));
-      RETURN_IF_ERROR(ReadBool(entry, "pack", at, pool.pack));
-      if (backends::IsNetworkBackend(pool.name) && pool.settings.empty()) pool.settings = "v2";
-      config.backends.push_back(std::move(pool));
-    }
+    RETURN_IF_ERROR(ParseBackends(*backends, config));
   }
   if (auto queue = doc.find("queue"); queue != doc.end()) {
-    RETURN_IF_ERROR(OnlyKeys(*queue, "queue",
-                             {"max_queued", "max_queued_per_client", "priority_levels",
-                              "default_priority", "default_timeout_ms"}));
-    RETURN_IF_ERROR(ReadInt(*queue, "max_queued", "queue.", 1, 1 << 20, config.max_queued));
-    RETURN_IF_ERROR(ReadInt(*queue, "max_queued_per_client", "queue.", 1, 1 << 20,
-                            config.max_queued_per_client));
-    RETURN_IF_ERROR(ReadInt(*queue, "priority_levels", "queue.", 1, 16, config.priority_levels));
-    RETURN_IF_ERROR(ReadInt(*queue, "default_priority", "queue.", 1, 16, config.default_priority));
-    RETURN_IF_ERROR(ReadInt(*queue, "default_timeout_ms", "queue.", 1, 24 * 3600 * 1000,
-                            config.default_timeout_ms));
+    RETURN_IF_ERROR(ParseQueue(*queue, config));
   }
   if (auto streams = doc.find("streams"); streams != doc.end()) {
-    RETURN_IF_ERROR(
-        OnlyKeys(*streams, "streams",
-                 {"max_in_flight", "max_streams", "max_streams_per_client", "idle_timeout_ms",
-                  "max_stack_mib_per_stream", "max_stack_mib_per_client"}));
-    RETURN_IF_ERROR(
-        ReadInt(*streams, "max_in_flight", "streams.", 1, 1024, config.stream_max_in_flight));
-    RETURN_IF_ERROR(ReadInt(*streams, "max_streams", "streams.", 1, 1 << 16, config.max_streams));
-    RETURN_IF_ERROR(ReadInt(*streams, "max_streams_per_client", "streams.", 1, 1 << 16,
-                            config.max_streams_per_client));
-    RETURN_IF_ERROR(ReadInt(*streams, "idle_timeout_ms", "streams.", 0, 24 * 3600 * 1000,
-                            config.stream_idle_timeout_ms));
-    RETURN_IF_ERROR(ReadInt(*streams, "max_stack_mib_per_stream", "streams.", 1, 1 << 20,
-                            config.max_stack_mib_per_stream));
-    RETURN_IF_ERROR(ReadInt(*streams, "max_stack_mib_per_client", "streams.", 1, 1 << 20,
-                            config.max_stack_mib_per_client));
+    RETURN_IF_ERROR(ParseStreams(*streams, config));
   }
   if (auto limits = doc.find("limits"); limits != doc.end()) {
     RETURN_IF_ERROR(OnlyKeys(*limits, "limits", {"max_message_bytes", "max_points"}));
@@ -173,42 +231,13 @@ absl::StatusOr<DaemonConfig> ParseDocument(const std::string& json_text,
   RETURN_IF_ERROR(
       ReadDouble(doc, "default_threshold_px", "", 1e-6, 1e6, config.default_threshold_px));
   RETURN_IF_ERROR(ReadInt(doc, "drain_deadline_ms", "", 0, 3600 * 1000, config.drain_deadline_ms));
-  auto resolve = [&](std::string& path) {
-    if (!path.empty() && std::filesystem::path(path).is_relative()) {
-      path = (base_dir / path).string();
-    }
-  };
   RETURN_IF_ERROR(ReadString(doc, "models_dir", "", config.models_dir));
-  resolve(config.models_dir);
+  ResolvePath(base_dir, config.models_dir);
   if (auto tls = doc.find("tls"); tls != doc.end()) {
-    RETURN_IF_ERROR(
-        OnlyKeys(*tls, "tls", {"cert_file", "key_file", "client_ca_file", "require_client_cert"}));
-    RETURN_IF_ERROR(ReadString(*tls, "cert_file", "tls.", config.tls_cert_file));
-    RETURN_IF_ERROR(ReadString(*tls, "key_file", "tls.", config.tls_key_file));
-    RETURN_IF_ERROR(ReadString(*tls, "client_ca_file", "tls.", config.tls_client_ca_file));
-    RETURN_IF_ERROR(ReadBool(*tls, "require_client_cert", "tls.", config.require_client_cert));
-    resolve(config.tls_cert_file);
-    resolve(config.tls_key_file);
-    resolve(config.tls_client_ca_file);
+    RETURN_IF_ERROR(ParseTls(*tls, base_dir, config));
   }
   if (auto auth = doc.find("auth"); auth != doc.end()) {
-    RETURN_IF_ERROR(OnlyKeys(*auth, "auth", {"tokens", "tokens_file"}));
-    if (auto tokens = auth->find("tokens"); tokens != auth->end()) {
-      RETURN_IF_ERROR(ParseTokens(*tokens, "auth.tokens", config.tokens));
-    }
-    std::string tokens_file;
-    RETURN_IF_ERROR(ReadString(*auth, "tokens_file", "auth.", tokens_file));
-    if (!tokens_file.empty()) {
-      resolve(tokens_file);
-      absl::StatusOr<std::string> text = io::ReadTextFile(tokens_file);
-      if (!text.ok()) return absl::NotFoundError(absl::StrCat("config: ", text.status().message()));
-      const json tokens = json::parse(*text, nullptr, /*allow_exceptions=*/false);
-      if (tokens.is_discarded()) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("config: ", tokens_file, " is not valid JSON"));
-      }
-      RETURN_IF_ERROR(ParseTokens(tokens, "auth.tokens_file", config.tokens));
-    }
+    RETURN_IF_ERROR(ParseAuth(*auth, base_dir, config));
   }
   RETURN_IF_ERROR(ValidateDaemonConfig(config));
   return config;

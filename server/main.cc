@@ -3,6 +3,7 @@
 //   neuroposed: metrics on HOST:PORT
 // (and a third, "neuroposed: health on HOST:PORT", with --health-listen)
 // and shuts down gracefully on SIGTERM or SIGINT.
+#include <algorithm>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -48,30 +49,13 @@ std::vector<std::string> DashesToUnderscores(int argc, char** argv) {
   return args;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  absl::SetProgramUsageMessage(
-      "neuroposed [--config FILE] [--listen HOST:PORT] [--metrics-listen HOST:PORT]\n"
-      "Serves neuropose.v1.PoseService; SIGTERM drains and stops. --helpfull lists all flags.");
-  std::vector<std::string> args = DashesToUnderscores(argc, argv);
-  std::vector<char*> arg_pointers;
-  for (std::string& arg : args) arg_pointers.push_back(arg.data());
-  const std::vector<char*> positional =
-      absl::ParseCommandLine(static_cast<int>(arg_pointers.size()), arg_pointers.data());
-  if (positional.size() > 1) {
-    std::fprintf(stderr, "neuroposed: unexpected argument '%s'\n", positional[1]);
-    return kExitUsage;
-  }
-
+// The config file's settings, then the flags that override them.
+absl::StatusOr<neuropose::server::DaemonConfig> ConfigFromFlags() {
   neuropose::server::DaemonConfig config;
   if (const std::string path = absl::GetFlag(FLAGS_config); !path.empty()) {
     absl::StatusOr<neuropose::server::DaemonConfig> loaded =
         neuropose::server::LoadDaemonConfig(path);
-    if (!loaded.ok()) {
-      std::fprintf(stderr, "neuroposed: %s\n", std::string(loaded.status().message()).c_str());
-      return kExitUsage;
-    }
+    if (!loaded.ok()) return loaded.status();
     config = *std::move(loaded);
   }
   if (const std::string listen = absl::GetFlag(FLAGS_listen); !listen.empty()) {
@@ -88,10 +72,7 @@ int main(int argc, char** argv) {
                         [&](const auto& pool) { return pool.name == name; });
   };
   if (const int workers = absl::GetFlag(FLAGS_cpu_workers); workers != 0) {
-    if (workers < 0) {
-      std::fprintf(stderr, "neuroposed: --cpu-workers must be >= 1\n");
-      return kExitUsage;
-    }
+    if (workers < 0) return absl::InvalidArgumentError("--cpu-workers must be >= 1");
     auto pool = find_pool("cpu");
     if (pool == config.backends.end()) {
       config.backends.push_back({.name = "cpu", .workers = workers, .settings = "v2"});
@@ -115,6 +96,49 @@ int main(int argc, char** argv) {
     config.drain_deadline_ms = drain;
   }
 
+  return config;
+}
+
+// The lines the first output promises: addresses bound, models served and why some are not.
+void PrintAddresses(const neuropose::server::Daemon& daemon) {
+  std::printf("neuroposed: serving on %s\n", daemon.address().c_str());
+  std::printf("neuroposed: metrics on %s\n",
+              daemon.metrics_address().empty() ? "off" : daemon.metrics_address().c_str());
+  std::printf("neuroposed: models %s\n", daemon.model_names().empty()
+                                             ? "none (no event input)"
+                                             : daemon.model_names().c_str());
+  for (const std::string& reason : daemon.unavailable_models()) {
+    std::printf("neuroposed: not serving: %s\n", reason.c_str());
+  }
+  if (!daemon.health_address().empty()) {
+    std::printf("neuroposed: health on %s\n", daemon.health_address().c_str());
+  }
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  absl::SetProgramUsageMessage(
+      "neuroposed [--config FILE] [--listen HOST:PORT] [--metrics-listen HOST:PORT]\n"
+      "Serves neuropose.v1.PoseService; SIGTERM drains and stops. --helpfull lists all flags.");
+  std::vector<std::string> args = DashesToUnderscores(argc, argv);
+  std::vector<char*> arg_pointers;
+  for (std::string& arg : args) arg_pointers.push_back(arg.data());
+  const std::vector<char*> positional =
+      absl::ParseCommandLine(static_cast<int>(arg_pointers.size()), arg_pointers.data());
+  if (positional.size() > 1) {
+    std::fprintf(stderr, "neuroposed: unexpected argument '%s'\n", positional[1]);
+    return kExitUsage;
+  }
+
+  absl::StatusOr<neuropose::server::DaemonConfig> configured = ConfigFromFlags();
+  if (!configured.ok()) {
+    std::fprintf(stderr, "neuroposed: %s\n", std::string(configured.status().message()).c_str());
+    return kExitUsage;
+  }
+  const neuropose::server::DaemonConfig config = *std::move(configured);
+
   // Signals are taken by sigwait below, not by handlers, so every thread must block them.
   sigset_t signals;
   sigemptyset(&signals);
@@ -128,19 +152,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "neuroposed: %s\n", std::string(daemon.status().message()).c_str());
     return daemon.status().code() == absl::StatusCode::kUnavailable ? kExitUnavailable : kExitUsage;
   }
-  std::printf("neuroposed: serving on %s\n", (*daemon)->address().c_str());
-  std::printf("neuroposed: metrics on %s\n",
-              (*daemon)->metrics_address().empty() ? "off" : (*daemon)->metrics_address().c_str());
-  std::printf("neuroposed: models %s\n", (*daemon)->model_names().empty()
-                                             ? "none (no event input)"
-                                             : (*daemon)->model_names().c_str());
-  for (const std::string& reason : (*daemon)->unavailable_models()) {
-    std::printf("neuroposed: not serving: %s\n", reason.c_str());
-  }
-  if (!(*daemon)->health_address().empty()) {
-    std::printf("neuroposed: health on %s\n", (*daemon)->health_address().c_str());
-  }
-  std::fflush(stdout);
+  PrintAddresses(**daemon);
 
   int signal_number = 0;
   sigwait(&signals, &signal_number);

@@ -17,6 +17,7 @@
 #include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
 #include "io/json_numbers.h"
+#include "objects/object_catalog.h"
 #include "sim/event_simulator.h"
 #include "sim/object_catalog.h"
 #include "spose/architectures.h"
@@ -197,6 +198,54 @@ absl::Status WriteModel(SPoseModule& module, const sim::SimObject& object,
   return absl::OkStatus();
 }
 
+// The small SPose for `object`'s sensor pooled by `pool`, with --width and --neuron.
+absl::StatusOr<spose::SPoseNetwork> ArchitectureFromFlags(const sim::SimObject& object, int pool,
+                                                          int output_stride) {
+  const std::string neuron = absl::GetFlag(FLAGS_neuron);
+  if (neuron != "iaf" && neuron != "relu") {
+    return absl::InvalidArgumentError("--neuron must be iaf or relu");
+  }
+  spose::SPoseNetwork architecture =
+      spose::SmallSPose({.input_height = (object.camera.height + pool - 1) / pool,
+                         .input_width = (object.camera.width + pool - 1) / pool,
+                         .input_pool = pool,
+                         .landmarks = static_cast<int>(object.landmarks.size())},
+                        absl::GetFlag(FLAGS_width), output_stride);
+  if (neuron == "relu") architecture.neuron = spose::Neuron::kRelu;
+  return architecture;
+}
+
+// One epoch of AdamW over the training stacks in a new random order, each batch augmented
+// (--rotation_deg, --scale) and scored against labels smoothed by --label_sigma. Returns the
+// mean batch loss.
+double TrainEpoch(SPoseModule& module, torch::optim::AdamW& optimizer, const Tensors& train,
+                  const spose::SPoseNetwork& architecture, std::vector<int64_t>& order,
+                  std::mt19937_64& rng) {
+  const double sigma = absl::GetFlag(FLAGS_label_sigma);
+  const double max_rotation = absl::GetFlag(FLAGS_rotation_deg) * M_PI / 180;
+  const double max_scale = absl::GetFlag(FLAGS_scale);
+  const int64_t n = train.inputs.size(0), batch = absl::GetFlag(FLAGS_batch);
+  std::shuffle(order.begin(), order.end(), rng);
+  double total = 0;
+  int64_t steps = 0;
+  for (int64_t i = 0; i < n; i += batch) {
+    const int64_t end = std::min(i + batch, n);
+    const torch::Tensor index =
+        torch::tensor(std::vector<int64_t>(order.begin() + i, order.begin() + end));
+    const Augmented a =
+        Augment(train.inputs.index_select(0, index), train.points.index_select(0, index),
+                train.x_bins.index_select(0, index), train.y_bins.index_select(0, index),
+                architecture, max_rotation, max_scale, rng);
+    optimizer.zero_grad();
+    const torch::Tensor loss = Loss(module->forward(a.inputs), a.x_bins, a.y_bins, sigma);
+    loss.backward();
+    optimizer.step();
+    total += loss.item<double>();
+    ++steps;
+  }
+  return total / std::max<int64_t>(steps, 1);
+}
+
 int Main(int argc, char** argv) {
   const std::vector<char*> args = absl::ParseCommandLine(argc, argv);
   const std::string out = absl::GetFlag(FLAGS_out);
@@ -220,18 +269,14 @@ int Main(int argc, char** argv) {
   // FRESH's 800 x 720 sensor pooled by 8 gives about the input the others get by 4.
   const int pool = absl::GetFlag(FLAGS_pool) > 0 ? absl::GetFlag(FLAGS_pool)
                                                  : (object->camera.width > 640 ? 8 : 4);
-  const std::string neuron = absl::GetFlag(FLAGS_neuron);
-  if (neuron != "iaf" && neuron != "relu") {
-    std::fprintf(stderr, "neuropose_train_spose: --neuron must be iaf or relu\n");
+  absl::StatusOr<spose::SPoseNetwork> architecture_or =
+      ArchitectureFromFlags(*object, pool, output_stride);
+  if (!architecture_or.ok()) {
+    std::fprintf(stderr, "neuropose_train_spose: %s\n",
+                 std::string(architecture_or.status().message()).c_str());
     return 1;
   }
-  spose::SPoseNetwork architecture =
-      spose::SmallSPose({.input_height = (object->camera.height + pool - 1) / pool,
-                         .input_width = (object->camera.width + pool - 1) / pool,
-                         .input_pool = pool,
-                         .landmarks = static_cast<int>(object->landmarks.size())},
-                        absl::GetFlag(FLAGS_width), output_stride);
-  if (neuron == "relu") architecture.neuron = spose::Neuron::kRelu;
+  const spose::SPoseNetwork& architecture = *architecture_or;
 
   const auto start = std::chrono::steady_clock::now();
   DatasetOptions train_options;
@@ -259,11 +304,8 @@ int Main(int argc, char** argv) {
   const double lr = absl::GetFlag(FLAGS_lr);
   torch::optim::AdamW optimizer(module->parameters(), torch::optim::AdamWOptions(lr).weight_decay(
                                                           absl::GetFlag(FLAGS_weight_decay)));
-  const double sigma = absl::GetFlag(FLAGS_label_sigma);
-  const double max_rotation = absl::GetFlag(FLAGS_rotation_deg) * M_PI / 180;
-  const double max_scale = absl::GetFlag(FLAGS_scale);
   const spose::SimccGeometry geometry{architecture.heads.split_ratio, pool};
-  const int64_t n = train.inputs.size(0), batch = absl::GetFlag(FLAGS_batch);
+  const int64_t n = train.inputs.size(0);
   const int epochs = absl::GetFlag(FLAGS_epochs);
   std::mt19937_64 rng(seed);
   std::vector<int64_t> order(static_cast<size_t>(n));
@@ -278,35 +320,17 @@ int Main(int argc, char** argv) {
     for (auto& group : optimizer.param_groups()) {
       static_cast<torch::optim::AdamWOptions&>(group.options()).lr(epoch_lr);
     }
-    std::shuffle(order.begin(), order.end(), rng);
-    double total = 0;
-    int64_t steps = 0;
-    for (int64_t i = 0; i < n; i += batch) {
-      const int64_t end = std::min(i + batch, n);
-      const torch::Tensor index =
-          torch::tensor(std::vector<int64_t>(order.begin() + i, order.begin() + end));
-      const Augmented a =
-          Augment(train.inputs.index_select(0, index), train.points.index_select(0, index),
-                  train.x_bins.index_select(0, index), train.y_bins.index_select(0, index),
-                  architecture, max_rotation, max_scale, rng);
-      optimizer.zero_grad();
-      const torch::Tensor loss = Loss(module->forward(a.inputs), a.x_bins, a.y_bins, sigma);
-      loss.backward();
-      optimizer.step();
-      total += loss.item<double>();
-      ++steps;
-    }
+    const double train_loss = TrainEpoch(module, optimizer, train, architecture, order, rng);
     const Validation v = Validate(module, validation, geometry);
     const double elapsed =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::printf(
         "epoch %d (lr %.2e): train loss %.4f, validation loss %.4f, landmark error mean %.2f px, "
         "median %.2f px, within 5 px %.1f%% (%.0f s)\n",
-        epoch, epoch_lr, total / std::max<int64_t>(steps, 1), v.loss, v.mean_px, v.median_px,
-        100 * v.within_5px, elapsed);
+        epoch, epoch_lr, train_loss, v.loss, v.mean_px, v.median_px, 100 * v.within_5px, elapsed);
     std::fflush(stdout);
     history.push_back({{"epoch", epoch},
-                       {"train_loss", total / std::max<int64_t>(steps, 1)},
+                       {"train_loss", train_loss},
                        {"validation_loss", v.loss},
                        {"validation_landmark_error_px", v.mean_px},
                        {"validation_median_error_px", v.median_px},

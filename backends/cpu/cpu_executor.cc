@@ -83,6 +83,8 @@ std::vector<neuropnp::PoseHypothesis> CpuExecutor::GeneratePoses(
   return out;
 }
 
+// One function on purpose: the cpu executor's hot path (bench/neuropnp_bench.cc), its lanes' state
+// and the step constants kept in locals across the inner loop.
 std::vector<neuropnp::PoseHypothesis> CpuExecutor::GenerateFused(
     std::span<const neuropnp::PoseRequest> requests) {
   const neuropnp::NeuroPnPOptions& o = network_.options;

@@ -175,6 +175,83 @@ void SPoseLoihi2Executor::Step(Layer& layer, const std::vector<int32_t>& input) 
   }
 }
 
+// One frame through the heads: integrators of W s + b over the final layer's spikes, each in
+// units of its own 2^e.
+void SPoseLoihi2Executor::StepHeads(const std::vector<int32_t>& spikes,
+                                    std::vector<int64_t>& x_state, std::vector<int64_t>& y_state,
+                                    spose::LayerActivity& head_activity) {
+  const spose::SimccHeads& heads = network_.heads;
+  const int L = heads.landmarks;
+  const int state_bits = profile_.datapath.state_bits;
+  const size_t features = spikes.size() / static_cast<size_t>(L);
+  for (int l = 0; l < L; ++l) {
+    int64_t* x = x_state.data() + static_cast<size_t>(l) * heads.x_bins;
+    int64_t* y = y_state.data() + static_cast<size_t>(l) * heads.y_bins;
+    std::vector<int64_t> ax(head_x_.bias.begin(), head_x_.bias.end());
+    std::vector<int64_t> ay(head_y_.bias.begin(), head_y_.bias.end());
+    for (size_t f = 0; f < features; ++f) {
+      if (spikes[f * static_cast<size_t>(L) + static_cast<size_t>(l)] == 0) continue;
+      ++head_activity.input_active;
+      const int32_t* wx = head_x_.weights.data() + f * static_cast<size_t>(heads.x_bins);
+      const int32_t* wy = head_y_.weights.data() + f * static_cast<size_t>(heads.y_bins);
+      for (int b = 0; b < heads.x_bins; ++b) ax[static_cast<size_t>(b)] += wx[b];
+      for (int b = 0; b < heads.y_bins; ++b) ay[static_cast<size_t>(b)] += wy[b];
+      head_activity.synaptic_ops += heads.x_bins + heads.y_bins;
+    }
+    for (int b = 0; b < heads.x_bins; ++b) {
+      x[b] = Saturate(x[b] + ax[static_cast<size_t>(b)], state_bits, saturations_);
+    }
+    for (int b = 0; b < heads.y_bins; ++b) {
+      y[b] = Saturate(y[b] + ay[static_cast<size_t>(b)], state_bits, saturations_);
+    }
+  }
+  head_activity.input_size += static_cast<int64_t>(spikes.size());
+}
+
+// The stack's output once every frame has run: the heads' states as logits, the landmarks,
+// per-layer activity, the work counts and the modeled chip figures.
+spose::SPoseOutput SPoseLoihi2Executor::ReadOut(const events::EventStack& stack,
+                                                const std::vector<int64_t>& x_state,
+                                                const std::vector<int64_t>& y_state,
+                                                const spose::LayerActivity& head_activity,
+                                                int64_t relay_messages) const {
+  const spose::SimccHeads& heads = network_.heads;
+  spose::SPoseOutput output;
+  output.x_logits.assign(x_state.size(), 0.f);
+  output.y_logits.assign(y_state.size(), 0.f);
+  for (size_t i = 0; i < x_state.size(); ++i) {
+    output.x_logits[i] =
+        static_cast<float>(std::ldexp(static_cast<double>(x_state[i]), head_x_.exponent));
+  }
+  for (size_t i = 0; i < y_state.size(); ++i) {
+    output.y_logits[i] =
+        static_cast<float>(std::ldexp(static_cast<double>(y_state[i]), head_y_.exponent));
+  }
+  for (const Layer& layer : layers_) {
+    output.layers.push_back(layer.activity);
+    output.work.synaptic_ops += layer.activity.synaptic_ops;
+    output.work.spikes += layer.activity.spikes;
+  }
+  output.layers.push_back(head_activity);
+  output.work.synaptic_ops += head_activity.synaptic_ops;
+  output.work.spikes += relay_messages;
+  // Pipelined: J frames through `depth` populations with one-step delays.
+  output.work.time_steps = stack.frames + report_.depth - 1;
+  output.work.neuron_updates_active = report_.neurons * stack.frames;
+  output.work.neuron_updates_inactive = report_.neurons * (report_.depth - 1);
+  output.landmarks = spose::DecodeSimcc(output.x_logits, output.y_logits, heads.landmarks,
+                                        {heads.split_ratio, network_.input_pool});
+
+  cost::ChipFigures chip = ModelCost(output.work, report_.mapping, profile_);
+  chip.cores = report_.cores;
+  chip.chips = report_.chips;
+  chip.static_energy_j *= report_.chips;  // every chip the network spans idles along
+  chip.saturations = saturations_;
+  chip.wraps = wraps_;
+  output.chip = std::move(chip);
+  return output;
+}
+
 absl::StatusOr<spose::SPoseOutput> SPoseLoihi2Executor::Run(const events::EventStack& stack) {
   RETURN_IF_ERROR(spose::CheckStackFits(network_, stack));
   const int pool = network_.input_pool;
@@ -189,7 +266,6 @@ absl::StatusOr<spose::SPoseOutput> SPoseLoihi2Executor::Run(const events::EventS
   std::vector<int64_t> y_state(static_cast<size_t>(L) * heads.y_bins, 0);
   spose::LayerActivity head_activity{"heads", int64_t{L} * (heads.x_bins + heads.y_bins)};
   int64_t relay_messages = 0;  // graded spikes of the max-pool and connect populations
-  const int state_bits = profile_.datapath.state_bits;
 
   for (int j = 0; j < stack.frames; ++j) {
     // The frame's counts as graded input payloads (the input scale is in the stem's exponent).
@@ -217,67 +293,10 @@ absl::StatusOr<spose::SPoseOutput> SPoseLoihi2Executor::Run(const events::EventS
       for (const int32_t v : block.out) relay_messages += v != 0;
     }
     Step(layers_[wiring_.final], *activity);
-    // Heads: integrators of W s + b, each in units of its own 2^e.
-    const std::vector<int32_t>& spikes = layers_[wiring_.final].spikes;
-    const size_t features = spikes.size() / static_cast<size_t>(L);
-    for (int l = 0; l < L; ++l) {
-      int64_t* x = x_state.data() + static_cast<size_t>(l) * heads.x_bins;
-      int64_t* y = y_state.data() + static_cast<size_t>(l) * heads.y_bins;
-      std::vector<int64_t> ax(head_x_.bias.begin(), head_x_.bias.end());
-      std::vector<int64_t> ay(head_y_.bias.begin(), head_y_.bias.end());
-      for (size_t f = 0; f < features; ++f) {
-        if (spikes[f * static_cast<size_t>(L) + static_cast<size_t>(l)] == 0) continue;
-        ++head_activity.input_active;
-        const int32_t* wx = head_x_.weights.data() + f * static_cast<size_t>(heads.x_bins);
-        const int32_t* wy = head_y_.weights.data() + f * static_cast<size_t>(heads.y_bins);
-        for (int b = 0; b < heads.x_bins; ++b) ax[static_cast<size_t>(b)] += wx[b];
-        for (int b = 0; b < heads.y_bins; ++b) ay[static_cast<size_t>(b)] += wy[b];
-        head_activity.synaptic_ops += heads.x_bins + heads.y_bins;
-      }
-      for (int b = 0; b < heads.x_bins; ++b) {
-        x[b] = Saturate(x[b] + ax[static_cast<size_t>(b)], state_bits, saturations_);
-      }
-      for (int b = 0; b < heads.y_bins; ++b) {
-        y[b] = Saturate(y[b] + ay[static_cast<size_t>(b)], state_bits, saturations_);
-      }
-    }
-    head_activity.input_size += static_cast<int64_t>(spikes.size());
+    StepHeads(layers_[wiring_.final].spikes, x_state, y_state, head_activity);
   }
 
-  spose::SPoseOutput output;
-  output.x_logits.assign(x_state.size(), 0.f);
-  output.y_logits.assign(y_state.size(), 0.f);
-  for (size_t i = 0; i < x_state.size(); ++i) {
-    output.x_logits[i] =
-        static_cast<float>(std::ldexp(static_cast<double>(x_state[i]), head_x_.exponent));
-  }
-  for (size_t i = 0; i < y_state.size(); ++i) {
-    output.y_logits[i] =
-        static_cast<float>(std::ldexp(static_cast<double>(y_state[i]), head_y_.exponent));
-  }
-  for (const Layer& layer : layers_) {
-    output.layers.push_back(layer.activity);
-    output.work.synaptic_ops += layer.activity.synaptic_ops;
-    output.work.spikes += layer.activity.spikes;
-  }
-  output.layers.push_back(head_activity);
-  output.work.synaptic_ops += head_activity.synaptic_ops;
-  output.work.spikes += relay_messages;
-  // Pipelined: J frames through `depth` populations with one-step delays.
-  output.work.time_steps = stack.frames + report_.depth - 1;
-  output.work.neuron_updates_active = report_.neurons * stack.frames;
-  output.work.neuron_updates_inactive = report_.neurons * (report_.depth - 1);
-  output.landmarks =
-      spose::DecodeSimcc(output.x_logits, output.y_logits, L, {heads.split_ratio, pool});
-
-  cost::ChipFigures chip = ModelCost(output.work, report_.mapping, profile_);
-  chip.cores = report_.cores;
-  chip.chips = report_.chips;
-  chip.static_energy_j *= report_.chips;  // every chip the network spans idles along
-  chip.saturations = saturations_;
-  chip.wraps = wraps_;
-  output.chip = std::move(chip);
-  return output;
+  return ReadOut(stack, x_state, y_state, head_activity, relay_messages);
 }
 
 }  // namespace neuropose::backends::loihi2

@@ -66,6 +66,12 @@ class SPoseLoihi2Executor final : public spose::SPoseExecutor {
   Head MakeHead(const std::vector<float>& weights, const std::vector<float>& bias, int bins,
                 int features);
   void Step(Layer& layer, const std::vector<int32_t>& input);
+  void StepHeads(const std::vector<int32_t>& spikes, std::vector<int64_t>& x_state,
+                 std::vector<int64_t>& y_state, spose::LayerActivity& head_activity);
+  spose::SPoseOutput ReadOut(const events::EventStack& stack, const std::vector<int64_t>& x_state,
+                             const std::vector<int64_t>& y_state,
+                             const spose::LayerActivity& head_activity,
+                             int64_t relay_messages) const;
   // value / 2^exponent as an integer: rounded, and clipped to the 8-bit range when a
   // `mantissa`; a value that was not already on that grid is counted in requantized_.
   int32_t OnGrid(double value, int exponent, bool mantissa);
