@@ -1,5 +1,9 @@
 #include "spose/network.h"
 
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
 #include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
 
@@ -119,6 +123,75 @@ std::vector<ConvShape> ConvShapes(const SPoseNetwork& network) {
   });
   if (!valid.ok()) shapes.clear();
   return shapes;
+}
+
+PopulationGraph Populations(const SPoseNetwork& network) {
+  const std::vector<ConvShape> shapes = ConvShapes(network);
+  PopulationGraph graph;
+  if (shapes.empty()) return graph;
+  std::vector<Population>& populations = graph.populations;
+  const auto add = [&](std::string name, int64_t neurons, int fan_in) {
+    populations.push_back({.name = std::move(name), .neurons = neurons, .fan_in = fan_in});
+    return static_cast<int>(populations.size()) - 1;
+  };
+  const auto connect = [&](int from, int to, double reach) {
+    populations[static_cast<size_t>(to)].inputs.push_back({from, reach});
+  };
+  size_t next_shape = 0;
+  // Each convolution in execution order; `inputs` are the populations whose spikes it takes.
+  const auto add_conv = [&](const std::vector<int>& inputs) {
+    const ConvShape& shape = shapes[next_shape++];
+    const ConvLayer& conv = *shape.conv;
+    const int index = add(conv.name, int64_t{shape.height} * shape.width * shape.channels,
+                          conv.in_channels * conv.kernel * conv.kernel);
+    const double rows = std::ceil(static_cast<double>(conv.kernel) / conv.stride);
+    for (const int input : inputs) {
+      connect(input, index, rows * shape.width * shape.channels);
+    }
+    return std::pair{index, shape};
+  };
+
+  auto [stem, stem_shape] = add_conv({});
+  int depth = 1;
+  std::vector<int> activity = {stem};
+  ConvShape shape = stem_shape;
+  if (network.stem_max_pool) {
+    shape.height = SPoseNetwork::MaxPoolSize(shape.height);
+    shape.width = SPoseNetwork::MaxPoolSize(shape.width);
+    const int pool = add("stem.max_pool", int64_t{shape.height} * shape.width * shape.channels, 9);
+    connect(stem, pool, 2.0 * shape.width * shape.channels);
+    activity = {pool};
+    ++depth;
+  }
+  for (const SewBlock& block : network.blocks) {
+    std::vector<int> main = activity;
+    int main_depth = 0;
+    ConvShape out = shape;
+    for (size_t c = 0; c < block.main.size(); ++c) {
+      const auto [index, conv_shape] = add_conv(main);
+      main = {index};
+      out = conv_shape;
+      ++main_depth;
+    }
+    std::vector<int> shortcut = activity;
+    if (block.has_downsample) shortcut = {add_conv(activity).first};
+    // g(main, shortcut) as neurons of fan-in 2 (ADD: their sum as a graded spike; IAND: a gate).
+    const int joined =
+        add(absl::StrCat(block.name, block.connect == Connect::kAdd ? ".add" : ".iand"),
+            int64_t{out.height} * out.width * out.channels, 2);
+    for (const int from : main) connect(from, joined, 1);
+    for (const int from : shortcut) connect(from, joined, 1);
+    activity = {joined};
+    shape = out;
+    depth += std::max(main_depth, block.has_downsample ? 1 : 0) + 1;
+  }
+  const auto [final_index, final_shape] = add_conv(activity);
+  const SimccHeads& heads = network.heads;
+  const int features = final_shape.height * final_shape.width;
+  const int head = add("heads", int64_t{heads.landmarks} * (heads.x_bins + heads.y_bins), features);
+  connect(final_index, head, heads.x_bins + heads.y_bins);
+  graph.depth = depth + 2;
+  return graph;
 }
 
 NetworkSize SizeOf(const SPoseNetwork& network) {

@@ -107,6 +107,28 @@ struct ConvShape {
 };
 std::vector<ConvShape> ConvShapes(const SPoseNetwork& network);
 
+// SPose as populations of neurons in execution order: each convolution, the stem's max pooling,
+// each block's connection g(main, shortcut) (neurons of fan-in 2: ADD sums, IAND gates), and the
+// heads (integrators). The chip mapper places these; the executors step the same structure
+// through spose/event_driven_conv.h's wiring. Empty for an invalid network.
+struct Population {
+  std::string name;
+  int64_t neurons = 0;
+  int fan_in = 0;  // synapses per neuron
+  // A population whose spikes it takes, and how many of this population's neurons one such
+  // spike reaches (contiguous in this population's order).
+  struct Input {
+    int from = 0;
+    double reach = 0;
+  };
+  std::vector<Input> inputs;
+};
+struct PopulationGraph {
+  std::vector<Population> populations;
+  int depth = 0;  // synaptic hops from the input to the heads
+};
+PopulationGraph Populations(const SPoseNetwork& network);
+
 // Spiking neurons (every IAF of the network) and synapses (weights), for chip mapping.
 struct NetworkSize {
   int64_t spiking_neurons = 0;

@@ -379,6 +379,45 @@ TEST(SPose, ThePapersSewResNet50IsExpressible) {
       static_cast<long long>(size.connections));
 }
 
+TEST(SPose, PopulationsDescribeEveryNeuronAndWhereItsSpikesComeFrom) {
+  SPoseNetwork net = SewResNet50SPose({.input_height = 64, .input_width = 48, .landmarks = 5});
+  net.stem_max_pool = true;
+  ASSERT_TRUE(ValidateNetwork(net).ok()) << ValidateNetwork(net);
+  const PopulationGraph graph = Populations(net);
+  const NetworkSize size = SizeOf(net);
+  // One population per convolution, the max pooling, one connection per block, the heads.
+  ASSERT_EQ(graph.populations.size(),
+            static_cast<size_t>(size.weight_layers - 2) + 1 + net.blocks.size() + 1);
+  int64_t conv_neurons = 0;
+  for (size_t i = 0; i < graph.populations.size(); ++i) {
+    const Population& p = graph.populations[i];
+    EXPECT_GT(p.neurons, 0) << p.name;
+    // Execution order: every input comes from an earlier population; only the stem has none.
+    EXPECT_EQ(p.inputs.empty(), i == 0) << p.name;
+    for (const Population::Input& input : p.inputs) {
+      EXPECT_LT(input.from, static_cast<int>(i)) << p.name;
+      EXPECT_GT(input.reach, 0) << p.name;
+    }
+    const bool conv = p.name != "stem.max_pool" && p.name != "heads" && !p.name.ends_with(".add") &&
+                      !p.name.ends_with(".iand");
+    if (conv) conv_neurons += p.neurons;
+    // A block's connection takes its main chain and its shortcut: two inputs of fan-in 2.
+    if (p.name.ends_with(".add")) {
+      EXPECT_EQ(p.fan_in, 2) << p.name;
+      EXPECT_EQ(p.inputs.size(), 2u) << p.name;
+    }
+  }
+  EXPECT_EQ(conv_neurons, size.spiking_neurons);
+  EXPECT_EQ(graph.populations.back().name, "heads");
+  EXPECT_EQ(graph.populations.back().neurons, size.head_neurons);
+  // Hops: stem, pooling, each bottleneck's 3 convolutions and its connection, final, heads.
+  EXPECT_EQ(graph.depth, 1 + 1 + static_cast<int>(net.blocks.size()) * (3 + 1) + 2);
+
+  SPoseNetwork broken = net;
+  broken.final_conv.weights.pop_back();
+  EXPECT_TRUE(Populations(broken).populations.empty());
+}
+
 TEST(SPose, TheSmallDefaultRunsOnASensorSizedStack) {
   // The built-in scene's DAVIS346 pooled by 4: 87 x 65.
   const SPoseNetwork small =

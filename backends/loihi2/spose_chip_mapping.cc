@@ -66,68 +66,17 @@ Tile TileOf(int core, const ChipLimits& chip) {
   return {tile % chip.mesh_width_tiles, tile / chip.mesh_width_tiles};
 }
 
-// The layer walk: every population of the network placed and connected in execution order
-// (`inputs` of a convolution are the populations whose spikes it takes). Returns the depth in
-// synaptic hops, input to heads.
+// Every population of the network (spose::Populations) placed and connected in execution order.
+// Returns the depth in synaptic hops, input to heads.
 int PlaceNetwork(const spose::SPoseNetwork& network, Placer& placer) {
-  const std::vector<spose::ConvShape> shapes = spose::ConvShapes(network);
-  size_t next_shape = 0;
-  // Each convolution in execution order; `inputs` are the populations whose spikes it takes.
-  const auto add_conv = [&](const std::vector<int>& inputs) {
-    const spose::ConvShape& shape = shapes[next_shape++];
-    const spose::ConvLayer& conv = *shape.conv;
-    const int index = placer.Add(conv.name, int64_t{shape.height} * shape.width * shape.channels,
-                                 conv.in_channels * conv.kernel * conv.kernel);
-    const double rows = std::ceil(static_cast<double>(conv.kernel) / conv.stride);
-    for (const int input : inputs) {
-      placer.Connect(input, index, rows * shape.width * shape.channels);
+  const spose::PopulationGraph graph = spose::Populations(network);
+  for (const spose::Population& population : graph.populations) {
+    const int index = placer.Add(population.name, population.neurons, population.fan_in);
+    for (const spose::Population::Input& input : population.inputs) {
+      placer.Connect(input.from, index, input.reach);
     }
-    return std::pair{index, shape};
-  };
-
-  auto [stem, stem_shape] = add_conv({});
-  int depth = 1;
-  std::vector<int> activity = {stem};
-  spose::ConvShape shape = stem_shape;
-  if (network.stem_max_pool) {
-    shape.height = spose::SPoseNetwork::MaxPoolSize(shape.height);
-    shape.width = spose::SPoseNetwork::MaxPoolSize(shape.width);
-    const int pool =
-        placer.Add("stem.max_pool", int64_t{shape.height} * shape.width * shape.channels, 9);
-    placer.Connect(stem, pool, 2.0 * shape.width * shape.channels);
-    activity = {pool};
-    ++depth;
   }
-  for (const spose::SewBlock& block : network.blocks) {
-    std::vector<int> main = activity;
-    int main_depth = 0;
-    spose::ConvShape out = shape;
-    for (size_t c = 0; c < block.main.size(); ++c) {
-      const auto [index, conv_shape] = add_conv(main);
-      main = {index};
-      out = conv_shape;
-      ++main_depth;
-    }
-    std::vector<int> shortcut = activity;
-    if (block.has_downsample) shortcut = {add_conv(activity).first};
-    // g(main, shortcut) as neurons of fan-in 2 (ADD: their sum as a graded spike; IAND: a gate).
-    const int connect = placer.Add(
-        absl::StrCat(block.name, block.connect == spose::Connect::kAdd ? ".add" : ".iand"),
-        int64_t{out.height} * out.width * out.channels, 2);
-    for (const int from : main) placer.Connect(from, connect, 1);
-    for (const int from : shortcut) placer.Connect(from, connect, 1);
-    activity = {connect};
-    shape = out;
-    depth += std::max(main_depth, block.has_downsample ? 1 : 0) + 1;
-  }
-  const auto [final_index, final_shape] = add_conv(activity);
-  const spose::SimccHeads& heads = network.heads;
-  const int features = final_shape.height * final_shape.width;
-  const int head =
-      placer.Add("heads", int64_t{heads.landmarks} * (heads.x_bins + heads.y_bins), features);
-  placer.Connect(final_index, head, heads.x_bins + heads.y_bins);
-  depth += 2;
-  return depth;
+  return graph.depth;
 }
 
 // The per-core loads and the mapping's totals, shares and mesh, from the placed populations.

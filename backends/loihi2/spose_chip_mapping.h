@@ -1,14 +1,14 @@
 // SPose on Loihi 2 chips: what the network needs (neurons, synapses, cores, chips), placed
 // layer by layer under the profile's limits, and a ChipMapping the energy model can price.
 //
-// Placement, per neuron population (each convolution's IAF neurons; the stem's max pooling as
-// OR neurons of fan-in 9; an IAND block's gate neurons of fan-in 2; the heads' integrators of
-// fan-in h·w): each core holds up to min(neurons_per_core, synapses_per_core / fan-in) neurons
-// of one population. Synapses are stored expanded (every kernel weight once per output neuron:
-// no weight sharing is assumed, the conservative reading of the profile's synaptic memory). A
-// convolution fed by an ADD block receives both of the block's populations, so its fan-in is
-// twice in_channels · kernel². Populations are chained with one-step synaptic delays and the
-// shortcuts delay-matched, so a stack of J frames takes J + depth - 1 time steps, depth the
+// Placement, per neuron population of spose::Populations (each convolution's IAF neurons; the
+// stem's max pooling as OR neurons of fan-in 9; an IAND block's gate neurons of fan-in 2; the
+// heads' integrators of fan-in h·w): each core holds up to min(neurons_per_core, synapses_per_core
+// / fan-in) neurons of one population. Synapses are stored expanded (every kernel weight once per
+// output neuron: no weight sharing is assumed, the conservative reading of the profile's synaptic
+// memory). A convolution fed by an ADD block receives both of the block's populations, so its
+// fan-in is twice in_channels · kernel². Populations are chained with one-step synaptic delays and
+// the shortcuts delay-matched, so a stack of J frames takes J + depth - 1 time steps, depth the
 // longest chain of populations.
 // Routing (for the energy model), estimated: a neuron's spike reaches the consumer neurons of
 // `kernel` rows of the consumer's map, one message per core they occupy; hops are the Manhattan
