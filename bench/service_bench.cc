@@ -209,6 +209,53 @@ void Print(const Figures& f) {
               f.errors, f.lost);
 }
 
+// The bare RPC on this machine, in ms (after 50 warm-up calls): ListBackends touches no queue
+// and no solver.
+std::vector<double> BareRpcMs(const std::string& address) {
+  std::vector<double> rpc_ms;
+  auto stub =
+      v1::PoseService::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+  for (int i = 0; i < 500; ++i) {
+    grpc::ClientContext context;
+    v1::ListBackendsResponse response;
+    const absl::Time begin = absl::Now();
+    stub->ListBackends(&context, {}, &response);
+    if (i >= 50) rpc_ms.push_back(MsSince(begin));
+  }
+  return rpc_ms;
+}
+
+// Every row of the table, for the summary under it.
+struct Rows {
+  Figures in1, in2, u1, u8, u64, s1, s8;
+};
+
+void PrintSummary(const Rows& rows, const std::vector<double>& rpc_ms, int workers) {
+  const auto& [in1, in2, u1, u8, u64, s1, s8] = rows;
+  const double overhead_p50 = PercentileOf(u1.overheads_ms, 0.5);
+  const double overhead_p99 = PercentileOf(u1.overheads_ms, 0.99);
+  std::printf(
+      "\nService overhead, 1 client, per request (latency - the daemon's solve time of it): "
+      "p50 %.3f ms, p99 %.3f ms = %.1f%% (p50) of the in-process p50 solve of %.3f ms "
+      "(target <= 10%%)\n",
+      overhead_p50, overhead_p99, 100 * overhead_p50 / in1.Percentile(0.5), in1.Percentile(0.5));
+  std::printf("  a bare RPC (ListBackends) on this machine: p50 %.3f ms, p99 %.3f ms\n",
+              PercentileOf(rpc_ms, 0.5), PercentileOf(rpc_ms, 0.99));
+  std::printf(
+      "  the daemon's means: queue %.3f ms, solve %.3f ms; unpaired p50 difference "
+      "(unary - in process): %.3f ms\n",
+      u1.server_queue_ms, u1.server_compute_ms, u1.Percentile(0.5) - in1.Percentile(0.5));
+  std::printf(
+      "Streams send frames back to back, so their latency is mostly waiting behind their own "
+      "earlier frames (window 8 per stream).\n");
+  std::printf(
+      "Throughput vs in process on %d threads: unary 8 clients %.1f%%, 64 clients %.1f%%, "
+      "stream 1 %.1f%%, 8 streams %.1f%%\n",
+      workers, 100 * u8.PerSecond() / in2.PerSecond(), 100 * u64.PerSecond() / in2.PerSecond(),
+      100 * s1.PerSecond() / in2.PerSecond(), 100 * s8.PerSecond() / in2.PerSecond());
+  std::printf("Errors or lost results at 64 clients: %d\n", u64.errors + u64.lost);
+}
+
 }  // namespace
 }  // namespace neuropose
 
@@ -269,41 +316,8 @@ int main(int argc, char** argv) {
   const Figures s8 = Streams(daemon->address(), wire, 8, requests);
   Print(s8);
 
-  // The bare RPC on this machine: ListBackends touches no queue and no solver.
-  std::vector<double> rpc_ms;
-  {
-    auto stub = v1::PoseService::NewStub(
-        grpc::CreateChannel(daemon->address(), grpc::InsecureChannelCredentials()));
-    for (int i = 0; i < 500; ++i) {
-      grpc::ClientContext context;
-      v1::ListBackendsResponse response;
-      const absl::Time begin = absl::Now();
-      stub->ListBackends(&context, {}, &response);
-      if (i >= 50) rpc_ms.push_back(MsSince(begin));
-    }
-  }
-  const double overhead_p50 = PercentileOf(u1.overheads_ms, 0.5);
-  const double overhead_p99 = PercentileOf(u1.overheads_ms, 0.99);
-  std::printf(
-      "\nService overhead, 1 client, per request (latency - the daemon's solve time of it): "
-      "p50 %.3f ms, p99 %.3f ms = %.1f%% (p50) of the in-process p50 solve of %.3f ms "
-      "(target <= 10%%)\n",
-      overhead_p50, overhead_p99, 100 * overhead_p50 / in1.Percentile(0.5), in1.Percentile(0.5));
-  std::printf("  a bare RPC (ListBackends) on this machine: p50 %.3f ms, p99 %.3f ms\n",
-              PercentileOf(rpc_ms, 0.5), PercentileOf(rpc_ms, 0.99));
-  std::printf(
-      "  the daemon's means: queue %.3f ms, solve %.3f ms; unpaired p50 difference "
-      "(unary - in process): %.3f ms\n",
-      u1.server_queue_ms, u1.server_compute_ms, u1.Percentile(0.5) - in1.Percentile(0.5));
-  std::printf(
-      "Streams send frames back to back, so their latency is mostly waiting behind their own "
-      "earlier frames (window 8 per stream).\n");
-  std::printf(
-      "Throughput vs in process on %d threads: unary 8 clients %.1f%%, 64 clients %.1f%%, "
-      "stream 1 %.1f%%, 8 streams %.1f%%\n",
-      workers, 100 * u8.PerSecond() / in2.PerSecond(), 100 * u64.PerSecond() / in2.PerSecond(),
-      100 * s1.PerSecond() / in2.PerSecond(), 100 * s8.PerSecond() / in2.PerSecond());
-  std::printf("Errors or lost results at 64 clients: %d\n", u64.errors + u64.lost);
+  const std::vector<double> rpc_ms = BareRpcMs(daemon->address());
+  PrintSummary({in1, in2, u1, u8, u64, s1, s8}, rpc_ms, workers);
   daemon->Shutdown();
   return (u64.errors + u64.lost + u8.errors + u8.lost + s8.errors + s8.lost) == 0 ? 0 : 1;
 }

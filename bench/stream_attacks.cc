@@ -87,6 +87,72 @@ int Stream(neuropose::v1::PoseService::Stub& stub,
   return answers;
 }
 
+// Time jump: a stream of two events 4.6e18 us apart against one of two events 1 s apart. Both
+// complete one stack with events (SPose and a solve) and a quiet run; the difference is what
+// the jump itself costs. Interleaved, 20 of each, after one of each to warm up.
+void MeasureTimeJump(neuropose::v1::PoseService::Stub& stub, int pid, const std::string& model) {
+  Stream(stub, {Packed(1, model, {0, 1'000'000})}, "jump");
+  Stream(stub, {Packed(1, model, {0, 4'600'000'000'000'000'000})}, "jump");
+  double jump_cpu = 0, step_cpu = 0, jump_wall_ms = 0;
+  int jump_answers = 0;
+  constexpr int kRepeats = 20;
+  for (int r = 0; r < kRepeats; ++r) {
+    double before = PreciseCpuSeconds(pid);
+    Stream(stub, {Packed(1, model, {0, 1'000'000})}, "jump");
+    step_cpu += PreciseCpuSeconds(pid) - before;
+    before = PreciseCpuSeconds(pid);
+    const auto start = Clock::now();
+    jump_answers += Stream(stub, {Packed(1, model, {0, 4'600'000'000'000'000'000})}, "jump");
+    jump_wall_ms += std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+    jump_cpu += PreciseCpuSeconds(pid) - before;
+  }
+  std::printf(
+      "time jump: %.1f answers, %.1f ms wall per stream; daemon CPU per stream %.2f ms with the "
+      "4.6e18 us jump, %.2f ms with a 1 s step (both: one stack's SPose and solve): the jump "
+      "costs %+.3f ms\n",
+      static_cast<double>(jump_answers) / kRepeats, jump_wall_ms / kRepeats,
+      jump_cpu / kRepeats * 1e3, step_cpu / kRepeats * 1e3, (jump_cpu - step_cpu) / kRepeats * 1e3);
+}
+
+// Tiny chunks: 4 streams x 20 chunks of 33 events, one frame (10 ms) apart; twice, since
+// the first round also builds the model's executors and the workers' stack buffers.
+void MeasureTinyChunks(neuropose::v1::PoseService::Stub& stub, int pid, const std::string& model) {
+  for (int round = 1; round <= 2; ++round) {
+    const double rss_before = RssMiB(pid);
+    std::atomic<double> rss_peak{rss_before};
+    std::atomic<bool> sampling{true};
+    std::thread sampler([&] {
+      while (sampling) {
+        rss_peak = std::max(rss_peak.load(), RssMiB(pid));
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      }
+    });
+    std::vector<std::thread> streams;
+    std::atomic<int> tiny_answers{0};
+    for (int s = 0; s < 4; ++s) {
+      streams.emplace_back([&, s] {
+        std::vector<neuropose::v1::PoseFrame> frames;
+        int64_t t = 0;
+        for (int c = 0; c < 20; ++c) {
+          std::vector<int64_t> times;
+          for (int k = 0; k < 33; ++k, t += 10'000) times.push_back(t);
+          frames.push_back(Packed(static_cast<uint64_t>(c + 1), model, times));
+        }
+        tiny_answers += Stream(stub, frames, "tiny-" + std::to_string(s));
+      });
+    }
+    for (std::thread& t : streams) t.join();
+    sampling = false;
+    sampler.join();
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    const double rss_after = RssMiB(pid);
+    std::printf(
+        "tiny chunks, round %d: %d answers over 4 streams; daemon RSS %.1f MiB before, "
+        "peak +%.1f MiB, %+.1f MiB after\n",
+        round, tiny_answers.load(), rss_before, rss_peak - rss_before, rss_after - rss_before);
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -118,67 +184,8 @@ int main(int argc, char** argv) {
     }
   });
 
-  // Time jump: a stream of two events 4.6e18 us apart against one of two events 1 s apart. Both
-  // complete one stack with events (SPose and a solve) and a quiet run; the difference is what
-  // the jump itself costs. Interleaved, 20 of each, after one of each to warm up.
-  Stream(*stub, {Packed(1, model, {0, 1'000'000})}, "jump");
-  Stream(*stub, {Packed(1, model, {0, 4'600'000'000'000'000'000})}, "jump");
-  double jump_cpu = 0, step_cpu = 0, jump_wall_ms = 0;
-  int jump_answers = 0;
-  constexpr int kRepeats = 20;
-  for (int r = 0; r < kRepeats; ++r) {
-    double before = PreciseCpuSeconds(pid);
-    Stream(*stub, {Packed(1, model, {0, 1'000'000})}, "jump");
-    step_cpu += PreciseCpuSeconds(pid) - before;
-    before = PreciseCpuSeconds(pid);
-    const auto start = Clock::now();
-    jump_answers += Stream(*stub, {Packed(1, model, {0, 4'600'000'000'000'000'000})}, "jump");
-    jump_wall_ms += std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-    jump_cpu += PreciseCpuSeconds(pid) - before;
-  }
-  std::printf(
-      "time jump: %.1f answers, %.1f ms wall per stream; daemon CPU per stream %.2f ms with the "
-      "4.6e18 us jump, %.2f ms with a 1 s step (both: one stack's SPose and solve): the jump "
-      "costs %+.3f ms\n",
-      static_cast<double>(jump_answers) / kRepeats, jump_wall_ms / kRepeats,
-      jump_cpu / kRepeats * 1e3, step_cpu / kRepeats * 1e3, (jump_cpu - step_cpu) / kRepeats * 1e3);
-
-  // Tiny chunks: 4 streams x 20 chunks of 33 events, one frame (10 ms) apart; twice, since
-  // the first round also builds the model's executors and the workers' stack buffers.
-  for (int round = 1; round <= 2; ++round) {
-    const double rss_before = RssMiB(pid);
-    std::atomic<double> rss_peak{rss_before};
-    std::atomic<bool> sampling{true};
-    std::thread sampler([&] {
-      while (sampling) {
-        rss_peak = std::max(rss_peak.load(), RssMiB(pid));
-        std::this_thread::sleep_for(std::chrono::milliseconds(5));
-      }
-    });
-    std::vector<std::thread> streams;
-    std::atomic<int> tiny_answers{0};
-    for (int s = 0; s < 4; ++s) {
-      streams.emplace_back([&, s] {
-        std::vector<neuropose::v1::PoseFrame> frames;
-        int64_t t = 0;
-        for (int c = 0; c < 20; ++c) {
-          std::vector<int64_t> times;
-          for (int k = 0; k < 33; ++k, t += 10'000) times.push_back(t);
-          frames.push_back(Packed(static_cast<uint64_t>(c + 1), model, times));
-        }
-        tiny_answers += Stream(*stub, frames, "tiny-" + std::to_string(s));
-      });
-    }
-    for (std::thread& t : streams) t.join();
-    sampling = false;
-    sampler.join();
-    std::this_thread::sleep_for(std::chrono::seconds(1));
-    const double rss_after = RssMiB(pid);
-    std::printf(
-        "tiny chunks, round %d: %d answers over 4 streams; daemon RSS %.1f MiB before, "
-        "peak +%.1f MiB, %+.1f MiB after\n",
-        round, tiny_answers.load(), rss_before, rss_peak - rss_before, rss_after - rss_before);
-  }
+  MeasureTimeJump(*stub, pid, model);
+  MeasureTinyChunks(*stub, pid, model);
   done = true;
   prober.join();
   std::printf("health: slowest answer %.1f ms, %d failed\n", slowest_ms.load(),
