@@ -80,6 +80,10 @@ neuropose_script_test(prometheus_scrape_test 120 $<TARGET_FILE:neuroposed>
 neuropose_script_test(neuroposed_process_test 120 $<TARGET_FILE:neuroposed>
   $<TARGET_FILE:neuropose> ${PROJECT_SOURCE_DIR}/server/neuroposed.json)
 neuropose_script_test(daemon_layers_test 60 $<TARGET_FILE:neuroposed>)
+# Clang's lock analysis over the annotated sources (skips without clang++: tools/setup.sh tsan
+# installs it, so CI runs it).
+neuropose_script_test(thread_safety_test 300 ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(thread_safety_test PROPERTIES SKIP_RETURN_CODE 77)
 
 neuropose_test(event_stack_test event_stack_test.cc)
 target_link_libraries(event_stack_test PRIVATE neuropose_events)
