@@ -101,9 +101,9 @@ LoihiSolveRecord SolveOne(const backends::PoseBackend& backend, const PnPInstanc
     result = absl::InternalError(absl::StrCat("exception: ", e.what()));
   }
   record.wall_s = stopwatch.ElapsedMs() * 1e-3;
+  record.host_cpu_s = meter.CpuSeconds();
   const cost::Energy energy = meter.Read();
   record.host_energy_j = energy.joules;
-  record.host_cpu_s = meter.CpuSeconds();
   *energy_source = cost::SourceAndDetail(energy);
   if (!result.ok()) {
     record.error = result.status().ToString();

@@ -18,6 +18,7 @@
 
 #include "absl/status/statusor.h"
 #include "backends/backend.h"
+#include "cost/figures.h"
 #include "eval/instances.h"
 #include "eval/pnp_experiment.h"
 

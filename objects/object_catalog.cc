@@ -112,8 +112,8 @@ std::string DatasetFileOf(const std::string& name) {
 absl::StatusOr<ReferenceObject> LoadReferenceObject(const std::string& name,
                                                     const std::string& dataset) {
   if (name != "fresh" && name != "mustard") {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "object '", name, "' is not read from reference data (fresh, mustard)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("object '", name, "' is not read from reference data (fresh, mustard)"));
   }
   const std::string path =
       dataset.empty()

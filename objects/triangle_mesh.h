@@ -1,5 +1,6 @@
-// Triangle meshes of the objects (rendered by sim/, sampled for landmarks): loaded from Wavefront OBJ or from the FRESH dataset's
-// wireframe JSON, in the file's own length unit (FRESH: millimetres; YCB: metres).
+// Triangle meshes of the objects (rendered by sim/, sampled for landmarks): loaded from Wavefront
+// OBJ or from the FRESH dataset's wireframe JSON, in the file's own length unit (FRESH:
+// millimetres; YCB: metres).
 #pragma once
 
 #include <array>

@@ -11,6 +11,7 @@
 
 #include "absl/status/statusor.h"
 #include "backends/solve_job.h"
+#include "cost/figures.h"
 #include "events/event_decoder.h"
 #include "events/event_stack.h"
 #include "neuropose/v1/pose_service.pb.h"

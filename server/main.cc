@@ -13,6 +13,7 @@
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
+#include "absl/status/statusor.h"
 #include "server/daemon.h"
 
 ABSL_FLAG(std::string, config, "", "JSON config file (docs/service.md, 'Configuration')");

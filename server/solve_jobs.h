@@ -11,6 +11,7 @@
 #include "absl/status/statusor.h"
 #include "backends/backend.h"
 #include "backends/solve_job.h"
+#include "cost/figures.h"
 #include "scheduler/access_queue.h"
 
 namespace neuropose::server {

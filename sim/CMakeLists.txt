@@ -1,5 +1,5 @@
-# The event-camera simulator: meshes, trajectories, rendering, the contrast-threshold event
-# model and ground truth.
+# The event-camera simulator: trajectories, rendering, the contrast-threshold event model and
+# ground truth (the meshes and cameras it renders are objects/).
 add_library(neuropose_sim
   pose_trajectory.cc
   scene_files.cc

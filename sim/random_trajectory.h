@@ -10,6 +10,7 @@
 
 #include <Eigen/Core>
 
+#include "objects/camera.h"
 #include "sim/pose_trajectory.h"
 #include "sim/scene.h"
 

@@ -21,6 +21,7 @@
 
 #include "absl/status/statusor.h"
 #include "geometry/types.h"
+#include "objects/camera.h"
 #include "objects/triangle_mesh.h"
 #include "sim/scene.h"
 
