@@ -1,17 +1,18 @@
 #include "fuzz/api_driver.h"
 
 #include <chrono>
-#include <condition_variable>
 #include <cstdlib>
 #include <filesystem>
-#include <mutex>
 #include <thread>
 
 #include <google/protobuf/stubs/logging.h>
 #include <unistd.h>
 
 #include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
 #include "backends/registry.h"
+#include "base/mutex.h"
 #include "fuzz/fuzz_checks.h"
 #include "sim/default_scene.h"
 #include "tests/random_spose_model.h"
@@ -59,22 +60,25 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
     stub.PrepareBidiStreamingCall(&context, absl::StrCat(kService, "StreamPoses"), {}, this);
     StartRead(&read_);
     {
-      std::lock_guard lock(mu_);
-      WriteNextLocked();
+      base::MutexLock lock(&mu_);
+      WriteNext();
     }
     StartCall();
   }
 
   bool WaitDone(std::chrono::seconds limit) {
-    std::unique_lock lock(mu_);
-    return done_cv_.wait_for(lock, limit, [&] { return done_; });
+    const absl::Time deadline = absl::Now() + absl::FromChrono(limit);
+    base::MutexLock lock(&mu_);
+    while (!done_ && !done_cv_.WaitWithDeadline(&mu_, deadline)) {
+    }
+    return done_;
   }
 
   void OnWriteDone(bool ok) override {
-    std::lock_guard lock(mu_);
+    base::MutexLock lock(&mu_);
     if (!ok) return;  // the call is over; OnDone says how
     ++record_.frames_written;
-    WriteNextLocked();
+    WriteNext();
   }
 
   void OnWritesDoneDone(bool /*ok*/) override {}
@@ -82,7 +86,7 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
   void OnReadDone(bool ok) override {
     if (!ok) return;
     {
-      std::lock_guard lock(mu_);
+      base::MutexLock lock(&mu_);
       record_.answers.push_back(BytesOf(read_));
       record_.max_stack_bytes =
           std::max(record_.max_stack_bytes, daemon_.stack_memory().total_bytes());
@@ -91,14 +95,15 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
   }
 
   void OnDone(const grpc::Status& status) override {
-    std::lock_guard lock(mu_);
+    base::MutexLock lock(&mu_);
     record_.status = status;
     done_ = true;
-    done_cv_.notify_all();
+    done_cv_.SignalAll();
   }
 
  private:
-  void WriteNextLocked() {
+  // The script's next frame, or its half-close or cancel. `record_` is written under mu_ too.
+  void WriteNext() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     const int next = record_.frames_written;
     if (next == call_.cancel_after ||
         (next == static_cast<int>(call_.messages.size()) && !call_.half_close)) {
@@ -120,9 +125,9 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
   grpc::ClientContext* context_ = nullptr;
   grpc::ByteBuffer read_;
   grpc::ByteBuffer write_;
-  std::mutex mu_;
-  std::condition_variable done_cv_;
-  bool done_ = false;
+  base::Mutex mu_;
+  base::CondVar done_cv_;
+  bool done_ ABSL_GUARDED_BY(mu_) = false;
 };
 
 }  // namespace
@@ -192,23 +197,25 @@ CallRecord ServiceUnderFuzz::Run(const ApiCall& call) {
   }
   const grpc::ByteBuffer request = BufferOf(call.messages.front());
   grpc::ByteBuffer response;
-  std::mutex mu;
-  std::condition_variable cv;
+  base::Mutex mu;
+  base::CondVar cv;
   bool done = false;
   // gRPC hands `record` to its thread through code TSan cannot see; this empty critical section
   // (the callback takes `mu` too) makes the order visible to it.
-  { std::lock_guard lock(mu); }
+  { base::MutexLock lock(&mu); }
   stub_->UnaryCall(&context, absl::StrCat(kService, MethodName(call.method)), {}, &request,
                    &response, [&](grpc::Status status) {
-                     std::lock_guard lock(mu);
+                     base::MutexLock lock(&mu);
                      record.status = std::move(status);
                      done = true;
-                     cv.notify_all();
+                     cv.SignalAll();
                    });
-  std::unique_lock lock(mu);
+  const absl::Time deadline = absl::Now() + absl::FromChrono(limit);
+  base::MutexLock lock(&mu);
+  while (!done && !cv.WaitWithDeadline(&mu, deadline)) {
+  }
   NEUROPOSE_FUZZ_CHECK(
-      cv.wait_for(lock, limit, [&] { return done; }),
-      absl::StrCat(MethodName(call.method), " unanswered after ", kHangSeconds, " s"));
+      done, absl::StrCat(MethodName(call.method), " unanswered after ", kHangSeconds, " s"));
   if (record.status.ok()) record.answers.push_back(BytesOf(response));
   return record;
 }

@@ -13,7 +13,7 @@ command -v jq >/dev/null || { echo "SKIP: no jq"; exit 77; }
 commands="$build_dir/compile_commands.json"
 [ -f "$commands" ] || { echo "FAIL: no $commands" >&2; exit 1; }
 mapfile -t sources < <(cd "$source_dir" && grep -rl --include='*.cc' '#include "base/mutex.h"\|#include "server/\(daemon\|pose_service\|stack_memory\).h"\|#include "scheduler/access_queue.h"' \
-  base server scheduler | sort)
+  base fuzz server scheduler | sort)
 [ ${#sources[@]} -gt 0 ] || { echo "FAIL: no annotated sources found" >&2; exit 1; }
 checked=0
 for source in "${sources[@]}"; do
