@@ -121,7 +121,8 @@ absl::StatusOr<PoseModel> FindPoseModel(const std::string& name_or_path,
     return LoadPoseModel(name_or_path, path.filename().string(), dataset);
   }
   const std::string directory = (std::filesystem::path(models_directory) / name_or_path).string();
-  if (!std::filesystem::exists(std::filesystem::path(directory) / "model.json")) {
+  std::error_code error;  // an unreadable folder is "no model there", not an exception
+  if (!std::filesystem::exists(std::filesystem::path(directory) / "model.json", error)) {
     std::string known;
     for (const std::string& name : ListPoseModels(models_directory)) {
       absl::StrAppend(&known, known.empty() ? "" : ", ", name);
@@ -137,7 +138,9 @@ std::vector<std::string> ListPoseModels(const std::string& models_directory) {
   std::vector<std::string> names;
   std::error_code error;
   for (const auto& entry : std::filesystem::directory_iterator(models_directory, error)) {
-    if (entry.is_directory() && std::filesystem::exists(entry.path() / "model.json")) {
+    std::error_code entry_error;
+    if (entry.is_directory(entry_error) &&
+        std::filesystem::exists(entry.path() / "model.json", entry_error)) {
       names.push_back(entry.path().filename().string());
     }
   }
