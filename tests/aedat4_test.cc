@@ -19,6 +19,7 @@
 #include "events/event_file.h"
 #include "gtest/gtest.h"
 #include "tests/event_recordings.h"
+#include "tests/temp_path.h"
 
 namespace neuropose::events {
 namespace {
@@ -316,7 +317,7 @@ TEST(Aedat4RealFile, Evt3SampleThroughAedat4MatchesTheReference) {
   if (path.empty()) GTEST_SKIP() << "../shared/data/events/evt3_sample.raw is absent";
   Recording original;
   ASSERT_TRUE(DecodeFile(path, original).ok());
-  const std::string out = testing::TempDir() + "/aedat4_test_evt3.aedat4";
+  const std::string out = test_support::ProcessTempPath("aedat4_test_evt3") + ".aedat4";
   for (const Aedat4Compression compression :
        {Aedat4Compression::kNone, Aedat4Compression::kLz4, Aedat4Compression::kZstd}) {
     SCOPED_TRACE(std::string(aedat4::CompressionName(compression)));

@@ -19,6 +19,7 @@
 
 #include "events/event_encoder.h"
 #include "server/event_stream.h"
+#include "tests/temp_path.h"
 #include "tests/test_spose_model.h"
 #include "tests/time_scale.h"
 
@@ -28,7 +29,7 @@ namespace {
 class EventStreamFuzzTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    const std::string root = ::testing::TempDir() + "/event_stream_fuzz_models";
+    const std::string root = test_support::ProcessTempPath("event_stream_fuzz_models");
     std::filesystem::remove_all(root);
     test_support::WriteTestModel(root);
     absl::StatusOr<ServedModels> models = LoadServedModels(root);

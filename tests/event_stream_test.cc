@@ -21,6 +21,7 @@
 #include "sim/event_simulator.h"
 #include "spose/model_file.h"
 #include "tests/spose_networks.h"
+#include "tests/temp_path.h"
 #include "tests/test_spose_model.h"
 
 namespace neuropose::server {
@@ -31,12 +32,13 @@ using v1::PoseService;
 class EventStreamTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    root_ = new std::string(::testing::TempDir() + "/event_stream_models");
+    root_ = new std::string(test_support::ProcessTempPath("event_stream_models"));
     std::filesystem::remove_all(*root_);
     test_support::WriteTestModel(*root_);
     events_ = new std::vector<events::CdEvent>(test_support::SceneEvents());
   }
   static void TearDownTestSuite() {
+    std::filesystem::remove_all(*root_);
     delete root_;
     delete events_;
   }

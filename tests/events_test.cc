@@ -16,6 +16,7 @@
 #include "events/event_file.h"
 #include "gtest/gtest.h"
 #include "tests/event_recordings.h"
+#include "tests/temp_path.h"
 
 namespace neuropose::events {
 namespace {
@@ -500,7 +501,7 @@ TEST(EventsFiles, EncodingSinkConvertsTheRealFile) {
   if (path.empty()) GTEST_SKIP() << "../shared/data/events/evt3_sample.raw is absent";
   CollectingSink original;
   ASSERT_TRUE(DecodeFile(path, original).ok());
-  const std::string out = testing::TempDir() + "/events_test_convert.raw";
+  const std::string out = test_support::ProcessTempPath("events_test_convert") + ".raw";
   for (const EventFormat format : {EventFormat::kEvt2, EventFormat::kEvt3, EventFormat::kCsv}) {
     SCOPED_TRACE(std::string(FormatId(format)));
     {

@@ -18,6 +18,7 @@
 #include "spose/network.h"
 #include "spose/simcc.h"
 #include "tests/spose_networks.h"
+#include "tests/temp_path.h"
 
 namespace neuropose::spose {
 namespace {
@@ -435,7 +436,7 @@ TEST(SPose, TheSmallDefaultRunsOnASensorSizedStack) {
 }
 
 std::string ModelDir(const std::string& name) {
-  const std::string dir = ::testing::TempDir() + "/spose_model_" + name;
+  const std::string dir = test_support::ProcessTempPath("spose_model_" + name);
   std::filesystem::remove_all(dir);
   return dir;
 }

@@ -28,6 +28,7 @@
 #include "proto/correspondences.h"
 #include "server/daemon.h"
 #include "tests/run_command.h"
+#include "tests/temp_path.h"
 #include "tests/test_scenes.h"
 #include "tests/test_spose_model.h"
 
@@ -39,11 +40,14 @@ using v1::PoseService;
 class StreamHardeningTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    root_ = new std::string(::testing::TempDir() + "/stream_hardening_models");
+    root_ = new std::string(test_support::ProcessTempPath("stream_hardening_models"));
     std::filesystem::remove_all(*root_);
     test_support::WriteTestModel(*root_);
   }
-  static void TearDownTestSuite() { delete root_; }
+  static void TearDownTestSuite() {
+    std::filesystem::remove_all(*root_);
+    delete root_;
+  }
 
   static DaemonConfig Config() {
     DaemonConfig config;
@@ -70,6 +74,10 @@ class StreamHardeningTest : public ::testing::Test {
     grpc::ClientContext context;
     context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(deadline_s));
     if (!client.empty()) context.AddMetadata("x-neuropose-client", client);
+    if (stub_ == nullptr) {  // Start failed, and said why
+      ADD_FAILURE() << "no daemon to stream to";
+      return {};
+    }
     auto stream = stub_->StreamPoses(&context);
     for (const v1::PoseFrame& frame : frames) {
       if (!stream->Write(frame)) break;
