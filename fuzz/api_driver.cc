@@ -1,5 +1,6 @@
 #include "fuzz/api_driver.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -161,6 +162,14 @@ ServiceUnderFuzz::ServiceUnderFuzz() {
       {.name = "opencv-epnp", .workers = 1, .serves_any = false},
       {.name = "opencv-lm", .workers = 1, .serves_any = false},
   };
+  // Every other registered backend too: a request naming a known backend must find it served,
+  // so that UNAVAILABLE stays a bug here (the fuzzer learns the names from the registry's
+  // messages; "opengv" was answered UNAVAILABLE once it was registered and not served).
+  for (const std::string& name : backends::BackendNames()) {
+    const bool listed = std::any_of(config.backends.begin(), config.backends.end(),
+                                    [&](const auto& pool) { return pool.name == name; });
+    if (!listed) config.backends.push_back({.name = name, .workers = 1, .serves_any = false});
+  }
   config.stream_max_in_flight = kStreamWindow;
   // Jobs time out only by the client's deadline: a loaded machine must not look like one.
   config.default_timeout_ms = (kHangSeconds + 60) * 1000;
