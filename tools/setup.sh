@@ -21,7 +21,7 @@ readonly PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libgrpc++-dev protobuf-compiler-grpc protobuf-compiler libprotobuf-dev grpc-proto
   prometheus-cpp-dev prometheus openssl curl
-  nginx jq debootstrap umoci
+  nginx jq file debootstrap umoci
   liblz4-dev libzstd-dev libflatbuffers-dev flatbuffers-compiler libopengv-dev
 )
 # Tools that may already be on the machine from elsewhere (a vendor's kubectl, NodeSource's
