@@ -26,9 +26,14 @@ TEST(DaemonLifecycleTest, GracefulShutdownFinishesAcceptedWork) {
   grpc::ClientContext stream_context;
   SetDeadline(stream_context, 60000);
   auto stream = stream_stub->StreamPoses(&stream_context);
-  for (int i = 0; i < 200 && daemon->queue().queued() < kCalls - 1; ++i) {
+  // Every call must have reached the daemon before the drain starts (one running, the rest
+  // queued): on a loaded machine the client threads can take seconds to get there, and a call
+  // that arrives after the listener closed is rightly refused, which is not what this tests.
+  for (int i = 0; i < 2000 * test_support::TimeScale() && daemon->queue().queued() < kCalls - 1;
+       ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
+  EXPECT_GE(daemon->queue().queued(), kCalls - 1) << "the calls did not reach the daemon";
   auto channel = grpc::CreateChannel(daemon->address(), grpc::InsecureChannelCredentials());
   auto health = grpc::health::v1::Health::NewStub(channel);
   ASSERT_TRUE(
