@@ -512,16 +512,18 @@ class FaultyBackendTest : public ::testing::Test {
 // calls meanwhile.
 TEST_F(FaultyBackendTest, ASolvePastItsDeadlineIsStoppedAndReleasesItsWorker) {
   Start(/*throws=*/false, 400);
-  std::atomic<bool> saw_stuck{false};
+  std::atomic<bool> saw_stuck{false}, solved{false};
   std::thread meanwhile([&] {
-    // Answered while the worker is stuck.
-    for (int i = 0; i < 30 && !saw_stuck; ++i) {
+    // Answered while the worker is stuck: polled for as long as the solve is out (on a loaded
+    // machine the job can start well after the call is sent).
+    while (!saw_stuck && !solved) {
       saw_stuck = CpuBusy() == 1;
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
   });
   v1::PoseResult result;
   const grpc::Status status = Solve(result);
+  solved = true;
   meanwhile.join();
   EXPECT_TRUE(saw_stuck);
   EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
