@@ -11,7 +11,6 @@
 #include <benchmark/benchmark.h>
 
 #include "objects/object_catalog.h"
-#include "objects/object_files.h"
 #include "objects/triangle_mesh.h"
 #include "sim/contrast_event_model.h"
 #include "sim/default_scene.h"
@@ -23,11 +22,7 @@ namespace neuropose::sim {
 namespace {
 
 using objects::Bounds;
-using objects::LoadLandmarks;
 using objects::LoadMesh;
-using objects::ParseCameraJson;
-using objects::ParseLandmarksJson;
-using objects::ParseObj;
 
 std::string SharedData(const std::string& relative) {
   const std::string path = objects::SharedDataDirectory() + "/" + relative;

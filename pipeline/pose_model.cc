@@ -136,12 +136,15 @@ absl::StatusOr<PoseModel> FindPoseModel(const std::string& name_or_path,
 
 std::vector<std::string> ListPoseModels(const std::string& models_directory) {
   std::vector<std::string> names;
+  // The error_code forms throughout: the range-for's increment would throw on an unreadable
+  // entry, and this runs at daemon start-up.
   std::error_code error;
-  for (const auto& entry : std::filesystem::directory_iterator(models_directory, error)) {
+  for (std::filesystem::directory_iterator it(models_directory, error), end; !error && it != end;
+       it.increment(error)) {
     std::error_code entry_error;
-    if (entry.is_directory(entry_error) &&
-        std::filesystem::exists(entry.path() / "model.json", entry_error)) {
-      names.push_back(entry.path().filename().string());
+    if (it->is_directory(entry_error) &&
+        std::filesystem::exists(it->path() / "model.json", entry_error)) {
+      names.push_back(it->path().filename().string());
     }
   }
   std::sort(names.begin(), names.end());

@@ -11,9 +11,8 @@ namespace {
 
 // A stage's energy: the modeled chip's dynamic + static energy when the stage ran on one, else
 // what the CPU meter read.
-cost::Energy StageEnergy(const std::optional<cost::ChipFigures>& chip,
-                         const backends::CpuEnergyMeter& meter) {
-  if (!chip) return meter.Read();
+cost::Energy StageEnergy(const cost::ChipFigures* chip, const backends::CpuEnergyMeter& meter) {
+  if (chip == nullptr) return meter.Read();
   return {.joules = chip->dynamic_energy_j + chip->static_energy_j,
           .source = chip->source,
           .detail = absl::StrCat("chip dynamic + static energy, profile ", chip->profile)};
@@ -85,7 +84,7 @@ absl::StatusOr<StackPose> EstimateStackPose(const PoseModel& model, spose::SPose
   absl::StatusOr<spose::SPoseOutput> landmarks = spose.Run(stack);
   if (!landmarks.ok()) return landmarks.status();
   out.spose_ms = watch.ElapsedMs();
-  out.spose_energy = StageEnergy(landmarks->chip, meter);
+  out.spose_energy = StageEnergy(landmarks->chip ? &*landmarks->chip : nullptr, meter);
   out.spose = *std::move(landmarks);
   out.landmarks = out.spose.landmarks;
 
@@ -100,7 +99,8 @@ absl::StatusOr<StackPose> EstimateStackPose(const PoseModel& model, spose::SPose
   const backends::Stopwatch solve_watch;
   out.solve = solver.Solve(problem->problem, options.seed);
   out.pnp_ms = solve_watch.ElapsedMs();
-  out.pnp_energy = StageEnergy(out.solve.ok() ? out.solve->chip : std::nullopt, meter);
+  out.pnp_energy =
+      StageEnergy(out.solve.ok() && out.solve->chip ? &*out.solve->chip : nullptr, meter);
   if (out.solve.ok()) InliersToLandmarks(out.used, out.solve->inliers);
   return out;
 }
