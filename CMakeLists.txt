@@ -64,7 +64,13 @@ if(NEUROPOSE_SANITIZE)
     -Wno-null-dereference)
   target_link_options(neuropose_build_flags INTERFACE -fsanitize=${NEUROPOSE_SANITIZE})
 endif()
-target_include_directories(neuropose_build_flags INTERFACE ${PROJECT_SOURCE_DIR})
+# The one version (project(VERSION) above): neuropose/version.h, for --version, the daemon's
+# ListBackends answer and the client library.
+set(NEUROPOSE_VERSION_DIR ${PROJECT_BINARY_DIR}/version)
+configure_file(base/version.h.in ${NEUROPOSE_VERSION_DIR}/neuropose/version.h @ONLY)
+target_include_directories(neuropose_build_flags INTERFACE ${PROJECT_SOURCE_DIR}
+  ${NEUROPOSE_VERSION_DIR})
+include(GNUInstallDirs)
 
 enable_testing()
 
@@ -87,11 +93,13 @@ add_subdirectory(backends)
 add_subdirectory(pipeline)
 add_subdirectory(eval)
 add_subdirectory(proto)
+add_subdirectory(client)
 add_subdirectory(scheduler)
 add_subdirectory(server)
-add_subdirectory(client)
+add_subdirectory(cli)
 add_subdirectory(tests)
 add_subdirectory(deploy)
+add_subdirectory(packaging)
 # The SPose trainer (tools/setup.sh train): libtorch, never needed by the product.
 option(NEUROPOSE_TRAINING "Build the SPose trainer in training/ (needs libtorch-dev)" OFF)
 if(NEUROPOSE_TRAINING)

@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 
 #include "absl/status/statusor.h"
+#include "geometry/gross_outliers.h"
 #include "geometry/types.h"
 
 namespace neuropose::geometry {
@@ -31,17 +32,6 @@ struct IsotropicSimilarity {
 };
 using Similarity2d = IsotropicSimilarity<2>;
 using Similarity3d = IsotropicSimilarity<3>;
-
-// Points farther than this many median distances from the coordinate-wise median are gross
-// outliers for the fits below (a 2D point at 10^6 px among points 100 px apart): left in, one
-// would set the centroid and the scale alone and squeeze every other point into rounding.
-inline constexpr double kGrossOutlierFactor = 50.0;
-
-// The points without gross outliers; all of them when there is none, or when more than half
-// coincide (no median distance to measure by).
-template <int Dim>
-std::vector<Eigen::Matrix<double, Dim, 1>> WithoutGrossOutliers(
-    const std::vector<Eigen::Matrix<double, Dim, 1>>& points);
 
 // The similarity that maps points to mean distance sqrt(Dim) from the origin, fitted to the
 // points without gross outliers (so, for data without any, Hartley's fit exactly).

@@ -7,7 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
-#include "geometry/normalization.h"
+#include "geometry/gross_outliers.h"
 
 namespace neuropose::geometry {
 namespace {

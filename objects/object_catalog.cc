@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "base/install_layout.h"
 #include "base/status_macros.h"
 #include "io/text_file.h"
 #include "objects/object_files.h"
@@ -100,6 +101,8 @@ std::string SharedDataDirectory() {
   if (const char* env = std::getenv("NEUROPOSE_SHARED_DATA"); env != nullptr && *env != '\0') {
     return env;
   }
+  // An installed binary has no source tree beside it: the data is configured or absent.
+  if (const auto installed = base::InstalledDataDirectory()) return (*installed / "data").string();
   return NEUROPOSE_SHARED_DATA_DIR;
 }
 

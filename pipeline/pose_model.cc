@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "base/install_layout.h"
 #include "base/status_macros.h"
 #include "objects/object_catalog.h"
 #include "objects/object_files.h"
@@ -106,6 +107,8 @@ std::string DefaultModelsDirectory() {
   if (const char* env = std::getenv("NEUROPOSE_MODELS_DIR"); env != nullptr && *env != '\0') {
     return env;
   }
+  if (const auto installed = base::InstalledDataDirectory())
+    return (*installed / "models").string();
   return NEUROPOSE_MODELS_DIR;
 }
 

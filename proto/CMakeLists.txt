@@ -25,10 +25,21 @@ endfunction()
 neuropose_generate(${CMAKE_CURRENT_SOURCE_DIR} neuropose/v1/pose_service)
 neuropose_generate(${GRPC_PROTO_DIR} grpc/health/v1/health)
 
-# Generated code is not ours to hold to our warnings: SYSTEM include, no project flags.
-add_library(neuropose_proto ${NEUROPOSE_GENERATED})
-target_include_directories(neuropose_proto SYSTEM PUBLIC ${NEUROPOSE_GENERATED_DIR})
-target_link_libraries(neuropose_proto PUBLIC gRPC::grpc++ protobuf::libprotobuf)
+# Generated code is not ours to hold to our warnings: SYSTEM include, no project flags. The
+# objects are shared by the in-tree library and the client library, which carries them.
+add_library(neuropose_proto_objects OBJECT ${NEUROPOSE_GENERATED})
+target_include_directories(neuropose_proto_objects SYSTEM
+  PUBLIC $<BUILD_INTERFACE:${NEUROPOSE_GENERATED_DIR}>)
+target_link_libraries(neuropose_proto_objects PUBLIC gRPC::grpc++ protobuf::libprotobuf)
+add_library(neuropose_proto STATIC)
+target_link_libraries(neuropose_proto PUBLIC neuropose_proto_objects)
+set(NEUROPOSE_GENERATED_DIR ${NEUROPOSE_GENERATED_DIR} PARENT_SCOPE)
+
+# A request's checks, run by the daemon on arrival and by the client library before sending.
+add_library(neuropose_request_checks OBJECT request_checks.cc)
+target_link_libraries(neuropose_request_checks
+  PUBLIC neuropose_build_flags neuropose_proto_objects neuropose_problem_checks)
 
 add_library(neuropose_wire correspondences.cc)
-target_link_libraries(neuropose_wire PUBLIC neuropose_build_flags neuropose_proto neuropose_geometry)
+target_link_libraries(neuropose_wire
+  PUBLIC neuropose_build_flags neuropose_proto neuropose_request_checks neuropose_geometry)

@@ -13,7 +13,9 @@
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
+#include "absl/flags/usage_config.h"
 #include "absl/status/statusor.h"
+#include "neuropose/version.h"
 #include "server/daemon.h"
 
 ABSL_FLAG(std::string, config, "", "JSON config file (docs/service.md, 'Configuration')");
@@ -120,6 +122,9 @@ void PrintAddresses(const neuropose::server::Daemon& daemon) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  absl::FlagsUsageConfig usage_config;
+  usage_config.version_string = [] { return std::string("neuroposed " NEUROPOSE_VERSION "\n"); };
+  absl::SetFlagsUsageConfig(usage_config);
   absl::SetProgramUsageMessage(
       "neuroposed [--config FILE] [--listen HOST:PORT] [--metrics-listen HOST:PORT]\n"
       "Serves neuropose.v1.PoseService; SIGTERM drains and stops. --helpfull lists all flags.");

@@ -12,6 +12,7 @@
 #include "backends/registry.h"
 #include "base/mutex.h"
 #include "base/status_macros.h"
+#include "neuropose/version.h"
 
 namespace neuropose::server {
 namespace {
@@ -774,6 +775,7 @@ grpc::ServerUnaryReactor* PoseServiceImpl::ListBackends(grpc::CallbackServerCont
                                                         grpc::ByteBuffer* response) {
   return AnswerListing<v1::ListBackendsRequest, v1::ListBackendsResponse>(
       *this, "ListBackends", context, request, response, [&](v1::ListBackendsResponse& out) {
+        out.mutable_server()->set_version(NEUROPOSE_VERSION);
         for (const scheduler::PoolState& pool : queue_->Pools()) {
           v1::BackendInfo& info = *out.add_backends();
           info.set_name(pool.name);

@@ -69,7 +69,7 @@ foreach(daemon_test daemon_api_test daemon_scheduling_test daemon_security_test
     daemon_lifecycle_test)
   neuropose_test(${daemon_test} ${daemon_test}.cc)
   target_link_libraries(${daemon_test}
-    PRIVATE neuropose_server neuropose_wire neuropose_client_lib absl::strings)
+    PRIVATE neuropose_server neuropose_wire neuropose_cli_lib absl::strings)
   target_compile_definitions(${daemon_test} PRIVATE NEUROPOSE_CLI="$<TARGET_FILE:neuropose>")
   add_dependencies(${daemon_test} neuropose)
 endforeach()
@@ -125,3 +125,12 @@ neuropose_test(spose_loihi2_test spose_loihi2_test.cc)
 neuropose_test(spose_model_test spose_model_test.cc)
 target_link_libraries(spose_model_test PRIVATE nlohmann_json::nlohmann_json)
 target_compile_definitions(spose_model_test PRIVATE NEUROPOSE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+
+# The client library robots link (client/) against a real daemon, and the whole install:
+# `cmake --install` to a prefix, examples/cpp-client built against it, the installed daemon
+# serving it.
+neuropose_test(client_test client_test.cc)
+target_link_libraries(client_test
+  PRIVATE neuropose_client neuropose_server neuropose_wire neuropose_cli_lib neuropose_sim)
+neuropose_script_test(client_install_test 300 ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+  ${CMAKE_GENERATOR})

@@ -25,7 +25,7 @@
 #include <unistd.h>
 
 #include "backends/registry.h"
-#include "client/demo_frames.h"
+#include "cli/demo_frames.h"
 #include "eval/instances.h"
 #include "geometry/metrics.h"
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -131,7 +131,7 @@ inline void ExpectSameAsInProcess(const v1::SolveRequest& request, const v1::Pos
     in_process.loihi2 = backends::loihi2::Loihi2V2Options();
   }
   auto local = *backends::MakeBackend(result.backend(), in_process);
-  const auto problem = *server::ProblemFromRequest(request, server::InputLimits{});
+  const auto problem = *ProblemFromRequest(request, InputLimits{});
   const auto expected = *local->Solve(problem, request.options().seed());
   const geometry::Pose pose = PoseOf(result);
   EXPECT_LT((expected.pose.R - pose.R).norm(), 1e-12) << result.backend();

@@ -8,11 +8,11 @@ symbols=$(mktemp)
 trap 'rm -f "$symbols"' EXIT
 nm -C "$daemon" >"$symbols"
 grep -q "neuropose::server::" "$symbols" || { echo "FAIL: no server symbols in $daemon" >&2; exit 1; }
-for layer in sim eval training client; do
+for layer in sim eval training cli client; do
   if grep -q "neuropose::${layer}::" "$symbols"; then
     echo "FAIL: $daemon links neuropose::${layer}:: code, e.g.:" >&2
     grep -m 3 "neuropose::${layer}::" "$symbols" >&2
     exit 1
   fi
 done
-echo "ok: $daemon links no sim, eval, training or client code"
+echo "ok: $daemon links no sim, eval, training, cli or client code"

@@ -1,6 +1,7 @@
 // neuroposed end to end, its security (tokens, TLS, the plaintext health port): a real daemon on an
 // ephemeral loopback port, real gRPC clients (tests/daemon_harness.h).
 #include "tests/daemon_harness.h"
+#include "tests/test_certificates.h"
 
 namespace neuropose::server {
 namespace {
@@ -55,51 +56,6 @@ TEST(DaemonSecurityTest, TokensMapToClientsAndPriorities) {
     EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::UNAUTHENTICATED);
   }
 }
-
-// Runs a shell command; true when it exits 0.
-bool Run(const std::string& command) { return std::system(command.c_str()) == 0; }
-
-// A CA, a server certificate for 127.0.0.1 and a client certificate, made by openssl.
-class Certificates {
- public:
-  Certificates() {
-    dir_ = std::filesystem::temp_directory_path() / ("neuropose-tls-" + std::to_string(getpid()));
-    std::filesystem::create_directories(dir_);
-    const std::string d = dir_.string();
-    const std::string quiet = " >/dev/null 2>&1";
-    ok_ = Run("cd " + d +
-              " && openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=test-ca"
-              " -keyout ca.key -out ca.pem" +
-              quiet) &&
-          Run("cd " + d + " && printf 'subjectAltName=IP:127.0.0.1,DNS:localhost' > san.ext") &&
-          Run("cd " + d +
-              " && openssl req -newkey rsa:2048 -nodes -subj /CN=127.0.0.1"
-              " -keyout server.key -out server.csr" +
-              quiet) &&
-          Run("cd " + d +
-              " && openssl x509 -req -in server.csr -CA ca.pem -CAkey ca.key"
-              " -CAcreateserial -days 2 -extfile san.ext -out server.pem" +
-              quiet) &&
-          Run("cd " + d +
-              " && openssl req -newkey rsa:2048 -nodes -subj /CN=robot"
-              " -keyout client.key -out client.csr" +
-              quiet) &&
-          Run("cd " + d +
-              " && openssl x509 -req -in client.csr -CA ca.pem -CAkey ca.key"
-              " -CAcreateserial -days 2 -out client.pem" +
-              quiet);
-  }
-  ~Certificates() { std::filesystem::remove_all(dir_); }
-  bool ok() const { return ok_; }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  std::string text(const std::string& name) const {
-    return io::ReadTextFile((dir_ / name).string()).value_or("");
-  }
-
- private:
-  std::filesystem::path dir_;
-  bool ok_ = false;
-};
 
 grpc::Status SolveOver(const std::shared_ptr<grpc::ChannelCredentials>& credentials,
                        const Daemon& daemon) {

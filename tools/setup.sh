@@ -80,9 +80,9 @@ run_service_demo() {
   local daemon_pid="$demo_daemon_pid"
   echo
   echo "== Events to poses: the built-in scene simulated (1 s), then SPose + NeuroPnP =="
-  ./build/client/neuropose simulate --out "$out/builtin.raw" --truth "$out/truth.jsonl" \
+  ./build/cli/neuropose simulate --out "$out/builtin.raw" --truth "$out/truth.jsonl" \
     --stride 10
-  ./build/client/neuropose pose --events "$out/builtin.raw" --truth "$out/truth.jsonl" \
+  ./build/cli/neuropose pose --events "$out/builtin.raw" --truth "$out/truth.jsonl" \
     --model builtin --stride 10 >"$out/poses.jsonl"
   echo "first pose line:"
   head -1 "$out/poses.jsonl" | cut -c1-400
@@ -93,16 +93,16 @@ run_service_demo() {
   echo
   echo "== The service: neuroposed on $address =="
   cat "$out/daemon.out"
-  ./build/client/neuropose backends --server "$address"
+  ./build/cli/neuropose backends --server "$address"
   echo
   echo "== neuropose stream --server $address --demo-frames 24 --backend any =="
-  ./build/client/neuropose stream --server "$address" --demo-frames 24 --backend any \
+  ./build/cli/neuropose stream --server "$address" --demo-frames 24 --backend any \
     >"$out/stream.jsonl"
   echo "first result line:"
   head -1 "$out/stream.jsonl" | cut -c1-400
   echo
   echo "== neuropose stream --server $address --events builtin.raw --model builtin --backend loihi2 =="
-  ./build/client/neuropose stream --server "$address" --events "$out/builtin.raw" \
+  ./build/cli/neuropose stream --server "$address" --events "$out/builtin.raw" \
     --model builtin --stride 10 --backend loihi2 >"$out/event-stream.jsonl"
   echo "first result line:"
   head -1 "$out/event-stream.jsonl" | cut -c1-400
@@ -133,7 +133,7 @@ install_missing_packages
 case "$command" in
   demo)
     build build
-    ./build/client/neuropose demo
+    ./build/cli/neuropose demo
     run_service_demo
     ;;
   test)

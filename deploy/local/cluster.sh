@@ -210,7 +210,7 @@ start_nginx() {
 }
 
 wait_healthy() {  # wait_healthy ADDRESS: grpc.health.v1 via the daemon's own CLI when built
-  local client="$(dirname "$daemon_bin")/../client/neuropose"
+  local client="$(dirname "$daemon_bin")/../cli/neuropose"
   [ -x "$client" ] || return 0
   for _ in $(seq 50); do
     "$client" health --server "$1" --deadline-ms 1000 >/dev/null 2>&1 && return 0
