@@ -27,3 +27,8 @@ target_link_libraries(stream_attacks PRIVATE neuropose_proto gRPC::grpc++)
 add_executable(soak_load soak_load.cc)
 target_link_libraries(soak_load PRIVATE neuropose_proto neuropose_wire neuropose_eval neuropose_sim
   neuropose_events gRPC::grpc++ absl::flags absl::flags_parse absl::strings)
+
+# Not a Google Benchmark: the C++ client library's unary latency, beside the Python client's
+# (bench/client_bench.py).
+add_executable(client_latency client_latency.cc)
+target_link_libraries(client_latency PRIVATE neuropose_client)

@@ -134,3 +134,8 @@ target_link_libraries(client_test
   PRIVATE neuropose_client neuropose_server neuropose_wire neuropose_cli_lib neuropose_sim)
 neuropose_script_test(client_install_test 300 ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
   ${CMAKE_GENERATOR})
+# The Python client (python/): installed into a venv with pip, its pytest suite and example
+# against a real daemon.
+neuropose_script_test(python_client_test 300 ${PROJECT_SOURCE_DIR} $<TARGET_FILE:neuroposed>)
+# Old clients keep working: earlier protos (tests/compat/) against this proto and this daemon.
+neuropose_script_test(proto_compat_test 120 ${PROJECT_SOURCE_DIR} $<TARGET_FILE:neuroposed>)

@@ -23,6 +23,8 @@ readonly PACKAGES=(
   prometheus-cpp-dev prometheus openssl curl
   nginx jq file debootstrap umoci
   liblz4-dev libzstd-dev libflatbuffers-dev flatbuffers-compiler libopengv-dev
+  python3-venv python3-pip python3-setuptools python3-grpcio python3-protobuf python3-numpy
+  python3-pytest
 )
 # Tools that may already be on the machine from elsewhere (a vendor's kubectl, NodeSource's
 # Node.js): Debian's package only when the command is missing, since the two conflict.
