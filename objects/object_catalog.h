@@ -22,9 +22,9 @@ namespace neuropose::objects {
 
 std::vector<std::string> ObjectNames();
 
-// The reference data directory: $NEUROPOSE_SHARED_DATA when set; for an installed binary,
-// PREFIX/share/neuropose/data (not shipped: put it there or set the variable); else the source
-// tree's ../shared/data as configured at build time. May not exist (a user's fresh clone).
+// The reference data directory: $NEUROPOSE_SHARED_DATA when set; for a binary in the build
+// tree, the source tree's ../shared/data as configured at build time; for an installed one,
+// PREFIX/share/neuropose/data (not shipped: put it there or set the variable). May not exist.
 std::string SharedDataDirectory();
 // The file `name` is read from, relative to SharedDataDirectory() ("" for builtin).
 std::string DatasetFileOf(const std::string& name);

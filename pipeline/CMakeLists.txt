@@ -5,5 +5,6 @@ target_link_libraries(neuropose_pipeline
   PUBLIC neuropose_spose neuropose_spose_backends neuropose_backends neuropose_events
     neuropose_objects absl::statusor
   PRIVATE absl::strings)
+# The source tree's models, for binaries in the build tree only (base/install_layout.h).
 target_compile_definitions(neuropose_pipeline PRIVATE
-  NEUROPOSE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+  NEUROPOSE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models" NEUROPOSE_BUILD_TREE="${PROJECT_BINARY_DIR}")

@@ -43,8 +43,9 @@ struct PoseModel {
 absl::StatusOr<PoseModel> LoadPoseModel(const std::string& directory, std::string name,
                                         const std::string& dataset = "");
 
-// The models directory: $NEUROPOSE_MODELS_DIR when set; for an installed binary,
-// PREFIX/share/neuropose/models; else the source tree's models/ as configured at build time.
+// The models directory: $NEUROPOSE_MODELS_DIR when set; for a binary in the build tree, the
+// source tree's models/ as configured at build time; for any other copy (installed),
+// PREFIX/share/neuropose/models beside its PREFIX/bin.
 std::string DefaultModelsDirectory();
 
 // A model by name (a directory under `models_directory`) or by path (a name with a '/').

@@ -1,8 +1,10 @@
 #include "server/event_stream.h"
 
 #include <algorithm>
+#include <filesystem>
 #include <span>
 #include <string_view>
+#include <system_error>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -16,6 +18,12 @@ namespace neuropose::server {
 absl::StatusOr<ServedModels> LoadServedModels(const std::string& directory,
                                               std::vector<std::string>* unavailable) {
   ServedModels models;
+  std::error_code error;
+  if (!std::filesystem::is_directory(directory, error) && unavailable != nullptr) {
+    // Said at start-up: an installed copy without its share/ folder serves no event input.
+    unavailable->push_back(absl::StrCat("no models folder at ", directory,
+                                        ": set models_dir or NEUROPOSE_MODELS_DIR"));
+  }
   for (const std::string& name : pipeline::ListPoseModels(directory)) {
     absl::StatusOr<pipeline::PoseModel> model = pipeline::FindPoseModel(name, directory);
     if (absl::IsFailedPrecondition(model.status())) {

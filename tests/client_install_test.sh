@@ -5,7 +5,7 @@
 # tree) and answers the example's solve.
 # Usage: client_install_test.sh BUILD_DIR SOURCE_DIR CMAKE_GENERATOR
 set -euo pipefail
-build=$1 source=$2 generator=$3
+build=$(readlink -f "$1") source=$(readlink -f "$2") generator=$3
 work=$(mktemp -d)
 daemon_pid=
 cleanup() {
@@ -38,7 +38,7 @@ echo "install + example build: $(( (end - start) / 1000000 )) ms"
 
 # The installed daemon, from a folder without the source tree's paths in its environment.
 env -u NEUROPOSE_SHARED_DATA -u NEUROPOSE_MODELS_DIR "$prefix/bin/neuroposed" \
-  --listen 127.0.0.1:0 --metrics_listen "" >"$work/daemon.log" 2>&1 &
+  --listen 127.0.0.1:0 --metrics-listen off >"$work/daemon.log" 2>&1 &
 daemon_pid=$!
 port=
 for _ in $(seq 1 100); do
@@ -51,6 +51,21 @@ grep -q "models builtin" "$work/daemon.log" || { cat "$work/daemon.log"; fail "n
 if grep -q "$source" "$work/daemon.log"; then
   cat "$work/daemon.log"; fail "the installed daemon looked in the source tree"
 fi
+# A copy of the daemon alone, away from the build tree and any share/ folder: it says that it
+# has no models and where it looked, and still never reads the source tree.
+mkdir -p "$work/lone"
+cp "$prefix/bin/neuroposed" "$work/lone/"
+env -u NEUROPOSE_SHARED_DATA -u NEUROPOSE_MODELS_DIR "$work/lone/neuroposed" \
+  --listen 127.0.0.1:0 --metrics-listen off >"$work/lone.log" 2>&1 &
+lone_pid=$!
+for _ in $(seq 1 100); do grep -q "^neuroposed: models" "$work/lone.log" && break; sleep 0.1; done
+kill "$lone_pid" && wait "$lone_pid" || true
+grep -q "no models folder at $work/share/neuropose/models" "$work/lone.log" ||
+  { cat "$work/lone.log"; fail "a lone daemon does not say where it looked for models"; }
+if grep -q "$source" "$work/lone.log"; then
+  cat "$work/lone.log"; fail "a lone daemon looked in the source tree"
+fi
+
 [[ $("$prefix/bin/neuroposed" --version) == "neuroposed $("$prefix/bin/neuropose" --version | cut -d' ' -f2)" ]] ||
   fail "the daemon's and the CLI's versions differ"
 

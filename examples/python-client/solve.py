@@ -9,7 +9,11 @@ import sys
 
 import numpy as np
 
-import neuropose
+try:
+    import neuropose
+except ImportError:
+    sys.exit("solve.py: the neuropose package is not installed "
+             "(pip install --no-build-isolation ./python)")
 
 
 def cube_problem() -> neuropose.Problem:
