@@ -13,6 +13,7 @@
 #include "backends/host_meters.h"
 #include "cost/figures.h"
 #include "cost/work_counts.h"
+#include "geometry/pose_covariance.h"
 #include "geometry/types.h"
 #include "neuropnp/stop_condition.h"
 
@@ -40,6 +41,9 @@ struct SolveResult {
   double compute_ms = 0;
   std::optional<NetworkFigures> network;
   std::optional<cost::ChipFigures> chip;  // when the backend models a chip
+  // The pose's covariance and confidence at its inliers (geometry/pose_covariance.h), for
+  // every backend made by MakeBackend; absent when the inliers cannot give one.
+  std::optional<geometry::PoseUncertainty> uncertainty;
 };
 
 class PoseBackend {

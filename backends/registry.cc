@@ -3,11 +3,56 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "backends/cpu/cpu_backend.h"
+#include "backends/host_meters.h"
 #include "backends/loihi2/loihi2_backend.h"
 #include "backends/opencv/opencv_ransac_backend.h"
 #include "backends/opengv/opengv_backend.h"
+#include "geometry/epnp_refinement.h"
 
 namespace neuropose::backends {
+namespace {
+
+// The stages every backend's result goes through, the same for all: the optional ML polish,
+// then the pose's uncertainty (geometry/pose_covariance.h), after the backend's own timing.
+class WithFinalStages final : public PoseBackend {
+ public:
+  WithFinalStages(std::unique_ptr<PoseBackend> backend, bool polish)
+      : backend_(std::move(backend)), polish_(polish) {}
+  std::string_view name() const override { return backend_->name(); }
+  absl::StatusOr<SolveResult> Solve(const geometry::PnPProblem& problem,
+                                    uint64_t seed) const override {
+    return Finished(problem, backend_->Solve(problem, seed));
+  }
+  absl::StatusOr<SolveResult> SolveUntil(const geometry::PnPProblem& problem, uint64_t seed,
+                                         const neuropnp::StopCondition& stop) const override {
+    return Finished(problem, backend_->SolveUntil(problem, seed, stop));
+  }
+
+ private:
+  absl::StatusOr<SolveResult> Finished(const geometry::PnPProblem& problem,
+                                       absl::StatusOr<SolveResult> result) const {
+    if (!result.ok()) return result;
+    if (polish_) {
+      const Stopwatch stopwatch;
+      absl::StatusOr<geometry::Pose> polished =
+          geometry::RefineWithLm(problem, result->inliers, result->pose);
+      if (polished.ok()) result->pose = *polished;
+      result->compute_ms += stopwatch.ElapsedMs();
+    }
+    absl::StatusOr<geometry::PoseUncertainty> uncertainty =
+        geometry::EstimatePoseUncertainty(problem, result->pose, result->inliers);
+    if (uncertainty.ok()) result->uncertainty = *uncertainty;
+    return result;
+  }
+
+  std::unique_ptr<PoseBackend> backend_;
+  bool polish_;
+};
+
+absl::StatusOr<std::unique_ptr<PoseBackend>> MakeBareBackend(std::string_view name,
+                                                             const BackendConfig& config);
+
+}  // namespace
 
 std::vector<std::string> BackendNames() {
   return {"cpu", "loihi2", "opencv-epnp", "opencv-lm", "opencv-p3p", "opencv-usac", "opengv"};
@@ -17,6 +62,15 @@ bool IsNetworkBackend(std::string_view name) { return name == "cpu" || name == "
 
 absl::StatusOr<std::unique_ptr<PoseBackend>> MakeBackend(std::string_view name,
                                                          const BackendConfig& config) {
+  absl::StatusOr<std::unique_ptr<PoseBackend>> backend = MakeBareBackend(name, config);
+  if (!backend.ok()) return backend.status();
+  return std::make_unique<WithFinalStages>(*std::move(backend), config.polish_pose);
+}
+
+namespace {
+
+absl::StatusOr<std::unique_ptr<PoseBackend>> MakeBareBackend(std::string_view name,
+                                                             const BackendConfig& config) {
   if (name == "cpu") {
     neuropnp::NeuroPnPOptions options = config.neuropnp;
     options.refine_with_epnp = config.refine_with_epnp;
@@ -55,4 +109,5 @@ absl::StatusOr<std::unique_ptr<PoseBackend>> MakeBackend(std::string_view name,
       "unknown backend '", std::string(name), "'; known: ", absl::StrJoin(BackendNames(), ", ")));
 }
 
+}  // namespace
 }  // namespace neuropose::backends

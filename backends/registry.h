@@ -27,6 +27,10 @@ struct BackendConfig {
   double ransac_confidence = 0.99;
   // The paper's final EPnP refit on the inliers, for every method.
   bool refine_with_epnp = true;
+  // After the backend: Levenberg-Marquardt on the reprojection error at the final inliers
+  // (cv::solvePnPRefineLM), i.e. the maximum-likelihood pose under Gaussian pixel noise, which
+  // the covariance (geometry/pose_covariance.h) describes. Off: the backends' own poses.
+  bool polish_pose = false;
 };
 
 std::vector<std::string> BackendNames();

@@ -49,6 +49,9 @@ ABSL_FLAG(bool, fast, false,
           "NeuroPnP: --halting --adaptive --local_optimization "
           "--verification=reprojection together");
 ABSL_FLAG(bool, refine, true, "Final EPnP refit on the inliers (the paper's, for every method)");
+ABSL_FLAG(bool, polish, false,
+          "Then Levenberg-Marquardt on the inliers' reprojection error: the maximum-likelihood "
+          "pose, which the covariance describes best (eval methods: METHOD+ml)");
 
 namespace neuropose::cli {
 
@@ -145,11 +148,18 @@ absl::StatusOr<backends::BackendConfig> BackendConfigFromFlags(const std::string
   }
   config.ransac_confidence = absl::GetFlag(FLAGS_confidence);
   config.refine_with_epnp = absl::GetFlag(FLAGS_refine);
+  config.polish_pose = absl::GetFlag(FLAGS_polish);
   return config;
 }
 
 absl::StatusOr<std::unique_ptr<backends::PoseBackend>> MakeMethod(
     const std::string& label, const backends::BackendConfig& config) {
+  // METHOD+ml: the method, its final pose polished to the maximum-likelihood one.
+  if (label.size() > 3 && label.ends_with("+ml")) {
+    backends::BackendConfig polished = config;
+    polished.polish_pose = true;
+    return MakeMethod(label.substr(0, label.size() - 3), polished);
+  }
   backends::BackendConfig variant = config;
   if (label == "loihi2-v2") {
     variant.loihi2 = backends::loihi2::Loihi2V2Options();

@@ -115,6 +115,11 @@ json ResultToJson(const json& id, const backends::SolveResult& result) {
                    {"wraps", c.wraps},
                    {"weight_clips", c.weight_clips}};
   }
+  if (result.uncertainty) {
+    out["covariance"] = io::NumberRows(result.uncertainty->covariance);
+    out["confidence"] = result.uncertainty->confidence;
+    out["sigma_px"] = result.uncertainty->sigma_px;
+  }
   return out;
 }
 

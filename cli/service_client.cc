@@ -182,6 +182,12 @@ nlohmann::json ResultLine(const v1::PoseResult& result) {
     out["fallback"] = {{"requested_backend", result.requested_backend()},
                        {"reason", result.fallback_reason()}};
   }
+  if (result.has_uncertainty() && result.uncertainty().covariance_size() == 36) {
+    out["covariance"] = Matrix(result.uncertainty().covariance(), 6, 6);
+    // A stack's line already has SPose's "confidence" per landmark.
+    out[result.has_stack() ? "pose_confidence" : "confidence"] = result.uncertainty().confidence();
+    out["sigma_px"] = result.uncertainty().sigma_px();
+  }
   if (result.figures().has_network()) {
     const v1::NetworkFigures& n = result.figures().network();
     out["network"] = {{"neurons", n.neurons()},

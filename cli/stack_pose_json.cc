@@ -20,6 +20,11 @@ nlohmann::json StackPoseToJson(const pipeline::StackPose& pose, std::string_view
     const nlohmann::json solved = ResultToJson(nullptr, *pose.solve);
     out["solver"] = pose.solve->backend;
     for (const char* key : {"R", "t", "quaternion", "inliers"}) out[key] = solved[key];
+    // "confidence" of a stack line is SPose's, per landmark; the pose's is "pose_confidence".
+    for (const char* key : {"covariance", "sigma_px"}) {
+      if (solved.contains(key)) out[key] = solved[key];
+    }
+    if (solved.contains("confidence")) out["pose_confidence"] = solved["confidence"];
     nlohmann::json pnp = {{"time_ms", pose.solve->compute_ms},
                           {"hypotheses", pose.solve->hypotheses},
                           {"refined", pose.solve->refined}};

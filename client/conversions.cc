@@ -58,6 +58,14 @@ Result FromProto(v1::PoseResult message) {
         Eigen::Vector3d(pose.translation(0), pose.translation(1), pose.translation(2));
   }
   result.inliers.assign(message.inliers().begin(), message.inliers().end());
+  if (message.uncertainty().covariance_size() == 36) {
+    Covariance covariance;
+    for (int r = 0; r < 6; ++r) {
+      for (int c = 0; c < 6; ++c) covariance(r, c) = message.uncertainty().covariance(6 * r + c);
+    }
+    result.covariance = covariance;
+    result.confidence = message.uncertainty().confidence();
+  }
   result.energy = {message.energy().joules(), message.energy().source(), message.energy().detail()};
   result.queue_ms = message.timing().queue_ms();
   result.compute_ms = message.timing().compute_ms();

@@ -4,7 +4,9 @@
 #include <atomic>
 #include <cmath>
 #include <exception>
+#include <limits>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <set>
 #include <thread>
@@ -15,6 +17,7 @@
 #include "eval/seeds.h"
 #include "geometry/camera.h"
 #include "geometry/metrics.h"
+#include "geometry/pose_covariance.h"
 
 namespace neuropose::eval {
 namespace {
@@ -89,6 +92,7 @@ struct SolveRecord {
   SolveMetrics metrics;
   bool ok = false;
   std::string error;
+  std::optional<double> mahalanobis2;  // when the pose came with a covariance
 };
 
 SolveRecord SolveOne(const backends::PoseBackend& backend, const PnPInstance& instance,
@@ -120,6 +124,10 @@ SolveRecord SolveOne(const backends::PoseBackend& backend, const PnPInstance& in
   record.metrics.relative_translation_error =
       geometry::RelativeTranslationError(pose.t, instance.truth.t);
   record.metrics.time_ms = result->compute_ms;
+  if (result->uncertainty) {
+    record.mahalanobis2 = geometry::SquaredMahalanobis(geometry::PoseError(instance.truth, pose),
+                                                       result->uncertainty->covariance);
+  }
   return record;
 }
 
@@ -211,6 +219,7 @@ RowStats SummarizeRow(const std::vector<SolveRecord>& records, const JobGrid& gr
                       size_t m) {
   RowStats stats;
   std::vector<double> all_rotations, run_auc, run_rot, run_trans, run_rel, run_time;
+  std::vector<double> mahalanobis2;
   double time_sum = 0;
   int below_1deg = 0;
   for (int r = 0; r < grid.runs; ++r) {
@@ -226,6 +235,7 @@ RowStats SummarizeRow(const std::vector<SolveRecord>& records, const JobGrid& gr
       all_rotations.push_back(x.rotation_error_deg);
       time_sum += x.time_ms;
       if (x.rotation_error_deg < 1.0) ++below_1deg;
+      if (record.mahalanobis2) mahalanobis2.push_back(*record.mahalanobis2);
       ++stats.solves;
       if (!record.ok) {
         if (stats.failures == 0) stats.first_failure = record.error;
@@ -253,6 +263,16 @@ RowStats SummarizeRow(const std::vector<SolveRecord>& records, const JobGrid& gr
   stats.median_rotation_error_deg = Median(std::move(all_rotations));
   stats.mean_time_ms = time_sum / stats.solves;
   stats.fraction_rotation_below_1deg = static_cast<double>(below_1deg) / stats.solves;
+  stats.with_covariance = static_cast<int>(mahalanobis2.size());
+  stats.coverage95 = std::numeric_limits<double>::quiet_NaN();
+  stats.median_mahalanobis2 = std::numeric_limits<double>::quiet_NaN();
+  if (!mahalanobis2.empty()) {
+    const auto covered = std::count_if(mahalanobis2.begin(), mahalanobis2.end(), [](double d2) {
+      return d2 <= geometry::kChiSquare6Bound95;
+    });
+    stats.coverage95 = static_cast<double>(covered) / static_cast<double>(mahalanobis2.size());
+    stats.median_mahalanobis2 = Median(std::move(mahalanobis2));
+  }
   return stats;
 }
 

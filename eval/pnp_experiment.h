@@ -72,6 +72,12 @@ struct RowStats {
   int failures = 0;
   // Status of the first failed solve (in run, instance order), empty without failures.
   std::string first_failure;
+  // Calibration of the poses' covariances (geometry/pose_covariance.h) over the solves that
+  // have one: the share whose squared Mahalanobis error eᵀΣ⁻¹e is within χ²(6)'s 95% bound
+  // (about 0.95 when calibrated), and that error's median (5.35 for χ²(6)); NaN without any.
+  int with_covariance = 0;
+  double coverage95 = 0;
+  double median_mahalanobis2 = 0;
   // One entry per run: means over its instances.
   std::vector<SolveMetrics> per_run;
 };

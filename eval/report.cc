@@ -170,7 +170,8 @@ std::string FormatTable(const ExperimentReport& report) {
                                              "median rot",
                                              "<1deg",
                                              "ms/solve",
-                                             "failures"};
+                                             "failures",
+                                             "cov95"};
     std::vector<std::vector<std::string>> cells = {header};
     for (const ExperimentRow* row : block) {
       const RowStats& s = row->stats;
@@ -180,7 +181,9 @@ std::string FormatTable(const ExperimentReport& report) {
                        absl::StrFormat("%.3f", s.median_rotation_error_deg),
                        absl::StrFormat("%.0f%%", 100 * s.fraction_rotation_below_1deg),
                        absl::StrFormat("%.3f", s.mean_time_ms),
-                       absl::StrCat(s.failures, "/", s.solves)});
+                       absl::StrCat(s.failures, "/", s.solves),
+                       s.with_covariance > 0 ? absl::StrFormat("%.0f%%", 100 * s.coverage95)
+                                             : std::string("-")});
     }
     absl::StrAppend(&out, report_util::FormatColumns(cells));
     for (const ExperimentRow* row : block) {
@@ -231,6 +234,9 @@ nlohmann::json ReportToJson(const ExperimentReport& report, const ExperimentConf
                     {"solves", s.solves},
                     {"failures", s.failures},
                     {"first_failure", s.first_failure},
+                    {"with_covariance", s.with_covariance},
+                    {"coverage95", number(s.coverage95)},
+                    {"median_mahalanobis2", number(s.median_mahalanobis2)},
                     {"per_run", per_run}});
   }
   return {{"config",

@@ -9,6 +9,7 @@ add_library(neuropose_geometry
   dlt.cc
   epnp_refinement.cc
   metrics.cc
+  pose_covariance.cc
   normalization.cc
   pose_recovery.cc
   se3.cc)

@@ -6,6 +6,22 @@
 #include "absl/strings/str_cat.h"
 
 namespace neuropose::geometry {
+namespace {
+
+// The inliers' correspondences as OpenCV takes them.
+void GatherInliers(const PnPProblem& problem, const std::vector<int>& inliers,
+                   std::vector<cv::Point3d>& object, std::vector<cv::Point2d>& image) {
+  object.reserve(inliers.size());
+  image.reserve(inliers.size());
+  for (int i : inliers) {
+    const auto& X = problem.points3d[static_cast<size_t>(i)];
+    const auto& x = problem.points2d[static_cast<size_t>(i)];
+    object.emplace_back(X.x(), X.y(), X.z());
+    image.emplace_back(x.x(), x.y());
+  }
+}
+
+}  // namespace
 
 absl::StatusOr<Pose> RefineWithEpnp(const PnPProblem& problem, const std::vector<int>& inliers) {
   if (static_cast<int>(inliers.size()) < kMinEpnpPoints) {
@@ -14,12 +30,7 @@ absl::StatusOr<Pose> RefineWithEpnp(const PnPProblem& problem, const std::vector
   }
   std::vector<cv::Point3d> object;
   std::vector<cv::Point2d> image;
-  for (int i : inliers) {
-    const auto& X = problem.points3d[static_cast<size_t>(i)];
-    const auto& x = problem.points2d[static_cast<size_t>(i)];
-    object.emplace_back(X.x(), X.y(), X.z());
-    image.emplace_back(x.x(), x.y());
-  }
+  GatherInliers(problem, inliers, object, image);
   cv::Mat K, rvec, tvec, R;
   cv::eigen2cv(problem.camera.K, K);
   bool ok = false;
@@ -36,6 +47,35 @@ absl::StatusOr<Pose> RefineWithEpnp(const PnPProblem& problem, const std::vector
   cv::cv2eigen(tvec, pose.t);
   if (!pose.R.allFinite() || !pose.t.allFinite()) {
     return absl::FailedPreconditionError("EPnP returned a non-finite pose");
+  }
+  return pose;
+}
+
+absl::StatusOr<Pose> RefineWithLm(const PnPProblem& problem, const std::vector<int>& inliers,
+                                  const Pose& initial) {
+  if (static_cast<int>(inliers.size()) < kMinEpnpPoints) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("the polish needs ", kMinEpnpPoints, " inliers, got ", inliers.size()));
+  }
+  std::vector<cv::Point3d> object;
+  std::vector<cv::Point2d> image;
+  GatherInliers(problem, inliers, object, image);
+  cv::Mat K, R, rvec, tvec;
+  cv::eigen2cv(problem.camera.K, K);
+  cv::eigen2cv(initial.R, R);
+  cv::Rodrigues(R, rvec);
+  cv::eigen2cv(initial.t, tvec);
+  try {
+    cv::solvePnPRefineLM(object, image, K, problem.camera.distortion, rvec, tvec);
+  } catch (const cv::Exception& e) {
+    return absl::FailedPreconditionError(absl::StrCat("the LM polish failed: ", e.what()));
+  }
+  cv::Rodrigues(rvec, R);
+  Pose pose;
+  cv::cv2eigen(R, pose.R);
+  cv::cv2eigen(tvec, pose.t);
+  if (!pose.R.allFinite() || !pose.t.allFinite()) {
+    return absl::FailedPreconditionError("the LM polish returned a non-finite pose");
   }
   return pose;
 }

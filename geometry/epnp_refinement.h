@@ -1,4 +1,5 @@
-// The paper's final step for every method: EPnP (OpenCV) on the chosen inlier set.
+// The final refits on a chosen inlier set: the paper's EPnP (OpenCV) for every method, and the
+// optional maximum-likelihood polish after it.
 #pragma once
 
 #include <vector>
@@ -15,5 +16,12 @@ inline constexpr int kMinEpnpPoints = 4;
 // fewer than kMinEpnpPoints inliers or EPnP returns no finite pose; callers then keep the
 // hypothesis' own pose.
 absl::StatusOr<Pose> RefineWithEpnp(const PnPProblem& problem, const std::vector<int>& inliers);
+
+// Levenberg-Marquardt on the inliers' reprojection error from `initial`
+// (cv::solvePnPRefineLM, distortion included): the maximum-likelihood pose under Gaussian
+// pixel noise near `initial`. FAILED_PRECONDITION with fewer than kMinEpnpPoints inliers or a
+// non-finite result; callers then keep `initial`.
+absl::StatusOr<Pose> RefineWithLm(const PnPProblem& problem, const std::vector<int>& inliers,
+                                  const Pose& initial);
 
 }  // namespace neuropose::geometry

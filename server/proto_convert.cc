@@ -110,6 +110,15 @@ void FillResult(const JobOutcome& outcome, double total_ms, v1::PoseResult& out)
     net.set_spikes(static_cast<uint64_t>(n.work.spikes));
   }
   if (result.chip) ChipFiguresToProto(*result.chip, *figures.mutable_chip());
+  if (result.uncertainty) UncertaintyToProto(*result.uncertainty, *out.mutable_uncertainty());
+}
+
+void UncertaintyToProto(const geometry::PoseUncertainty& uncertainty, v1::PoseUncertainty& out) {
+  for (int r = 0; r < 6; ++r) {
+    for (int c = 0; c < 6; ++c) out.add_covariance(uncertainty.covariance(r, c));
+  }
+  out.set_sigma_px(uncertainty.sigma_px);
+  out.set_confidence(uncertainty.confidence);
 }
 
 }  // namespace neuropose::server

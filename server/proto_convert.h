@@ -15,6 +15,9 @@ namespace neuropose::server {
 // Fills the pose, inliers, backend and figures of `out` from a finished job (status OK).
 void FillResult(const JobOutcome& outcome, double total_ms, v1::PoseResult& out);
 
+// The pose's covariance (row-major) and confidence.
+void UncertaintyToProto(const geometry::PoseUncertainty& uncertainty, v1::PoseUncertainty& out);
+
 // The one conversion of each cost type to the wire (chips' `chips` travels beside, in
 // SPoseFigures, and the report-only breakdown stays behind).
 void EnergyToProto(const cost::Energy& energy, v1::Energy& out);

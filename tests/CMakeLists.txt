@@ -16,6 +16,7 @@ endfunction()
 
 set(NEUROPOSE_TEST_LIBS neuropose_backends neuropose_eval)
 neuropose_test(geometry_test geometry_test.cc)
+neuropose_test(pose_covariance_test pose_covariance_test.cc)
 neuropose_test(neuropnp_test neuropnp_test.cc)
 neuropose_test(neuropnp_v2_test neuropnp_v2_test.cc)
 neuropose_test(classical_backends_test classical_backends_test.cc)

@@ -69,6 +69,11 @@ TEST(ClientTest, SolvesAProblemWithPoseInliersAndEnergy) {
     EXPECT_TRUE(result->energy.source == "modeled" || result->energy.source == "measured");
     EXPECT_FALSE(result->energy.detail.empty());
     EXPECT_GE(result->total_ms, result->compute_ms);
+    ASSERT_TRUE(result->covariance.has_value()) << backend;
+    EXPECT_GT(result->covariance->determinant(), 0) << backend;
+    EXPECT_LT((*result->covariance - result->covariance->transpose()).norm(), 1e-12);
+    EXPECT_GT(result->confidence, 0);
+    EXPECT_LE(result->confidence, 1);
     // The same answer as the backend gives in process: the library adds nothing.
     ExpectSameAsInProcess(frame.request, result->message);
   }

@@ -74,6 +74,10 @@ class Result:
     R: np.ndarray        # 3x3: x_camera = R @ X_object + t
     t: np.ndarray        # 3
     inliers: np.ndarray  # indices into the problem's points
+    # 6x6 covariance of the error e = [delta; tau]: R_true = expm([delta]x) @ R,
+    # t_true = t + tau (radians; the unit of points3d); None when the inliers cannot give one.
+    covariance: Optional[np.ndarray]
+    confidence: float    # in [0, 1]; 0 without a covariance
     energy: Energy
     queue_ms: float
     compute_ms: float
@@ -179,6 +183,9 @@ def result_from_proto(message: pb.PoseResult) -> Result:
     return Result(ok=code == grpc.StatusCode.OK, code=code, message=message.status.message,
                   id=message.id, sequence=message.sequence, backend=message.backend, R=R, t=t,
                   inliers=np.array(message.inliers, dtype=np.int64),
+                  covariance=(np.array(message.uncertainty.covariance).reshape(6, 6)
+                              if len(message.uncertainty.covariance) == 36 else None),
+                  confidence=message.uncertainty.confidence,
                   energy=Energy(message.energy.joules, message.energy.source,
                                 message.energy.detail),
                   queue_ms=message.timing.queue_ms, compute_ms=message.timing.compute_ms,
@@ -196,7 +203,7 @@ def refused_result(error: StatusError, problem_id: str) -> Result:
     """A frame refused before sending, as an answer in its place in the stream."""
     return Result(ok=False, code=error.code, message=error.message, id=problem_id, sequence=0,
                   backend="", R=np.eye(3), t=np.zeros(3), inliers=np.zeros(0, dtype=np.int64),
-                  energy=Energy(0.0, "", ""), queue_ms=0.0, compute_ms=0.0, total_ms=0.0,
+                  covariance=None, confidence=0.0, energy=Energy(0.0, "", ""), queue_ms=0.0, compute_ms=0.0, total_ms=0.0,
                   proto=pb.PoseResult(id=problem_id))
 
 

@@ -85,6 +85,10 @@ def test_solve_gives_pose_inliers_and_energy(daemon):
             assert result.energy.joules > 0 and result.energy.source in ("measured", "modeled")
             assert result.total_ms >= result.compute_ms
             assert result.proto.HasField("pose") and result.proto.HasField("figures")
+            assert result.covariance.shape == (6, 6)
+            assert np.allclose(result.covariance, result.covariance.T)
+            assert np.all(np.linalg.eigvalsh(result.covariance) > 0)
+            assert 0 < result.confidence <= 1
 
 
 def raw_refusal(address, request):

@@ -91,6 +91,10 @@ struct Energy {
   std::string detail;  // how it was measured or which constants the model used
 };
 
+// Unaligned on purpose: a fixed-size 6x6 is a vectorizable Eigen type, whose alignment (and so
+// Result's layout) follows the SIMD flags, and a robot's build need not use this library's.
+using Covariance = Eigen::Matrix<double, 6, 6, Eigen::DontAlign>;
+
 // One answer: a pose, or why a frame of a stream has none.
 struct Result {
   // OK, or the daemon's code and message for this frame (streams only: Solve returns a
@@ -103,6 +107,11 @@ struct Result {
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
   Eigen::Vector3d translation = Eigen::Vector3d::Zero();
   std::vector<uint32_t> inliers;  // indices into the problem's points
+  // The covariance of the pose's error e = [δ; τ], where R_true = exp([δ]×) · rotation and
+  // t_true = translation + τ (δ in radians, τ in the unit of points3d); absent when the
+  // inliers cannot give one. confidence is in [0, 1] (0 without a covariance).
+  std::optional<Covariance> covariance;
+  double confidence = 0;
   Energy energy;
   double queue_ms = 0;    // admission to a worker taking the job
   double compute_ms = 0;  // the backend's solve
