@@ -12,6 +12,7 @@
 #include "base/status_macros.h"
 #include "eval/report_util.h"
 #include "geometry/metrics.h"
+#include "geometry/pose_covariance.h"
 #include "pipeline/stack_pose.h"
 #include "sim/event_simulator.h"
 #include "sim/random_trajectory.h"
@@ -66,6 +67,8 @@ struct ModelTally {
         rotation(solvers),
         translation(solvers),
         relative(solvers),
+        mahalanobis2(solvers),
+        confidence(solvers),
         solved(solvers, 0) {}
 
   // SPose on the stack, its landmarks against the truth, then every solver on them. `example`,
@@ -99,6 +102,11 @@ struct ModelTally {
       rotation[m].push_back(geometry::RotationErrorDeg(result->pose.R, truth.pose.R));
       translation[m].push_back(geometry::TranslationError(result->pose.t, truth.pose.t));
       relative[m].push_back(geometry::RelativeTranslationError(result->pose.t, truth.pose.t));
+      confidence[m].push_back(result->uncertainty ? result->uncertainty->confidence : 0.0);
+      if (result->uncertainty) {
+        mahalanobis2[m].push_back(geometry::SquaredMahalanobis(
+            geometry::PoseError(truth.pose, result->pose), result->uncertainty->covariance));
+      }
     }
     return absl::OkStatus();
   }
@@ -126,6 +134,7 @@ struct ModelTally {
       solver.relative_translation = Summarize(relative[m]);
       solver.median_rotation_deg = Median(rotation[m]);
       solver.median_relative_translation = Median(relative[m]);
+      SummarizeUncertainty(m, solver);
       summary.solvers.push_back(solver);
     }
     return summary;
@@ -134,7 +143,35 @@ struct ModelTally {
   const pipeline::PoseModel* model;
   std::unique_ptr<backends::cpu::SPoseCpuExecutor> executor;
   std::vector<double> landmark_errors;
+  void SummarizeUncertainty(size_t m, SolverSummary& solver) const {
+    const std::vector<double>& d2 = mahalanobis2[m];
+    solver.with_covariance = static_cast<int>(d2.size());
+    solver.coverage95 = d2.empty()
+                            ? 0
+                            : static_cast<double>(std::count_if(
+                                  d2.begin(), d2.end(),
+                                  [](double x) { return x <= geometry::kChiSquare6Bound95; })) /
+                                  static_cast<double>(d2.size());
+    int wrong = 0, wrong_flagged = 0, good = 0, good_lost = 0;
+    for (size_t k = 0; k < rotation[m].size(); ++k) {
+      const bool low = confidence[m][k] < kLowConfidence;
+      if (rotation[m][k] > kWrongPoseDeg) {
+        ++wrong;
+        wrong_flagged += low;
+      } else {
+        ++good;
+        good_lost += low;
+      }
+    }
+    solver.wrong = wrong;
+    solver.wrong_flagged = wrong > 0 ? static_cast<double>(wrong_flagged) / wrong : 0;
+    solver.good_lost = good > 0 ? static_cast<double>(good_lost) / good : 0;
+  }
+
   std::vector<std::vector<double>> rotation, translation, relative;
+  // Per solver, one entry per solved stack (confidence 0 without a covariance), and the
+  // squared Mahalanobis errors of those with one.
+  std::vector<std::vector<double>> mahalanobis2, confidence;
   std::vector<int> solved;
   double ms = 0;
 };
@@ -202,8 +239,9 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
 }
 
 std::string PipelineTable(const PipelineReport& r) {
-  std::vector<std::vector<std::string>> rows = {
-      {"pipeline", "solved", "rotation (deg)", "median", "translation", "rel. transl.", "median"}};
+  std::vector<std::vector<std::string>> rows = {{"pipeline", "solved", "rotation (deg)", "median",
+                                                 "translation", "rel. transl.", "median", "cov95",
+                                                 "wrong", "flagged", "good lost"}};
   std::string header = absl::StrCat(r.stacks, " held-out stacks from ", r.sequences,
                                     " simulated sequences (mean distance ",
                                     absl::StrFormat("%.2f", r.mean_distance), ")\n");
@@ -224,7 +262,10 @@ std::string PipelineTable(const PipelineReport& r) {
                       absl::StrFormat("%.2f", s.median_rotation_deg),
                       absl::StrFormat("%.3f ± %.3f", s.translation.mean, s.translation.std),
                       absl::StrFormat("%.1f%%", 100 * s.relative_translation.mean),
-                      absl::StrFormat("%.1f%%", 100 * s.median_relative_translation)});
+                      absl::StrFormat("%.1f%%", 100 * s.median_relative_translation),
+                      absl::StrFormat("%.0f%%", 100 * s.coverage95), absl::StrCat(s.wrong),
+                      absl::StrFormat("%.0f%%", 100 * s.wrong_flagged),
+                      absl::StrFormat("%.0f%%", 100 * s.good_lost)});
     }
   }
   return absl::StrCat(header, report_util::FormatColumns(rows));
@@ -247,7 +288,12 @@ nlohmann::json PipelineJson(const PipelineReport& r) {
            {"relative_translation",
             {{"mean", s.relative_translation.mean},
              {"std", s.relative_translation.std},
-             {"median", s.median_relative_translation}}}});
+             {"median", s.median_relative_translation}}},
+           {"with_covariance", s.with_covariance},
+           {"coverage95", s.coverage95},
+           {"wrong_poses", s.wrong},
+           {"wrong_flagged", s.wrong_flagged},
+           {"good_lost", s.good_lost}});
     }
     models.push_back({{"model", model.model},
                       {"neuron", model.neuron},

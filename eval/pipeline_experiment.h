@@ -44,7 +44,21 @@ struct SolverSummary {
   MeanStd rotation_deg, translation, relative_translation;  // over the solved stacks
   double median_rotation_deg = 0;
   double median_relative_translation = 0;
+  // How far the poses' uncertainty can be trusted (geometry/pose_covariance.h), over the
+  // solved stacks: the share whose error is inside the covariance's χ²(6) 95% region (of those
+  // with one), and how the confidence separates wrong poses (rotation error over
+  // kWrongPoseDeg) from the others at the cut kLowConfidence: the share of wrong poses under
+  // it (flagged) and of the others under it (lost).
+  int with_covariance = 0;
+  double coverage95 = 0;
+  int wrong = 0;
+  double wrong_flagged = 0, good_lost = 0;
 };
+
+// A pose this far off is wrong for a robot (issue 16's events-path target).
+inline constexpr double kWrongPoseDeg = 20.0;
+// The documented confidence cut: poses under it are to be treated as lost.
+inline constexpr double kLowConfidence = 0.5;
 
 struct ExampleStack {
   cv::Mat image;  // the stack's events summed over its frames, 8-bit gray
