@@ -37,6 +37,7 @@ backends::BackendConfig NetworkVariant(const BackendPoolConfig& pool, const std:
   } else if (pool.settings != "paper") {
     config.neuropnp.halt_on_convergence = true;
   }
+  config.polish_pose = pool.polish;
   return config;
 }
 
@@ -119,7 +120,8 @@ absl::StatusOr<Pools> MakePools(const DaemonConfig& config,
   for (const BackendPoolConfig& pool : config.backends) {
     const bool network_pool = backends::IsNetworkBackend(pool.name);
     const backends::BackendConfig backend_config =
-        network_pool ? NetworkVariant(pool, OwnNetwork(pool)) : backends::BackendConfig{};
+        network_pool ? NetworkVariant(pool, OwnNetwork(pool))
+                     : backends::BackendConfig{.polish_pose = pool.polish};
     ASSIGN_OR_RETURN(std::shared_ptr<const backends::PoseBackend> backend,
                      make_backend(pool.name, backend_config));
     out.backends[pool.name] = backend;

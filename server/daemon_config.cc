@@ -112,7 +112,7 @@ absl::Status ParseBackends(const json& backends, DaemonConfig& config) {
     const std::string at = absl::StrCat("backends[", i, "].");
     const json& entry = backends[i];
     RETURN_IF_ERROR(OnlyKeys(entry, at.substr(0, at.size() - 1),
-                             {"name", "workers", "settings", "serves_any", "pack"}));
+                             {"name", "workers", "settings", "serves_any", "pack", "polish"}));
     BackendPoolConfig pool;
     RETURN_IF_ERROR(ReadString(entry, "name", at, pool.name));
     RETURN_IF_ERROR(ReadInt(entry, "workers", at, 1, 1024, pool.workers));
@@ -120,6 +120,7 @@ absl::Status ParseBackends(const json& backends, DaemonConfig& config) {
     pool.serves_any = backends::IsNetworkBackend(pool.name);
     RETURN_IF_ERROR(ReadBool(entry, "serves_any", at, pool.serves_any));
     RETURN_IF_ERROR(ReadBool(entry, "pack", at, pool.pack));
+    RETURN_IF_ERROR(ReadBool(entry, "polish", at, pool.polish));
     if (backends::IsNetworkBackend(pool.name) && pool.settings.empty()) pool.settings = "v2";
     config.backends.push_back(std::move(pool));
   }

@@ -19,6 +19,9 @@ struct BackendPoolConfig {
   bool serves_any = true;  // takes requests that name "any" (default: the NeuroPnP backends)
   // loihi2: pack several small networks onto one emulated chip when they are queued together.
   bool pack = true;
+  // The maximum-likelihood polish of every final pose (backends::BackendConfig::polish_pose),
+  // which the poses' covariances describe best; off keeps the backends' own poses.
+  bool polish = false;
 };
 
 struct TokenConfig {

@@ -338,3 +338,40 @@ TEST(DaemonMetricsTest, CountsRequestsByBackendAndStatusWithoutClientIds) {
 
 }  // namespace
 }  // namespace neuropose::server
+
+namespace neuropose::server {
+namespace {
+
+using namespace test_support;
+
+// A pool with "polish" answers the maximum-likelihood pose: the same as its backend made in
+// process with the polish, and with the covariance that describes it.
+TEST(DaemonApiPolishTest, PolishedPoolsAnswerTheInProcessPolishedPose) {
+  DaemonConfig config = TestConfig();
+  config.backends = {{.name = "cpu", .workers = 1, .settings = "v2", .polish = true},
+                     {.name = "opencv-epnp", .workers = 1, .serves_any = false, .polish = true}};
+  auto daemon = StartDaemon(config);
+  ASSERT_NE(daemon, nullptr);
+  auto stub = StubFor(*daemon);
+  for (const std::string backend : {"cpu", "opencv-epnp"}) {
+    const Frame frame = SceneFrames(1, backend)[0];
+    v1::PoseResult result;
+    ASSERT_TRUE(Solve(*stub, frame.request, &result).ok()) << backend;
+    backends::BackendConfig in_process{.polish_pose = true};
+    if (backend == "cpu") in_process.neuropnp = neuropnp::V2Options();
+    auto local = *backends::MakeBackend(backend, in_process);
+    const auto expected = *local->Solve(*ProblemFromRequest(frame.request, InputLimits{}),
+                                        frame.request.options().seed());
+    EXPECT_LT((expected.pose.R - PoseOf(result).R).norm(), 1e-12) << backend;
+    EXPECT_LT((expected.pose.t - PoseOf(result).t).norm(), 1e-9) << backend;
+    ASSERT_EQ(result.uncertainty().covariance_size(), 36) << backend;
+    EXPECT_NEAR(result.uncertainty().covariance(0), expected.uncertainty->covariance(0, 0),
+                1e-12 + 1e-9 * expected.uncertainty->covariance(0, 0));
+  }
+  EXPECT_FALSE(ParseDaemonConfig(R"({"backends": [{"name": "cpu", "polish": "yes"}]})").ok());
+  EXPECT_TRUE(
+      ParseDaemonConfig(R"({"backends": [{"name": "cpu", "polish": true}]})")->backends[0].polish);
+}
+
+}  // namespace
+}  // namespace neuropose::server
