@@ -261,7 +261,8 @@ absl::Status CheckRecordingAgainstServedModel(client::Client& service,
 bool WriteFrames(client::PoseStream& stream, const std::string& events_path, int demo_frames,
                  std::istream* in, StreamTally& tally) {
   bool input_ok = true;
-  // A problem the library refuses before sending is answered here, in its place in the output.
+  // A problem the library refuses before sending is answered here, when it is refused (before
+  // the answers still on their way to frames sent earlier).
   auto send = [&](const geometry::PnPProblem& problem) {
     const absl::StatusOr<uint64_t> sent = stream.Send(ToClientProblem(problem));
     if (sent.ok()) return true;

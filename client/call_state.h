@@ -3,6 +3,7 @@
 
 #include <atomic>
 #include <memory>
+#include <mutex>
 #include <optional>
 
 #include <grpcpp/grpcpp.h>
@@ -27,13 +28,16 @@ struct PoseStream::State {
   StreamOptions options;
   grpc::ClientContext context;  // outlives `call`
   std::unique_ptr<grpc::ClientReaderWriter<v1::PoseFrame, v1::PoseResult>> call;
-  // The sending thread's: the last sequence sent, and whether the first event chunk went.
-  uint64_t sequence = 0;
-  bool events_started = false;
+  // gRPC's sync stream takes one write and one read at a time, and Finish with neither
+  // outstanding: send_mu serializes the send side (Write, WritesDone), read_mu the read side
+  // (Read), and Finish takes both, so that it is safe from either thread.
+  std::mutex send_mu;
+  uint64_t sequence = 0;        // the last sequence sent (send_mu)
+  bool events_started = false;  // whether the first event chunk went (send_mu)
   std::atomic<bool> send_closed{false};
-  // The reading thread's.
-  bool read_ended = false;
-  std::optional<absl::Status> finished;
+  std::mutex read_mu;
+  bool read_ended = false;               // (read_mu)
+  std::optional<absl::Status> finished;  // (read_mu and send_mu)
 };
 
 // A gRPC status as an absl::Status with the same code and the daemon's message.

@@ -20,8 +20,7 @@ absl::Status Closed() {
 PoseStream::PoseStream(std::unique_ptr<State> state) : state_(std::move(state)) {}
 
 PoseStream::~PoseStream() {
-  if (state_->finished.has_value()) return;
-  state_->context.TryCancel();
+  state_->context.TryCancel();  // a no-op once finished
   Finish().IgnoreError();
 }
 
@@ -32,12 +31,13 @@ absl::StatusOr<uint64_t> PoseStream::Send(const Problem& problem) {
 }
 
 absl::StatusOr<uint64_t> PoseStream::Send(v1::PoseFrame frame) {
-  if (state_->send_closed.load()) return Closed();
   if (frame.has_request()) {
     const absl::StatusOr<geometry::PnPProblem> checked =
         ProblemFromRequest(frame.request(), InputLimits{.max_points = INT_MAX});
     if (!checked.ok()) return checked.status();
   }
+  std::lock_guard lock(state_->send_mu);
+  if (state_->send_closed.load()) return Closed();
   frame.set_sequence(++state_->sequence);
   if (!state_->call->Write(frame)) {
     state_->send_closed.store(true);
@@ -49,12 +49,17 @@ absl::StatusOr<uint64_t> PoseStream::Send(v1::PoseFrame frame) {
 absl::StatusOr<uint64_t> PoseStream::SendEvents(std::span<const Event> events) {
   if (events.empty()) return absl::InvalidArgumentError("events: none to send");
   uint64_t last = 0;
+  // One sender at a time: the first chunk's fields go with the first chunk sent.
   for (size_t begin = 0; begin < events.size(); begin += kEventsPerChunk) {
     const std::span<const Event> part =
         events.subspan(begin, std::min(kEventsPerChunk, events.size() - begin));
     v1::PoseFrame frame;
     v1::EventChunk& chunk = *frame.mutable_events();
-    if (!state_->events_started) {
+    const bool first = [&] {
+      std::lock_guard lock(state_->send_mu);
+      return !state_->events_started;
+    }();
+    if (first) {
       chunk.set_model(state_->options.model);
       *chunk.mutable_options() = ToProto(state_->options.solve);
       chunk.set_stride(state_->options.stride);
@@ -73,19 +78,24 @@ absl::StatusOr<uint64_t> PoseStream::SendEvents(std::span<const Event> events) {
     }
     absl::StatusOr<uint64_t> sent = Send(std::move(frame));
     if (!sent.ok()) return sent.status();
-    state_->events_started = true;
+    {
+      std::lock_guard lock(state_->send_mu);
+      state_->events_started = true;
+    }
     last = *sent;
   }
   return last;
 }
 
 absl::Status PoseStream::CloseSend() {
+  std::lock_guard lock(state_->send_mu);
   if (state_->send_closed.exchange(true)) return absl::OkStatus();
   if (!state_->call->WritesDone()) return Closed();
   return absl::OkStatus();
 }
 
 std::optional<Result> PoseStream::Read() {
+  std::lock_guard lock(state_->read_mu);
   if (state_->read_ended) return std::nullopt;
   v1::PoseResult answer;
   if (!state_->call->Read(&answer)) {
@@ -96,12 +106,15 @@ std::optional<Result> PoseStream::Read() {
 }
 
 absl::Status PoseStream::Finish() {
-  if (state_->finished.has_value()) return *state_->finished;
-  // gRPC's Finish waits for the daemon's end of the stream: half-close first, and drain what
-  // was not read.
+  // gRPC's Finish waits for the daemon's end of the stream: half-close first (after any Send
+  // in progress), and drain what was not read (after any Read in progress).
   CloseSend().IgnoreError();
-  while (Read().has_value()) {
+  std::scoped_lock lock(state_->send_mu, state_->read_mu);
+  if (state_->finished.has_value()) return *state_->finished;
+  v1::PoseResult unread;
+  while (!state_->read_ended && state_->call->Read(&unread)) {
   }
+  state_->read_ended = true;
   state_->finished = FromGrpc(state_->call->Finish());
   return *state_->finished;
 }

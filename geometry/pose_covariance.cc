@@ -37,7 +37,8 @@ double IncompleteBeta(double a, double b, double x) {
     }
     d = 1 + numerator * d;
     d = 1 / (std::abs(d) < kTiny ? kTiny : d);
-    c = 1 + numerator / (std::abs(c) < kTiny ? kTiny : c);
+    c = 1 + numerator / c;
+    if (std::abs(c) < kTiny) c = kTiny;
     const double step = c * d;
     f *= step;
     if (std::abs(1 - step) < 1e-12) break;

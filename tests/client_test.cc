@@ -260,6 +260,31 @@ TEST(ClientTest, CancelEndsAStreamFromAnotherThread) {
   EXPECT_TRUE(client->Solve(ProblemOf(SceneFrames(1, "cpu")[0].request), {.backend = "cpu"}).ok());
 }
 
+// Finish from the reading thread while another thread still sends: it waits for the Send in
+// progress, half-closes, drops what was not read, and later Sends say the stream is closed.
+TEST(ClientTest, FinishWhileAnotherThreadSendsIsSafe) {
+  auto daemon = StartDaemon(TestConfig());
+  ASSERT_NE(daemon, nullptr);
+  auto client = ConnectTo(daemon->address());
+  auto stream = *client->OpenStream({.solve = {.backend = "opencv-epnp"}});
+  const std::vector<Frame> frames = SceneFrames(4, "opencv-epnp");
+  std::atomic<int> refused{0};
+  std::thread writer([&] {
+    // Few enough that the daemon's answers fit the transport's windows unread: a Send blocked
+    // by flow control would hold Finish up until the answers are read (client.h).
+    for (int i = 0; i < 40; ++i) {
+      if (!stream->Send(ProblemOf(frames[i % 4].request)).ok()) ++refused;
+    }
+  });
+  for (int k = 0; k < 3; ++k) ASSERT_TRUE(stream->Read().has_value());
+  EXPECT_TRUE(stream->Finish().ok());
+  writer.join();
+  EXPECT_FALSE(stream->Read().has_value());
+  EXPECT_TRUE(stream->Finish().ok());  // the same status again
+  EXPECT_EQ(stream->Send(ProblemOf(frames[0].request)).status().code(),
+            absl::StatusCode::kFailedPrecondition);
+}
+
 TEST(ClientTest, EventStreamGivesAPosePerStack) {
   const std::string models = ProcessTempPath("client_test_models");
   std::filesystem::remove_all(models);

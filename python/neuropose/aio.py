@@ -8,7 +8,7 @@ import grpc.aio
 
 from neuropose import _wire
 from neuropose.client import (Frame, _StreamOrder, connection_settings, frame_proto,
-                              problem_from_request)
+                              frames_to_messages, problem_from_request)
 from neuropose._wire import Problem, Result, StatusError
 from neuropose.v1 import pose_service_pb2 as pb
 from neuropose.v1 import pose_service_pb2_grpc as pb_grpc
@@ -63,22 +63,25 @@ class AsyncClient:
                      backend: str = "", network: str = "", priority: int = 0,
                      fallback_to_cpu: bool = False, seed: int = 0, model: str = "",
                      stride: int = 1) -> AsyncIterator[Result]:
-        """As Client.stream; `frames` may be an async iterable (a camera's queue)."""
+        """As Client.stream; `frames` may be an async iterable (a camera's queue). A consumer
+        that stops early should close the generator (contextlib.aclosing) to end the call."""
         options = _wire.options_proto(backend, network, priority, fallback_to_cpu, seed)
         order = _StreamOrder()
         first_events = [True]
 
         async def requests():
-            if hasattr(frames, "__aiter__"):
-                async for frame in frames:
-                    message = frame_proto(frame, order, options, model, stride, first_events)
-                    if message is not None:
+            try:
+                if hasattr(frames, "__aiter__"):
+                    async for frame in frames:
+                        message = frame_proto(frame, order, options, model, stride, first_events)
+                        if message is not None:
+                            yield message
+                else:  # iterated on the event loop: it must not block
+                    for message in frames_to_messages(frames, order, options, model, stride,
+                                                      first_events):
                         yield message
-            else:
-                for frame in frames:
-                    message = frame_proto(frame, order, options, model, stride, first_events)
-                    if message is not None:
-                        yield message
+            except Exception as error:  # the caller's iterator: re-raised after the answers
+                order.failure = error
 
         call = self._stub.StreamPoses(requests(), timeout=self._timeout_s,
                                       metadata=self._metadata)
@@ -94,6 +97,8 @@ class AsyncClient:
             call.cancel()
         for refused in order.before(None):
             yield refused
+        if order.failure is not None:
+            raise order.failure
 
     async def backends(self) -> pb.ListBackendsResponse:
         return await self._call(self._stub.ListBackends, pb.ListBackendsRequest())

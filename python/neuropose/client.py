@@ -76,6 +76,9 @@ class _StreamOrder:
         self._lock = threading.Lock()
         self._refused = collections.deque()  # (sequence sent before it, Result)
         self.sequence = 0
+        # What the caller's frames raised: the stream half-closes, answers what was sent, and
+        # stream() raises it then.
+        self.failure: Optional[BaseException] = None
 
     def refuse(self, result: Result):
         with self._lock:
@@ -96,22 +99,40 @@ def frame_proto(frame: Frame, order: _StreamOrder, options: pb.SolveOptions, mod
     if isinstance(frame, pb.PoseFrame):
         message = pb.PoseFrame()
         message.CopyFrom(frame)
-    elif isinstance(frame, Events):
-        message = pb.PoseFrame(events=pb.EventChunk(packed=_wire.events_proto(frame)))
-        if first_events[0]:
-            message.events.model = model
-            message.events.options.CopyFrom(options)
-            message.events.stride = stride
-            first_events[0] = False
     else:
         try:
-            message = pb.PoseFrame(request=_wire.request_proto(frame, options))
+            if isinstance(frame, Events):
+                message = pb.PoseFrame(events=pb.EventChunk(packed=_wire.events_proto(frame)))
+                if first_events[0]:
+                    message.events.model = model
+                    message.events.options.CopyFrom(options)
+                    message.events.stride = stride
+            elif isinstance(frame, Problem):
+                message = pb.PoseFrame(request=_wire.request_proto(frame, options))
+            else:
+                raise StatusError(grpc.StatusCode.INVALID_ARGUMENT,
+                                  f"frame: a Problem, Events or PoseFrame, not {type(frame).__name__}")
         except StatusError as error:
-            order.refuse(_wire.refused_result(error, frame.id))
+            order.refuse(_wire.refused_result(error, getattr(frame, "id", "")))
             return None
+        if isinstance(frame, Events):
+            first_events[0] = False
     order.sequence += 1
     message.sequence = order.sequence
     return message
+
+
+def frames_to_messages(frames: Iterable[Frame], order: _StreamOrder, options: pb.SolveOptions,
+                       model: str, stride: int, first_events: List[bool]) -> Iterator[pb.PoseFrame]:
+    """The wire frames of `frames`, those refused here queued as answers in `order`; an
+    exception of the caller's iterator ends them and is kept in order.failure."""
+    try:
+        for frame in frames:
+            message = frame_proto(frame, order, options, model, stride, first_events)
+            if message is not None:
+                yield message
+    except Exception as error:  # re-raised by stream() after the answers
+        order.failure = error
 
 
 class Client:
@@ -172,13 +193,8 @@ class Client:
         order = _StreamOrder()
         first_events = [True]
 
-        def requests():
-            for frame in frames:
-                message = frame_proto(frame, order, options, model, stride, first_events)
-                if message is not None:
-                    yield message
-
-        call = self._stub.StreamPoses(requests(), timeout=self._timeout_s,
+        requests = frames_to_messages(frames, order, options, model, stride, first_events)
+        call = self._stub.StreamPoses(requests, timeout=self._timeout_s,
                                       metadata=self._metadata)
         try:
             for message in call:
@@ -190,6 +206,8 @@ class Client:
         finally:
             call.cancel()  # a consumer that stops early ends the call; no-op once finished
         yield from order.before(None)
+        if order.failure is not None:
+            raise order.failure
 
     def backends(self) -> pb.ListBackendsResponse:
         """The daemon's pools, and its version in .server.version."""

@@ -203,6 +203,26 @@ def test_stream_answers_in_order_with_refusals_in_their_place(daemon):
     assert results[4].code == grpc.StatusCode.INVALID_ARGUMENT
     assert results[4].message == "points2d has 5 points, points3d 16"
     assert [r.sequence for r in results if r.ok] == list(range(1, 10))
+    # Bad event chunks and strange frames are answered in their place too, and an iterator
+    # that fails ends the stream with its own exception after the answers.
+    bad_events = neuropose.Events(t_us=np.arange(3), x=np.zeros(2), y=np.zeros(3), on=np.zeros(3))
+    with neuropose.Client(daemon) as client:
+        results = list(client.stream([scene()[0], bad_events, "nonsense", scene(1)[0]],
+                                     backend="opencv-epnp"))
+    assert [r.ok for r in results] == [True, False, False, True]
+    assert results[1].message == "events: t_us, x, y and on need one length"
+    assert results[2].message == "frame: a Problem, Events or PoseFrame, not str"
+
+    def failing():
+        yield scene()[0]
+        raise RuntimeError("camera unplugged")
+
+    with neuropose.Client(daemon) as client:
+        seen = []
+        with pytest.raises(RuntimeError, match="camera unplugged"):
+            for result in client.stream(failing(), backend="opencv-epnp"):
+                seen.append(result)
+        assert len(seen) == 1 and seen[0].ok
     # A frame the daemon refuses is answered in band too.
     with neuropose.Client(daemon) as client:
         results = list(client.stream([scene()[0]], backend="abacus"))

@@ -10,8 +10,8 @@
 // Errors are absl::Status values, never exceptions: the daemon's gRPC code and message for
 // a call it refused or could not run, and INVALID_ARGUMENT, worded as the daemon words it,
 // for a problem this library refuses before sending (wrong shapes, NaN, too few points). A
-// Client may be shared by threads; a PoseStream takes one sending thread, one reading
-// thread and Cancel from any thread.
+// Client may be shared by threads. A PoseStream's calls may come from any threads: sends are
+// serialized with each other, reads with each other, and Finish waits for both sides.
 #pragma once
 
 #include <chrono>
@@ -145,7 +145,7 @@ class Client;
 // when sending faster than the daemon solves.
 class PoseStream {
  public:
-  ~PoseStream();  // cancels the call when it has not been finished
+  ~PoseStream();  // cancels the call when it has not been finished; no call may be in progress
   PoseStream(const PoseStream&) = delete;
   PoseStream& operator=(const PoseStream&) = delete;
 
@@ -163,7 +163,11 @@ class PoseStream {
 
   // The next answer, waiting for it; nullopt when the stream has ended (then Finish).
   std::optional<Result> Read();
-  // The stream's final status, once Read returned nullopt (it waits for the end).
+  // The stream's final status: half-closes if that was not done, waits for any Send or Read
+  // in progress, drops answers not read yet, and waits for the daemon's end of the stream
+  // (so call it after reading everything you want). A Send blocked by flow control holds it
+  // up until the daemon has room again: Cancel first to end a stream that is not read.
+  // Later calls return the same status.
   absl::Status Finish();
   // Ends the stream now from any thread: Read returns nullopt, Finish CANCELLED.
   void Cancel();
