@@ -1,4 +1,5 @@
 // The CLI's commands against a running neuroposed: solve --server, stream, health, backends.
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -352,16 +353,34 @@ int RunStream(const std::vector<std::string>& args) {
   client::PoseStream& stream = **opened;
   StreamTally tally;
   bool input_ok = true;
-  std::thread writer([&] { input_ok = WriteFrames(stream, events_path, demo_frames, in, tally); });
+  std::atomic<bool> writer_done{false};
+  std::thread writer([&] {
+    input_ok = WriteFrames(stream, events_path, demo_frames, in, tally);
+    writer_done = true;
+  });
   while (std::optional<client::Result> result = stream.Read())
     tally.Print(ResultLine(result->message));
-  writer.join();
   const absl::Status status = stream.Finish();
-  tally.PrintSummary();
   if (!status.ok()) {
+    // The daemon ended the stream early (deadline, auth, drain): the writer may be blocked on
+    // input that never comes (a terminal, a camera's pipe). Say so and go, without it.
+    for (int i = 0; i < 20 && !writer_done; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    tally.PrintSummary();
     std::fprintf(stderr, "neuropose stream: %s\n", Message(status).c_str());
-    return status.code() == absl::StatusCode::kUnavailable ? kExitUnavailable : kExitSomeFailed;
+    const int code =
+        status.code() == absl::StatusCode::kUnavailable ? kExitUnavailable : kExitSomeFailed;
+    if (!writer_done) {
+      std::fflush(stdout);
+      std::fflush(stderr);
+      std::_Exit(code);
+    }
+    writer.join();
+    return code;
   }
+  writer.join();
+  tally.PrintSummary();
   if (!input_ok) return kExitUsage;
   return tally.failures() == 0 ? kExitOk : kExitSomeFailed;
 }

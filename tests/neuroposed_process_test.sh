@@ -49,6 +49,21 @@ expect_exit 0 "$client_bin" stream --server "$address" --demo-frames 2 --backend
 expect_exit 0 "$client_bin" stream --server "$address" --demo-frames 2 --backend loihi2 --network v2
 [ "$(grep -c '"chip":' "$work/out")" -eq 2 ] || fail "v2 on loihi2: $(cat "$work/out")"
 
+# A stream the daemon ends early (here its deadline) ends the CLI even though its input stays
+# open: a camera's pipe or a terminal may never send another line.
+mkfifo "$work/camera"
+sleep 30 >"$work/camera" &
+holder_pid=$!
+started=$SECONDS
+rc=0
+timeout 20 "$client_bin" stream --server "$address" --deadline-ms 1500 <"$work/camera" \
+  >/dev/null 2>"$work/err" || rc=$?
+kill "$holder_pid" 2>/dev/null || true
+[ "$rc" -ne 124 ] || fail "stream kept waiting on its open input after the daemon ended it"
+[ "$rc" -eq 3 ] || fail "stream ended early exited $rc (not 3, some failed): $(cat "$work/err")"
+[ $((SECONDS - started)) -lt 10 ] || fail "stream took $((SECONDS - started)) s to end"
+grep -qi "deadline" "$work/err" || fail "no deadline message: $(cat "$work/err")"
+
 kill -TERM "$daemon_pid"
 for _ in $(seq 100); do kill -0 "$daemon_pid" 2>/dev/null || break; sleep 0.1; done
 kill -0 "$daemon_pid" 2>/dev/null && fail "daemon still running 10 s after SIGTERM"
