@@ -1,5 +1,7 @@
 #include "geometry/pose_covariance.h"
 
+#include <array>
+#include <atomic>
 #include <cmath>
 #include <limits>
 
@@ -62,7 +64,20 @@ double FQuantile(double p, int d1, int d2) {
 }
 
 double EstimatedNoiseInflation(int residual_dof) {
-  return 6 * FQuantile(0.95, 6, residual_dof) / kChiSquare6Bound95;
+  // It depends on ν alone, and a quantile costs a bisection (≈ 4 µs): each ν of the daemon's
+  // range (max_points 4096) is computed once, by whichever solve needs it first (a race only
+  // computes it twice).
+  constexpr int kCached = 8192;
+  static std::array<std::atomic<double>, kCached> cache{};
+  const auto compute = [&] { return 6 * FQuantile(0.95, 6, residual_dof) / kChiSquare6Bound95; };
+  if (residual_dof < 1 || residual_dof >= kCached) return compute();
+  std::atomic<double>& slot = cache[static_cast<size_t>(residual_dof)];
+  double value = slot.load(std::memory_order_relaxed);
+  if (value == 0) {
+    value = compute();
+    slot.store(value, std::memory_order_relaxed);
+  }
+  return value;
 }
 
 absl::StatusOr<PoseUncertainty> EstimatePoseUncertainty(const PnPProblem& problem, const Pose& pose,

@@ -5,6 +5,7 @@
 # tree) and answers the example's solve.
 # Usage: client_install_test.sh BUILD_DIR SOURCE_DIR CMAKE_GENERATOR
 set -euo pipefail
+source "$(dirname "$0")/daemon_lib.sh"
 build=$(readlink -f "$1") source=$(readlink -f "$2") generator=$3
 work=$(mktemp -d)
 daemon_pid=
@@ -37,16 +38,9 @@ end=$(date +%s%N)
 echo "install + example build: $(( (end - start) / 1000000 )) ms"
 
 # The installed daemon, from a folder without the source tree's paths in its environment.
-env -u NEUROPOSE_SHARED_DATA -u NEUROPOSE_MODELS_DIR "$prefix/bin/neuroposed" \
-  --listen 127.0.0.1:0 --metrics-listen off >"$work/daemon.log" 2>&1 &
-daemon_pid=$!
-port=
-for _ in $(seq 1 100); do
-  port=$(sed -n 's/^neuroposed: serving on 127\.0\.0\.1:\([0-9]*\)$/\1/p' "$work/daemon.log")
-  [[ -n $port ]] && break
-  sleep 0.1
-done
-[[ -n $port ]] || { cat "$work/daemon.log"; fail "the installed daemon did not start"; }
+start_daemon "$work/daemon.log" env -u NEUROPOSE_SHARED_DATA -u NEUROPOSE_MODELS_DIR \
+  "$prefix/bin/neuroposed" --listen 127.0.0.1:0 --metrics-listen off ||
+  { cat "$work/daemon.log"; fail "the installed daemon did not start"; }
 grep -q "models builtin" "$work/daemon.log" || { cat "$work/daemon.log"; fail "no models from the prefix"; }
 if grep -q "$source" "$work/daemon.log"; then
   cat "$work/daemon.log"; fail "the installed daemon looked in the source tree"
@@ -69,7 +63,7 @@ fi
 [[ $("$prefix/bin/neuroposed" --version) == "neuroposed $("$prefix/bin/neuropose" --version | cut -d' ' -f2)" ]] ||
   fail "the daemon's and the CLI's versions differ"
 
-line=$("$work/example-build/solve_one" "127.0.0.1:$port")
+line=$("$work/example-build/solve_one" "$address")
 echo "$line"
 /usr/bin/python3 - "$line" <<'PY'
 import json, sys

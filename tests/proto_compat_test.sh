@@ -8,6 +8,7 @@
 #      daemon on loopback.
 # Usage: proto_compat_test.sh SOURCE_DIR NEUROPOSED
 set -euo pipefail
+source "$(dirname "$0")/daemon_lib.sh"
 source=$(readlink -f "$1") daemon=$(readlink -f "$2")
 work=$(mktemp -d)
 daemon_pid=
@@ -21,15 +22,8 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 protoc --proto_path="$source/proto" --descriptor_set_out="$work/current.pb" \
   neuropose/v1/pose_service.proto
 
-"$daemon" --listen 127.0.0.1:0 --metrics-listen off >"$work/daemon.out" 2>&1 &
-daemon_pid=$!
-address=
-for _ in $(seq 100); do
-  address=$(sed -n 's/^neuroposed: serving on //p' "$work/daemon.out")
-  [[ -n $address ]] && break
-  sleep 0.1
-done
-[[ -n $address ]] || fail "neuroposed did not start: $(cat "$work/daemon.out")"
+start_daemon "$work/daemon.out" "$daemon" --listen 127.0.0.1:0 --metrics-listen off ||
+  fail "neuroposed did not start: $(cat "$work/daemon.out")"
 
 for old in "$source"/tests/compat/*.proto; do
   name=$(basename "$old" .proto)

@@ -4,6 +4,7 @@
 # pytest suite against a real neuroposed on loopback, and examples/python-client/solve.py.
 # Usage: python_client_test.sh SOURCE_DIR NEUROPOSED
 set -euo pipefail
+source "$(dirname "$0")/daemon_lib.sh"
 source=$(readlink -f "$1") daemon=$(readlink -f "$2")
 python=/usr/bin/python3
 work=$(mktemp -d)
@@ -28,15 +29,8 @@ version=$("$work/venv/bin/python" -c 'import neuropose; print(neuropose.__versio
 (cd "$work" && NEUROPOSED="$daemon" "$work/venv/bin/python" -m pytest -q -p no:cacheprovider \
   "$work/src/python/tests") || fail "pytest"
 
-"$daemon" --listen 127.0.0.1:0 --metrics-listen off >"$work/daemon.out" 2>&1 &
-daemon_pid=$!
-address=
-for _ in $(seq 100); do
-  address=$(sed -n 's/^neuroposed: serving on //p' "$work/daemon.out")
-  [[ -n $address ]] && break
-  sleep 0.1
-done
-[[ -n $address ]] || fail "neuroposed did not start: $(cat "$work/daemon.out")"
+start_daemon "$work/daemon.out" "$daemon" --listen 127.0.0.1:0 --metrics-listen off ||
+  fail "neuroposed did not start: $(cat "$work/daemon.out")"
 line=$("$work/venv/bin/python" "$source/examples/python-client/solve.py" "$address")
 echo "$line"
 "$python" - "$line" <<'PY'

@@ -216,41 +216,47 @@ def retry_service_config(retries: int) -> str:
             '"backoffMultiplier": 2, "retryableStatusCodes": ["UNAVAILABLE", "CANCELLED"]}}]}')
 
 
-def health_request(service: str) -> bytes:
-    """grpc.health.v1.HealthCheckRequest{service}: field 1, length-delimited. Written by hand
-    because Debian ships no grpc_health module, and generating one would register
-    grpc.health.v1 a second time beside any other copy."""
-    data = service.encode()
-    out = bytearray(b"\x0a")
-    n = len(data)
-    while True:
-        byte = n & 0x7F
-        n >>= 7
-        out.append(byte | (0x80 if n else 0))
-        if not n:
-            break
-    return bytes(out) + data
+def _health_messages():
+    """grpc.health.v1's two messages, built from their descriptor in a pool of their own:
+    Debian ships no grpc_health module, and generated code would register grpc.health.v1 in
+    the default pool beside any other copy of it."""
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    file = descriptor_pb2.FileDescriptorProto(name="grpc/health/v1/health.proto",
+                                              package="grpc.health.v1", syntax="proto3")
+    field = descriptor_pb2.FieldDescriptorProto
+    file.message_type.add(name="HealthCheckRequest").field.add(
+        name="service", number=1, type=field.TYPE_STRING, label=field.LABEL_OPTIONAL)
+    file.message_type.add(name="HealthCheckResponse").field.add(
+        name="status", number=1, type=field.TYPE_INT32, label=field.LABEL_OPTIONAL)
+    pool = descriptor_pool.DescriptorPool()
+    pool.Add(file)
+    factory = message_factory.MessageFactory(pool)
+    return tuple(factory.GetPrototype(pool.FindMessageTypeByName(f"grpc.health.v1.{name}"))
+                 for name in ("HealthCheckRequest", "HealthCheckResponse"))
 
 
+# The response's status enum is read as its number (an enum and an int32 share the wire form).
+HealthCheckRequest, HealthCheckResponse = _health_messages()
 SERVING_NAMES = {0: "UNKNOWN", 1: "SERVING", 2: "NOT_SERVING", 3: "SERVICE_UNKNOWN"}
 
 
-def health_status(response: bytes) -> str:
-    """The status name of a HealthCheckResponse (field 1, a varint enum; absent is UNKNOWN)."""
-    i, status = 0, 0
-    while i < len(response):
-        key = response[i]
-        i += 1
-        if key == 0x08:
-            value, shift = 0, 0
-            while True:
-                byte = response[i]
-                i += 1
-                value |= (byte & 0x7F) << shift
-                shift += 7
-                if not byte & 0x80:
-                    break
-            status = value
-        else:
-            break  # no other field in grpc.health.v1
-    return SERVING_NAMES.get(status, "UNKNOWN")
+def health_status(response) -> str:
+    """The status name of a HealthCheckResponse."""
+    return SERVING_NAMES.get(response.status, "UNKNOWN")
+
+
+def solve_request(problem, options: pb.SolveOptions) -> pb.SolveRequest:
+    """The request solve() sends for a Problem, or a caller's SolveRequest checked as the
+    daemon checks it; StatusError(INVALID_ARGUMENT) when malformed."""
+    if isinstance(problem, pb.SolveRequest):
+        c = problem.correspondences
+        p2 = np.array(c.points2d, dtype=np.float64)
+        p3 = np.array(c.points3d, dtype=np.float64)
+        check_problem(Problem(K=np.array(c.camera.k, dtype=np.float64), id=problem.id,
+                              points2d=p2.reshape(-1, 2) if p2.size % 2 == 0 else p2,
+                              points3d=p3.reshape(-1, 3) if p3.size % 3 == 0 else p3,
+                              threshold_px=c.threshold_px, distortion=list(c.camera.distortion),
+                              weights=np.array(c.weights) if len(c.weights) else None))
+        return problem
+    return request_proto(problem, options)

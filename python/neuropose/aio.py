@@ -8,7 +8,7 @@ import grpc.aio
 
 from neuropose import _wire
 from neuropose.client import (Frame, _StreamOrder, connection_settings, frame_proto,
-                              frames_to_messages, problem_from_request)
+                              frames_to_messages)
 from neuropose._wire import Problem, Result, StatusError
 from neuropose.v1 import pose_service_pb2 as pb
 from neuropose.v1 import pose_service_pb2_grpc as pb_grpc
@@ -27,7 +27,10 @@ class AsyncClient:
         self._channel = (grpc.aio.secure_channel(address, tls, options) if tls is not None
                          else grpc.aio.insecure_channel(address, options))
         self._stub = pb_grpc.PoseServiceStub(self._channel)
-        self._health = self._channel.unary_unary("/grpc.health.v1.Health/Check")
+        self._health = self._channel.unary_unary(
+            "/grpc.health.v1.Health/Check",
+            request_serializer=_wire.HealthCheckRequest.SerializeToString,
+            response_deserializer=_wire.HealthCheckResponse.FromString)
         self._timeout_s = timeout_s
 
     async def close(self):
@@ -48,12 +51,8 @@ class AsyncClient:
     async def solve(self, problem: Union[Problem, pb.SolveRequest], *, backend: str = "",
                     network: str = "", priority: int = 0, fallback_to_cpu: bool = False,
                     seed: int = 0) -> Result:
-        if isinstance(problem, pb.SolveRequest):
-            request = problem
-            _wire.check_problem(problem_from_request(request))
-        else:
-            request = _wire.request_proto(
-                problem, _wire.options_proto(backend, network, priority, fallback_to_cpu, seed))
+        request = _wire.solve_request(
+            problem, _wire.options_proto(backend, network, priority, fallback_to_cpu, seed))
         result = _wire.result_from_proto(await self._call(self._stub.SolvePnP, request))
         if not result.ok:
             raise StatusError(result.code, result.message)
@@ -107,4 +106,5 @@ class AsyncClient:
         return await self._call(self._stub.ListModels, pb.ListModelsRequest())
 
     async def health(self, service: str = "") -> str:
-        return _wire.health_status(await self._call(self._health, _wire.health_request(service)))
+        return _wire.health_status(
+            await self._call(self._health, _wire.HealthCheckRequest(service=service)))

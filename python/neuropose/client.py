@@ -149,7 +149,10 @@ class Client:
         self._channel = (grpc.secure_channel(address, tls, options) if tls is not None
                          else grpc.insecure_channel(address, options))
         self._stub = pb_grpc.PoseServiceStub(self._channel)
-        self._health = self._channel.unary_unary("/grpc.health.v1.Health/Check")
+        self._health = self._channel.unary_unary(
+            "/grpc.health.v1.Health/Check",
+            request_serializer=_wire.HealthCheckRequest.SerializeToString,
+            response_deserializer=_wire.HealthCheckResponse.FromString)
         self._timeout_s = timeout_s
 
     def close(self):
@@ -171,12 +174,8 @@ class Client:
               network: str = "", priority: int = 0, fallback_to_cpu: bool = False,
               seed: int = 0) -> Result:
         """Solves one problem (SolvePnP); StatusError when it cannot."""
-        if isinstance(problem, pb.SolveRequest):
-            request = problem
-            _wire.check_problem(problem_from_request(request))
-        else:
-            request = _wire.request_proto(
-                problem, _wire.options_proto(backend, network, priority, fallback_to_cpu, seed))
+        request = _wire.solve_request(
+            problem, _wire.options_proto(backend, network, priority, fallback_to_cpu, seed))
         result = _wire.result_from_proto(self._call(self._stub.SolvePnP, request))
         if not result.ok:
             raise StatusError(result.code, result.message)
@@ -218,18 +217,5 @@ class Client:
 
     def health(self, service: str = "") -> str:
         """grpc.health.v1: "SERVING", "NOT_SERVING", ... of the daemon or of `service`."""
-        return _wire.health_status(self._call(self._health, _wire.health_request(service)))
-
-
-def problem_from_request(request: pb.SolveRequest) -> Problem:
-    """The problem a wire request describes, flat arrays reshaped where they divide."""
-    import numpy as np
-
-    c = request.correspondences
-    p2 = np.array(c.points2d, dtype=np.float64)
-    p3 = np.array(c.points3d, dtype=np.float64)
-    return Problem(K=np.array(c.camera.k, dtype=np.float64), id=request.id,
-                   points2d=p2.reshape(-1, 2) if p2.size % 2 == 0 else p2,
-                   points3d=p3.reshape(-1, 3) if p3.size % 3 == 0 else p3,
-                   threshold_px=c.threshold_px, distortion=list(c.camera.distortion),
-                   weights=np.array(c.weights) if len(c.weights) else None)
+        return _wire.health_status(
+            self._call(self._health, _wire.HealthCheckRequest(service=service)))
