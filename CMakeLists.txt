@@ -85,6 +85,7 @@ set(NEUROPOSE_API_FUZZ_LIBS neuropose_server neuropose_eval neuropose_wire neuro
 add_subdirectory(io)
 add_subdirectory(events)
 add_subdirectory(geometry)
+add_subdirectory(tracking)
 add_subdirectory(objects)
 add_subdirectory(sim)
 add_subdirectory(neuropnp)

@@ -2,6 +2,11 @@
 add_library(neuropose_host_meters host_meters.cc)
 target_link_libraries(neuropose_host_meters PUBLIC neuropose_build_flags PRIVATE absl::strings)
 
+# The interface every backend implements, with its default guided solve (backend.h).
+add_library(neuropose_backend_interface backend.cc)
+target_link_libraries(neuropose_backend_interface
+  PUBLIC neuropose_geometry neuropose_host_meters absl::statusor)
+
 add_library(neuropose_backends
   registry.cc
   cpu/cpu_backend.cc
@@ -11,7 +16,8 @@ add_library(neuropose_backends
   opengv/opengv_backend.cc
   solve_job.cc)
 target_link_libraries(neuropose_backends
-  PUBLIC neuropose_neuropnp neuropose_loihi2 absl::statusor
+  PUBLIC neuropose_backend_interface neuropose_neuropnp neuropose_loihi2 neuropose_tracking
+    absl::statusor
   PRIVATE absl::strings absl::str_format opencv_core opencv_calib3d opengv)
 add_subdirectory(loihi2)
 

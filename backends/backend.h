@@ -37,6 +37,8 @@ struct SolveResult {
   int hypotheses = 0;
   // True when the final pose came from the EPnP refinement on the inliers.
   bool refined = false;
+  // True when SolveFromGuess's guess gave the pose, without a hypothesis of the backend's own.
+  bool from_guess = false;
   // Wall time of Solve, milliseconds.
   double compute_ms = 0;
   std::optional<NetworkFigures> network;
@@ -60,6 +62,17 @@ class PoseBackend {
                                                  const neuropnp::StopCondition& /*stop*/) const {
     return Solve(problem, seed);
   }
+  // SolveUntil, started from `guess` (a tracker's prediction). The guess is verified the way
+  // this backend verifies its hypotheses; when it explains guess.min_inliers correspondences,
+  // the pose is refit on them until its inlier set stops changing and returned with
+  // from_guess set, and otherwise the backend's full solve runs. The default, for the
+  // classical backends: the reprojection test of OpenCV's RANSAC, then Levenberg-Marquardt
+  // from the guess (solvePnP's useExtrinsicGuess) on the inliers, re-verified, at most 4
+  // rounds. NeuroPnP's backends verify and refit in the network (neuropnp/solver.h).
+  virtual absl::StatusOr<SolveResult> SolveFromGuess(const geometry::PnPProblem& problem,
+                                                     uint64_t seed,
+                                                     const neuropnp::StopCondition& stop,
+                                                     const geometry::PoseGuess& guess) const;
 };
 
 }  // namespace neuropose::backends

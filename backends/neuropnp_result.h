@@ -17,6 +17,7 @@ inline SolveResult FromNeuroPnP(std::string backend, neuropnp::NeuroPnPResult&& 
   result.inliers = std::move(solved.inliers);
   result.hypotheses = solved.hypotheses;
   result.refined = solved.refined;
+  result.from_guess = solved.from_guess;
   result.network = NetworkFigures{.neurons = neurons,
                                   .inverse_iterations = solved.inverse_iterations,
                                   .gradient_steps = solved.gradient_steps,

@@ -27,6 +27,11 @@ class WithFinalStages final : public PoseBackend {
                                          const neuropnp::StopCondition& stop) const override {
     return Finished(problem, backend_->SolveUntil(problem, seed, stop));
   }
+  absl::StatusOr<SolveResult> SolveFromGuess(const geometry::PnPProblem& problem, uint64_t seed,
+                                             const neuropnp::StopCondition& stop,
+                                             const geometry::PoseGuess& guess) const override {
+    return Finished(problem, backend_->SolveFromGuess(problem, seed, stop, guess));
+  }
 
  private:
   absl::StatusOr<SolveResult> Finished(const geometry::PnPProblem& problem,

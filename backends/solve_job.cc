@@ -10,19 +10,47 @@
 namespace neuropose::backends {
 namespace {
 
+// The solve of a tracked frame: from the tracker's prediction when it has one, then the
+// tracker told what came of it. A job given up (deadline, cancel) says nothing of the object.
+absl::StatusOr<SolveResult> TrackedSolve(const PoseBackend& backend, SolveJob& job,
+                                         const neuropnp::StopCondition& stop,
+                                         std::optional<tracking::TrackState>& track) {
+  tracking::PoseTracker& tracker = *job.tracker;
+  const std::optional<tracking::Prediction> prediction = tracker.Predict(job.t_us);
+  absl::StatusOr<SolveResult> result =
+      prediction ? backend.SolveFromGuess(job.problem, job.seed, stop, *prediction)
+                 : backend.SolveUntil(job.problem, job.seed, stop);
+  const absl::StatusCode code = result.status().code();
+  if (code == absl::StatusCode::kDeadlineExceeded || code == absl::StatusCode::kCancelled) {
+    track = tracking::TrackState::kLost;
+    return result;
+  }
+  track = result.ok() ? tracker.Update(job.t_us, result->pose, result->uncertainty,
+                                       static_cast<int>(result->inliers.size()), result->from_guess)
+                      : tracker.Update(job.t_us, std::nullopt, std::nullopt, 0, false);
+  return result;
+}
+
 // The stage, then the solve; `front_energy` and `front_cpu_seconds` say what the stage's
 // modeled energy took out of the thread's CPU time.
 absl::StatusOr<SolveResult> StageThenSolve(const PoseBackend& backend, const std::string& pool,
                                            SolveJob& job, const neuropnp::StopCondition& stop,
                                            std::optional<cost::Energy>& front_energy,
-                                           double& front_cpu_seconds) {
+                                           double& front_cpu_seconds,
+                                           std::optional<tracking::TrackState>& track) {
   if (job.front_stage) {
     const double cpu_start = ThreadCpuSeconds();
-    ASSIGN_OR_RETURN(FrontStageResult front, job.front_stage(pool));
-    job.problem = std::move(front.problem);
-    front_energy = std::move(front.modeled_energy);
+    absl::StatusOr<FrontStageResult> front = job.front_stage(pool);
+    if (!front.ok()) {
+      // No landmarks (an empty or unfamiliar stack): the object was not seen in this frame.
+      if (job.tracker) track = job.tracker->Update(job.t_us, std::nullopt, std::nullopt, 0, false);
+      return front.status();
+    }
+    job.problem = std::move(front->problem);
+    front_energy = std::move(front->modeled_energy);
     if (front_energy) front_cpu_seconds = ThreadCpuSeconds() - cpu_start;
   }
+  if (job.tracker) return TrackedSolve(backend, job, stop, track);
   return backend.SolveUntil(job.problem, job.seed, stop);
 }
 
@@ -37,12 +65,14 @@ SolveJobResult RunSolveJob(const PoseBackend& backend, const std::string& pool, 
   std::optional<cost::Energy> front_energy;
   // A backend that throws fails its job, not the worker: the daemon goes on serving.
   try {
-    out.result = StageThenSolve(backend, pool, job, stop, front_energy, front_cpu_seconds);
+    out.result =
+        StageThenSolve(backend, pool, job, stop, front_energy, front_cpu_seconds, out.track);
   } catch (const std::exception& e) {
     out.result = absl::InternalError(absl::StrCat("the ", pool, " backend failed: ", e.what()));
   } catch (...) {
     out.result = absl::InternalError(absl::StrCat("the ", pool, " backend failed"));
   }
+  if (job.tracker && !out.track) out.track = tracking::TrackState::kLost;
   const double cpu_seconds = ThreadCpuSeconds() - cpu_start - front_cpu_seconds;
   if (out.result.ok() && out.result->chip) {
     cost::ChipFigures& chip = *out.result->chip;

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -14,6 +15,7 @@
 #include "cost/figures.h"
 #include "geometry/types.h"
 #include "neuropnp/stop_condition.h"
+#include "tracking/pose_tracker.h"
 
 namespace neuropose::backends {
 
@@ -34,11 +36,16 @@ struct SolveJob {
   // The NeuroPnP network the request asked for: "" (the pool's own), "paper" or "v2".
   std::string network;
   FrontStage front_stage;  // null: none
+  // A tracked frame: solved from the tracker's prediction for t_us when it has one
+  // (PoseBackend::SolveFromGuess), and the tracker updated with the outcome. Null: untracked.
+  std::shared_ptr<tracking::PoseTracker> tracker;
+  std::optional<int64_t> t_us;  // the frame's time; nullopt: the stream sends none
 };
 
 struct SolveJobResult {
   absl::StatusOr<SolveResult> result = absl::UnknownError("the job did not run");
   cost::Energy energy;
+  std::optional<tracking::TrackState> track;  // set for a tracked frame
 };
 
 // Runs `job` on the calling thread with `backend`, the backend of pool `pool`, until `stop`

@@ -32,3 +32,7 @@ target_link_libraries(soak_load PRIVATE neuropose_proto neuropose_wire neuropose
 # (bench/client_bench.py).
 add_executable(client_latency client_latency.cc)
 target_link_libraries(client_latency PRIVATE neuropose_client)
+
+# Not a Google Benchmark: tracked against independent solves over whole sequences (issue 16).
+add_executable(tracking_bench tracking_bench.cc)
+target_link_libraries(tracking_bench PRIVATE neuropose_backends neuropose_eval neuropose_tracking)

@@ -41,7 +41,9 @@ ABSL_FLAG(std::string, plot, "",
 ABSL_FLAG(std::string, compare, "auto",
           "eval pipeline: other models of the same object run on the same stacks, comma-separated "
           "(auto: MODEL-relu, the ReLU comparison network, when there is one; \"\": none)");
-ABSL_FLAG(int, sequences, 20, "eval pipeline: held-out simulated sequences of 0.3 s");
+ABSL_FLAG(int, sequences, 20, "eval pipeline: held-out simulated sequences");
+ABSL_FLAG(int, sequence_ms, 300, "eval pipeline: the length of each sequence (10..60000 ms)");
+ABSL_DECLARE_FLAG(bool, track);
 ABSL_FLAG(int, runs, 10, "Runs per outlier ratio (the paper: 10)");
 ABSL_FLAG(int, instances, 20, "PnP instances per object (the paper: 20)");
 ABSL_FLAG(int, threads, 0, "Worker threads; 0 = one per core");
@@ -182,6 +184,8 @@ int RunEvalPipeline(const backends::BackendConfig& config) {
   options.solvers =
       absl::StrSplit(MethodsOr(absl::StrJoin(options.solvers, ",")), ',', absl::SkipEmpty());
   options.sequences = absl::GetFlag(FLAGS_sequences);
+  options.sequence_us = int64_t{absl::GetFlag(FLAGS_sequence_ms)} * 1000;
+  options.track = absl::GetFlag(FLAGS_track);
   options.stride = absl::GetFlag(FLAGS_stride);
   options.threshold_px = absl::GetFlag(FLAGS_threshold);
   options.min_confidence = absl::GetFlag(FLAGS_min_confidence);
@@ -189,6 +193,9 @@ int RunEvalPipeline(const backends::BackendConfig& config) {
   options.backend_config = config;
   if (options.sequences < 1 || options.stride < 1) {
     return Fail("--sequences and --stride must be >= 1");
+  }
+  if (options.sequence_us < 10'000 || options.sequence_us > 60'000'000) {
+    return Fail("--sequence_ms must be in [10, 60000]");
   }
   absl::StatusOr<eval::PipelineReport> report =
       eval::RunPipelineExperiment(models, *object, options);

@@ -1,5 +1,7 @@
 #include "cli/problem_json.h"
 
+#include <limits>
+
 #include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
 #include "io/json_numbers.h"
@@ -66,6 +68,18 @@ absl::StatusOr<geometry::PnPProblem> ParseProblem(const json& doc, double defaul
     problem.threshold_px = threshold->get<double>();
   }
   return problem;
+}
+
+absl::StatusOr<std::optional<int64_t>> FrameTimeOf(const json& doc) {
+  if (!doc.is_object()) return std::nullopt;
+  auto it = doc.find("t_us");
+  if (it == doc.end()) return std::nullopt;
+  if (it->is_number_integer() && !it->is_number_unsigned()) return it->get<int64_t>();
+  if (it->is_number_unsigned() &&
+      it->get<uint64_t>() <= static_cast<uint64_t>(std::numeric_limits<int64_t>::max())) {
+    return static_cast<int64_t>(it->get<uint64_t>());
+  }
+  return Invalid("\"t_us\" must be an integer number of microseconds (int64)");
 }
 
 json IdOf(const json& doc) {

@@ -24,6 +24,7 @@
 #include "io/line_reader.h"
 
 ABSL_DECLARE_FLAG(std::string, input);
+ABSL_DECLARE_FLAG(bool, track);
 ABSL_DECLARE_FLAG(double, threshold);
 ABSL_DECLARE_FLAG(uint64_t, seed);
 ABSL_DECLARE_FLAG(std::string, events);
@@ -77,6 +78,12 @@ bool Blank(const std::string& line) { return line.find_first_not_of(" \t\r") == 
 }  // namespace
 
 int RunRemoteSolve() {
+  if (absl::GetFlag(FLAGS_track)) {
+    std::fprintf(stderr,
+                 "neuropose solve: --track with --server needs a stream: use neuropose stream "
+                 "--track (the daemon keeps the track's state per stream)\n");
+    return kExitUsage;
+  }
   std::unique_ptr<client::Client> service = Connect("solve");
   if (service == nullptr) return kExitUsage;
   std::unique_ptr<std::ifstream> file;
@@ -264,8 +271,10 @@ bool WriteFrames(client::PoseStream& stream, const std::string& events_path, int
   bool input_ok = true;
   // A problem the library refuses before sending is answered here, when it is refused (before
   // the answers still on their way to frames sent earlier).
-  auto send = [&](const geometry::PnPProblem& problem) {
-    const absl::StatusOr<uint64_t> sent = stream.Send(ToClientProblem(problem));
+  auto send = [&](const geometry::PnPProblem& problem, std::optional<int64_t> t_us) {
+    client::Problem frame = ToClientProblem(problem);
+    frame.t_us = t_us;
+    const absl::StatusOr<uint64_t> sent = stream.Send(frame);
     if (sent.ok()) return true;
     if (sent.status().code() == absl::StatusCode::kFailedPrecondition) return false;  // ended
     tally.Print(ErrorToJson(
@@ -283,7 +292,7 @@ bool WriteFrames(client::PoseStream& stream, const std::string& events_path, int
     }
   } else if (demo_frames > 0) {
     for (const geometry::PnPProblem& problem : DemoFrames(demo_frames, absl::GetFlag(FLAGS_seed))) {
-      if (!send(problem)) break;
+      if (!send(problem, std::nullopt)) break;
     }
   } else {
     const double threshold = absl::GetFlag(FLAGS_threshold);
@@ -293,11 +302,13 @@ bool WriteFrames(client::PoseStream& stream, const std::string& events_path, int
       if (Blank(line)) continue;
       const nlohmann::json doc = ParseLine(line);
       absl::StatusOr<geometry::PnPProblem> problem = ParseProblem(doc, threshold);
-      if (!problem.ok()) {
-        tally.Print(ErrorToJson(IdOf(doc), problem.status()));
+      absl::StatusOr<std::optional<int64_t>> t_us =
+          problem.ok() ? FrameTimeOf(doc) : absl::StatusOr<std::optional<int64_t>>(std::nullopt);
+      if (!problem.ok() || !t_us.ok()) {
+        tally.Print(ErrorToJson(IdOf(doc), problem.ok() ? t_us.status() : problem.status()));
         continue;
       }
-      if (!send(*problem)) break;
+      if (!send(*problem, *t_us)) break;
     }
     if (!lines.status().ok()) {
       tally.InputError(lines.status());

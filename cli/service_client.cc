@@ -25,6 +25,7 @@ ABSL_FLAG(
     "Retries of a unary call that fails UNAVAILABLE or CANCELLED (a replica drained or died), with "
     "backoff, within its deadline; 0..4. Streams are not retried: their errors say which "
     "frames went unanswered");
+ABSL_DECLARE_FLAG(bool, track);
 ABSL_DECLARE_FLAG(std::string, backend);
 ABSL_DECLARE_FLAG(uint64_t, seed);
 ABSL_DECLARE_FLAG(std::string, network);
@@ -90,7 +91,8 @@ client::SolveOptions SolveOptionsFromFlags() {
           .network = absl::GetFlag(FLAGS_network),
           .priority = static_cast<uint32_t>(std::max(0, absl::GetFlag(FLAGS_priority))),
           .fallback_to_cpu = absl::GetFlag(FLAGS_fallback),
-          .seed = absl::GetFlag(FLAGS_seed)};
+          .seed = absl::GetFlag(FLAGS_seed),
+          .track = absl::GetFlag(FLAGS_track)};
 }
 
 client::Problem ToClientProblem(const geometry::PnPProblem& problem) {
@@ -154,6 +156,11 @@ nlohmann::json ResultLine(const v1::PoseResult& result) {
                              {"code", result.status().code()},
                              {"error", result.status().message()}};
     AddStackFields(result, failed);
+    if (result.track() != v1::TRACK_STATE_UNSPECIFIED) {
+      failed["track"] = v1::TrackState_Name(result.track());
+      failed["hypotheses"] = result.figures().hypotheses();
+      failed["confidence"] = 0.0;  // no pose, nothing to trust
+    }
     return failed;
   }
   const v1::Pose& pose = result.pose();
@@ -187,6 +194,9 @@ nlohmann::json ResultLine(const v1::PoseResult& result) {
     // A stack's line already has SPose's "confidence" per landmark.
     out[result.has_stack() ? "pose_confidence" : "confidence"] = result.uncertainty().confidence();
     out["sigma_px"] = result.uncertainty().sigma_px();
+  }
+  if (result.track() != v1::TRACK_STATE_UNSPECIFIED) {
+    out["track"] = v1::TrackState_Name(result.track());
   }
   if (result.figures().has_network()) {
     const v1::NetworkFigures& n = result.figures().network();

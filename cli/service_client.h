@@ -19,7 +19,7 @@ namespace neuropose::cli {
 // INVALID_ARGUMENT when --server is empty or malformed or the TLS files cannot be read.
 absl::StatusOr<std::unique_ptr<client::Client>> ConnectFromFlags();
 
-// The --backend/--network/--priority/--fallback/--seed flags.
+// The --backend/--network/--priority/--fallback/--seed/--track flags.
 client::SolveOptions SolveOptionsFromFlags();
 
 // A problem parsed by the CLI (problem_json.h), as the client library sends it.

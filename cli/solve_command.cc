@@ -1,6 +1,7 @@
 // neuropose solve: JSON Lines problems in, one JSON line per problem out, in order.
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <string>
 
 #include "absl/flags/declare.h"
@@ -9,14 +10,55 @@
 #include "cli/commands.h"
 #include "cli/problem_json.h"
 #include "io/line_reader.h"
+#include "tracking/pose_tracker.h"
 
 ABSL_FLAG(std::string, backend, "cpu", "Backend: cpu, loihi2, opencv-epnp or opencv-lm");
 ABSL_FLAG(uint64_t, seed, 0, "Seed of the hypothesis sampling; same seed, same result");
 ABSL_FLAG(double, threshold, 8.0, "Inlier threshold in pixels for lines without \"threshold\"");
 ABSL_FLAG(std::string, input, "", "Read problems from this file instead of stdin");
+ABSL_FLAG(bool, track, false,
+          "stream (and offline solve): track one object across the lines, solving each from the "
+          "pose predicted for its \"t_us\" first; lines add \"track\"");
 ABSL_DECLARE_FLAG(std::string, server);
 
 namespace neuropose::cli {
+namespace {
+
+// An offline track, as a tracked stream of the daemon keeps it (server/pose_service.cc).
+struct Track {
+  tracking::PoseTracker tracker;
+  tracking::TrackedFrameChecks checks;
+};
+
+// One line of `solve --track`: printed, with "track"; false when it has no pose.
+bool SolveTracked(const backends::PoseBackend& backend, const nlohmann::json& doc,
+                  const absl::StatusOr<geometry::PnPProblem>& problem, uint64_t seed,
+                  Track& track) {
+  const nlohmann::json id = IdOf(doc);
+  absl::StatusOr<std::optional<int64_t>> t_us = FrameTimeOf(doc);
+  absl::Status admitted = !problem.ok() ? problem.status() : t_us.status();
+  if (admitted.ok()) admitted = track.checks.Check(problem->points3d, *t_us);
+  if (!admitted.ok()) {
+    std::cout << ErrorToJson(id, admitted).dump() << "\n";  // refused: the track is untouched
+    return false;
+  }
+  const std::optional<tracking::Prediction> prediction = track.tracker.Predict(*t_us);
+  absl::StatusOr<backends::SolveResult> result =
+      prediction ? backend.SolveFromGuess(*problem, seed, {}, *prediction)
+                 : backend.Solve(*problem, seed);
+  const tracking::TrackState state =
+      result.ok()
+          ? track.tracker.Update(*t_us, result->pose, result->uncertainty,
+                                 static_cast<int>(result->inliers.size()), result->from_guess)
+          : track.tracker.Update(*t_us, std::nullopt, std::nullopt, 0, false);
+  nlohmann::json line = result.ok() ? ResultToJson(id, *result) : ErrorToJson(id, result.status());
+  line["track"] = std::string(tracking::TrackStateName(state));
+  if (!result.ok()) line["confidence"] = 0.0;
+  std::cout << line.dump() << "\n";
+  return result.ok();
+}
+
+}  // namespace
 
 int RunSolve(const std::vector<std::string>& args) {
   if (!args.empty()) {
@@ -48,6 +90,8 @@ int RunSolve(const std::vector<std::string>& args) {
   io::LineReader lines(input_path.empty() ? std::cin : *file);
   const double threshold = absl::GetFlag(FLAGS_threshold);
   const uint64_t seed = absl::GetFlag(FLAGS_seed);
+  std::optional<Track> track;
+  if (absl::GetFlag(FLAGS_track)) track.emplace();
   int failures = 0;
   std::string line;
   while (lines.Next(line)) {
@@ -55,13 +99,17 @@ int RunSolve(const std::vector<std::string>& args) {
     const nlohmann::json doc = ParseLine(line);
     const nlohmann::json id = IdOf(doc);
     absl::StatusOr<geometry::PnPProblem> problem = ParseProblem(doc, threshold);
-    absl::StatusOr<backends::SolveResult> result =
-        problem.ok() ? (*backend)->Solve(*problem, seed) : problem.status();
-    if (result.ok()) {
-      std::cout << ResultToJson(id, *result).dump() << "\n";
-    } else {
+    if (!track) {
+      absl::StatusOr<backends::SolveResult> result =
+          problem.ok() ? (*backend)->Solve(*problem, seed) : problem.status();
+      if (result.ok()) {
+        std::cout << ResultToJson(id, *result).dump() << "\n";
+      } else {
+        ++failures;
+        std::cout << ErrorToJson(id, result.status()).dump() << "\n";
+      }
+    } else if (!SolveTracked(**backend, doc, problem, seed, *track)) {
       ++failures;
-      std::cout << ErrorToJson(id, result.status()).dump() << "\n";
     }
     std::cout.flush();
   }

@@ -10,6 +10,7 @@ v1::SolveOptions ToProto(const SolveOptions& options) {
   out.set_priority(options.priority);
   out.set_fallback_to_cpu(options.fallback_to_cpu);
   out.set_seed(options.seed);
+  out.set_track(options.track);
   return out;
 }
 
@@ -70,6 +71,8 @@ Result FromProto(v1::PoseResult message) {
   result.queue_ms = message.timing().queue_ms();
   result.compute_ms = message.timing().compute_ms();
   result.total_ms = message.timing().total_ms();
+  result.track = message.track();
+  result.hypotheses = static_cast<int>(message.figures().hypotheses());
   result.message = std::move(message);
   return result;
 }

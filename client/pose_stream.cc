@@ -27,6 +27,7 @@ PoseStream::~PoseStream() {
 absl::StatusOr<uint64_t> PoseStream::Send(const Problem& problem) {
   v1::PoseFrame frame;
   *frame.mutable_request() = ToRequest(problem, state_->options.solve);
+  if (problem.t_us) frame.set_t_us(*problem.t_us);
   return Send(std::move(frame));
 }
 

@@ -2,6 +2,7 @@ find_package(Threads REQUIRED)
 
 add_library(neuropose_eval
   instances.cc
+  tracking_sequence.cc
   fresh_dataset.cc
   pnp_experiment.cc
   report_util.cc

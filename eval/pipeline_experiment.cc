@@ -16,6 +16,7 @@
 #include "pipeline/stack_pose.h"
 #include "sim/event_simulator.h"
 #include "sim/random_trajectory.h"
+#include "tracking/pose_tracker.h"
 
 namespace neuropose::eval {
 namespace {
@@ -94,9 +95,16 @@ struct ModelTally {
     }
     absl::StatusOr<pipeline::LandmarkProblem> problem =
         pipeline::ProblemFromLandmarks(*model, out.landmarks, pose_options);
-    if (!problem.ok()) return absl::OkStatus();  // too few confident landmarks: unsolved
+    if (!problem.ok()) {
+      // Too few confident landmarks: unsolved, and a tracked solver saw no object.
+      for (auto& tracker : trackers) {
+        if (tracker) tracker->Update(truth.t_us, std::nullopt, std::nullopt, 0, false);
+      }
+      return absl::OkStatus();
+    }
     for (size_t m = 0; m < solvers.size(); ++m) {
-      absl::StatusOr<backends::SolveResult> result = solvers[m]->Solve(problem->problem, seed);
+      absl::StatusOr<backends::SolveResult> result =
+          Solve(m, *solvers[m], problem->problem, seed, truth.t_us);
       if (!result.ok()) continue;
       ++solved[m];
       rotation[m].push_back(geometry::RotationErrorDeg(result->pose.R, truth.pose.R));
@@ -140,7 +148,35 @@ struct ModelTally {
     return summary;
   }
 
+  // Solver m on a stack's problem: independently, or from its tracker's prediction.
+  absl::StatusOr<backends::SolveResult> Solve(size_t m, const backends::PoseBackend& solver,
+                                              const geometry::PnPProblem& problem, uint64_t seed,
+                                              int64_t t_us) {
+    tracking::PoseTracker* tracker = trackers[m].get();
+    if (tracker == nullptr) return solver.Solve(problem, seed);
+    const std::optional<tracking::Prediction> prediction = tracker->Predict(t_us);
+    absl::StatusOr<backends::SolveResult> result =
+        prediction ? solver.SolveFromGuess(problem, seed, {}, *prediction)
+                   : solver.Solve(problem, seed);
+    if (result.ok()) {
+      tracker->Update(t_us, result->pose, result->uncertainty,
+                      static_cast<int>(result->inliers.size()), result->from_guess);
+    } else {
+      tracker->Update(t_us, std::nullopt, std::nullopt, 0, false);
+    }
+    return result;
+  }
+
+  // A new sequence: fresh tracks for the tracked solvers.
+  void StartSequence(const std::vector<bool>& tracked) {
+    trackers.clear();
+    for (bool t : tracked) {
+      trackers.push_back(t ? std::make_unique<tracking::PoseTracker>() : nullptr);
+    }
+  }
+
   const pipeline::PoseModel* model;
+  std::vector<std::unique_ptr<tracking::PoseTracker>> trackers;  // per solver; null: untracked
   std::unique_ptr<backends::cpu::SPoseCpuExecutor> executor;
   std::vector<double> landmark_errors;
   void SummarizeUncertainty(size_t m, SolverSummary& solver) const {
@@ -183,10 +219,16 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
                                                      const PipelineExperimentOptions& options) {
   RETURN_IF_ERROR(CheckModelsFitObject(models, object));
   std::vector<std::unique_ptr<backends::PoseBackend>> solvers;
-  for (const std::string& name : options.solvers) {
-    ASSIGN_OR_RETURN(std::unique_ptr<backends::PoseBackend> solver,
-                     backends::MakeBackend(name, options.backend_config));
-    solvers.push_back(std::move(solver));
+  std::vector<std::string> solver_names;
+  std::vector<bool> tracked;
+  for (int pass = 0; pass < (options.track ? 2 : 1); ++pass) {
+    for (const std::string& name : options.solvers) {
+      ASSIGN_OR_RETURN(std::unique_ptr<backends::PoseBackend> solver,
+                       backends::MakeBackend(name, options.backend_config));
+      solvers.push_back(std::move(solver));
+      solver_names.push_back(pass == 0 ? name : name + "+track");
+      tracked.push_back(pass == 1);
+    }
   }
   std::vector<ModelTally> tallies;
   tallies.reserve(models.size());
@@ -211,6 +253,7 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
     sim_options.stride = options.stride;
     sim_options.contrast.seed = rng();
     sim_options.contrast.shot_noise_rate_hz = options.max_shot_noise_hz * unit(rng);
+    for (ModelTally& tally : tallies) tally.StartSequence(tracked);
     absl::Status failure;
     absl::StatusOr<sim::SimulationStats> stats = sim::SimulateStacks(
         sequence, sim_options, [&](const events::EventStack& stack, const sim::TruthRecord& t) {
@@ -233,7 +276,7 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
   }
   report.mean_distance = Summarize(distances).mean;
   for (const ModelTally& tally : tallies) {
-    report.models.push_back(tally.Summary(options.solvers, report.stacks));
+    report.models.push_back(tally.Summary(solver_names, report.stacks));
   }
   return report;
 }
@@ -253,9 +296,12 @@ std::string PipelineTable(const PipelineReport& r) {
                         model.landmark_error_px.mean, model.landmark_error_px.std,
                         model.median_landmark_error_px, 100 * model.within_5px, model.spose_ms));
     for (const SolverSummary& s : model.solvers) {
-      const std::string solver = s.solver == "cpu"      ? "NeuroPnP (cpu)"
-                                 : s.solver == "loihi2" ? "NeuroPnP (loihi2)"
-                                                        : absl::StrCat(s.solver, "-RANSAC");
+      const bool tracked = s.solver.ends_with("+track");
+      const std::string base = tracked ? s.solver.substr(0, s.solver.size() - 6) : s.solver;
+      const std::string solver = absl::StrCat(base == "cpu"      ? "NeuroPnP (cpu)"
+                                              : base == "loihi2" ? "NeuroPnP (loihi2)"
+                                                                 : absl::StrCat(base, "-RANSAC"),
+                                              tracked ? ", tracked" : "");
       rows.push_back({absl::StrCat(network, " ", model.model, " + ", solver),
                       absl::StrFormat("%d/%d", s.solved, s.stacks),
                       absl::StrFormat("%.2f ± %.2f", s.rotation_deg.mean, s.rotation_deg.std),

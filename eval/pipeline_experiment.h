@@ -35,6 +35,9 @@ struct PipelineExperimentOptions {
   backends::BackendConfig backend_config;
   // PnP solvers after SPose, by registry name (cpu = NeuroPnP, opencv-epnp = EPnP-RANSAC).
   std::vector<std::string> solvers = {"cpu", "opencv-epnp"};
+  // Also run each solver tracked along each sequence's stacks (tracking/, as a tracked
+  // StreamPoses does), reported as SOLVER+track beside the independent solves.
+  bool track = false;
   int example_stacks = 4;  // stacks kept for the plot
 };
 

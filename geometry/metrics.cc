@@ -38,6 +38,15 @@ std::vector<double> ReprojectionErrorsPx(const PnPProblem& problem, const Pose& 
   return errors;
 }
 
+std::vector<int> ReprojectionInliers(const PnPProblem& problem, const Pose& pose) {
+  const std::vector<double> errors = ReprojectionErrorsPx(problem, pose);
+  std::vector<int> inliers;
+  for (size_t i = 0; i < errors.size(); ++i) {
+    if (errors[i] <= problem.threshold_px) inliers.push_back(static_cast<int>(i));
+  }
+  return inliers;
+}
+
 double InlierOutlierAuc(const std::vector<double>& outlier_scores,
                         const std::vector<bool>& is_outlier) {
   const size_t n = outlier_scores.size();

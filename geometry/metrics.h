@@ -19,6 +19,9 @@ double RelativeTranslationError(const Eigen::Vector3d& t_a, const Eigen::Vector3
 // Reprojection error in pixels of every correspondence under a pose; +inf behind the camera.
 std::vector<double> ReprojectionErrorsPx(const PnPProblem& problem, const Pose& pose);
 
+// The correspondences `pose` reprojects within the problem's threshold, ascending.
+std::vector<int> ReprojectionInliers(const PnPProblem& problem, const Pose& pose);
+
 // Area under the ROC curve of separating outliers from inliers by a score (larger = more
 // outlier-like), by the Mann-Whitney statistic with ties counted half. 1 is a perfect
 // separation, 0.5 chance. Returns 1 when either class is empty.

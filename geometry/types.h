@@ -24,6 +24,13 @@ struct Pose {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
 };
 
+// A pose to try before any hypothesis (a tracker's prediction): a solve starts from it when
+// it explains at least `min_inliers` correspondences within the problem's threshold.
+struct PoseGuess {
+  Pose pose;
+  int min_inliers = 6;
+};
+
 // One robust PnP instance: N image points (pixels) and the N object points they may show.
 struct PnPProblem {
   std::string id;

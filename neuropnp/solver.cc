@@ -76,25 +76,16 @@ int AdaptiveBudget(const NeuroPnPNetwork& network, const std::vector<int>& inlie
   return RequiredExactSampleHypotheses(network.correspondences, count, o.sample_size, o.confidence);
 }
 
-// The correspondences `pose` reprojects within the problem's threshold.
-std::vector<int> ReprojectionInliers(const geometry::PnPProblem& problem,
-                                     const geometry::Pose& pose) {
-  const std::vector<double> errors = geometry::ReprojectionErrorsPx(problem, pose);
-  std::vector<int> inliers;
-  for (size_t i = 0; i < errors.size(); ++i) {
-    if (errors[i] <= problem.threshold_px) inliers.push_back(static_cast<int>(i));
-  }
-  return inliers;
-}
+using geometry::ReprojectionInliers;
 
 // Local optimization: the network refits on the best inlier set (gated by it, warm-started from
 // its p). paper: while that grows the set, at most `rounds`; v2: until the set stops changing.
 absl::Status LocallyOptimize(const NeuroPnPNetwork& network, Executor& executor,
-                             const StopCondition& stop, int hypothesis_budget, Candidate& best,
-                             NeuroPnPResult& result) {
+                             const StopCondition& stop, int hypothesis_budget, int rounds,
+                             Candidate& best, NeuroPnPResult& result) {
   const NeuroPnPOptions& options = network.options;
   const bool v2 = options.network == NetworkVersion::kV2;
-  for (int round = 0; round < options.local_optimization_rounds; ++round) {
+  for (int round = 0; round < rounds; ++round) {
     if (static_cast<int>(best.inliers.size()) < geometry::kMinCorrespondences) break;
     RETURN_IF_ERROR(stop.Check(result.hypotheses, hypothesis_budget));
     PoseRequest request;
@@ -187,7 +178,66 @@ absl::Status ChooseRefitPose(const NeuroPnPNetwork& network, const geometry::PnP
   return absl::OkStatus();
 }
 
+// The guess as the first hypothesis (SolveNeuroPnP's header): true when its refit is the result.
+// Otherwise `best` is the guess (when it explained any correspondence) and `result` keeps only
+// the counts of the work done.
+absl::StatusOr<bool> StartFromGuess(const NeuroPnPNetwork& network,
+                                    const geometry::PnPProblem& problem, Executor& executor,
+                                    const StopCondition& stop, const geometry::PoseGuess& guess,
+                                    Candidate& best, NeuroPnPResult& result) {
+  const NeuroPnPOptions& options = network.options;
+  const geometry::Vector12d p = PoseToNetworkParameters(guess.pose, network.data, options.norm);
+  ++result.hypotheses;
+  Verdict verdict = executor.Verify(p);
+  result.work += verdict.work;
+  result.hypothesis_steps.push_back(verdict.work.time_steps);
+  Candidate candidate{p, std::move(verdict.inliers), verdict.truncated_cost, true};
+  const auto give_up = [&] {
+    if (!candidate.inliers.empty()) best = std::move(candidate);
+    result.inliers.clear();
+    result.refined = false;
+    return false;
+  };
+  if (static_cast<int>(candidate.inliers.size()) < guess.min_inliers) return give_up();
+  Candidate refit = candidate;
+  RETURN_IF_ERROR(LocallyOptimize(network, executor, stop, options.hypotheses,
+                                  std::max(2, options.local_optimization_rounds), refit, result));
+  if (options.network == NetworkVersion::kV2) {
+    if (!ChooseRefitPose(network, problem, refit, {}, result).ok()) return give_up();
+  } else {
+    absl::StatusOr<geometry::Pose> pose = geometry::RecoverPose(refit.p, network.data);
+    if (!pose.ok()) return give_up();
+    result.pose = *pose;
+    result.p = refit.p;
+    result.inliers = refit.inliers;
+    if (options.refine_with_epnp) {
+      if (absl::StatusOr<geometry::Pose> refined =
+              geometry::RefineWithEpnp(problem, result.inliers);
+          refined.ok()) {
+        result.pose = *refined;
+        result.refined = true;
+      }
+    }
+  }
+  if (static_cast<int>(result.inliers.size()) < guess.min_inliers) return give_up();
+  result.from_guess = true;
+  return true;
+}
+
 }  // namespace
+
+geometry::Vector12d PoseToNetworkParameters(const geometry::Pose& pose,
+                                            const geometry::NormalizedCorrespondences& data,
+                                            double norm) {
+  geometry::Matrix34d P;
+  P.leftCols<3>() = pose.R;
+  P.col(3) = pose.t;
+  const geometry::Matrix34d normalized =
+      data.image_transform.AsMatrix() * P * data.object_transform.AsMatrix().inverse();
+  geometry::Vector12d p = geometry::ToParameterVector(normalized);
+  p *= norm / p.norm();
+  return geometry::CheiralSign(p, data.object) * p;
+}
 
 int RequiredExactSampleHypotheses(int correspondences, int inliers, int m, double confidence) {
   return HypothesesFor(CleanSampleProbability(correspondences, inliers, m), confidence);
@@ -215,7 +265,8 @@ int RequiredHypotheses(int correspondences, int inliers, double q, double confid
 
 absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
                                              const geometry::PnPProblem& problem,
-                                             Executor& executor, const StopCondition& stop) {
+                                             Executor& executor, const StopCondition& stop,
+                                             const geometry::PoseGuess* guess) {
   const NeuroPnPOptions& options = network.options;
   const Topology& topology = executor.topology();
   NeuroPnPResult result;
@@ -224,6 +275,11 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
   std::vector<Candidate> runners_up;  // v2 only
   int hypothesis_budget = options.hypotheses;
   const int batch = std::max(1, executor.preferred_batch());
+  if (guess != nullptr) {
+    ASSIGN_OR_RETURN(bool from_guess,
+                     StartFromGuess(network, problem, executor, stop, *guess, best, result));
+    if (from_guess) return result;
+  }
 
   while (result.hypotheses < hypothesis_budget) {
     RETURN_IF_ERROR(stop.Check(result.hypotheses, hypothesis_budget));
@@ -255,7 +311,8 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
   }
 
   if (options.local_optimization) {
-    RETURN_IF_ERROR(LocallyOptimize(network, executor, stop, hypothesis_budget, best, result));
+    RETURN_IF_ERROR(LocallyOptimize(network, executor, stop, hypothesis_budget,
+                                    options.local_optimization_rounds, best, result));
   }
 
   if (!best.valid || best.inliers.empty()) {

@@ -26,6 +26,8 @@ struct NeuroPnPResult {
   int64_t gradient_steps = 0;
   // True when the final pose came from EPnP on the inliers.
   bool refined = false;
+  // True when the pose came from the guess (SolveNeuroPnP's `guess`), with no hypothesis drawn.
+  bool from_guess = false;
   cost::WorkCounts work;
   // Time steps of each hypothesize-and-verify round (its sampling, pose generation and
   // verification), in draw order, and of the local optimization rounds after them (each starts
@@ -49,8 +51,23 @@ int RequiredWeightedSampleHypotheses(std::span<const double> weights, std::span<
 // Runs the network's schedule on the executor. NOT_FOUND when no hypothesis had an inlier (v2:
 // when the returned pose would explain fewer than 6 correspondences);
 // DEADLINE_EXCEEDED or CANCELLED when `stop` says so (checked between batches of hypotheses).
+//
+// With a `guess`, its pose is the first hypothesis: loaded into θ (as the projection matrix in
+// the network's preconditioned coordinates, norm M) and run through the verification layer.
+// When it explains at least guess->min_inliers correspondences, the network refits on them
+// (local optimization, at least 2 rounds, warm-started from it) and the host's refit follows as
+// for any best hypothesis; no sample is drawn and from_guess is set. Otherwise the guess stays
+// the best so far and hypothesize-and-verify runs as without it (the guess counts as one of
+// the L hypotheses).
 absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
                                              const geometry::PnPProblem& problem,
-                                             Executor& executor, const StopCondition& stop = {});
+                                             Executor& executor, const StopCondition& stop = {},
+                                             const geometry::PoseGuess* guess = nullptr);
+
+// The DLT vector of `pose` in the network's preconditioned coordinates, scaled to norm `norm`
+// with positive depth: what RecoverPose turns back into `pose`.
+geometry::Vector12d PoseToNetworkParameters(const geometry::Pose& pose,
+                                            const geometry::NormalizedCorrespondences& data,
+                                            double norm);
 
 }  // namespace neuropose::neuropnp

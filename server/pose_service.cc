@@ -99,6 +99,11 @@ class SolveReactor final : public grpc::ServerUnaryReactor {
     }
     response_.set_id(request.id());
     response_.set_requested_backend(request.options().backend());
+    if (request.options().track()) {
+      Reject(absl::InvalidArgumentError(
+          "options.track: tracking needs StreamPoses, where the stream keeps the track's state"));
+      return;
+    }
     absl::StatusOr<PoseServiceImpl::Admission> admission =
         service.Admit(*identity, request, DeadlineOf(context));
     if (!admission.ok()) {
@@ -303,7 +308,41 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
     int correspondences = 0;
     absl::Time start;
     std::shared_ptr<StackJobState> stack;  // event input: the stack and SPose's output
+    bool tracked = false;
   };
+
+  // What a tracked stream follows, fixed by its first frame.
+  enum class TrackedInput { kNone, kCorrespondences, kEvents };
+
+  // The tracking checks of a correspondence frame (the first one fixes the stream's choice,
+  // object and timing); on success the frame's job is tracked when the stream is.
+  absl::Status CheckTracking(const geometry::PnPProblem& problem)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    const bool wants = frame_.request().options().track();
+    const std::optional<int64_t> t_us =
+        frame_.has_t_us() ? std::optional<int64_t>(frame_.t_us()) : std::nullopt;
+    if (!tracking_decided_) {
+      tracking_decided_ = true;
+      if (!wants) return absl::OkStatus();
+      tracker_ = std::make_shared<tracking::PoseTracker>();
+      tracked_input_ = TrackedInput::kCorrespondences;
+      return track_checks_.Check(problem.points3d, t_us);
+    }
+    if (wants != (tracker_ != nullptr)) {
+      return absl::FailedPreconditionError(
+          tracker_ ? "options.track: this stream is tracked (its first frame asked for it); "
+                     "open another stream for untracked frames"
+                   : "options.track: this stream is not tracked (its first frame did not ask); "
+                     "open a new stream to track");
+    }
+    if (!tracker_) return absl::OkStatus();
+    if (tracked_input_ != TrackedInput::kCorrespondences) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "this stream tracks the event stacks of model '", events_ ? events_->model().name : "",
+          "'; a correspondence frame is another input: open a stream per object"));
+    }
+    return track_checks_.Check(problem.points3d, t_us);
+  }
 
   void FailSlot(Slot& slot, const absl::Status& status) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     service_.metrics().RecordRequest("StreamPoses", kNoBackend, status);
@@ -338,6 +377,11 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
   void ReadEvents() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     const v1::EventChunk& chunk = frame_.events();
     absl::Status status = CheckFrame();
+    if (status.ok() && tracker_ && tracked_input_ == TrackedInput::kCorrespondences) {
+      status = absl::FailedPreconditionError(
+          "this stream tracks correspondence frames; event chunks are another input: open a "
+          "stream per object");
+    }
     if (status.ok() && events_ == nullptr) {
       if (!events_refused_.ok() && chunk.model().empty()) {
         status = absl::FailedPreconditionError(
@@ -349,6 +393,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
         if (created.ok()) {
           events_ = *std::move(created);
           event_options_ = chunk.options();
+          StartEventTracking();
         } else {
           status = events_refused_ = created.status();
         }
@@ -395,6 +440,11 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
       info.set_end_t_us(done.end_t_us);
       if (done.stack != nullptr) info.set_events(static_cast<uint64_t>(done.stack->info().events));
       if (done.stack == nullptr) {
+        if (tracker_ && tracked_input_ == TrackedInput::kEvents) {
+          // An empty stack: the object is out of view (or still); the track coasts, then ends.
+          slot.result.set_track(TrackStateToProto(
+              tracker_->Update(done.end_t_us, std::nullopt, std::nullopt, 0, false)));
+        }
         FailSlot(slot,
                  absl::FailedPreconditionError(absl::StrCat(
                      done.last_index == done.first_index
@@ -410,33 +460,54 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
       state->options.seed = event_options_.seed();
       slot.stack = state;
       slot.correspondences = static_cast<int>(events_->model().points3d.size());
-      absl::Status admitted = SubmitStack(index, slot, std::move(state));
+      absl::Status admitted = SubmitStack(index, slot, std::move(state), done.end_t_us);
       if (!admitted.ok()) FailSlot(slot, admitted);
     }
   }
 
-  absl::Status SubmitStack(uint64_t index, Slot& slot, std::shared_ptr<StackJobState> state)
-      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+  // The first event chunk's tracking choice: like a correspondence frame's, it fixes the
+  // stream's.
+  void StartEventTracking() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (tracking_decided_) return;
+    tracking_decided_ = true;
+    if (event_options_.track()) {
+      tracker_ = std::make_shared<tracking::PoseTracker>();
+      tracked_input_ = TrackedInput::kEvents;
+    }
+  }
+
+  absl::Status SubmitStack(uint64_t index, Slot& slot, std::shared_ptr<StackJobState> state,
+                           int64_t end_t_us) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     ASSIGN_OR_RETURN(scheduler::JobSpec spec,
                      service_.JobSpecFor(identity_, event_options_, DeadlineOf(context_)));
     // The front stage supplies the problem.
-    return SubmitJob(
-        index, slot, std::move(spec),
-        backends::SolveJob{.seed = event_options_.seed(),
+    backends::SolveJob job{.seed = event_options_.seed(),
                            .network = event_options_.network(),
                            .front_stage = MakeSPoseFrontStage(
-                               std::move(state), service_.host_cpu_power().watts_per_core)});
+                               std::move(state), service_.host_cpu_power().watts_per_core)};
+    if (tracker_ && tracked_input_ == TrackedInput::kEvents) {
+      slot.tracked = true;
+      job.tracker = tracker_;
+      job.t_us = end_t_us;
+    }
+    return SubmitJob(index, slot, std::move(spec), std::move(job));
   }
 
   absl::Status AdmitFrame(uint64_t index, Slot& slot) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     RETURN_IF_ERROR(CheckFrame());
     ASSIGN_OR_RETURN(PoseServiceImpl::Admission admission,
                      service_.Admit(identity_, frame_.request(), DeadlineOf(context_)));
+    RETURN_IF_ERROR(CheckTracking(admission.problem));
     slot.correspondences = static_cast<int>(admission.problem.points2d.size());
-    return SubmitJob(index, slot, std::move(admission.spec),
-                     backends::SolveJob{.problem = std::move(admission.problem),
-                                        .seed = admission.seed,
-                                        .network = admission.network});
+    slot.tracked = tracker_ != nullptr;
+    backends::SolveJob job{.problem = std::move(admission.problem),
+                           .seed = admission.seed,
+                           .network = admission.network};
+    if (tracker_) {
+      job.tracker = tracker_;
+      if (frame_.has_t_us()) job.t_us = frame_.t_us();
+    }
+    return SubmitJob(index, slot, std::move(admission.spec), std::move(job));
   }
 
   // Queues slot `index`'s job. The queue never calls back from inside Submit, so holding mu_
@@ -470,6 +541,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
         pipeline::InliersToLandmarks(slot.stack->used, outcome.result->inliers);
       }
       FillResult(outcome, absl::ToDoubleMilliseconds(absl::Now() - slot.start), slot.result);
+      if (slot.tracked && !outcome.track) slot.result.set_track(v1::LOST);  // it never ran
       if (slot.stack) {
         FillStackResult(*slot.stack, slot.result);
         slot.stack.reset();  // its stack's bytes go back to the budgets once the job lets go too
@@ -561,6 +633,11 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
   uint64_t next_write_ ABSL_GUARDED_BY(mu_) = 0;
   int in_flight_ ABSL_GUARDED_BY(mu_) = 0;
   int outstanding_jobs_ ABSL_GUARDED_BY(mu_) = 0;
+  // Tracking (SolveOptions.track), decided by the stream's first frame.
+  bool tracking_decided_ ABSL_GUARDED_BY(mu_) = false;
+  std::shared_ptr<tracking::PoseTracker> tracker_ ABSL_GUARDED_BY(mu_);  // null: untracked
+  TrackedInput tracked_input_ ABSL_GUARDED_BY(mu_) = TrackedInput::kNone;
+  tracking::TrackedFrameChecks track_checks_ ABSL_GUARDED_BY(mu_);
   bool has_sequence_ ABSL_GUARDED_BY(mu_) = false;
   uint64_t last_sequence_ ABSL_GUARDED_BY(mu_) = 0;
   absl::Time last_activity_ ABSL_GUARDED_BY(mu_);  // the last frame read, or the start

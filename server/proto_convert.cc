@@ -70,6 +70,18 @@ std::string ValidUtf8(absl::string_view text) {
   return out;
 }
 
+v1::TrackState TrackStateToProto(tracking::TrackState state) {
+  switch (state) {
+    case tracking::TrackState::kAcquired:
+      return v1::ACQUIRED;
+    case tracking::TrackState::kTracking:
+      return v1::TRACKING;
+    case tracking::TrackState::kLost:
+      return v1::LOST;
+  }
+  return v1::LOST;
+}
+
 void FillResult(const JobOutcome& outcome, double total_ms, v1::PoseResult& out) {
   out.set_backend(outcome.pool);
   out.set_fallback(outcome.fallback);
@@ -79,6 +91,7 @@ void FillResult(const JobOutcome& outcome, double total_ms, v1::PoseResult& out)
   timing.set_compute_ms(outcome.compute_ms);
   timing.set_total_ms(total_ms);
   SetStatus(outcome.result.status(), out);
+  if (outcome.track) out.set_track(TrackStateToProto(*outcome.track));
   if (!outcome.result.ok()) return;
   const backends::SolveResult& result = *outcome.result;
   v1::Pose& pose = *out.mutable_pose();

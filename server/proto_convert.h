@@ -14,6 +14,7 @@ namespace neuropose::server {
 
 // Fills the pose, inliers, backend and figures of `out` from a finished job (status OK).
 void FillResult(const JobOutcome& outcome, double total_ms, v1::PoseResult& out);
+v1::TrackState TrackStateToProto(tracking::TrackState state);
 
 // The pose's covariance (row-major) and confidence.
 void UncertaintyToProto(const geometry::PoseUncertainty& uncertainty, v1::PoseUncertainty& out);

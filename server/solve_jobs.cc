@@ -39,6 +39,7 @@ absl::StatusOr<scheduler::JobId> SolveJobs::Submit(scheduler::AccessQueue& queue
     outcome.result = end.status.ok() ? std::move(state->solved.result)
                                      : absl::StatusOr<backends::SolveResult>(end.status);
     outcome.energy = std::move(state->solved.energy);
+    if (end.status.ok()) outcome.track = state->solved.track;
     outcome.pool = std::move(end.pool);
     outcome.requested_backend = std::move(end.requested_backend);
     outcome.fallback = end.fallback;

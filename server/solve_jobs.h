@@ -6,6 +6,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "absl/status/statusor.h"
@@ -28,6 +29,8 @@ struct JobOutcome {
   cost::Energy energy;
   // Jobs the worker took together (packed onto one emulated chip); 1 when alone.
   int jobs_on_worker = 1;
+  // A tracked frame's state (backends::SolveJobResult::track); unset when the job never ran.
+  std::optional<tracking::TrackState> track;
 };
 
 using SolveCallback = std::function<void(JobOutcome)>;

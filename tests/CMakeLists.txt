@@ -17,6 +17,7 @@ endfunction()
 set(NEUROPOSE_TEST_LIBS neuropose_backends neuropose_eval)
 neuropose_test(geometry_test geometry_test.cc)
 neuropose_test(pose_covariance_test pose_covariance_test.cc)
+neuropose_test(tracking_test tracking_test.cc)
 neuropose_test(neuropnp_test neuropnp_test.cc)
 neuropose_test(neuropnp_v2_test neuropnp_v2_test.cc)
 neuropose_test(classical_backends_test classical_backends_test.cc)
@@ -133,6 +134,12 @@ target_compile_definitions(spose_model_test PRIVATE NEUROPOSE_MODELS_DIR="${PROJ
 neuropose_test(client_test client_test.cc)
 target_link_libraries(client_test
   PRIVATE neuropose_client neuropose_server neuropose_wire neuropose_cli_lib neuropose_sim)
+# Tracked streams (SolveOptions.track) through the library and a real daemon.
+neuropose_test(tracking_stream_test tracking_stream_test.cc)
+target_link_libraries(tracking_stream_test
+  PRIVATE neuropose_client neuropose_server neuropose_wire neuropose_cli_lib neuropose_sim)
+target_compile_definitions(tracking_stream_test PRIVATE NEUROPOSE_CLI="$<TARGET_FILE:neuropose>")
+add_dependencies(tracking_stream_test neuropose)
 neuropose_script_test(client_install_test 300 ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
   ${CMAKE_GENERATOR})
 # The Python client (python/): installed into a venv with pip, its pytest suite and example

@@ -24,5 +24,6 @@ add_library(neuropose_loihi2
   loihi2_backend.cc
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_profile.cc)
 target_link_libraries(neuropose_loihi2
-  PUBLIC neuropose_neuropnp neuropose_host_meters absl::statusor nlohmann_json::nlohmann_json
+  PUBLIC neuropose_neuropnp neuropose_backend_interface neuropose_host_meters absl::statusor
+    nlohmann_json::nlohmann_json
   PRIVATE absl::strings)

@@ -13,9 +13,9 @@
 
 namespace neuropose::backends::loihi2 {
 
-absl::StatusOr<SolveResult> Loihi2Backend::SolveUntil(const geometry::PnPProblem& problem,
-                                                      uint64_t seed,
-                                                      const neuropnp::StopCondition& stop) const {
+absl::StatusOr<SolveResult> Loihi2Backend::Run(const geometry::PnPProblem& problem, uint64_t seed,
+                                               const neuropnp::StopCondition& stop,
+                                               const geometry::PoseGuess* guess) const {
   const Stopwatch stopwatch;
   if (options_.shift != 0) {
     return absl::InvalidArgumentError("the loihi2 backend models the shift mu = 0 only");
@@ -44,7 +44,7 @@ absl::StatusOr<SolveResult> Loihi2Backend::SolveUntil(const geometry::PnPProblem
   }
   ASSIGN_OR_RETURN(ChipMapping mapping, MapNeuroPnP(topology, profile_, lanes));
   ASSIGN_OR_RETURN(neuropnp::NeuroPnPResult solved,
-                   neuropnp::SolveNeuroPnP(network, problem, executor, stop));
+                   neuropnp::SolveNeuroPnP(network, problem, executor, stop, guess));
 
   // Priced before the result is moved out of `solved`.
   cost::ChipFigures chip =

@@ -2,14 +2,14 @@
 // bit-accurate executor, priced by the energy and latency model.
 #pragma once
 
-#include "backends/backend.h"
 #include "backends/loihi2/hardware_profile.h"
+#include "backends/network_backend.h"
 #include "neuropnp/options.h"
 #include "neuropnp/topology.h"
 
 namespace neuropose::backends::loihi2 {
 
-class Loihi2Backend final : public PoseBackend {
+class Loihi2Backend final : public NetworkBackend {
  public:
   // `profile` must outlive the backend. `lanes`: hypothesis lanes (chip_mapping.h) the solve is
   // priced on; 0 = as many as fit the chip with the problem (at most L), 1 = the paper's
@@ -19,17 +19,16 @@ class Loihi2Backend final : public PoseBackend {
       : options_(options), profile_(profile), layout_(layout), lanes_(lanes) {}
 
   std::string_view name() const override { return "loihi2"; }
-  // INVALID_ARGUMENT for bad input, or for options it does not model (a shift mu != 0,
-  // the spectral step, adaptive hypotheses on more than one lane); RESOURCE_EXHAUSTED,
-  // naming the limit, when the network (its lanes) does not fit one chip.
-  absl::StatusOr<SolveResult> Solve(const geometry::PnPProblem& problem,
-                                    uint64_t seed) const override {
-    return SolveUntil(problem, seed, {});
-  }
-  absl::StatusOr<SolveResult> SolveUntil(const geometry::PnPProblem& problem, uint64_t seed,
-                                         const neuropnp::StopCondition& stop) const override;
 
  private:
+  // INVALID_ARGUMENT for bad input, or for options it does not model (a shift mu != 0,
+  // the spectral step, adaptive hypotheses on more than one lane); RESOURCE_EXHAUSTED,
+  // naming the limit, when the network (its lanes) does not fit one chip. A guess is verified
+  // and refit on the chip, priced as one more verification and the refit's rounds.
+  absl::StatusOr<SolveResult> Run(const geometry::PnPProblem& problem, uint64_t seed,
+                                  const neuropnp::StopCondition& stop,
+                                  const geometry::PoseGuess* guess) const override;
+
   neuropnp::NeuroPnPOptions options_;
   const HardwareProfile& profile_;
   neuropnp::SynapseLayout layout_;

@@ -70,6 +70,10 @@ struct SolveOptions {
   bool fallback_to_cpu = false;
   // Seeds the hypotheses: the same seed and problem give the same pose.
   uint64_t seed = 0;
+  // Streams only (Solve is refused): follow the object from frame to frame, solving each
+  // frame first from the pose predicted for its time (Problem::t_us) and re-acquiring when
+  // that fails; Result::track says which. A tracked stream follows one object.
+  bool track = false;
 };
 
 // A PnP problem: pixels x_i ≈ project(K, distortion, R X_i + t), some of them outliers.
@@ -83,6 +87,9 @@ struct Problem {
   // Optional prior per correspondence in [0, 1e12] (e.g. a landmark detector's confidence):
   // v2 samples likelier correspondences first.
   std::vector<double> weights;
+  // When the points were seen, in microseconds (any epoch), for a tracked stream: times must
+  // increase. Without times a tracked frame is predicted to stand where the last pose was.
+  std::optional<int64_t> t_us;
 };
 
 struct Energy {
@@ -116,6 +123,11 @@ struct Result {
   double queue_ms = 0;    // admission to a worker taking the job
   double compute_ms = 0;  // the backend's solve
   double total_ms = 0;    // admission to result
+  // Tracked streams: ACQUIRED (a full solve), TRACKING (the prediction, refit) or LOST (no
+  // pose); TRACK_STATE_UNSPECIFIED otherwise. hypotheses: the backend's hypotheses (the
+  // prediction counts as one; 0 when the backend does not say).
+  v1::TrackState track = v1::TRACK_STATE_UNSPECIFIED;
+  int hypotheses = 0;
   // Everything the daemon sent: network and chip figures, fallback, event stack, SPose.
   v1::PoseResult message;
 };
