@@ -14,7 +14,8 @@ add_library(neuropose_backends
   cpu/gradient_lanes.cc
   opencv/opencv_ransac_backend.cc
   opengv/opengv_backend.cc
-  solve_job.cc)
+  solve_job.cc
+  tracked_solve.cc)
 target_link_libraries(neuropose_backends
   PUBLIC neuropose_backend_interface neuropose_neuropnp neuropose_loihi2 neuropose_tracking
     absl::statusor

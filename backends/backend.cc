@@ -11,28 +11,16 @@ absl::StatusOr<SolveResult> PoseBackend::SolveFromGuess(const geometry::PnPProbl
                                                         const geometry::PoseGuess& guess) const {
   constexpr int kRefitRounds = 4;
   const Stopwatch stopwatch;
-  geometry::Pose pose = guess.pose;
-  std::vector<int> inliers = geometry::ReprojectionInliers(problem, pose);
-  bool refined = false;
-  for (int round = 0; round < kRefitRounds; ++round) {
-    if (static_cast<int>(inliers.size()) < guess.min_inliers) break;
-    absl::StatusOr<geometry::Pose> refit = geometry::RefineWithLm(problem, inliers, pose);
-    if (!refit.ok()) break;
-    std::vector<int> explained = geometry::ReprojectionInliers(problem, *refit);
-    if (explained.size() < inliers.size()) break;  // keep the pose that explains more
-    pose = *refit;
-    refined = true;
-    const bool same = explained == inliers;
-    inliers = std::move(explained);
-    if (same) break;
-  }
-  if (static_cast<int>(inliers.size()) >= guess.min_inliers) {
+  std::vector<int> explained = geometry::ReprojectionInliers(problem, guess.pose);
+  if (static_cast<int>(explained.size()) >= guess.min_inliers) {
+    geometry::VerifiedRefit fit = geometry::RefitUntilStable(
+        problem, guess.pose, std::move(explained), kRefitRounds, geometry::RefitMethod::kLm);
     SolveResult result;
     result.backend = std::string(name());
-    result.pose = pose;
-    result.inliers = std::move(inliers);
+    result.pose = fit.pose;
+    result.inliers = std::move(fit.inliers);
     result.hypotheses = 1;
-    result.refined = refined;
+    result.refined = fit.refined;
     result.from_guess = true;
     result.compute_ms = stopwatch.ElapsedMs();
     return result;

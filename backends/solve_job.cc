@@ -5,31 +5,11 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "backends/host_meters.h"
+#include "backends/tracked_solve.h"
 #include "base/status_macros.h"
 
 namespace neuropose::backends {
 namespace {
-
-// The solve of a tracked frame: from the tracker's prediction when it has one, then the
-// tracker told what came of it. A job given up (deadline, cancel) says nothing of the object.
-absl::StatusOr<SolveResult> TrackedSolve(const PoseBackend& backend, SolveJob& job,
-                                         const neuropnp::StopCondition& stop,
-                                         std::optional<tracking::TrackState>& track) {
-  tracking::PoseTracker& tracker = *job.tracker;
-  const std::optional<tracking::Prediction> prediction = tracker.Predict(job.t_us);
-  absl::StatusOr<SolveResult> result =
-      prediction ? backend.SolveFromGuess(job.problem, job.seed, stop, *prediction)
-                 : backend.SolveUntil(job.problem, job.seed, stop);
-  const absl::StatusCode code = result.status().code();
-  if (code == absl::StatusCode::kDeadlineExceeded || code == absl::StatusCode::kCancelled) {
-    track = tracking::TrackState::kLost;
-    return result;
-  }
-  track = result.ok() ? tracker.Update(job.t_us, result->pose, result->uncertainty,
-                                       static_cast<int>(result->inliers.size()), result->from_guess)
-                      : tracker.Update(job.t_us, std::nullopt, std::nullopt, 0, false);
-  return result;
-}
 
 // The stage, then the solve; `front_energy` and `front_cpu_seconds` say what the stage's
 // modeled energy took out of the thread's CPU time.
@@ -43,15 +23,17 @@ absl::StatusOr<SolveResult> StageThenSolve(const PoseBackend& backend, const std
     absl::StatusOr<FrontStageResult> front = job.front_stage(pool);
     if (!front.ok()) {
       // No landmarks (an empty or unfamiliar stack): the object was not seen in this frame.
-      if (job.tracker) track = job.tracker->Update(job.t_us, std::nullopt, std::nullopt, 0, false);
+      if (job.tracker) track = job.tracker->Missed(job.t_us);
       return front.status();
     }
     job.problem = std::move(front->problem);
     front_energy = std::move(front->modeled_energy);
     if (front_energy) front_cpu_seconds = ThreadCpuSeconds() - cpu_start;
   }
-  if (job.tracker) return TrackedSolve(backend, job, stop, track);
-  return backend.SolveUntil(job.problem, job.seed, stop);
+  if (!job.tracker) return backend.SolveUntil(job.problem, job.seed, stop);
+  TrackedSolve tracked = SolveTracked(backend, *job.tracker, job.problem, job.seed, job.t_us, stop);
+  track = tracked.state;
+  return std::move(tracked.result);
 }
 
 }  // namespace

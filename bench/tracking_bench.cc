@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "backends/registry.h"
+#include "backends/tracked_solve.h"
 #include "eval/tracking_sequence.h"
 #include "geometry/metrics.h"
 #include "tracking/pose_tracker.h"
@@ -65,17 +66,8 @@ int main(int argc, char** argv) {
         for (const eval::SequenceFrame& frame : frames) {
           const geometry::PnPProblem& problem = frame.instance.problem;
           independent.Add(backend->Solve(problem, 1), frame.instance.truth);
-          const std::optional<tracking::Prediction> prediction = tracker.Predict(frame.t_us);
-          absl::StatusOr<backends::SolveResult> result =
-              prediction ? backend->SolveFromGuess(problem, 1, {}, *prediction)
-                         : backend->Solve(problem, 1);
-          if (result.ok()) {
-            tracker.Update(frame.t_us, result->pose, result->uncertainty,
-                           static_cast<int>(result->inliers.size()), result->from_guess);
-          } else {
-            tracker.Update(frame.t_us, std::nullopt, std::nullopt, 0, false);
-          }
-          tracked.Add(result, frame.instance.truth);
+          tracked.Add(backends::SolveTracked(*backend, tracker, problem, 1, frame.t_us).result,
+                      frame.instance.truth);
         }
       }
       const double independent_ms = independent.Median(), tracked_ms = tracked.Median();

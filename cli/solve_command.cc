@@ -6,6 +6,7 @@
 
 #include "absl/flags/declare.h"
 #include "absl/flags/flag.h"
+#include "backends/tracked_solve.h"
 #include "cli/backend_flags.h"
 #include "cli/commands.h"
 #include "cli/problem_json.h"
@@ -42,17 +43,11 @@ bool SolveTracked(const backends::PoseBackend& backend, const nlohmann::json& do
     std::cout << ErrorToJson(id, admitted).dump() << "\n";  // refused: the track is untouched
     return false;
   }
-  const std::optional<tracking::Prediction> prediction = track.tracker.Predict(*t_us);
-  absl::StatusOr<backends::SolveResult> result =
-      prediction ? backend.SolveFromGuess(*problem, seed, {}, *prediction)
-                 : backend.Solve(*problem, seed);
-  const tracking::TrackState state =
-      result.ok()
-          ? track.tracker.Update(*t_us, result->pose, result->uncertainty,
-                                 static_cast<int>(result->inliers.size()), result->from_guess)
-          : track.tracker.Update(*t_us, std::nullopt, std::nullopt, 0, false);
+  const backends::TrackedSolve solved =
+      backends::SolveTracked(backend, track.tracker, *problem, seed, *t_us);
+  const absl::StatusOr<backends::SolveResult>& result = solved.result;
   nlohmann::json line = result.ok() ? ResultToJson(id, *result) : ErrorToJson(id, result.status());
-  line["track"] = std::string(tracking::TrackStateName(state));
+  line["track"] = std::string(tracking::TrackStateName(solved.state));
   if (!result.ok()) line["confidence"] = 0.0;
   std::cout << line.dump() << "\n";
   return result.ok();

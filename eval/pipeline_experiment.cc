@@ -9,6 +9,7 @@
 #include "absl/strings/str_format.h"
 #include "backends/cpu/spose_cpu_executor.h"
 #include "backends/registry.h"
+#include "backends/tracked_solve.h"
 #include "base/status_macros.h"
 #include "eval/report_util.h"
 #include "geometry/metrics.h"
@@ -98,7 +99,7 @@ struct ModelTally {
     if (!problem.ok()) {
       // Too few confident landmarks: unsolved, and a tracked solver saw no object.
       for (auto& tracker : trackers) {
-        if (tracker) tracker->Update(truth.t_us, std::nullopt, std::nullopt, 0, false);
+        if (tracker) tracker->Missed(truth.t_us);
       }
       return absl::OkStatus();
     }
@@ -152,19 +153,8 @@ struct ModelTally {
   absl::StatusOr<backends::SolveResult> Solve(size_t m, const backends::PoseBackend& solver,
                                               const geometry::PnPProblem& problem, uint64_t seed,
                                               int64_t t_us) {
-    tracking::PoseTracker* tracker = trackers[m].get();
-    if (tracker == nullptr) return solver.Solve(problem, seed);
-    const std::optional<tracking::Prediction> prediction = tracker->Predict(t_us);
-    absl::StatusOr<backends::SolveResult> result =
-        prediction ? solver.SolveFromGuess(problem, seed, {}, *prediction)
-                   : solver.Solve(problem, seed);
-    if (result.ok()) {
-      tracker->Update(t_us, result->pose, result->uncertainty,
-                      static_cast<int>(result->inliers.size()), result->from_guess);
-    } else {
-      tracker->Update(t_us, std::nullopt, std::nullopt, 0, false);
-    }
-    return result;
+    if (trackers[m] == nullptr) return solver.Solve(problem, seed);
+    return backends::SolveTracked(solver, *trackers[m], problem, seed, t_us).result;
   }
 
   // A new sequence: fresh tracks for the tracked solvers.

@@ -4,6 +4,8 @@
 #include <opencv2/core/eigen.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "geometry/metrics.h"
+#include "geometry/problem_validation.h"
 
 namespace neuropose::geometry {
 namespace {
@@ -78,6 +80,26 @@ absl::StatusOr<Pose> RefineWithLm(const PnPProblem& problem, const std::vector<i
     return absl::FailedPreconditionError("the LM polish returned a non-finite pose");
   }
   return pose;
+}
+
+VerifiedRefit RefitUntilStable(const PnPProblem& problem, const Pose& start,
+                               std::vector<int> fit_on, int rounds, RefitMethod method) {
+  VerifiedRefit out{start, ReprojectionInliers(problem, start)};
+  for (int round = 0; round < rounds; ++round) {
+    if (static_cast<int>(fit_on.size()) < kMinCorrespondences) break;
+    absl::StatusOr<Pose> refit = method == RefitMethod::kEpnp
+                                     ? RefineWithEpnp(problem, fit_on)
+                                     : RefineWithLm(problem, fit_on, out.pose);
+    if (!refit.ok()) break;
+    std::vector<int> explained = ReprojectionInliers(problem, *refit);
+    if (explained.size() < out.inliers.size()) break;
+    out.pose = *refit;
+    out.refined = true;
+    out.inliers = explained;
+    if (explained == fit_on) break;
+    fit_on = std::move(explained);
+  }
+  return out;
 }
 
 }  // namespace neuropose::geometry

@@ -24,4 +24,22 @@ absl::StatusOr<Pose> RefineWithEpnp(const PnPProblem& problem, const std::vector
 absl::StatusOr<Pose> RefineWithLm(const PnPProblem& problem, const std::vector<int>& inliers,
                                   const Pose& initial);
 
+// A pose refit on its inliers until they stop changing.
+enum class RefitMethod {
+  kEpnp,  // RefineWithEpnp: from the inliers alone
+  kLm,    // RefineWithLm: from the pose being refit
+};
+struct VerifiedRefit {
+  Pose pose;
+  std::vector<int> inliers;  // those `pose` reprojects within the threshold
+  bool refined = false;      // a refit was taken
+};
+
+// Refits `start` on `fit_on` by `method`, re-verifies the refit by reprojection and refits
+// again on what it explains, while that set changes and has at least kMinCorrespondences, for
+// at most `rounds` (0: `start` as it is). A refit that explains fewer correspondences than the
+// pose it would replace is not taken, so the inliers never shrink below start's.
+VerifiedRefit RefitUntilStable(const PnPProblem& problem, const Pose& start,
+                               std::vector<int> fit_on, int rounds, RefitMethod method);
+
 }  // namespace neuropose::geometry

@@ -18,6 +18,15 @@ constexpr double kSmallAngle = 1e-5;
 
 }  // namespace
 
+Eigen::Matrix3d So3Exp(const Eigen::Vector3d& w) {
+  const double theta = w.norm();
+  if (theta < kSmallAngle) {
+    const Eigen::Matrix3d W = Hat(w);
+    return Eigen::Matrix3d::Identity() + W + 0.5 * W * W;
+  }
+  return Eigen::AngleAxisd(theta, w / theta).toRotationMatrix();
+}
+
 Pose Se3Exp(const Vector6d& twist) {
   const Eigen::Vector3d w = twist.head<3>();
   const Eigen::Vector3d v = twist.tail<3>();
@@ -25,11 +34,10 @@ Pose Se3Exp(const Vector6d& twist) {
   const Eigen::Matrix3d W = Hat(w);
   Eigen::Matrix3d V;
   Pose pose;
+  pose.R = So3Exp(w);
   if (theta < kSmallAngle) {
-    pose.R = Eigen::Matrix3d::Identity() + W + 0.5 * W * W;
     V = Eigen::Matrix3d::Identity() + 0.5 * W + W * W / 6.0;
   } else {
-    pose.R = Eigen::AngleAxisd(theta, w / theta).toRotationMatrix();
     const double t2 = theta * theta;
     V = Eigen::Matrix3d::Identity() + (1.0 - std::cos(theta)) / t2 * W +
         (theta - std::sin(theta)) / (t2 * theta) * W * W;

@@ -16,6 +16,8 @@ namespace neuropose::geometry {
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 
 Pose Se3Exp(const Vector6d& twist);
+// Exp(ω), the rotation part of Se3Exp: the rotation by |ω| about ω.
+Eigen::Matrix3d So3Exp(const Eigen::Vector3d& rotation_vector);
 Vector6d Se3Log(const Pose& pose);
 
 // a ∘ b: first b, then a (X -> a.R (b.R X + b.t) + a.t).

@@ -76,8 +76,6 @@ int AdaptiveBudget(const NeuroPnPNetwork& network, const std::vector<int>& inlie
   return RequiredExactSampleHypotheses(network.correspondences, count, o.sample_size, o.confidence);
 }
 
-using geometry::ReprojectionInliers;
-
 // Local optimization: the network refits on the best inlier set (gated by it, warm-started from
 // its p). paper: while that grows the set, at most `rounds`; v2: until the set stops changing.
 absl::Status LocallyOptimize(const NeuroPnPNetwork& network, Executor& executor,
@@ -118,30 +116,16 @@ void OfferRunnerUp(Candidate candidate, std::vector<Candidate>& runners_up) {
 
 // v2's final refit: EPnP on the inliers, re-verified by reprojection, refit again while the set
 // changes (at most options.refit_rounds); the inliers are always those of the returned pose.
-struct Refit {
-  geometry::Pose pose;
-  std::vector<int> inliers;  // those `pose` explains
-  bool refined = false;
+struct Refit : geometry::VerifiedRefit {
   geometry::Vector12d p = geometry::Vector12d::Zero();
 };
 
 Refit RefitAndReverify(const geometry::PnPProblem& problem, const NeuroPnPOptions& options,
                        const geometry::Pose& start, std::vector<int> fit_on) {
-  Refit out{start, ReprojectionInliers(problem, start)};
-  if (!options.refine_with_epnp) return out;
-  for (int round = 0; round < options.refit_rounds; ++round) {
-    if (static_cast<int>(fit_on.size()) < geometry::kMinCorrespondences) break;
-    absl::StatusOr<geometry::Pose> refined = geometry::RefineWithEpnp(problem, fit_on);
-    if (!refined.ok()) break;
-    std::vector<int> explained = ReprojectionInliers(problem, *refined);
-    // Keep the refit unless it explains fewer correspondences than the pose it replaces.
-    if (explained.size() < out.inliers.size()) break;
-    out.pose = *refined;
-    out.refined = true;
-    out.inliers = explained;
-    if (explained == fit_on) break;
-    fit_on = std::move(explained);
-  }
+  Refit out;
+  static_cast<geometry::VerifiedRefit&>(out) = geometry::RefitUntilStable(
+      problem, start, std::move(fit_on), options.refine_with_epnp ? options.refit_rounds : 0,
+      geometry::RefitMethod::kEpnp);
   return out;
 }
 
@@ -178,6 +162,24 @@ absl::Status ChooseRefitPose(const NeuroPnPNetwork& network, const geometry::PnP
   return absl::OkStatus();
 }
 
+// The paper's last step: the best hypothesis' pose with its inliers, refit by EPnP on them
+// (options.refine_with_epnp), into `result`.
+absl::Status PaperPose(const NeuroPnPNetwork& network, const geometry::PnPProblem& problem,
+                       const Candidate& best, NeuroPnPResult& result) {
+  ASSIGN_OR_RETURN(geometry::Pose pose, geometry::RecoverPose(best.p, network.data));
+  result.pose = pose;
+  result.p = best.p;
+  result.inliers = best.inliers;
+  if (network.options.refine_with_epnp) {
+    if (absl::StatusOr<geometry::Pose> refined = geometry::RefineWithEpnp(problem, result.inliers);
+        refined.ok()) {
+      result.pose = *refined;
+      result.refined = true;
+    }
+  }
+  return absl::OkStatus();
+}
+
 // The guess as the first hypothesis (SolveNeuroPnP's header): true when its refit is the result.
 // Otherwise `best` is the guess (when it explained any correspondence) and `result` keeps only
 // the counts of the work done.
@@ -202,24 +204,12 @@ absl::StatusOr<bool> StartFromGuess(const NeuroPnPNetwork& network,
   Candidate refit = candidate;
   RETURN_IF_ERROR(LocallyOptimize(network, executor, stop, options.hypotheses,
                                   std::max(2, options.local_optimization_rounds), refit, result));
-  if (options.network == NetworkVersion::kV2) {
-    if (!ChooseRefitPose(network, problem, refit, {}, result).ok()) return give_up();
-  } else {
-    absl::StatusOr<geometry::Pose> pose = geometry::RecoverPose(refit.p, network.data);
-    if (!pose.ok()) return give_up();
-    result.pose = *pose;
-    result.p = refit.p;
-    result.inliers = refit.inliers;
-    if (options.refine_with_epnp) {
-      if (absl::StatusOr<geometry::Pose> refined =
-              geometry::RefineWithEpnp(problem, result.inliers);
-          refined.ok()) {
-        result.pose = *refined;
-        result.refined = true;
-      }
-    }
+  const absl::Status posed = options.network == NetworkVersion::kV2
+                                 ? ChooseRefitPose(network, problem, refit, {}, result)
+                                 : PaperPose(network, problem, refit, result);
+  if (!posed.ok() || static_cast<int>(result.inliers.size()) < guess.min_inliers) {
+    return give_up();
   }
-  if (static_cast<int>(result.inliers.size()) < guess.min_inliers) return give_up();
   result.from_guess = true;
   return true;
 }
@@ -323,18 +313,7 @@ absl::StatusOr<NeuroPnPResult> SolveNeuroPnP(const NeuroPnPNetwork& network,
         ChooseRefitPose(network, problem, std::move(best), std::move(runners_up), result));
     return result;
   }
-  absl::StatusOr<geometry::Pose> pose = geometry::RecoverPose(best.p, network.data);
-  if (!pose.ok()) return pose.status();
-  result.pose = *pose;
-  result.p = best.p;
-  result.inliers = std::move(best.inliers);
-  if (options.refine_with_epnp) {
-    if (absl::StatusOr<geometry::Pose> refined = geometry::RefineWithEpnp(problem, result.inliers);
-        refined.ok()) {
-      result.pose = *refined;
-      result.refined = true;
-    }
-  }
+  RETURN_IF_ERROR(PaperPose(network, problem, best, result));
   return result;
 }
 

@@ -442,8 +442,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
       if (done.stack == nullptr) {
         if (tracker_ && tracked_input_ == TrackedInput::kEvents) {
           // An empty stack: the object is out of view (or still); the track coasts, then ends.
-          slot.result.set_track(TrackStateToProto(
-              tracker_->Update(done.end_t_us, std::nullopt, std::nullopt, 0, false)));
+          slot.result.set_track(TrackStateToProto(tracker_->Missed(done.end_t_us)));
         }
         FailSlot(slot,
                  absl::FailedPreconditionError(absl::StrCat(

@@ -7,14 +7,6 @@
 set -euo pipefail
 source "$(dirname "$0")/daemon_lib.sh"
 build=$(readlink -f "$1") source=$(readlink -f "$2") generator=$3
-work=$(mktemp -d)
-daemon_pid=
-cleanup() {
-  [[ -n $daemon_pid ]] && kill "$daemon_pid" 2>/dev/null && wait "$daemon_pid" 2>/dev/null
-  rm -rf "$work"
-}
-trap cleanup EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
 
 prefix=$work/prefix
 start=$(date +%s%N)

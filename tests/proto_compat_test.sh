@@ -10,14 +10,6 @@
 set -euo pipefail
 source "$(dirname "$0")/daemon_lib.sh"
 source=$(readlink -f "$1") daemon=$(readlink -f "$2")
-work=$(mktemp -d)
-daemon_pid=
-cleanup() {
-  [[ -n $daemon_pid ]] && kill "$daemon_pid" 2>/dev/null && wait "$daemon_pid" 2>/dev/null
-  rm -rf "$work"
-}
-trap cleanup EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
 
 protoc --proto_path="$source/proto" --descriptor_set_out="$work/current.pb" \
   neuropose/v1/pose_service.proto

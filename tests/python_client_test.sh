@@ -7,14 +7,6 @@ set -euo pipefail
 source "$(dirname "$0")/daemon_lib.sh"
 source=$(readlink -f "$1") daemon=$(readlink -f "$2")
 python=/usr/bin/python3
-work=$(mktemp -d)
-daemon_pid=
-cleanup() {
-  [[ -n $daemon_pid ]] && kill "$daemon_pid" 2>/dev/null && wait "$daemon_pid" 2>/dev/null
-  rm -rf "$work"
-}
-trap cleanup EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
 
 # pip builds in the package's folder: a copy, laid out as in the tree (the proto and the
 # project version beside it), so that parallel runs and the checkout stay clean.

@@ -1,7 +1,6 @@
 // Tracked streams (SolveOptions.track) against a real neuroposed on loopback: frames of one
 // moving object are tracked, bad frames get in-band errors and the stream goes on, two
 // streams' tracks never touch, and event stacks are tracked too.
-#include <atomic>
 #include <fstream>
 #include <sstream>
 #include <thread>
@@ -39,20 +38,26 @@ std::unique_ptr<Client> ConnectTo(const Daemon& daemon) {
   return client.ok() ? *std::move(client) : nullptr;
 }
 
-// Sends `problems` on a tracked stream of `backend` and returns every answer, in order.
+// Sends `problems` on a tracked stream of `backend`, each once the last is answered (a robot
+// at camera rate, whose solves are faster than its frames come), and returns every answer.
+// Frames sent at once may run at once on a pool's workers, each predicted from the last pose
+// answered before it (README, "Tracking a moving object").
 std::vector<Result> RunStream(Client& client, const std::string& backend,
                               const std::vector<Problem>& problems, bool track = true) {
   absl::StatusOr<std::unique_ptr<PoseStream>> stream =
       client.OpenStream({.solve = {.backend = backend, .seed = 1, .track = track}});
   EXPECT_TRUE(stream.ok()) << stream.status();
   if (!stream.ok()) return {};
-  std::thread writer([&] {
-    for (const Problem& problem : problems) EXPECT_TRUE((*stream)->Send(problem).ok());
-    EXPECT_TRUE((*stream)->CloseSend().ok());
-  });
   std::vector<Result> answers;
-  while (std::optional<Result> answer = (*stream)->Read()) answers.push_back(*std::move(answer));
-  writer.join();
+  for (const Problem& problem : problems) {
+    EXPECT_TRUE((*stream)->Send(problem).ok());
+    std::optional<Result> answer = (*stream)->Read();
+    EXPECT_TRUE(answer.has_value());
+    if (!answer) break;
+    answers.push_back(*std::move(answer));
+  }
+  EXPECT_TRUE((*stream)->CloseSend().ok());
+  EXPECT_FALSE((*stream)->Read().has_value());
   EXPECT_TRUE((*stream)->Finish().ok());
   return answers;
 }

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "backends/registry.h"
+#include "backends/tracked_solve.h"
 #include "eval/tracking_sequence.h"
 #include "geometry/metrics.h"
 #include "geometry/pose_recovery.h"
@@ -184,17 +185,12 @@ SequenceRun RunTracked(const backends::PoseBackend& backend,
   PoseTracker tracker;
   SequenceRun run;
   for (const eval::SequenceFrame& frame : frames) {
-    const std::optional<Prediction> prediction = tracker.Predict(frame.t_us);
-    absl::StatusOr<backends::SolveResult> result =
-        prediction ? backend.SolveFromGuess(frame.instance.problem, 1, {}, *prediction)
-                   : backend.Solve(frame.instance.problem, 1);
     // An occluded frame's "pose" explains random points: the tracker only sees what a solve
     // found, as in the daemon.
-    const TrackState state =
-        result.ok() ? tracker.Update(frame.t_us, result->pose, result->uncertainty,
-                                     static_cast<int>(result->inliers.size()), result->from_guess)
-                    : tracker.Update(frame.t_us, std::nullopt, std::nullopt, 0, false);
-    run.states.push_back(state);
+    const backends::TrackedSolve solved =
+        backends::SolveTracked(backend, tracker, frame.instance.problem, 1, frame.t_us);
+    const absl::StatusOr<backends::SolveResult>& result = solved.result;
+    run.states.push_back(solved.state);
     if (result.ok() && frame.visible) {
       const double error = geometry::RotationErrorDeg(result->pose.R, frame.instance.truth.R);
       run.rotation_errors_deg.push_back(error);

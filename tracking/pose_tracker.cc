@@ -4,20 +4,16 @@
 #include <cmath>
 
 #include <Eigen/Cholesky>
-#include <Eigen/Geometry>
 
 #include "absl/strings/str_cat.h"
+#include "geometry/se3.h"
 
 namespace neuropose::tracking {
 namespace {
 
 constexpr double kDegree = M_PI / 180.0;
 
-Eigen::Matrix3d So3Exp(const Eigen::Vector3d& rotation_vector) {
-  const double angle = rotation_vector.norm();
-  if (angle < 1e-12) return Eigen::Matrix3d::Identity();
-  return Eigen::AngleAxisd(angle, rotation_vector / angle).toRotationMatrix();
-}
+using geometry::So3Exp;
 
 // Before the filter has seen two poses it knows nothing of the motion: a prior wide enough for
 // the fastest turns a tracked object makes (≈ 115°/s) and a drift of half its distance per
@@ -41,17 +37,24 @@ std::string_view TrackStateName(TrackState state) {
 
 double PoseTracker::SecondsSince(const Filter& filter, std::optional<int64_t> t_us) {
   if (!t_us || !filter.t_us) return 0;
-  return std::max<double>(0, static_cast<double>(*t_us - *filter.t_us) * 1e-6);
+  // In double: the sender's times may be any int64, whose difference can overflow.
+  return std::max(0.0, (static_cast<double>(*t_us) - static_cast<double>(*filter.t_us)) * 1e-6);
+}
+
+geometry::Pose PoseTracker::PredictedPose(const Filter& filter, double dt) {
+  geometry::Pose pose = filter.pose;
+  if (dt <= 0) return pose;
+  pose.R = So3Exp(filter.omega * dt) * filter.pose.R;
+  pose.t = filter.pose.t + filter.velocity * dt;
+  return pose;
 }
 
 PoseTracker::Filter PoseTracker::Propagated(const Filter& filter, double dt) const {
   Filter out = filter;
   if (dt <= 0) return out;
-  const Eigen::Matrix3d turn = So3Exp(filter.omega * dt);
-  out.pose.R = turn * filter.pose.R;
-  out.pose.t = filter.pose.t + filter.velocity * dt;
+  out.pose = PredictedPose(filter, dt);
   Matrix12d F = Matrix12d::Identity();
-  F.block<3, 3>(0, 0) = turn;
+  F.block<3, 3>(0, 0) = So3Exp(filter.omega * dt);
   F.block<3, 3>(0, 6) = dt * Eigen::Matrix3d::Identity();
   F.block<3, 3>(3, 9) = dt * Eigen::Matrix3d::Identity();
   // White acceleration integrated over dt: [[dt³/3, dt²/2], [dt²/2, dt]] per axis.
@@ -78,7 +81,7 @@ std::optional<Prediction> PoseTracker::Predict(std::optional<int64_t> t_us) cons
   const double dt = SecondsSince(*filter_, t_us);
   if (dt > options_.coast_s) return std::nullopt;
   Prediction prediction;
-  prediction.pose = Propagated(*filter_, dt).pose;
+  prediction.pose = PredictedPose(*filter_, dt);  // the covariance is not needed here
   prediction.min_inliers =
       std::max(6, static_cast<int>(std::ceil(options_.min_inlier_share * filter_->inliers)));
   return prediction;
@@ -119,11 +122,13 @@ TrackState PoseTracker::Update(std::optional<int64_t> t_us,
   // A singular measurement (exact data) would make S singular when the filter is certain too.
   measured += 1e-12 * geometry::Matrix6d::Identity();
   if (filter_ && t_us && filter_->t_us && *t_us < *filter_->t_us) return posed;  // late
-  if (!filter_ || !t_us || !filter_->t_us) {
+  const double dt = filter_ ? SecondsSince(*filter_, t_us) : 0;
+  // After coast_s the motion model says nothing (Predict gave no prediction): start over.
+  if (!filter_ || !t_us || !filter_->t_us || dt > options_.coast_s) {
     Restart(t_us, *pose, measured, inliers);
     return posed;
   }
-  Filter predicted = Propagated(*filter_, SecondsSince(*filter_, t_us));
+  Filter predicted = Propagated(*filter_, dt);
   const geometry::Vector6d innovation = geometry::PoseError(*pose, predicted.pose);
   const geometry::Matrix6d S = predicted.covariance.topLeftCorner<6, 6>() + measured;
   const Eigen::LDLT<geometry::Matrix6d> S_factor(S);

@@ -73,6 +73,11 @@ class PoseTracker {
                     const std::optional<geometry::PoseUncertainty>& uncertainty, int inliers,
                     bool from_prediction);
 
+  // Update for a frame without a pose (the object not seen, or no solve found one).
+  TrackState Missed(std::optional<int64_t> t_us) {
+    return Update(t_us, std::nullopt, std::nullopt, 0, false);
+  }
+
   // For tests and figures: the filter's velocity (ω, u) and whether it holds a pose.
   Eigen::Matrix<double, 6, 1> velocity() const;
   bool has_pose() const;
@@ -89,8 +94,9 @@ class PoseTracker {
     int inliers = 0;
   };
 
-  // The filter propagated by `dt_s` seconds (pose, velocity and covariance).
+  // The filter propagated by `dt_s` seconds (pose, velocity and covariance), and its pose alone.
   Filter Propagated(const Filter& filter, double dt_s) const;
+  static geometry::Pose PredictedPose(const Filter& filter, double dt_s);
   // Seconds from the filter's last update to `t_us`; 0 without times.
   static double SecondsSince(const Filter& filter, std::optional<int64_t> t_us);
   void Restart(std::optional<int64_t> t_us, const geometry::Pose& pose,
