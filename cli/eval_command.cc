@@ -44,6 +44,10 @@ ABSL_FLAG(std::string, compare, "auto",
 ABSL_FLAG(int, sequences, 20, "eval pipeline: held-out simulated sequences");
 ABSL_FLAG(int, sequence_ms, 300, "eval pipeline: the length of each sequence (10..60000 ms)");
 ABSL_DECLARE_FLAG(bool, track);
+ABSL_FLAG(int, occlusion_ms, 0,
+          "eval pipeline --track: hide the object this long in the middle of each sequence and "
+          "report how many stacks each tracked solver takes to re-acquire (0: none; at most half "
+          "of --sequence_ms)");
 ABSL_FLAG(int, runs, 10, "Runs per outlier ratio (the paper: 10)");
 ABSL_FLAG(int, instances, 20, "PnP instances per object (the paper: 20)");
 ABSL_FLAG(int, threads, 0, "Worker threads; 0 = one per core");
@@ -186,6 +190,7 @@ int RunEvalPipeline(const backends::BackendConfig& config) {
   options.sequences = absl::GetFlag(FLAGS_sequences);
   options.sequence_us = int64_t{absl::GetFlag(FLAGS_sequence_ms)} * 1000;
   options.track = absl::GetFlag(FLAGS_track);
+  options.occlusion_us = int64_t{absl::GetFlag(FLAGS_occlusion_ms)} * 1000;
   options.stride = absl::GetFlag(FLAGS_stride);
   options.threshold_px = absl::GetFlag(FLAGS_threshold);
   options.min_confidence = absl::GetFlag(FLAGS_min_confidence);
@@ -196,6 +201,10 @@ int RunEvalPipeline(const backends::BackendConfig& config) {
   }
   if (options.sequence_us < 10'000 || options.sequence_us > 60'000'000) {
     return Fail("--sequence_ms must be in [10, 60000]");
+  }
+  if (options.occlusion_us < 0 || (options.occlusion_us > 0 && !options.track) ||
+      2 * options.occlusion_us > options.sequence_us) {
+    return Fail("--occlusion_ms needs --track and must be in [0, --sequence_ms / 2]");
   }
   absl::StatusOr<eval::PipelineReport> report =
       eval::RunPipelineExperiment(models, *object, options);

@@ -71,7 +71,11 @@ struct ModelTally {
         relative(solvers),
         mahalanobis2(solvers),
         confidence(solvers),
-        solved(solvers, 0) {}
+        solved(solvers, 0),
+        awaiting(solvers, false),
+        awaiting_answer(solvers, false),
+        reacquired_after(solvers),
+        answered_after(solvers) {}
 
   // SPose on the stack, its landmarks against the truth, then every solver on them. `example`,
   // when given, receives the stack's image and both landmark sets.
@@ -79,6 +83,7 @@ struct ModelTally {
                      const std::vector<std::unique_ptr<backends::PoseBackend>>& solvers,
                      const pipeline::StackPoseOptions& pose_options, uint64_t seed,
                      ExampleStack* example) {
+    ++stacks_since_occlusion;
     const backends::Stopwatch watch;
     ASSIGN_OR_RETURN(spose::SPoseOutput out, executor->Run(stack));
     ms += watch.ElapsedMs();
@@ -104,11 +109,21 @@ struct ModelTally {
       return absl::OkStatus();
     }
     for (size_t m = 0; m < solvers.size(); ++m) {
+      tracking::TrackState state = tracking::TrackState::kLost;
       absl::StatusOr<backends::SolveResult> result =
-          Solve(m, *solvers[m], problem->problem, seed, truth.t_us);
+          Solve(m, *solvers[m], problem->problem, seed, truth.t_us, state);
       if (!result.ok()) continue;
       ++solved[m];
-      rotation[m].push_back(geometry::RotationErrorDeg(result->pose.R, truth.pose.R));
+      const double rotation_deg = geometry::RotationErrorDeg(result->pose.R, truth.pose.R);
+      if (awaiting_answer[m] && state != tracking::TrackState::kLost) {
+        answered_after[m].push_back(stacks_since_occlusion);
+        awaiting_answer[m] = false;
+      }
+      if (awaiting[m] && state != tracking::TrackState::kLost && rotation_deg <= kWrongPoseDeg) {
+        reacquired_after[m].push_back(stacks_since_occlusion);
+        awaiting[m] = false;
+      }
+      rotation[m].push_back(rotation_deg);
       translation[m].push_back(geometry::TranslationError(result->pose.t, truth.pose.t));
       relative[m].push_back(geometry::RelativeTranslationError(result->pose.t, truth.pose.t));
       confidence[m].push_back(result->uncertainty ? result->uncertainty->confidence : 0.0);
@@ -144,25 +159,51 @@ struct ModelTally {
       solver.median_rotation_deg = Median(rotation[m]);
       solver.median_relative_translation = Median(relative[m]);
       SummarizeUncertainty(m, solver);
+      solver.reacquired_after = reacquired_after[m];
+      solver.answered_after = answered_after[m];
       summary.solvers.push_back(solver);
     }
     return summary;
   }
 
-  // Solver m on a stack's problem: independently, or from its tracker's prediction.
+  // Solver m on a stack's problem: independently, or from its tracker's prediction (`state`
+  // says how that went).
   absl::StatusOr<backends::SolveResult> Solve(size_t m, const backends::PoseBackend& solver,
                                               const geometry::PnPProblem& problem, uint64_t seed,
-                                              int64_t t_us) {
+                                              int64_t t_us, tracking::TrackState& state) {
     if (trackers[m] == nullptr) return solver.Solve(problem, seed);
-    return backends::SolveTracked(solver, *trackers[m], problem, seed, t_us).result;
+    backends::TrackedSolve tracked =
+        backends::SolveTracked(solver, *trackers[m], problem, seed, t_us);
+    state = tracked.state;
+    return std::move(tracked.result);
   }
 
-  // A new sequence: fresh tracks for the tracked solvers.
+  // A new sequence: fresh tracks for the tracked solvers. A sequence still waiting for a
+  // re-acquisition (it never came) counts as 0.
   void StartSequence(const std::vector<bool>& tracked) {
+    EndSequence();
     trackers.clear();
     for (bool t : tracked) {
       trackers.push_back(t ? std::make_unique<tracking::PoseTracker>() : nullptr);
     }
+  }
+  void EndSequence() {
+    for (size_t m = 0; m < awaiting.size(); ++m) {
+      if (awaiting[m]) reacquired_after[m].push_back(0);
+      if (awaiting_answer[m]) answered_after[m].push_back(0);
+      awaiting[m] = awaiting_answer[m] = false;
+    }
+  }
+
+  // A stack the occlusion hid: the tracks see no object; from the next scored stack on, each
+  // tracked solver waits to re-acquire.
+  void Occluded(int64_t t_us) {
+    for (size_t m = 0; m < trackers.size(); ++m) {
+      if (trackers[m] == nullptr) continue;
+      trackers[m]->Missed(t_us);
+      awaiting[m] = awaiting_answer[m] = true;
+    }
+    stacks_since_occlusion = 0;
   }
 
   const pipeline::PoseModel* model;
@@ -199,6 +240,10 @@ struct ModelTally {
   // squared Mahalanobis errors of those with one.
   std::vector<std::vector<double>> mahalanobis2, confidence;
   std::vector<int> solved;
+  // The occlusion's account, per solver: waiting to re-acquire, and each sequence's figure.
+  std::vector<bool> awaiting, awaiting_answer;
+  std::vector<std::vector<int>> reacquired_after, answered_after;
+  int stacks_since_occlusion = 0;
   double ms = 0;
 };
 
@@ -208,6 +253,11 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
                                                      const sim::SimObject& object,
                                                      const PipelineExperimentOptions& options) {
   RETURN_IF_ERROR(CheckModelsFitObject(models, object));
+  if (options.occlusion_us < 0 || (options.occlusion_us > 0 && !options.track) ||
+      2 * options.occlusion_us > options.sequence_us) {
+    return absl::InvalidArgumentError(
+        "an occlusion needs tracking and at most half of a sequence's length");
+  }
   std::vector<std::unique_ptr<backends::PoseBackend>> solvers;
   std::vector<std::string> solver_names;
   std::vector<bool> tracked;
@@ -230,6 +280,7 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
 
   PipelineReport report;
   report.sequences = options.sequences;
+  report.occlusion_us = options.occlusion_us;
   std::vector<double> distances;
   std::mt19937_64 rng(options.seed);
   std::uniform_real_distribution<double> unit(0, 1);
@@ -237,6 +288,10 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
   motion.duration_us = options.sequence_us;
   for (int s = 0; s < options.sequences; ++s) {
     const sim::Scene sequence = object.Along(sim::RandomTrajectory(object.camera, motion, rng));
+    // The occlusion: the middle of the sequence.
+    const int64_t hidden_from =
+        sequence.trajectory.start_us() + (options.sequence_us - options.occlusion_us) / 2;
+    const int64_t hidden_until = hidden_from + options.occlusion_us;
     sim::SimulationOptions sim_options;
     sim_options.frame_us = models.front()->frame_us;
     sim_options.frames = models.front()->spose.network.frames;
@@ -247,7 +302,13 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
     absl::Status failure;
     absl::StatusOr<sim::SimulationStats> stats = sim::SimulateStacks(
         sequence, sim_options, [&](const events::EventStack& stack, const sim::TruthRecord& t) {
-          if (stack.events == 0 || !failure.ok()) return;
+          if (!failure.ok()) return;
+          if (t.start_t_us < hidden_until && t.t_us > hidden_from) {
+            ++report.occluded_stacks;
+            for (ModelTally& tally : tallies) tally.Occluded(t.t_us);
+            return;
+          }
+          if (stack.events == 0) return;
           ++report.stacks;
           distances.push_back(t.pose.t.norm());
           for (size_t k = 0; k < tallies.size() && failure.ok(); ++k) {
@@ -263,6 +324,7 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
         });
     if (!stats.ok()) return stats.status();
     if (!failure.ok()) return failure;
+    for (ModelTally& tally : tallies) tally.EndSequence();
   }
   report.mean_distance = Summarize(distances).mean;
   for (const ModelTally& tally : tallies) {
@@ -304,7 +366,36 @@ std::string PipelineTable(const PipelineReport& r) {
                       absl::StrFormat("%.0f%%", 100 * s.good_lost)});
     }
   }
-  return absl::StrCat(header, report_util::FormatColumns(rows));
+  std::string occlusion;
+  if (r.occlusion_us > 0) {
+    absl::StrAppend(&occlusion, "\nAfter a ", r.occlusion_us / 1000,
+                    " ms occlusion in the middle of each sequence (", r.occluded_stacks,
+                    " stacks hidden), the tracked solvers' first pose (TRACKING or ACQUIRED), "
+                    "and their first within ",
+                    kWrongPoseDeg, " deg of the truth, came:\n");
+    // "within 3 stacks in k of n sequences (median m stacks, never in z)"
+    auto describe = [](const std::vector<int>& after) {
+      const auto within3 =
+          std::count_if(after.begin(), after.end(), [](int k) { return k >= 1 && k <= 3; });
+      std::vector<double> came;
+      for (int k : after) {
+        if (k > 0) came.push_back(k);
+      }
+      return absl::StrCat("within 3 stacks in ", within3, " of ", after.size(),
+                          " sequences (median ",
+                          absl::StrFormat("%.0f", came.empty() ? 0.0 : Median(came)),
+                          " stacks, never in ", after.size() - came.size(), ")");
+    };
+    for (const ModelSummary& model : r.models) {
+      for (const SolverSummary& s : model.solvers) {
+        if (!s.solver.ends_with("+track")) continue;
+        absl::StrAppend(&occlusion, "  ", model.model, " + ", s.solver, ": a pose ",
+                        describe(s.answered_after), "; a right one ", describe(s.reacquired_after),
+                        "\n");
+      }
+    }
+  }
+  return absl::StrCat(header, report_util::FormatColumns(rows), occlusion);
 }
 
 nlohmann::json PipelineJson(const PipelineReport& r) {
@@ -329,7 +420,9 @@ nlohmann::json PipelineJson(const PipelineReport& r) {
            {"coverage95", s.coverage95},
            {"wrong_poses", s.wrong},
            {"wrong_flagged", s.wrong_flagged},
-           {"good_lost", s.good_lost}});
+           {"good_lost", s.good_lost},
+           {"reacquired_after", s.reacquired_after},
+           {"answered_after", s.answered_after}});
     }
     models.push_back({{"model", model.model},
                       {"neuron", model.neuron},
@@ -341,10 +434,9 @@ nlohmann::json PipelineJson(const PipelineReport& r) {
                       {"ms_per_stack", model.spose_ms},
                       {"solvers", solvers}});
   }
-  return {{"sequences", r.sequences},
-          {"stacks", r.stacks},
-          {"mean_distance", r.mean_distance},
-          {"models", models}};
+  return {{"sequences", r.sequences},         {"stacks", r.stacks},
+          {"occlusion_us", r.occlusion_us},   {"occluded_stacks", r.occluded_stacks},
+          {"mean_distance", r.mean_distance}, {"models", models}};
 }
 
 cv::Mat PipelinePlot(const PipelineReport& r) {

@@ -38,6 +38,10 @@ struct PipelineExperimentOptions {
   // Also run each solver tracked along each sequence's stacks (tracking/, as a tracked
   // StreamPoses does), reported as SOLVER+track beside the independent solves.
   bool track = false;
+  // With track: the object is hidden for this long in the middle of each sequence (its stacks
+  // there carry no events, as when it leaves the view: the tracks coast, then end), and each
+  // tracked solver's re-acquisition after it is reported. 0: no occlusion.
+  int64_t occlusion_us = 0;
   int example_stacks = 4;  // stacks kept for the plot
 };
 
@@ -56,6 +60,12 @@ struct SolverSummary {
   double coverage95 = 0;
   int wrong = 0;
   double wrong_flagged = 0, good_lost = 0;
+  // Tracked solvers after an occlusion (PipelineExperimentOptions::occlusion_us), one entry
+  // per sequence: the stacks after the object came back until the first one whose pose is
+  // TRACKING or ACQUIRED and within kWrongPoseDeg of the truth (1: the first stack), or 0 when
+  // none of the sequence's remaining stacks was; `answered_after` the same for the first pose
+  // that is not LOST, right or wrong.
+  std::vector<int> reacquired_after, answered_after;
 };
 
 // A pose this far off is wrong for a robot (issue 16's events-path target).
@@ -81,6 +91,8 @@ struct ModelSummary {
 
 struct PipelineReport {
   int sequences = 0, stacks = 0;
+  int64_t occlusion_us = 0;
+  int occluded_stacks = 0;             // hidden by the occlusion, not among `stacks`
   double mean_distance = 0;            // object distance, mean over stacks (translation's scale)
   std::vector<ModelSummary> models;    // in the order given
   std::vector<ExampleStack> examples;  // the first model's landmarks
@@ -89,7 +101,8 @@ struct PipelineReport {
 // The sequences follow `object`'s random motion (sim/object_catalog.h), each
 // options.sequence_us long, stacked with the first model's γ. INVALID_ARGUMENT when `models` is
 // empty, when `object` is not a model's (its landmarks differ from the model's 3D points), when
-// the models differ in frames or γ, or when a solver name is unknown.
+// the models differ in frames or γ, when a solver name is unknown, or for an occlusion without
+// track or longer than half a sequence.
 absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline::PoseModel*> models,
                                                      const sim::SimObject& object,
                                                      const PipelineExperimentOptions& options);

@@ -30,6 +30,24 @@ if [ -f "$models/builtin-relu/model.json" ]; then
     "$work/relu.json" >/dev/null || fail "no ReLU row: $(head -c 800 "$work/relu.json")"
 fi
 
+# An occlusion mid-sequence: the hidden stacks are counted apart, and each tracked solver (and
+# only those) has one re-acquisition figure per sequence.
+run --model builtin --compare "" --methods opencv-epnp --sequence_ms 600 --track \
+  --occlusion_ms 200 --json "$work/occluded.json" >"$work/occluded.txt" 2>"$work/err" ||
+  fail "eval pipeline --occlusion_ms: $(cat "$work/err")"
+grep -q "After a 200 ms occlusion" "$work/occluded.txt" || fail "$(cat "$work/occluded.txt")"
+jq -e '.occlusion_us == 200000 and .occluded_stacks > 0 and
+  ([.models[0].solvers[].solver] == ["opencv-epnp", "opencv-epnp+track"]) and
+  (.models[0].solvers[0].reacquired_after | length) == 0 and
+  (.models[0].solvers[1].reacquired_after | length) == 1 and
+  (.models[0].solvers[1].answered_after | length) == 1 and
+  .models[0].solvers[1].answered_after[0] >= 1' "$work/occluded.json" >/dev/null ||
+  fail "occlusion report: $(jq -c '{occlusion_us, occluded_stacks, s: .models[0].solvers}' \
+    "$work/occluded.json" | head -c 800)"
+expect_exit 1 run --model builtin --occlusion_ms 100
+grep -q "needs --track" "$work/err" || fail "$(cat "$work/err")"
+expect_exit 1 run --model builtin --track --sequence_ms 300 --occlusion_ms 200
+
 expect_exit 1 run --model builtin --compare no-such-model
 grep -q "no model 'no-such-model'" "$work/err" || fail "$(cat "$work/err")"
 [ "$(wc -l <"$work/err")" -eq 1 ] || fail "expected one line: $(cat "$work/err")"
