@@ -1,4 +1,7 @@
-// The service's own cost: unary latency and throughput with 1, 8 and 64 concurrent clients and
+// The service's own cost. First the lean request path (issue 16): opencv-epnp solved in process,
+// a bare unary echo on a server with the daemon's settings, and SolvePnP through the daemon
+// (inline runs on and off), round by round on the same problems; and streams paced at 30 frames
+// per second. Then unary latency and throughput with 1, 8 and 64 concurrent clients and
 // streaming frames per second through neuroposed on loopback, against the same solves done in
 // process. Daemon and clients share this machine's cores, as a robot's co-located client would.
 // Run: tools/setup.sh bench (or build/bench/service_bench [--requests N] [--backend B]).
@@ -209,6 +212,294 @@ void Print(const Figures& f) {
               f.errors, f.lost);
 }
 
+// The bare RPC beside the daemon's: the pose service's calls answering the id alone, on a
+// server with the daemon's settings, so that the difference to the daemon is the daemon's work.
+class BareEcho final : public v1::PoseService::CallbackService {
+ public:
+  grpc::ServerUnaryReactor* SolvePnP(grpc::CallbackServerContext* context,
+                                     const v1::SolveRequest* request,
+                                     v1::PoseResult* result) override {
+    result->set_id(request->id());
+    grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+    reactor->Finish(grpc::Status::OK);
+    return reactor;
+  }
+
+  grpc::ServerBidiReactor<v1::PoseFrame, v1::PoseResult>* StreamPoses(
+      grpc::CallbackServerContext*) override {
+    // One frame at a time: read, answer, read again.
+    class Echo final : public grpc::ServerBidiReactor<v1::PoseFrame, v1::PoseResult> {
+     public:
+      Echo() { StartRead(&frame_); }
+      void OnReadDone(bool ok) override {
+        if (!ok) return Finish(grpc::Status::OK);
+        result_.set_sequence(frame_.sequence());
+        result_.set_id(frame_.request().id());
+        StartWrite(&result_);
+      }
+      void OnWriteDone(bool ok) override {
+        if (!ok) return Finish(grpc::Status::CANCELLED);
+        StartRead(&frame_);
+      }
+      void OnDone() override { delete this; }
+
+     private:
+      v1::PoseFrame frame_;
+      v1::PoseResult result_;
+    };
+    return new Echo;
+  }
+};
+
+// The echo server, with the daemon's server settings.
+std::unique_ptr<grpc::Server> StartBareEcho(BareEcho& service, std::string& address) {
+  grpc::ServerBuilder builder;
+  int port = 0;
+  builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+  builder.RegisterService(&service);
+  server::ApplyServerSettings(server::DaemonConfig{}, builder);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  address = absl::StrCat("127.0.0.1:", port);
+  return server;
+}
+
+// One lean-path round: the same problem in process, echoed, and solved through each daemon.
+struct LeanRound {
+  size_t instance = 0;
+  double in_process_ms = 0;
+  double echo_ms = 0;
+  std::vector<double> daemon_ms;  // per daemon address
+};
+
+double TimedSolvePnP(v1::PoseService::Stub& stub, const v1::SolveRequest& request, int* errors) {
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+  v1::PoseResult result;
+  const absl::Time begin = absl::Now();
+  const grpc::Status status = stub.SolvePnP(&context, request, &result);
+  const double ms = MsSince(begin);
+  if (!status.ok() || result.id() != request.id()) ++*errors;
+  return ms;
+}
+
+std::unique_ptr<v1::PoseService::Stub> StubFor(const std::string& address) {
+  return v1::PoseService::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+}
+
+std::vector<LeanRound> LeanRounds(const backends::PoseBackend& backend,
+                                  const std::vector<eval::PnPInstance>& instances,
+                                  const std::vector<v1::SolveRequest>& requests,
+                                  const std::string& echo_address,
+                                  const std::vector<std::string>& daemon_addresses, int rounds,
+                                  int* errors) {
+  auto echo = StubFor(echo_address);
+  std::vector<std::unique_ptr<v1::PoseService::Stub>> daemons;
+  for (const std::string& address : daemon_addresses) daemons.push_back(StubFor(address));
+  std::vector<LeanRound> out;
+  const int warm_up = 50;
+  for (int k = 0; k < warm_up + rounds; ++k) {
+    LeanRound round{.instance = k % instances.size()};
+    v1::SolveRequest request = requests[round.instance];
+    request.set_id(std::to_string(k));
+    const absl::Time begin = absl::Now();
+    if (!backend.Solve(instances[round.instance].problem, 1).ok()) ++*errors;
+    round.in_process_ms = MsSince(begin);
+    round.echo_ms = TimedSolvePnP(*echo, request, errors);
+    for (auto& stub : daemons) round.daemon_ms.push_back(TimedSolvePnP(*stub, request, errors));
+    if (k >= warm_up) out.push_back(std::move(round));
+  }
+  return out;
+}
+
+// Calls each(k) for k = 0, 1, ... < frames, call k at k/fps s from now (or at once, when the
+// calls before it ran late), until one returns false.
+template <typename Each>
+void AtPace(double fps, int frames, Each each) {
+  const absl::Duration period = absl::Seconds(1 / fps);
+  absl::Time next = absl::Now();
+  for (int k = 0; k < frames; ++k) {
+    absl::SleepFor(next - absl::Now());
+    next += period;
+    if (!each(k)) return;
+  }
+}
+
+// One stream sending a frame every 1/fps s, each once the last is answered; the latency of
+// each frame, and of frame k's problem, requests[k % size].
+std::vector<double> PacedStreamMs(const std::string& address,
+                                  const std::vector<v1::SolveRequest>& requests, double fps,
+                                  int frames, int* errors) {
+  auto stub = StubFor(address);
+  grpc::ClientContext context;
+  auto stream = stub->StreamPoses(&context);
+  std::vector<double> latencies;
+  AtPace(fps, frames, [&](int k) {
+    v1::PoseFrame frame;
+    frame.set_sequence(k + 1);
+    *frame.mutable_request() = requests[k % requests.size()];
+    const absl::Time sent = absl::Now();
+    v1::PoseResult result;
+    if (!stream->Write(frame) || !stream->Read(&result)) {
+      ++*errors;
+      return false;
+    }
+    latencies.push_back(MsSince(sent));
+    if (result.status().code() != 0 || result.sequence() != static_cast<uint64_t>(k + 1)) ++*errors;
+    return true;
+  });
+  stream->WritesDone();
+  if (!stream->Finish().ok()) ++*errors;
+  return latencies;
+}
+
+// The same frames solved in process at the same pace: frame k every 1/fps s.
+std::vector<double> PacedInProcessMs(const backends::PoseBackend& backend,
+                                     const std::vector<eval::PnPInstance>& instances, double fps,
+                                     int frames, int* errors) {
+  std::vector<double> latencies;
+  AtPace(fps, frames, [&](int k) {
+    const absl::Time begin = absl::Now();
+    if (!backend.Solve(instances[k % instances.size()].problem, 1).ok()) ++*errors;
+    latencies.push_back(MsSince(begin));
+    return true;
+  });
+  return latencies;
+}
+
+// Streams at 30 frames/s: the daemon's per-frame latency over the in-process solve of the same
+// frame at the same pace (a robot's solves wake from the same idle gaps), beside the bare
+// echo's stream latency at that rate.
+void PrintPacedStreams(const std::string& label, const backends::PoseBackend& backend,
+                       const std::vector<eval::PnPInstance>& instances,
+                       const std::string& daemon_address, const std::string& echo_address,
+                       const std::vector<v1::SolveRequest>& requests, int* errors) {
+  constexpr double kFps = 30;
+  constexpr int kFrames = 150;
+  const std::vector<double> in_process =
+      PacedInProcessMs(backend, instances, kFps, kFrames, errors);
+  const std::vector<double> daemon = PacedStreamMs(daemon_address, requests, kFps, kFrames, errors);
+  const std::vector<double> echo = PacedStreamMs(echo_address, requests, kFps, kFrames, errors);
+  std::vector<double> over_in_process;
+  for (size_t k = 0; k < daemon.size() && k < in_process.size(); ++k) {
+    over_in_process.push_back(daemon[k] - in_process[k]);
+  }
+  const double solve_p50 = PercentileOf(in_process, 0.5);
+  std::printf(
+      "%s, one stream at %.0f frames/s, %d frames: per-frame overhead over the same frames solved "
+      "in process at that pace, p50 %.3f ms (p99 %.3f) = %.1f%% of their p50 solve of %.3f ms "
+      "(target <= 5%%); the bare echo's stream at the same rate: p50 %.3f ms\n",
+      label.c_str(), kFps, kFrames, PercentileOf(over_in_process, 0.5),
+      PercentileOf(over_in_process, 0.99), 100 * PercentileOf(over_in_process, 0.5) / solve_p50,
+      solve_p50, PercentileOf(echo, 0.5));
+}
+
+// One stream at the maximum rate (frames back to back, window 8) against the same frames in
+// process on 2 threads, in 5 alternating blocks so that this VM's drift falls on both alike:
+// the per-frame overhead is the median over blocks of (in-process rate / stream rate) - 1.
+// Returns the errors and lost frames.
+int PrintMaxRateStream(const std::string& label, const backends::PoseBackend& backend,
+                       const std::vector<eval::PnPInstance>& instances, const std::string& address,
+                       const std::vector<v1::SolveRequest>& requests, int frames) {
+  constexpr int kBlocks = 5;
+  const int per_block = std::max(16, frames / kBlocks);
+  Streams(address, requests, 1, 100);  // warm-up: the channel's flow-control windows
+  std::vector<double> overheads, stream_rates, in_process_rates;
+  int errors = 0;
+  for (int b = 0; b < kBlocks; ++b) {
+    const Figures in2 = InProcess(backend, instances, 2, per_block);
+    const Figures s1 = Streams(address, requests, 1, per_block);
+    errors += s1.errors + s1.lost + in2.errors;
+    in_process_rates.push_back(in2.PerSecond());
+    stream_rates.push_back(s1.PerSecond());
+    overheads.push_back(in2.PerSecond() / s1.PerSecond() - 1);
+  }
+  std::printf(
+      "%s, one stream at the maximum rate (back to back, window 8), %d blocks of %d frames "
+      "alternating with the same frames in process on 2 threads: median %.1f frames/s against "
+      "%.1f; per-frame overhead, median over blocks %.1f%% (range %.1f%% .. %.1f%%; target <= "
+      "5%%)\n",
+      label.c_str(), kBlocks, per_block, PercentileOf(stream_rates, 0.5),
+      PercentileOf(in_process_rates, 0.5), 100 * PercentileOf(overheads, 0.5),
+      100 * *std::min_element(overheads.begin(), overheads.end()),
+      100 * *std::max_element(overheads.begin(), overheads.end()));
+  return errors;
+}
+
+// The lean request path with opencv-epnp: 2 workers each in two daemons, one with inline runs
+// (the default) and one without, beside a bare echo server. Returns the errors it saw.
+int LeanPath(int rounds, int stream_frames) {
+  const std::string backend_name = "opencv-epnp";
+  const std::vector<eval::PnPInstance> instances = eval::RandomCubeInstances(25, 16, 1025);
+  std::vector<v1::SolveRequest> requests;
+  for (const auto& instance : instances) {
+    requests.push_back(ToRequest(instance.problem, backend_name, ""));
+  }
+  auto local = *backends::MakeBackend(backend_name, {});
+  auto start_daemon = [&](double inline_max_ms) {
+    server::DaemonConfig config;
+    config.listen = "127.0.0.1:0";
+    config.metrics_listen = "";
+    config.backends = {{.name = backend_name, .workers = 2, .serves_any = true}};
+    config.inline_max_ms = inline_max_ms;
+    return *server::Daemon::Start(config);
+  };
+  auto inline_daemon = start_daemon(server::DaemonConfig{}.inline_max_ms);
+  auto queued_daemon = start_daemon(0);
+  BareEcho echo_service;
+  std::string echo_address;
+  std::unique_ptr<grpc::Server> echo_server = StartBareEcho(echo_service, echo_address);
+
+  int errors = 0;
+  const std::vector<LeanRound> lean =
+      LeanRounds(*local, instances, requests, echo_address,
+                 {inline_daemon->address(), queued_daemon->address()}, rounds, &errors);
+  std::vector<double> in_process, echo, through[2], over_echo[2];
+  for (const LeanRound& round : lean) {
+    in_process.push_back(round.in_process_ms);
+    echo.push_back(round.echo_ms);
+    for (int d = 0; d < 2; ++d) {
+      through[d].push_back(round.daemon_ms[d]);
+      over_echo[d].push_back(round.daemon_ms[d] - round.echo_ms - round.in_process_ms);
+    }
+  }
+  std::printf(
+      "The lean request path: %s, N = 25, 30%% outliers, 1 client, %d rounds of (in process, bare "
+      "echo, SolvePnP inline on, SolvePnP inline off) on the same problem\n\n",
+      backend_name.c_str(), rounds);
+  std::printf("| %-44s | %8s | %8s |\n", "path", "p50 ms", "p99 ms");
+  std::printf("|----------------------------------------------|----------|----------|\n");
+  auto row = [](const char* label, const std::vector<double>& ms) {
+    std::printf("| %-44s | %8.3f | %8.3f |\n", label, PercentileOf(ms, 0.5),
+                PercentileOf(ms, 0.99));
+  };
+  row("in process", in_process);
+  row("bare unary echo (daemon's server settings)", echo);
+  row("SolvePnP, daemon (inline runs on: default)", through[0]);
+  row("SolvePnP, daemon (queue.inline_max_ms 0)", through[1]);
+  std::printf("\n");
+  for (int d = 0; d < 2; ++d) {
+    std::printf(
+        "%s: the daemon's overhead over the bare RPC, p50 of per-round (SolvePnP - echo - in "
+        "process): %.3f ms (p99 %.3f; target <= 0.15, moonshot <= 0.05); end to end / in "
+        "process, p50s: %.3f (target <= 1.2)\n",
+        d == 0 ? "Inline runs on" : "Inline runs off", PercentileOf(over_echo[d], 0.5),
+        PercentileOf(over_echo[d], 0.99),
+        PercentileOf(through[d], 0.5) / PercentileOf(in_process, 0.5));
+  }
+  std::printf("\n");
+  PrintPacedStreams(backend_name, *local, instances, inline_daemon->address(), echo_address,
+                    requests, &errors);
+  if (stream_frames > 0) {
+    errors += PrintMaxRateStream(backend_name, *local, instances, inline_daemon->address(),
+                                 requests, stream_frames);
+  }
+  std::printf("\n");
+  echo_server->Shutdown();
+  inline_daemon->Shutdown();
+  queued_daemon->Shutdown();
+  return errors;
+}
+
 // The bare RPC on this machine, in ms (after 50 warm-up calls): ListBackends touches no queue
 // and no solver.
 std::vector<double> BareRpcMs(const std::string& address) {
@@ -264,12 +555,16 @@ int main(int argc, char** argv) {
   int requests = 400;
   std::string backend = "cpu";
   int n = 25;
+  int lean_rounds = 1000;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--requests")) requests = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--lean-rounds")) lean_rounds = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--backend")) backend = argv[i + 1];
     if (!std::strcmp(argv[i], "--n")) n = std::atoi(argv[i + 1]);
   }
   const int workers = 2;  // the reference machine's cores
+  const int lean_errors = lean_rounds > 0 ? LeanPath(lean_rounds, requests) : 0;
+  if (lean_errors > 0) std::fprintf(stderr, "lean path: %d errors\n", lean_errors);
   const std::vector<eval::PnPInstance> instances = eval::RandomCubeInstances(n, 16, 1025);
   std::vector<v1::SolveRequest> wire;
   for (const auto& instance : instances) wire.push_back(ToRequest(instance.problem, backend, ""));
@@ -318,6 +613,21 @@ int main(int argc, char** argv) {
 
   const std::vector<double> rpc_ms = BareRpcMs(daemon->address());
   PrintSummary({in1, in2, u1, u8, u64, s1, s8}, rpc_ms, workers);
+  BareEcho echo_service;
+  std::string echo_address;
+  std::unique_ptr<grpc::Server> echo_server = StartBareEcho(echo_service, echo_address);
+  int paced_errors = 0;
+  if (requests > 0) {
+    std::printf("\n");
+    PrintPacedStreams(backend, *local, instances, daemon->address(), echo_address, wire,
+                      &paced_errors);
+    paced_errors +=
+        PrintMaxRateStream(backend, *local, instances, daemon->address(), wire, requests);
+  }
+  echo_server->Shutdown();
   daemon->Shutdown();
-  return (u64.errors + u64.lost + u8.errors + u8.lost + s8.errors + s8.lost) == 0 ? 0 : 1;
+  return (lean_errors + paced_errors + u64.errors + u64.lost + u8.errors + u8.lost + s8.errors +
+          s8.lost) == 0
+             ? 0
+             : 1;
 }

@@ -105,7 +105,7 @@ bool AccessQueue::HasPool(const std::string& name) const {
   return false;
 }
 
-absl::StatusOr<JobId> AccessQueue::Submit(JobSpec spec, JobCallback done) {
+absl::Status AccessQueue::CheckSpec(const JobSpec& spec, absl::Time now) const {
   if (!spec.run) return absl::InvalidArgumentError("a job needs a run function");
   if (spec.priority < 1 || spec.priority > options_.priority_levels) {
     return absl::InvalidArgumentError(
@@ -114,8 +114,13 @@ absl::StatusOr<JobId> AccessQueue::Submit(JobSpec spec, JobCallback done) {
   if (!(spec.weight > 0) || spec.weight > 1e6) {
     return absl::InvalidArgumentError("client weight must be in (0, 1e6]");
   }
-  const absl::Time now = absl::Now();
   if (spec.deadline <= now) return absl::DeadlineExceededError("deadline passed before queueing");
+  return absl::OkStatus();
+}
+
+absl::StatusOr<JobId> AccessQueue::Submit(JobSpec spec, JobCallback done) {
+  const absl::Time now = absl::Now();
+  if (absl::Status checked = CheckSpec(spec, now); !checked.ok()) return checked;
   auto job = std::make_unique<Job>();
   {
     base::MutexLock lock(&mu_);
@@ -165,6 +170,61 @@ absl::StatusOr<JobId> AccessQueue::Submit(JobSpec spec, JobCallback done) {
     deadline_cv_.SignalAll();
     return id;
   }
+}
+
+std::optional<JobEnd> AccessQueue::RunInlineIfIdle(JobSpec& spec) {
+  const absl::Time now = absl::Now();
+  if (options_.inline_max_ms <= 0 || !CheckSpec(spec, now).ok()) return std::nullopt;
+  const bool any = spec.backend.empty() || spec.backend == kAnyBackend;
+  Job job;
+  Pool* pool = nullptr;
+  {
+    base::MutexLock lock(&mu_);
+    if (draining_ || queued_ > 0) return std::nullopt;
+    for (auto& candidate : pools_) {
+      const bool named = candidate->config.name == spec.backend;
+      if (!named && !(any && candidate->config.serves_any)) continue;
+      if (candidate->computing < candidate->config.workers && candidate->recent_run_ms >= 0 &&
+          candidate->recent_run_ms <= options_.inline_max_ms) {
+        pool = candidate.get();
+        break;
+      }
+      if (named) break;
+    }
+    if (pool == nullptr) return std::nullopt;
+    if (any) spec.backend = kAnyBackend;
+    job.id = next_id_++;
+    job.spec = std::move(spec);
+    job.admitted = now;
+    ++pool->busy;
+    ++pool->computing;
+    ++pool->running;
+    ++running_;
+    running_jobs_[job.id] = &job;
+  }
+  JobEnd end = RunJob(*pool, job, 1);
+  end.inline_run = true;
+  base::MutexLock lock(&mu_);
+  CountRun(*pool, end);
+  --pool->running;
+  running_jobs_.erase(job.id);
+  --pool->busy;
+  --pool->computing;
+  --running_;
+  idle_cv_.SignalAll();
+  // Jobs that arrived meanwhile may have found every worker busy, this one's place included.
+  if (queued_ > 0) work_cv_.SignalAll();
+  return end;
+}
+
+void AccessQueue::CountRun(Pool& pool, const JobEnd& end) {
+  pool.busy_seconds += end.run_ms / 1e3;
+  if (end.pool.empty()) return;
+  ++pool.completed;
+  constexpr double kWeight = 0.25;  // of the newest run: a few jobs adapt it
+  pool.recent_run_ms = pool.recent_run_ms < 0
+                           ? end.run_ms
+                           : (1 - kWeight) * pool.recent_run_ms + kWeight * end.run_ms;
 }
 
 void AccessQueue::Unqueued(const Job& job) {
@@ -352,9 +412,12 @@ void AccessQueue::WorkerLoop(Pool* pool) {
   while (true) {
     std::vector<std::unique_ptr<Job>> batch;
     while (!stopping_) {
-      if (std::unique_ptr<Job> job = TakeNext(*pool)) {
-        batch.push_back(std::move(job));
-        break;
+      // An inline run may hold this worker's place (RunInlineIfIdle).
+      if (pool->busy < pool->config.workers) {
+        if (std::unique_ptr<Job> job = TakeNext(*pool)) {
+          batch.push_back(std::move(job));
+          break;
+        }
       }
       work_cv_.Wait(&mu_);
     }
@@ -372,6 +435,7 @@ void AccessQueue::WorkerLoop(Pool* pool) {
       batch.push_back(std::move(more));
     }
     ++pool->busy;
+    ++pool->computing;
     pool->running += static_cast<int>(batch.size());
     for (const std::unique_ptr<Job>& job : batch) running_jobs_[job->id] = job.get();
     running_ += static_cast<int>(batch.size());
@@ -381,7 +445,8 @@ void AccessQueue::WorkerLoop(Pool* pool) {
     // The emulation runs the packed jobs one after another; on the chip they would run side by
     // side on disjoint cores (their chip figures say so).
     const int packed = static_cast<int>(batch.size());
-    for (std::unique_ptr<Job>& job : batch) {
+    for (size_t i = 0; i < batch.size(); ++i) {
+      std::unique_ptr<Job>& job = batch[i];
       JobEnd end;
       if (absl::Now() >= job->spec.deadline) {
         end = NotRun(absl::DeadlineExceededError("deadline passed while queued; not started"),
@@ -393,10 +458,10 @@ void AccessQueue::WorkerLoop(Pool* pool) {
       // (and a job answered is no longer running, though its worker may still be busy).
       {
         base::MutexLock stats(&mu_);
-        pool->busy_seconds += end.run_ms / 1e3;
-        if (!end.pool.empty()) ++pool->completed;
+        CountRun(*pool, end);
         --pool->running;
         running_jobs_.erase(job->id);
+        if (i + 1 == batch.size()) --pool->computing;  // from here it only calls back
       }
       job->done(std::move(end));
       job.reset();

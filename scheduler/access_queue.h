@@ -61,6 +61,10 @@ struct QueueOptions {
   int max_queued = 256;            // jobs waiting, all clients together
   int max_queued_per_client = 64;  // jobs waiting of one client identity
   int priority_levels = 3;         // levels 1..priority_levels
+  // RunInlineIfIdle runs a job on the caller's thread only when its pool's recent jobs took at
+  // most this long (a hand-off to a worker and the answer from there cost about 0.2 ms on the
+  // reference machine, a fifth of a classical solve); 0 turns inline runs off.
+  double inline_max_ms = 2;
 };
 
 // What a worker tells the job it runs.
@@ -101,6 +105,7 @@ struct JobEnd {
   double queue_ms = 0;
   double run_ms = 0;  // the run function's wall time
   int jobs_on_worker = 1;
+  bool inline_run = false;  // run by RunInlineIfIdle on the caller's thread
 };
 
 using JobCallback = std::function<void(JobEnd)>;
@@ -111,7 +116,7 @@ struct PoolState {
   std::string kind;
   std::string settings;
   int capacity = 0;
-  int busy = 0;     // workers running a batch
+  int busy = 0;     // workers running a batch (an inline run takes a worker's place)
   int running = 0;  // jobs taken by a worker whose caller has not yet been answered
   int queued = 0;   // jobs waiting that name this pool
   bool draining = false;
@@ -137,6 +142,15 @@ class AccessQueue {
   // unless fallback_to_cpu sends it to cpu). `done` is called exactly once iff this returns a
   // JobId.
   absl::StatusOr<JobId> Submit(JobSpec spec, JobCallback done) ABSL_LOCKS_EXCLUDED(mu_);
+
+  // Runs a job on the calling thread instead of a worker's, when that takes nothing from anyone:
+  // Submit would admit it, no job of any client waits, a worker of its pool is free or only
+  // calling back (the call takes that worker's place while it runs), and the pool's recent jobs
+  // took at most options().inline_max_ms. Returns how it ended, or nullopt with `spec` untouched:
+  // the caller then Submits it. While it runs it counts as a job running on its pool (Pools(),
+  // Drain wait for it); fallback jobs never run here. The caller must hold no lock that the
+  // run function takes.
+  std::optional<JobEnd> RunInlineIfIdle(JobSpec& spec) ABSL_LOCKS_EXCLUDED(mu_);
 
   // Withdraws a waiting job; its callback gets CANCELLED. False when it already started or
   // ended (its callback then comes, or came, from the worker); a running job is asked to stop
@@ -179,14 +193,23 @@ class AccessQueue {
   struct Pool {
     PoolConfig config;
     int busy = 0;
+    // Workers (and inline runs) whose jobs still run: busy less those only calling back, whose
+    // place an inline run may take.
+    int computing = 0;
     int running = 0;  // PoolState::running
     int queued = 0;
     double busy_seconds = 0;
     int64_t completed = 0;
+    // A moving average of its jobs' run time, which RunInlineIfIdle reads; < 0 until one ran.
+    double recent_run_ms = -1;
     std::vector<std::thread> threads;
   };
 
   AccessQueue(QueueOptions options, std::vector<PoolConfig> pools);
+  // Submit's checks of the spec alone (no lock needed).
+  absl::Status CheckSpec(const JobSpec& spec, absl::Time now) const;
+  // A job's bookkeeping on its pool after it ran, on a worker or inline.
+  void CountRun(Pool& pool, const JobEnd& end) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void WorkerLoop(Pool* pool) ABSL_LOCKS_EXCLUDED(mu_);
   void DeadlineLoop() ABSL_LOCKS_EXCLUDED(mu_);
   // The next job pool may run, removed from the queue, or null. With min_capacity > 1, only a

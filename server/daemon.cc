@@ -165,7 +165,8 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
   const backends::loihi2::HardwareProfile& profile = backends::loihi2::DefaultLoihi2Profile();
   scheduler::QueueOptions queue_options{.max_queued = config.max_queued,
                                         .max_queued_per_client = config.max_queued_per_client,
-                                        .priority_levels = config.priority_levels};
+                                        .priority_levels = config.priority_levels,
+                                        .inline_max_ms = config.inline_max_ms};
   auto solve_jobs = std::make_unique<SolveJobs>(std::move(pools.backends),
                                                 backends::loihi2::HostCpuPowerOf(profile));
   ASSIGN_OR_RETURN(std::unique_ptr<scheduler::AccessQueue> queue,
@@ -208,15 +209,7 @@ absl::Status Daemon::ServeMetrics() {
   return absl::OkStatus();
 }
 
-absl::Status Daemon::ServeGrpc() {
-  const DaemonConfig& config = config_;
-  ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials, Credentials(config));
-  grpc::EnableDefaultHealthCheckService(true);
-  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
-  grpc::ServerBuilder builder;
-  int port = 0;
-  builder.AddListeningPort(config.listen, credentials, &port);
-  builder.RegisterService(service_.get());
+void ApplyServerSettings(const DaemonConfig& config, grpc::ServerBuilder& builder) {
   builder.SetMaxReceiveMessageSize(config.max_message_bytes);
   builder.SetMaxSendMessageSize(config.max_message_bytes);
   // Robots on flaky links: detect dead peers within ~40 s, and accept clients' keepalive pings
@@ -228,6 +221,18 @@ absl::Status Daemon::ServeGrpc() {
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PING_STRIKES, 0);
   // A port another daemon holds is an error, not a silent share (gRPC's default on Linux).
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
+}
+
+absl::Status Daemon::ServeGrpc() {
+  const DaemonConfig& config = config_;
+  ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials, Credentials(config));
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  int port = 0;
+  builder.AddListeningPort(config.listen, credentials, &port);
+  builder.RegisterService(service_.get());
+  ApplyServerSettings(config, builder);
   server_ = builder.BuildAndStart();
   if (server_ == nullptr || port == 0) {
     return absl::UnavailableError(absl::StrCat("cannot listen on ", config.listen));

@@ -21,6 +21,10 @@
 
 namespace neuropose::server {
 
+// The settings of the daemon's gRPC server beside its port and services (message sizes,
+// keepalive, port reuse): service_bench builds its reference echo server with the same.
+void ApplyServerSettings(const DaemonConfig& config, grpc::ServerBuilder& builder);
+
 class Daemon {
  public:
   // Builds the backends and binds both ports. INVALID_ARGUMENT for a bad config (or TLS files

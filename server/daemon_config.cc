@@ -130,7 +130,7 @@ absl::Status ParseBackends(const json& backends, DaemonConfig& config) {
 absl::Status ParseQueue(const json& queue, DaemonConfig& config) {
   RETURN_IF_ERROR(OnlyKeys(queue, "queue",
                            {"max_queued", "max_queued_per_client", "priority_levels",
-                            "default_priority", "default_timeout_ms"}));
+                            "default_priority", "default_timeout_ms", "inline_max_ms"}));
   RETURN_IF_ERROR(ReadInt(queue, "max_queued", "queue.", 1, 1 << 20, config.max_queued));
   RETURN_IF_ERROR(
       ReadInt(queue, "max_queued_per_client", "queue.", 1, 1 << 20, config.max_queued_per_client));
@@ -138,6 +138,7 @@ absl::Status ParseQueue(const json& queue, DaemonConfig& config) {
   RETURN_IF_ERROR(ReadInt(queue, "default_priority", "queue.", 1, 16, config.default_priority));
   RETURN_IF_ERROR(ReadInt(queue, "default_timeout_ms", "queue.", 1, 24 * 3600 * 1000,
                           config.default_timeout_ms));
+  RETURN_IF_ERROR(ReadDouble(queue, "inline_max_ms", "queue.", 0, 1000, config.inline_max_ms));
   return absl::OkStatus();
 }
 

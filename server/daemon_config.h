@@ -48,6 +48,9 @@ struct DaemonConfig {
   int priority_levels = 3;
   int default_priority = 2;
   int default_timeout_ms = 30000;  // applies when the caller sets no shorter deadline
+  // A job whose pool's recent jobs took at most this long runs on the RPC's own thread when a
+  // worker is free and nothing waits (scheduler::QueueOptions::inline_max_ms); 0: never.
+  double inline_max_ms = 2;
   // Streams, and what one client may hold of them, so that no client can take what the others
   // need (docs/service.md, "Configuration": `streams.*`).
   int stream_max_in_flight = 8;  // frames read but not yet answered, per stream

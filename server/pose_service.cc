@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <deque>
 #include <map>
 #include <optional>
 #include <utility>
@@ -111,16 +112,22 @@ class SolveReactor final : public grpc::ServerUnaryReactor {
       return;
     }
     correspondences_ = static_cast<int>(admission->problem.points2d.size());
+    backends::SolveJob job{.problem = std::move(admission->problem),
+                           .seed = admission->seed,
+                           .network = admission->network};
+    // A fast job with a worker free and no one waiting is answered from this thread: no
+    // hand-off to a worker and back, and Finish before the handler returns, gRPC's cheapest.
+    if (std::optional<JobOutcome> outcome = service.SolveInlineIfIdle(admission->spec, job)) {
+      OnJobDone(*std::move(outcome));
+      return;
+    }
     scheduler::AccessQueue* queue = &service.queue();
     scheduler::JobId id = 0;
     bool cancel_now = false;
     {
       base::MutexLock lock(&mu_);
       absl::StatusOr<scheduler::JobId> submitted =
-          service.SubmitSolve(std::move(admission->spec),
-                              backends::SolveJob{.problem = std::move(admission->problem),
-                                                 .seed = admission->seed,
-                                                 .network = admission->network},
+          service.SubmitSolve(std::move(admission->spec), std::move(job),
                               [this](JobOutcome outcome) { OnJobDone(std::move(outcome)); });
       if (!submitted.ok()) {
         Reject(submitted.status());
@@ -314,6 +321,13 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
   // What a tracked stream follows, fixed by its first frame.
   enum class TrackedInput { kNone, kCorrespondences, kEvents };
 
+  // A tracked frame's job waiting for the stream's job before it (SubmitJob).
+  struct HeldJob {
+    uint64_t index = 0;
+    scheduler::JobSpec spec;
+    backends::SolveJob job;
+  };
+
   // The tracking checks of a correspondence frame (the first one fixes the stream's choice,
   // object and timing); on success the frame's job is tracked when the stream is.
   absl::Status CheckTracking(const geometry::PnPProblem& problem)
@@ -506,13 +520,56 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
       job.tracker = tracker_;
       if (frame_.has_t_us()) job.t_us = frame_.t_us();
     }
+    if (Paced()) {
+      if (std::optional<JobOutcome> outcome = service_.SolveInlineIfIdle(admission.spec, job)) {
+        AnswerJob(slot, *std::move(outcome));
+        return absl::OkStatus();
+      }
+    }
     return SubmitJob(index, slot, std::move(admission.spec), std::move(job));
   }
 
-  // Queues slot `index`'s job. The queue never calls back from inside Submit, so holding mu_
-  // here is safe.
+  // Whether the frame just read may run inline (AccessQueue::RunInlineIfIdle): every earlier
+  // frame's answer is out (its slot went to the writer), and this one came at least kPacedGap
+  // after the last answer went out, as from a sender that waits for each answer or sends at a
+  // camera's rate. A sender whose frames queue up in the transport gets them solved side by
+  // side on the pool's workers instead: inline, this thread would solve them one by one.
+  bool Paced() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    static constexpr absl::Duration kPacedGap = absl::Milliseconds(1);
+    return outstanding_jobs_ == 0 && slots_.size() == 1 &&
+           absl::Now() - last_answer_out_ >= kPacedGap;
+  }
+
+  // Queues slot `index`'s job; a tracked one waits while another of the stream's is out, so
+  // that each frame is solved from the pose its predecessor left in the track (frames sent
+  // back to back would otherwise run at once on the pool's workers, each predicted from an
+  // older pose). At most the stream's window of frames wait.
   absl::Status SubmitJob(uint64_t index, Slot& slot, scheduler::JobSpec spec,
                          backends::SolveJob job) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (slot.tracked && outstanding_jobs_ > 0) {
+      held_.push_back({.index = index, .spec = std::move(spec), .job = std::move(job)});
+      return absl::OkStatus();
+    }
+    return QueueJob(index, slot, std::move(spec), std::move(job));
+  }
+
+  // The next held tracked job, once none of the stream's is out; one that cannot be queued
+  // is answered with why, and the next is tried.
+  void SubmitHeld() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    while (outstanding_jobs_ == 0 && !held_.empty()) {
+      HeldJob next = std::move(held_.front());
+      held_.pop_front();
+      Slot& slot = slots_[next.index];
+      const absl::Status queued =
+          cancelled_ ? absl::CancelledError("the stream was cancelled")
+                     : QueueJob(next.index, slot, std::move(next.spec), std::move(next.job));
+      if (!queued.ok()) FailSlot(slot, queued);
+    }
+  }
+
+  // The queue never calls back from inside Submit, so holding mu_ here is safe.
+  absl::Status QueueJob(uint64_t index, Slot& slot, scheduler::JobSpec spec, backends::SolveJob job)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     ASSIGN_OR_RETURN(
         scheduler::JobId id,
         service_.SubmitSolve(std::move(spec), std::move(job), [this, index](JobOutcome outcome) {
@@ -533,24 +590,30 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
       --outstanding_jobs_;
       Slot& slot = slots_[index];
       slot.queued = false;
-      service_.metrics().RecordJob(outcome, slot.correspondences);
-      service_.metrics().RecordRequest(
-          "StreamPoses", outcome.pool.empty() ? kNoBackend : outcome.pool, outcome.result.status());
-      if (slot.stack && outcome.result.ok()) {
-        pipeline::InliersToLandmarks(slot.stack->used, outcome.result->inliers);
-      }
-      FillResult(outcome, absl::ToDoubleMilliseconds(absl::Now() - slot.start), slot.result);
-      if (slot.tracked && !outcome.track) slot.result.set_track(v1::LOST);  // it never ran
-      if (slot.stack) {
-        FillStackResult(*slot.stack, slot.result);
-        slot.stack.reset();  // its stack's bytes go back to the budgets once the job lets go too
-        service_.metrics().SetStackMemory(service_.stack_memory()->total_bytes());
-      }
-      slot.ready = true;
+      AnswerJob(slot, std::move(outcome));
+      SubmitHeld();
       TryWrite();
       finish = TakeFinish();
     }
     if (finish) Finish(*finish);
+  }
+
+  // Fills the slot's answer from its job's outcome and marks it ready to write.
+  void AnswerJob(Slot& slot, JobOutcome outcome) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    service_.metrics().RecordJob(outcome, slot.correspondences);
+    service_.metrics().RecordRequest(
+        "StreamPoses", outcome.pool.empty() ? kNoBackend : outcome.pool, outcome.result.status());
+    if (slot.stack && outcome.result.ok()) {
+      pipeline::InliersToLandmarks(slot.stack->used, outcome.result->inliers);
+    }
+    FillResult(outcome, absl::ToDoubleMilliseconds(absl::Now() - slot.start), slot.result);
+    if (slot.tracked && !outcome.track) slot.result.set_track(v1::LOST);  // it never ran
+    if (slot.stack) {
+      FillStackResult(*slot.stack, slot.result);
+      slot.stack.reset();  // its stack's bytes go back to the budgets once the job lets go too
+      service_.metrics().SetStackMemory(service_.stack_memory()->total_bytes());
+    }
+    slot.ready = true;
   }
 
   void StartReading() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
@@ -566,6 +629,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
     SerializeRaw(it->second.result, write_buffer_);
     slots_.erase(it);
     ++next_write_;
+    last_answer_out_ = absl::Now();
     writing_ = true;
     StartWrite(&write_buffer_);
   }
@@ -574,6 +638,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
   // mu_, so it is released around each call.
   void CancelQueued() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     cancelled_ = true;
+    held_.clear();  // nothing of them is queued, and the call ends CANCELLED
     std::vector<scheduler::JobId> queued;
     for (const auto& [index, slot] : slots_) {
       if (slot.queued) queued.push_back(slot.job);
@@ -632,6 +697,8 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
   uint64_t next_write_ ABSL_GUARDED_BY(mu_) = 0;
   int in_flight_ ABSL_GUARDED_BY(mu_) = 0;
   int outstanding_jobs_ ABSL_GUARDED_BY(mu_) = 0;
+  // Invariant: not empty only while outstanding_jobs_ > 0, whose completion submits them.
+  std::deque<HeldJob> held_ ABSL_GUARDED_BY(mu_);
   // Tracking (SolveOptions.track), decided by the stream's first frame.
   bool tracking_decided_ ABSL_GUARDED_BY(mu_) = false;
   std::shared_ptr<tracking::PoseTracker> tracker_ ABSL_GUARDED_BY(mu_);  // null: untracked
@@ -639,7 +706,8 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
   tracking::TrackedFrameChecks track_checks_ ABSL_GUARDED_BY(mu_);
   bool has_sequence_ ABSL_GUARDED_BY(mu_) = false;
   uint64_t last_sequence_ ABSL_GUARDED_BY(mu_) = 0;
-  absl::Time last_activity_ ABSL_GUARDED_BY(mu_);  // the last frame read, or the start
+  absl::Time last_activity_ ABSL_GUARDED_BY(mu_);    // the last frame read, or the start
+  absl::Time last_answer_out_ ABSL_GUARDED_BY(mu_);  // the last answer handed to the writer
   bool reading_ ABSL_GUARDED_BY(mu_) = false;
   bool writing_ ABSL_GUARDED_BY(mu_) = false;
   bool reads_done_ ABSL_GUARDED_BY(mu_) = false;

@@ -78,6 +78,11 @@ class PoseServiceImpl final : public PoseServiceBase {
                                                SolveCallback done) {
     return solve_jobs_->Submit(*queue_, std::move(spec), std::move(job), std::move(done));
   }
+  // Solves on the caller's thread when the queue allows (SolveJobs::RunInlineIfIdle); nullopt
+  // leaves `spec` and `job` for SubmitSolve.
+  std::optional<JobOutcome> SolveInlineIfIdle(scheduler::JobSpec& spec, backends::SolveJob& job) {
+    return solve_jobs_->RunInlineIfIdle(*queue_, spec, job);
+  }
   const backends::HostCpuPower& host_cpu_power() const { return solve_jobs_->power(); }
   ServiceMetrics& metrics() { return *metrics_; }
   int stream_window() const { return config_.stream_max_in_flight; }

@@ -149,6 +149,12 @@ ServiceMetrics::ServiceMetrics(const scheduler::AccessQueue* queue)
                     .Name("neuropose_fallbacks_total")
                     .Help("Jobs run on cpu instead of the backend they named, by that backend")
                     .Register(*registry_);
+  inline_jobs_ = &prometheus::BuildCounter()
+                      .Name("neuropose_inline_jobs_total")
+                      .Help(
+                          "Jobs run on the RPC's own thread, without a hand-off to a worker "
+                          "(queue.inline_max_ms), by backend")
+                      .Register(*registry_);
   active_streams_ = &prometheus::BuildGauge()
                          .Name("neuropose_active_streams")
                          .Help("StreamPoses calls open now")
@@ -189,6 +195,7 @@ void ServiceMetrics::RecordJob(const JobOutcome& outcome, int correspondences) {
   const prometheus::Labels labels = {{"backend", outcome.pool}};
   queue_wait_->Add(labels, kSeconds).Observe(outcome.queue_ms / 1e3);
   compute_->Add(labels, kSeconds).Observe(outcome.compute_ms / 1e3);
+  if (outcome.inline_run) inline_jobs_->Add(labels).Increment();
   if (outcome.fallback) {
     // The requested backend is a registry name (the service checks it), so the set is bounded.
     fallbacks_->Add({{"requested_backend", outcome.requested_backend}}).Increment();

@@ -55,6 +55,7 @@ class ServiceMetrics {
   prometheus::Family<prometheus::Counter>* energy_;
   prometheus::Family<prometheus::Histogram>* inlier_ratio_;
   prometheus::Family<prometheus::Counter>* fallbacks_;
+  prometheus::Family<prometheus::Counter>* inline_jobs_;
   prometheus::Gauge* active_streams_;
   prometheus::Family<prometheus::Counter>* budget_refusals_;
   prometheus::Gauge* stack_memory_;

@@ -29,11 +29,14 @@ struct JobOutcome {
   cost::Energy energy;
   // Jobs the worker took together (packed onto one emulated chip); 1 when alone.
   int jobs_on_worker = 1;
+  bool inline_run = false;  // run on the caller's thread (AccessQueue::RunInlineIfIdle)
   // A tracked frame's state (backends::SolveJobResult::track); unset when the job never ran.
   std::optional<tracking::TrackState> track;
 };
 
 using SolveCallback = std::function<void(JobOutcome)>;
+
+struct SolveJobState;
 
 class SolveJobs {
  public:
@@ -52,10 +55,17 @@ class SolveJobs {
   // as AccessQueue::Submit promises. Jobs with a front stage are never packed with others.
   absl::StatusOr<scheduler::JobId> Submit(scheduler::AccessQueue& queue, scheduler::JobSpec spec,
                                           backends::SolveJob job, SolveCallback done) const;
+  // Runs `job` on the caller's thread when the queue allows it (AccessQueue::RunInlineIfIdle).
+  // nullopt leaves `spec` and `job` as they were, for Submit.
+  std::optional<JobOutcome> RunInlineIfIdle(scheduler::AccessQueue& queue, scheduler::JobSpec& spec,
+                                            backends::SolveJob& job) const;
 
   const backends::HostCpuPower& power() const { return power_; }
 
  private:
+  // Sets spec's size and run function, which solves into `state`.
+  void Prepare(scheduler::JobSpec& spec, std::shared_ptr<SolveJobState> state) const;
+
   // Shared with every queued job, which may outlive this.
   std::shared_ptr<const Backends> backends_;
   backends::HostCpuPower power_;

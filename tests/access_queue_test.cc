@@ -8,11 +8,15 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include "absl/time/clock.h"
 
 namespace neuropose::scheduler {
 namespace {
@@ -445,6 +449,128 @@ TEST(AccessQueueTest, RejectsBadSpecs) {
   weightless.weight = 0;
   EXPECT_EQ(f.Queue(weightless, "p", [](JobEnd) {}).status().code(),
             absl::StatusCode::kInvalidArgument);
+}
+
+// Runs one instant job of `backend` through the queue, so that its pool has a run time that
+// RunInlineIfIdle can read.
+void ProveFast(Fixture& f, const std::string& backend, const std::string& id) {
+  f.Submit(id, Spec(backend, "warm-up"));
+  const absl::Time give_up = absl::Now() + absl::Seconds(10);
+  while (f.outcomes.Code(id) == absl::StatusCode::kUnknown && absl::Now() < give_up) {
+    absl::SleepFor(absl::Milliseconds(1));
+  }
+  ASSERT_EQ(f.outcomes.Code(id), absl::StatusCode::kOk);
+}
+
+// A pool whose jobs have not yet run has no run time: nothing runs inline until it has one.
+TEST(AccessQueueTest, InlineRunsOnlyOnPoolsWhoseRecentJobsWereFast) {
+  Fixture f({}, 1, false);
+  std::thread::id ran_on;
+  JobSpec spec = Spec("cpu", "a");
+  spec.run = [&](const RunContext&) { ran_on = std::this_thread::get_id(); };
+  EXPECT_FALSE(f.queue->RunInlineIfIdle(spec).has_value());
+  ASSERT_TRUE(spec.run) << "a job not run inline is left to Submit";
+  f.cpu->ReleaseAll();
+  ProveFast(f, "cpu", "warm-up");
+  const std::optional<JobEnd> end = f.queue->RunInlineIfIdle(spec);
+  ASSERT_TRUE(end.has_value());
+  EXPECT_TRUE(end->status.ok());
+  EXPECT_TRUE(end->inline_run);
+  EXPECT_EQ(end->pool, "cpu");
+  EXPECT_EQ(ran_on, std::this_thread::get_id());
+  EXPECT_EQ(f.queue->Pools().front().completed, 2);
+  EXPECT_EQ(f.queue->Pools().front().busy, 0);
+}
+
+TEST(AccessQueueTest, SlowPoolsAndAZeroLimitNeverRunInline) {
+  QueueOptions off;
+  off.inline_max_ms = 0;
+  Fixture f(off, 1, false);
+  f.cpu->ReleaseAll();
+  ProveFast(f, "cpu", "warm-up");
+  JobSpec spec = Spec("cpu", "a");
+  EXPECT_FALSE(f.queue->RunInlineIfIdle(spec).has_value());
+
+  Fixture slow({}, 1, false);
+  JobSpec sleeper = Spec("cpu", "a");
+  sleeper.run = [](const RunContext&) { absl::SleepFor(absl::Milliseconds(20)); };
+  ASSERT_TRUE(slow.queue->Submit(sleeper, slow.outcomes.For("slow")).ok());
+  slow.outcomes.AwaitCount(1);
+  EXPECT_FALSE(slow.queue->RunInlineIfIdle(spec).has_value()) << "its jobs take 20 ms";
+}
+
+// Nothing jumps the queue: with any job of any client waiting, even for another pool, the
+// job is queued as usual.
+TEST(AccessQueueTest, InlineRunsNeverJumpTheQueue) {
+  Fixture f({}, 1, true);
+  f.cpu->ReleaseAll();
+  ProveFast(f, "cpu", "warm-up");
+  f.Submit("chip running", Spec("loihi2", "b"));
+  f.chip->AwaitStarted(1);
+  f.Submit("chip waiting", Spec("loihi2", "b"));
+  JobSpec spec = Spec("cpu", "a");
+  EXPECT_FALSE(f.queue->RunInlineIfIdle(spec).has_value());
+  f.chip->ReleaseAll();
+  f.outcomes.AwaitCount(3);
+  EXPECT_TRUE(f.queue->RunInlineIfIdle(spec).has_value()) << "once nothing waits";
+  // Fallback jobs go through the queue, which reports the fallback.
+  Fixture lone({}, 1, false);
+  lone.cpu->ReleaseAll();
+  ProveFast(lone, "cpu", "warm-up");
+  JobSpec elsewhere = Spec("loihi2", "a");
+  elsewhere.fallback_to_cpu = true;
+  EXPECT_FALSE(lone.queue->RunInlineIfIdle(elsewhere).has_value());
+}
+
+// An inline run holds a worker's place: a job submitted meanwhile to a 1-worker pool waits for
+// it, and starts once it returns; Drain waits for it as for a worker's job.
+TEST(AccessQueueTest, AnInlineRunTakesAWorkersPlace) {
+  Fixture f({}, 1, false);
+  f.cpu->Release(1);
+  ProveFast(f, "cpu", "warm-up");
+  std::optional<JobEnd> inline_end;
+  std::thread caller([&] {
+    JobSpec spec = Work(Spec("cpu", "a"), "inline", f.gates);
+    inline_end = f.queue->RunInlineIfIdle(spec);
+  });
+  f.cpu->AwaitStarted(2);
+  EXPECT_EQ(f.queue->Pools().front().busy, 1);
+  f.Submit("queued", Spec("cpu", "b"));
+  absl::SleepFor(absl::Milliseconds(100));
+  EXPECT_EQ(f.cpu->started().size(), 2u) << "the queued job started beside the inline run";
+  std::atomic<bool> drained{false};
+  std::thread drainer([&] {
+    f.queue->Drain(absl::InfiniteFuture());
+    drained = true;
+  });
+  absl::SleepFor(absl::Milliseconds(50));
+  EXPECT_FALSE(drained.load());
+  f.cpu->Release(1);  // the inline run returns
+  caller.join();
+  ASSERT_TRUE(inline_end.has_value());
+  EXPECT_TRUE(inline_end->status.ok());
+  f.cpu->AwaitStarted(3);
+  EXPECT_EQ(f.cpu->started().back(), "queued");
+  f.cpu->ReleaseAll();
+  drainer.join();
+  EXPECT_EQ(f.outcomes.Code("queued"), absl::StatusCode::kOk);
+}
+
+// A worker that has run its job and is answering its caller computes nothing: a caller who
+// has heard back and sends again at once runs inline even on a 1-worker pool.
+TEST(AccessQueueTest, AnInlineRunMayTakeThePlaceOfAWorkerCallingBack) {
+  Fixture f({}, 1, false);
+  f.cpu->ReleaseAll();
+  ProveFast(f, "cpu", "warm-up");
+  std::promise<bool> ran_inline;
+  ASSERT_TRUE(f.queue
+                  ->Submit(Work(Spec("cpu", "a"), "queued", f.gates),
+                           [&](JobEnd) {
+                             JobSpec next = Spec("cpu", "a");
+                             ran_inline.set_value(f.queue->RunInlineIfIdle(next).has_value());
+                           })
+                  .ok());
+  EXPECT_TRUE(ran_inline.get_future().get());
 }
 
 }  // namespace

@@ -285,9 +285,49 @@ TEST(DaemonApiTest, StreamAnswersInOrderWithInBandErrors) {
   EXPECT_EQ(results[12].sequence(), 50u);
 }
 
+// A stream that waits for each answer (a camera's pace) gets its frames solved on the RPC's
+// own thread once the pool has a run time: the same answers, in order, without a hand-off.
+TEST(DaemonApiTest, PacedStreamFramesRunInlineWithTheSameAnswers) {
+  DaemonConfig config = TestConfig();
+  config.metrics_listen = "127.0.0.1:0";
+  config.inline_max_ms = 1000;  // whatever this machine's speed
+  auto daemon = StartDaemon(config);
+  ASSERT_NE(daemon, nullptr);
+  auto stub = StubFor(*daemon);
+  const std::vector<Frame> frames = SceneFrames(8, "opencv-epnp");
+  grpc::ClientContext context;
+  SetDeadline(context, 60000);
+  auto stream = stub->StreamPoses(&context);
+  for (int i = 0; i < static_cast<int>(frames.size()); ++i) {
+    v1::PoseFrame frame;
+    frame.set_sequence(i + 1);
+    *frame.mutable_request() = frames[i].request;
+    ASSERT_TRUE(stream->Write(frame));
+    v1::PoseResult result;
+    ASSERT_TRUE(stream->Read(&result));
+    EXPECT_EQ(result.sequence(), static_cast<uint64_t>(i + 1));
+    EXPECT_EQ(result.id(), "frame-" + std::to_string(i));
+    ASSERT_EQ(result.status().code(), 0) << result.status().message();
+    ExpectSameAsInProcess(frames[i].request, result);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));  // the next camera frame
+  }
+  stream->WritesDone();
+  ASSERT_TRUE(stream->Finish().ok());
+  const std::string text = HttpGet("http://" + daemon->metrics_address() + "/metrics");
+  // The first frame, before the pool had a run time, went through the queue.
+  EXPECT_NE(text.find(R"(neuropose_inline_jobs_total{backend="opencv-epnp"} 7)"), std::string::npos)
+      << text;
+  EXPECT_NE(
+      text.find(R"(neuropose_requests_total{backend="opencv-epnp",code="OK",rpc="StreamPoses"} 8)"),
+      std::string::npos);
+}
+
 TEST(DaemonMetricsTest, CountsRequestsByBackendAndStatusWithoutClientIds) {
   DaemonConfig config = TestConfig();
   config.metrics_listen = "127.0.0.1:0";
+  // Whatever this machine's speed: the first solve, with no run time yet, is queued; the next
+  // two run inline (a worker is free, nothing waits).
+  config.inline_max_ms = 1000;
   auto daemon = StartDaemon(config);
   ASSERT_NE(daemon, nullptr);
   ASSERT_FALSE(daemon->metrics_address().empty());
@@ -326,6 +366,8 @@ TEST(DaemonMetricsTest, CountsRequestsByBackendAndStatusWithoutClientIds) {
             std::string::npos);
   EXPECT_NE(text.find(R"(neuropose_compute_seconds_count{backend="opencv-epnp"} 3)"),
             std::string::npos);
+  EXPECT_NE(text.find(R"(neuropose_inline_jobs_total{backend="opencv-epnp"} 2)"), std::string::npos)
+      << text;
   EXPECT_NE(text.find(R"(neuropose_energy_joules_total{backend="opencv-epnp",source="modeled"})"),
             std::string::npos);
   EXPECT_NE(text.find(R"(neuropose_backend_capacity{backend="cpu"} 2)"), std::string::npos);

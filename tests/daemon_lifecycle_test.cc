@@ -90,13 +90,17 @@ TEST(DaemonLifecycleTest, BadConfigurationsAreRefused) {
   EXPECT_FALSE(
       ParseDaemonConfig(R"({"auth": {"tokens": [{"token": "short", "client": "a"}]}})").ok());
   EXPECT_FALSE(ParseDaemonConfig(R"({"tls": {"cert_file": "a.pem"}})").ok());
+  const absl::Status negative = ParseDaemonConfig(R"({"queue": {"inline_max_ms": -1}})").status();
+  EXPECT_NE(negative.message().find("queue.inline_max_ms"), std::string::npos) << negative;
   absl::StatusOr<DaemonConfig> good = ParseDaemonConfig(
       R"({"backends": [{"name": "cpu", "workers": 3, "settings": "fast"}],
-          "queue": {"max_queued": 10, "max_queued_per_client": 5}})");
+          "queue": {"max_queued": 10, "max_queued_per_client": 5, "inline_max_ms": 0}})");
   ASSERT_TRUE(good.ok()) << good.status();
   EXPECT_EQ(good->backends.size(), 1u);
   EXPECT_EQ(good->backends[0].workers, 3);
   EXPECT_EQ(good->max_queued, 10);
+  EXPECT_EQ(good->inline_max_ms, 0);
+  EXPECT_EQ(ParseDaemonConfig("{}")->inline_max_ms, 2) << "the default";
   DaemonConfig taken = TestConfig();
   auto first = StartDaemon(taken);
   ASSERT_NE(first, nullptr);

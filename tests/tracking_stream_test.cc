@@ -40,8 +40,6 @@ std::unique_ptr<Client> ConnectTo(const Daemon& daemon) {
 
 // Sends `problems` on a tracked stream of `backend`, each once the last is answered (a robot
 // at camera rate, whose solves are faster than its frames come), and returns every answer.
-// Frames sent at once may run at once on a pool's workers, each predicted from the last pose
-// answered before it (README, "Tracking a moving object").
 std::vector<Result> RunStream(Client& client, const std::string& backend,
                               const std::vector<Problem>& problems, bool track = true) {
   absl::StatusOr<std::unique_ptr<PoseStream>> stream =
@@ -96,6 +94,42 @@ TEST(TrackingStreamTest, TracksOneObjectOnEveryKindOfBackend) {
   const std::vector<Result> plain = RunStream(*client, "opencv-epnp", problems, false);
   ASSERT_EQ(plain.size(), frames.size());
   EXPECT_EQ(CountState(plain, v1::TRACK_STATE_UNSPECIFIED), static_cast<int>(frames.size()));
+}
+
+// Frames sent at once, to a pool of 2 workers, are solved one after another from the track
+// as frames sent in lockstep are: the same states and the same poses, frame by frame.
+TEST(TrackingStreamTest, FramesSentAtOnceAreTrackedAsInLockstep) {
+  DaemonConfig config = TestConfig();
+  config.backends = {{.name = "cpu", .workers = 2, .settings = "v2"}};
+  auto daemon = StartDaemon(config);
+  ASSERT_NE(daemon, nullptr);
+  auto client = ConnectTo(*daemon);
+  const std::vector<eval::SequenceFrame> frames = eval::SmoothSequence({.duration_s = 0.6}, 45);
+  std::vector<Problem> problems;
+  for (const eval::SequenceFrame& frame : frames) problems.push_back(ProblemOf(frame));
+  const std::vector<Result> lockstep = RunStream(*client, "cpu", problems);
+
+  absl::StatusOr<std::unique_ptr<PoseStream>> stream =
+      client->OpenStream({.solve = {.backend = "cpu", .seed = 1, .track = true}});
+  ASSERT_TRUE(stream.ok()) << stream.status();
+  std::thread sender([&] {
+    for (const Problem& problem : problems) EXPECT_TRUE((*stream)->Send(problem).ok());
+    EXPECT_TRUE((*stream)->CloseSend().ok());
+  });
+  std::vector<Result> at_once;
+  while (std::optional<Result> answer = (*stream)->Read()) at_once.push_back(*std::move(answer));
+  sender.join();
+  EXPECT_TRUE((*stream)->Finish().ok());
+  ASSERT_EQ(lockstep.size(), problems.size());
+  ASSERT_EQ(at_once.size(), problems.size());
+  for (size_t k = 0; k < problems.size(); ++k) {
+    ASSERT_TRUE(at_once[k].status.ok()) << k << ": " << at_once[k].status;
+    EXPECT_EQ(at_once[k].track, lockstep[k].track) << "frame " << k;
+    EXPECT_EQ(at_once[k].hypotheses, lockstep[k].hypotheses) << "frame " << k;
+    EXPECT_LT(geometry::RotationErrorDeg(at_once[k].rotation, lockstep[k].rotation), 1e-9)
+        << "frame " << k;
+  }
+  EXPECT_GE(CountState(at_once, v1::TRACKING), static_cast<int>(0.8 * problems.size()));
 }
 
 TEST(TrackingStreamTest, BadFramesGetInBandErrorsAndTheTrackGoesOn) {

@@ -118,7 +118,7 @@ run_service_demo() {
 # built. With debug info: the suppressions match gRPC's inlined header code by file name.
 readonly TSAN_TESTS=(access_queue_test solve_jobs_test daemon_api_test daemon_scheduling_test
   daemon_security_test daemon_lifecycle_test event_stream_test event_stream_fuzz_test
-  stream_hardening_test api_fuzz_replay_test client_test)
+  stream_hardening_test api_fuzz_replay_test client_test tracking_stream_test)
 run_tsan() {
   # clang++ for the lock-annotation check (thread_safety_test); the TSan build itself is GCC's.
   apt_install_missing clang
@@ -127,7 +127,7 @@ run_tsan() {
   cmake --build build-tsan -j "$JOBS" --target "${TSAN_TESTS[@]}" neuropose
   TSAN_OPTIONS="halt_on_error=1 ignore_noninstrumented_modules=1 report_mutex_bugs=0 suppressions=$PWD/tests/tsan.supp" \
     NEUROPOSE_TEST_TIME_SCALE=20 ctest --test-dir build-tsan --output-on-failure -j "$JOBS" \
-    -R 'AccessQueue|SolveJobs|Daemon|EventStream|StreamHardening|FaultyBackend|ClientTest|api_fuzz_replay|thread_safety'
+    -R 'AccessQueue|SolveJobs|Daemon|EventStream|StreamHardening|FaultyBackend|ClientTest|TrackingStream|api_fuzz_replay|thread_safety'
 }
 
 command="${1:-demo}"
