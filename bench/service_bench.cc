@@ -9,12 +9,15 @@
 #include <atomic>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <numeric>
+#include <random>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include <grpcpp/grpcpp.h>
+#include <unistd.h>
 
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
@@ -251,11 +254,16 @@ class BareEcho final : public v1::PoseService::CallbackService {
   }
 };
 
-// The echo server, with the daemon's server settings.
-std::unique_ptr<grpc::Server> StartBareEcho(BareEcho& service, std::string& address) {
+// The echo server, with the daemon's server settings, on a loopback port and, when
+// `unix_address` is given, on that Unix socket too.
+std::unique_ptr<grpc::Server> StartBareEcho(BareEcho& service, std::string& address,
+                                            const std::string& unix_address = "") {
   grpc::ServerBuilder builder;
   int port = 0;
   builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+  if (!unix_address.empty()) {
+    builder.AddListeningPort(unix_address, grpc::InsecureServerCredentials());
+  }
   builder.RegisterService(&service);
   server::ApplyServerSettings(server::DaemonConfig{}, builder);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
@@ -267,7 +275,7 @@ std::unique_ptr<grpc::Server> StartBareEcho(BareEcho& service, std::string& addr
 struct LeanRound {
   size_t instance = 0;
   double in_process_ms = 0;
-  double echo_ms = 0;
+  std::vector<double> echo_ms;    // per echo address
   std::vector<double> daemon_ms;  // per daemon address
 };
 
@@ -289,13 +297,17 @@ std::unique_ptr<v1::PoseService::Stub> StubFor(const std::string& address) {
 std::vector<LeanRound> LeanRounds(const backends::PoseBackend& backend,
                                   const std::vector<eval::PnPInstance>& instances,
                                   const std::vector<v1::SolveRequest>& requests,
-                                  const std::string& echo_address,
+                                  const std::vector<std::string>& echo_addresses,
                                   const std::vector<std::string>& daemon_addresses, int rounds,
                                   int* errors) {
-  auto echo = StubFor(echo_address);
-  std::vector<std::unique_ptr<v1::PoseService::Stub>> daemons;
+  std::vector<std::unique_ptr<v1::PoseService::Stub>> echoes, daemons;
+  for (const std::string& address : echo_addresses) echoes.push_back(StubFor(address));
   for (const std::string& address : daemon_addresses) daemons.push_back(StubFor(address));
+  std::vector<v1::PoseService::Stub*> stubs;  // the echoes, then the daemons
+  for (auto& stub : echoes) stubs.push_back(stub.get());
+  for (auto& stub : daemons) stubs.push_back(stub.get());
   std::vector<LeanRound> out;
+  std::mt19937 rng(17);
   const int warm_up = 50;
   for (int k = 0; k < warm_up + rounds; ++k) {
     LeanRound round{.instance = k % instances.size()};
@@ -304,8 +316,15 @@ std::vector<LeanRound> LeanRounds(const backends::PoseBackend& backend,
     const absl::Time begin = absl::Now();
     if (!backend.Solve(instances[round.instance].problem, 1).ok()) ++*errors;
     round.in_process_ms = MsSince(begin);
-    round.echo_ms = TimedSolvePnP(*echo, request, errors);
-    for (auto& stub : daemons) round.daemon_ms.push_back(TimedSolvePnP(*stub, request, errors));
+    // The calls in a new order each round: the first after the solve finds the machine's
+    // threads asleep and pays for their wake-ups, which a fixed order would charge to one path.
+    std::vector<double> ms(stubs.size(), 0.0);
+    std::vector<size_t> order(stubs.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::shuffle(order.begin(), order.end(), rng);
+    for (size_t i : order) ms[i] = TimedSolvePnP(*stubs[i], request, errors);
+    round.echo_ms.assign(ms.begin(), ms.begin() + static_cast<std::ptrdiff_t>(echoes.size()));
+    round.daemon_ms.assign(ms.begin() + static_cast<std::ptrdiff_t>(echoes.size()), ms.end());
     if (k >= warm_up) out.push_back(std::move(round));
   }
   return out;
@@ -425,8 +444,9 @@ int PrintMaxRateStream(const std::string& label, const backends::PoseBackend& ba
   return errors;
 }
 
-// The lean request path with opencv-epnp: 2 workers each in two daemons, one with inline runs
-// (the default) and one without, beside a bare echo server. Returns the errors it saw.
+// The lean request path with opencv-epnp: 2 workers each in three daemons, on loopback with
+// inline runs (the default) and without, and on a Unix socket with them, beside a bare echo
+// server on both transports. Returns the errors it saw.
 int LeanPath(int rounds, int stream_frames) {
   const std::string backend_name = "opencv-epnp";
   const std::vector<eval::PnPInstance> instances = eval::RandomCubeInstances(25, 16, 1025);
@@ -435,68 +455,88 @@ int LeanPath(int rounds, int stream_frames) {
     requests.push_back(ToRequest(instance.problem, backend_name, ""));
   }
   auto local = *backends::MakeBackend(backend_name, {});
-  auto start_daemon = [&](double inline_max_ms) {
+  const std::string socket_dir = absl::StrCat("/tmp/service_bench_", ::getpid());
+  std::filesystem::create_directories(socket_dir);
+  auto start_daemon = [&](const std::string& listen, double inline_max_ms) {
     server::DaemonConfig config;
-    config.listen = "127.0.0.1:0";
+    config.listen = listen;
     config.metrics_listen = "";
     config.backends = {{.name = backend_name, .workers = 2, .serves_any = true}};
     config.inline_max_ms = inline_max_ms;
     return *server::Daemon::Start(config);
   };
-  auto inline_daemon = start_daemon(server::DaemonConfig{}.inline_max_ms);
-  auto queued_daemon = start_daemon(0);
+  const double inline_on = server::DaemonConfig{}.inline_max_ms;
+  auto inline_daemon = start_daemon("127.0.0.1:0", inline_on);
+  auto queued_daemon = start_daemon("127.0.0.1:0", 0);
+  auto unix_daemon = start_daemon(absl::StrCat("unix:", socket_dir, "/daemon.sock"), inline_on);
   BareEcho echo_service;
   std::string echo_address;
-  std::unique_ptr<grpc::Server> echo_server = StartBareEcho(echo_service, echo_address);
+  const std::string unix_echo_address = absl::StrCat("unix:", socket_dir, "/echo.sock");
+  std::unique_ptr<grpc::Server> echo_server =
+      StartBareEcho(echo_service, echo_address, unix_echo_address);
 
   int errors = 0;
   const std::vector<LeanRound> lean =
-      LeanRounds(*local, instances, requests, echo_address,
-                 {inline_daemon->address(), queued_daemon->address()}, rounds, &errors);
-  std::vector<double> in_process, echo, through[2], over_echo[2];
+      LeanRounds(*local, instances, requests, {echo_address, unix_echo_address},
+                 {inline_daemon->address(), queued_daemon->address(), unix_daemon->address()},
+                 rounds, &errors);
+  // Each daemon against the echo on its own transport.
+  constexpr int kDaemons = 3;
+  const int echo_of[kDaemons] = {0, 0, 1};
+  const char* const names[kDaemons] = {"Loopback, inline runs on", "Loopback, inline runs off",
+                                       "Unix socket, inline runs on"};
+  std::vector<double> in_process, echo[2], through[kDaemons], over_echo[kDaemons];
   for (const LeanRound& round : lean) {
     in_process.push_back(round.in_process_ms);
-    echo.push_back(round.echo_ms);
-    for (int d = 0; d < 2; ++d) {
+    for (int e = 0; e < 2; ++e) echo[e].push_back(round.echo_ms[e]);
+    for (int d = 0; d < kDaemons; ++d) {
       through[d].push_back(round.daemon_ms[d]);
-      over_echo[d].push_back(round.daemon_ms[d] - round.echo_ms - round.in_process_ms);
+      over_echo[d].push_back(round.daemon_ms[d] - round.echo_ms[echo_of[d]] - round.in_process_ms);
     }
   }
   std::printf(
-      "The lean request path: %s, N = 25, 30%% outliers, 1 client, %d rounds of (in process, bare "
-      "echo, SolvePnP inline on, SolvePnP inline off) on the same problem\n\n",
+      "The lean request path: %s, N = 25, 30%% outliers, 1 client, %d rounds of (in process, then "
+      "in a shuffled order a bare echo on loopback and on a Unix socket and SolvePnP through each "
+      "daemon) on the same problem\n\n",
       backend_name.c_str(), rounds);
-  std::printf("| %-44s | %8s | %8s |\n", "path", "p50 ms", "p99 ms");
-  std::printf("|----------------------------------------------|----------|----------|\n");
+  std::printf("| %-52s | %8s | %8s |\n", "path", "p50 ms", "p99 ms");
+  std::printf("|------------------------------------------------------|----------|----------|\n");
   auto row = [](const char* label, const std::vector<double>& ms) {
-    std::printf("| %-44s | %8.3f | %8.3f |\n", label, PercentileOf(ms, 0.5),
+    std::printf("| %-52s | %8.3f | %8.3f |\n", label, PercentileOf(ms, 0.5),
                 PercentileOf(ms, 0.99));
   };
   row("in process", in_process);
-  row("bare unary echo (daemon's server settings)", echo);
-  row("SolvePnP, daemon (inline runs on: default)", through[0]);
-  row("SolvePnP, daemon (queue.inline_max_ms 0)", through[1]);
+  row("bare unary echo, loopback (daemon's server settings)", echo[0]);
+  row("bare unary echo, Unix socket", echo[1]);
+  row("SolvePnP, loopback (inline runs on: default)", through[0]);
+  row("SolvePnP, loopback (queue.inline_max_ms 0)", through[1]);
+  row("SolvePnP, Unix socket (inline runs on)", through[2]);
   std::printf("\n");
-  for (int d = 0; d < 2; ++d) {
+  for (int d = 0; d < kDaemons; ++d) {
     std::printf(
         "%s: the daemon's overhead over the bare RPC, p50 of per-round (SolvePnP - echo - in "
         "process): %.3f ms (p99 %.3f; target <= 0.15, moonshot <= 0.05); end to end / in "
         "process, p50s: %.3f (target <= 1.2)\n",
-        d == 0 ? "Inline runs on" : "Inline runs off", PercentileOf(over_echo[d], 0.5),
-        PercentileOf(over_echo[d], 0.99),
+        names[d], PercentileOf(over_echo[d], 0.5), PercentileOf(over_echo[d], 0.99),
         PercentileOf(through[d], 0.5) / PercentileOf(in_process, 0.5));
   }
   std::printf("\n");
   PrintPacedStreams(backend_name, *local, instances, inline_daemon->address(), echo_address,
                     requests, &errors);
+  PrintPacedStreams(backend_name + " (Unix socket)", *local, instances, unix_daemon->address(),
+                    unix_echo_address, requests, &errors);
   if (stream_frames > 0) {
     errors += PrintMaxRateStream(backend_name, *local, instances, inline_daemon->address(),
                                  requests, stream_frames);
+    errors += PrintMaxRateStream(backend_name + " (Unix socket)", *local, instances,
+                                 unix_daemon->address(), requests, stream_frames);
   }
   std::printf("\n");
   echo_server->Shutdown();
   inline_daemon->Shutdown();
   queued_daemon->Shutdown();
+  unix_daemon->Shutdown();
+  std::filesystem::remove_all(socket_dir);
   return errors;
 }
 

@@ -303,12 +303,16 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
     absl::StatusOr<sim::SimulationStats> stats = sim::SimulateStacks(
         sequence, sim_options, [&](const events::EventStack& stack, const sim::TruthRecord& t) {
           if (!failure.ok()) return;
-          if (t.start_t_us < hidden_until && t.t_us > hidden_from) {
+          if (options.occlusion_us > 0 && t.start_t_us < hidden_until && t.t_us > hidden_from) {
             ++report.occluded_stacks;
             for (ModelTally& tally : tallies) tally.Occluded(t.t_us);
             return;
           }
-          if (stack.events == 0) return;
+          if (stack.events == 0) {
+            // Not scored, but a stack a robot would have waited through.
+            for (ModelTally& tally : tallies) ++tally.stacks_since_occlusion;
+            return;
+          }
           ++report.stacks;
           distances.push_back(t.pose.t.norm());
           for (size_t k = 0; k < tallies.size() && failure.ok(); ++k) {

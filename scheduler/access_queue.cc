@@ -174,7 +174,9 @@ absl::StatusOr<JobId> AccessQueue::Submit(JobSpec spec, JobCallback done) {
 
 std::optional<JobEnd> AccessQueue::RunInlineIfIdle(JobSpec& spec) {
   const absl::Time now = absl::Now();
-  if (options_.inline_max_ms <= 0 || !CheckSpec(spec, now).ok()) return std::nullopt;
+  if (options_.inline_max_ms <= 0 || spec.size <= 0 || !CheckSpec(spec, now).ok()) {
+    return std::nullopt;
+  }
   const bool any = spec.backend.empty() || spec.backend == kAnyBackend;
   Job job;
   Pool* pool = nullptr;
@@ -184,8 +186,9 @@ std::optional<JobEnd> AccessQueue::RunInlineIfIdle(JobSpec& spec) {
     for (auto& candidate : pools_) {
       const bool named = candidate->config.name == spec.backend;
       if (!named && !(any && candidate->config.serves_any)) continue;
-      if (candidate->computing < candidate->config.workers && candidate->recent_run_ms >= 0 &&
-          candidate->recent_run_ms <= options_.inline_max_ms) {
+      const double per_size = candidate->recent_ms_per_size;
+      if (candidate->computing < candidate->config.workers && per_size >= 0 &&
+          per_size * spec.size <= options_.inline_max_ms) {
         pool = candidate.get();
         break;
       }
@@ -205,7 +208,7 @@ std::optional<JobEnd> AccessQueue::RunInlineIfIdle(JobSpec& spec) {
   JobEnd end = RunJob(*pool, job, 1);
   end.inline_run = true;
   base::MutexLock lock(&mu_);
-  CountRun(*pool, end);
+  CountRun(*pool, end, job.spec.size);
   --pool->running;
   running_jobs_.erase(job.id);
   --pool->busy;
@@ -217,14 +220,16 @@ std::optional<JobEnd> AccessQueue::RunInlineIfIdle(JobSpec& spec) {
   return end;
 }
 
-void AccessQueue::CountRun(Pool& pool, const JobEnd& end) {
+void AccessQueue::CountRun(Pool& pool, const JobEnd& end, int size) {
   pool.busy_seconds += end.run_ms / 1e3;
   if (end.pool.empty()) return;
   ++pool.completed;
+  if (size <= 0) return;
+  const double per_size = end.run_ms / size;
   constexpr double kWeight = 0.25;  // of the newest run: a few jobs adapt it
-  pool.recent_run_ms = pool.recent_run_ms < 0
-                           ? end.run_ms
-                           : (1 - kWeight) * pool.recent_run_ms + kWeight * end.run_ms;
+  pool.recent_ms_per_size = pool.recent_ms_per_size < 0
+                                ? per_size
+                                : (1 - kWeight) * pool.recent_ms_per_size + kWeight * per_size;
 }
 
 void AccessQueue::Unqueued(const Job& job) {
@@ -458,7 +463,7 @@ void AccessQueue::WorkerLoop(Pool* pool) {
       // (and a job answered is no longer running, though its worker may still be busy).
       {
         base::MutexLock stats(&mu_);
-        CountRun(*pool, end);
+        CountRun(*pool, end, job->spec.size);
         --pool->running;
         running_jobs_.erase(job->id);
         if (i + 1 == batch.size()) --pool->computing;  // from here it only calls back
@@ -542,7 +547,7 @@ std::vector<PoolState> AccessQueue::Pools() const {
                                .kind = pool->config.kind,
                                .settings = pool->config.settings,
                                .capacity = pool->config.workers,
-                               .busy = pool->busy,
+                               .busy = std::min(pool->busy, pool->config.workers),
                                .running = pool->running,
                                .queued = pool->queued,
                                .draining = draining_,

@@ -61,9 +61,10 @@ struct QueueOptions {
   int max_queued = 256;            // jobs waiting, all clients together
   int max_queued_per_client = 64;  // jobs waiting of one client identity
   int priority_levels = 3;         // levels 1..priority_levels
-  // RunInlineIfIdle runs a job on the caller's thread only when its pool's recent jobs took at
-  // most this long (a hand-off to a worker and the answer from there cost about 0.2 ms on the
-  // reference machine, a fifth of a classical solve); 0 turns inline runs off.
+  // RunInlineIfIdle runs a job on the caller's thread only when its pool's recent jobs predict
+  // at most this long for it (their run time per unit of JobSpec::size, times its size); 0
+  // turns inline runs off. A hand-off to a worker and the answer from its thread cost about
+  // 0.05 ms on the reference machine (docs/results.md), a twentieth of a classical solve.
   double inline_max_ms = 2;
 };
 
@@ -116,7 +117,9 @@ struct PoolState {
   std::string kind;
   std::string settings;
   int capacity = 0;
-  int busy = 0;     // workers running a batch (an inline run takes a worker's place)
+  // Workers running a batch; an inline run takes a worker's place (one that is only answering
+  // its caller may still be finishing beside it: never counted above capacity).
+  int busy = 0;
   int running = 0;  // jobs taken by a worker whose caller has not yet been answered
   int queued = 0;   // jobs waiting that name this pool
   bool draining = false;
@@ -146,10 +149,11 @@ class AccessQueue {
   // Runs a job on the calling thread instead of a worker's, when that takes nothing from anyone:
   // Submit would admit it, no job of any client waits, a worker of its pool is free or only
   // calling back (the call takes that worker's place while it runs), and the pool's recent jobs
-  // took at most options().inline_max_ms. Returns how it ended, or nullopt with `spec` untouched:
-  // the caller then Submits it. While it runs it counts as a job running on its pool (Pools(),
-  // Drain wait for it); fallback jobs never run here. The caller must hold no lock that the
-  // run function takes.
+  // predict at most options().inline_max_ms for one of its size (jobs of size 0, e.g. a solve
+  // with a front stage, never run here). Returns how it ended, or nullopt with `spec`
+  // untouched: the caller then Submits it. While it runs it counts as a job running on its pool
+  // (Pools(), Drain wait for it), until it returns, before its caller is answered; fallback
+  // jobs never run here. The caller must hold no lock that the run function takes.
   std::optional<JobEnd> RunInlineIfIdle(JobSpec& spec) ABSL_LOCKS_EXCLUDED(mu_);
 
   // Withdraws a waiting job; its callback gets CANCELLED. False when it already started or
@@ -200,8 +204,9 @@ class AccessQueue {
     int queued = 0;
     double busy_seconds = 0;
     int64_t completed = 0;
-    // A moving average of its jobs' run time, which RunInlineIfIdle reads; < 0 until one ran.
-    double recent_run_ms = -1;
+    // A moving average of its jobs' run time per unit of size, over the jobs with a size, which
+    // RunInlineIfIdle reads; < 0 until one ran.
+    double recent_ms_per_size = -1;
     std::vector<std::thread> threads;
   };
 
@@ -209,7 +214,7 @@ class AccessQueue {
   // Submit's checks of the spec alone (no lock needed).
   absl::Status CheckSpec(const JobSpec& spec, absl::Time now) const;
   // A job's bookkeeping on its pool after it ran, on a worker or inline.
-  void CountRun(Pool& pool, const JobEnd& end) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void CountRun(Pool& pool, const JobEnd& end, int size) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void WorkerLoop(Pool* pool) ABSL_LOCKS_EXCLUDED(mu_);
   void DeadlineLoop() ABSL_LOCKS_EXCLUDED(mu_);
   // The next job pool may run, removed from the queue, or null. With min_capacity > 1, only a

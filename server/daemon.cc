@@ -1,13 +1,19 @@
 #include "server/daemon.h"
 
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <memory>
 #include <thread>
 #include <vector>
 
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/notification.h"
 #include "backends/loihi2/chip_mapping.h"
@@ -70,6 +76,33 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const Daemo
 }
 
 // The host part of HOST:PORT, brackets kept for IPv6.
+// gRPC unlinks whatever file a Unix-socket address names before it binds, so a second daemon
+// on the path of a running one would take it over silently. A socket that still accepts a
+// connection is a running server's: UNAVAILABLE, as for a TCP port another daemon holds. One
+// that refuses is a dead one's, which gRPC may replace.
+absl::Status CheckUnixSocketFree(const std::string& listen) {
+  std::string path = listen.substr(std::strlen("unix:"));
+  if (absl::StartsWith(path, "//")) path = path.substr(2);  // unix:///abs/path
+  sockaddr_un address{};
+  if (path.empty() || path.size() >= sizeof(address.sun_path)) {
+    return absl::InvalidArgumentError(absl::StrCat("listen: the socket path of '", listen,
+                                                   "' must have 1..", sizeof(address.sun_path) - 1,
+                                                   " bytes"));
+  }
+  address.sun_family = AF_UNIX;
+  std::memcpy(address.sun_path, path.data(), path.size());
+  const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return absl::OkStatus();  // gRPC's bind reports what is wrong
+  const bool live =
+      ::connect(fd, reinterpret_cast<const sockaddr*>(&address), sizeof(address)) == 0;
+  ::close(fd);
+  if (live) {
+    return absl::UnavailableError(
+        absl::StrCat("cannot listen on ", listen, ": a running server holds that socket"));
+  }
+  return absl::OkStatus();
+}
+
 std::string HostOf(const std::string& address) {
   const size_t colon = address.rfind(':');
   return colon == std::string::npos ? address : address.substr(0, colon);
@@ -226,6 +259,8 @@ void ApplyServerSettings(const DaemonConfig& config, grpc::ServerBuilder& builde
 absl::Status Daemon::ServeGrpc() {
   const DaemonConfig& config = config_;
   ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials, Credentials(config));
+  const bool unix_socket = absl::StartsWith(config.listen, "unix:");
+  if (unix_socket) RETURN_IF_ERROR(CheckUnixSocketFree(config.listen));
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
@@ -237,7 +272,7 @@ absl::Status Daemon::ServeGrpc() {
   if (server_ == nullptr || port == 0) {
     return absl::UnavailableError(absl::StrCat("cannot listen on ", config.listen));
   }
-  address_ = absl::StrCat(HostOf(config.listen), ":", port);
+  address_ = unix_socket ? config.listen : absl::StrCat(HostOf(config.listen), ":", port);
   if (!config.health_listen.empty()) {
     // A server with no service of its own: the default health service is all it has.
     grpc::ServerBuilder health_builder;

@@ -248,7 +248,7 @@ absl::StatusOr<DaemonConfig> ParseDocument(const std::string& json_text,
 }  // namespace
 
 absl::Status ValidateDaemonConfig(const DaemonConfig& config) {
-  if (config.listen.empty()) return Bad("listen", "must be HOST:PORT");
+  if (config.listen.empty()) return Bad("listen", "must be HOST:PORT or unix:PATH");
   if (config.backends.empty()) return Bad("backends", "must name at least one backend");
   const std::vector<std::string> known = backends::BackendNames();
   std::set<std::string> seen;

@@ -19,7 +19,9 @@
 #include "server/daemon.h"
 
 ABSL_FLAG(std::string, config, "", "JSON config file (docs/service.md, 'Configuration')");
-ABSL_FLAG(std::string, listen, "", "HOST:PORT for gRPC; port 0 picks a free one (overrides)");
+ABSL_FLAG(std::string, listen, "",
+          "HOST:PORT for gRPC, port 0 picking a free one, or unix:PATH for a Unix socket "
+          "(overrides)");
 ABSL_FLAG(std::string, metrics_listen, "",
           "HOST:PORT for /metrics; port 0 picks a free one; 'off' disables (overrides)");
 ABSL_FLAG(std::string, health_listen, "",
@@ -126,7 +128,7 @@ int main(int argc, char** argv) {
   usage_config.version_string = [] { return std::string("neuroposed " NEUROPOSE_VERSION "\n"); };
   absl::SetFlagsUsageConfig(usage_config);
   absl::SetProgramUsageMessage(
-      "neuroposed [--config FILE] [--listen HOST:PORT] [--metrics-listen HOST:PORT]\n"
+      "neuroposed [--config FILE] [--listen HOST:PORT|unix:PATH] [--metrics-listen HOST:PORT]\n"
       "Serves neuropose.v1.PoseService; SIGTERM drains and stops. --helpfull lists all flags.");
   std::vector<std::string> args = DashesToUnderscores(argc, argv);
   std::vector<char*> arg_pointers;

@@ -321,11 +321,14 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
   // What a tracked stream follows, fixed by its first frame.
   enum class TrackedInput { kNone, kCorrespondences, kEvents };
 
-  // A tracked frame's job waiting for the stream's job before it (SubmitJob).
+  // A tracked frame's job waiting for the stream's job before it (SubmitJob), or an empty
+  // stack's miss, which the track hears of in the same order.
   struct HeldJob {
     uint64_t index = 0;
     scheduler::JobSpec spec;
     backends::SolveJob job;
+    std::optional<int64_t> missed_t_us;  // set: an empty stack, answered with `missed`
+    absl::Status missed;
   };
 
   // The tracking checks of a correspondence frame (the first one fixes the stream's choice,
@@ -454,16 +457,21 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
       info.set_end_t_us(done.end_t_us);
       if (done.stack != nullptr) info.set_events(static_cast<uint64_t>(done.stack->info().events));
       if (done.stack == nullptr) {
+        const absl::Status empty = absl::FailedPreconditionError(absl::StrCat(
+            done.last_index == done.first_index
+                ? absl::StrCat("stack ", done.first_index)
+                : absl::StrCat("stacks ", done.first_index, "..", done.last_index),
+            " (", done.start_t_us, "..", done.end_t_us, " us) had no events: no pose"));
         if (tracker_ && tracked_input_ == TrackedInput::kEvents) {
           // An empty stack: the object is out of view (or still); the track coasts, then ends.
+          // The track hears of it in order, after the stacks before it.
+          if (outstanding_jobs_ > 0) {
+            held_.push_back({.index = index, .missed_t_us = done.end_t_us, .missed = empty});
+            continue;
+          }
           slot.result.set_track(TrackStateToProto(tracker_->Missed(done.end_t_us)));
         }
-        FailSlot(slot,
-                 absl::FailedPreconditionError(absl::StrCat(
-                     done.last_index == done.first_index
-                         ? absl::StrCat("stack ", done.first_index)
-                         : absl::StrCat("stacks ", done.first_index, "..", done.last_index),
-                     " (", done.start_t_us, "..", done.end_t_us, " us) had no events: no pose")));
+        FailSlot(slot, empty);
         continue;
       }
       auto state = std::make_shared<StackJobState>();
@@ -560,6 +568,11 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
       HeldJob next = std::move(held_.front());
       held_.pop_front();
       Slot& slot = slots_[next.index];
+      if (next.missed_t_us) {
+        slot.result.set_track(TrackStateToProto(tracker_->Missed(*next.missed_t_us)));
+        FailSlot(slot, next.missed);
+        continue;
+      }
       const absl::Status queued =
           cancelled_ ? absl::CancelledError("the stream was cancelled")
                      : QueueJob(next.index, slot, std::move(next.spec), std::move(next.job));

@@ -451,10 +451,17 @@ TEST(AccessQueueTest, RejectsBadSpecs) {
             absl::StatusCode::kInvalidArgument);
 }
 
+// `spec` with a size, as the daemon's solves have (their correspondences): inline runs are
+// predicted from the run time per unit of size.
+JobSpec Sized(JobSpec spec, int size = 10) {
+  spec.size = size;
+  return spec;
+}
+
 // Runs one instant job of `backend` through the queue, so that its pool has a run time that
 // RunInlineIfIdle can read.
 void ProveFast(Fixture& f, const std::string& backend, const std::string& id) {
-  f.Submit(id, Spec(backend, "warm-up"));
+  f.Submit(id, Sized(Spec(backend, "warm-up")));
   const absl::Time give_up = absl::Now() + absl::Seconds(10);
   while (f.outcomes.Code(id) == absl::StatusCode::kUnknown && absl::Now() < give_up) {
     absl::SleepFor(absl::Milliseconds(1));
@@ -466,7 +473,7 @@ void ProveFast(Fixture& f, const std::string& backend, const std::string& id) {
 TEST(AccessQueueTest, InlineRunsOnlyOnPoolsWhoseRecentJobsWereFast) {
   Fixture f({}, 1, false);
   std::thread::id ran_on;
-  JobSpec spec = Spec("cpu", "a");
+  JobSpec spec = Sized(Spec("cpu", "a"));
   spec.run = [&](const RunContext&) { ran_on = std::this_thread::get_id(); };
   EXPECT_FALSE(f.queue->RunInlineIfIdle(spec).has_value());
   ASSERT_TRUE(spec.run) << "a job not run inline is left to Submit";
@@ -479,6 +486,11 @@ TEST(AccessQueueTest, InlineRunsOnlyOnPoolsWhoseRecentJobsWereFast) {
   EXPECT_EQ(end->pool, "cpu");
   EXPECT_EQ(ran_on, std::this_thread::get_id());
   EXPECT_EQ(f.queue->Pools().front().completed, 2);
+  // The worker that ran the warm-up may still be returning from its callback; then it is idle.
+  const absl::Time give_up = absl::Now() + absl::Seconds(10);
+  while (f.queue->Pools().front().busy != 0 && absl::Now() < give_up) {
+    absl::SleepFor(absl::Milliseconds(1));
+  }
   EXPECT_EQ(f.queue->Pools().front().busy, 0);
 }
 
@@ -488,11 +500,11 @@ TEST(AccessQueueTest, SlowPoolsAndAZeroLimitNeverRunInline) {
   Fixture f(off, 1, false);
   f.cpu->ReleaseAll();
   ProveFast(f, "cpu", "warm-up");
-  JobSpec spec = Spec("cpu", "a");
+  JobSpec spec = Sized(Spec("cpu", "a"));
   EXPECT_FALSE(f.queue->RunInlineIfIdle(spec).has_value());
 
   Fixture slow({}, 1, false);
-  JobSpec sleeper = Spec("cpu", "a");
+  JobSpec sleeper = Sized(Spec("cpu", "a"));
   sleeper.run = [](const RunContext&) { absl::SleepFor(absl::Milliseconds(20)); };
   ASSERT_TRUE(slow.queue->Submit(sleeper, slow.outcomes.For("slow")).ok());
   slow.outcomes.AwaitCount(1);
@@ -508,7 +520,7 @@ TEST(AccessQueueTest, InlineRunsNeverJumpTheQueue) {
   f.Submit("chip running", Spec("loihi2", "b"));
   f.chip->AwaitStarted(1);
   f.Submit("chip waiting", Spec("loihi2", "b"));
-  JobSpec spec = Spec("cpu", "a");
+  JobSpec spec = Sized(Spec("cpu", "a"));
   EXPECT_FALSE(f.queue->RunInlineIfIdle(spec).has_value());
   f.chip->ReleaseAll();
   f.outcomes.AwaitCount(3);
@@ -517,7 +529,7 @@ TEST(AccessQueueTest, InlineRunsNeverJumpTheQueue) {
   Fixture lone({}, 1, false);
   lone.cpu->ReleaseAll();
   ProveFast(lone, "cpu", "warm-up");
-  JobSpec elsewhere = Spec("loihi2", "a");
+  JobSpec elsewhere = Sized(Spec("loihi2", "a"));
   elsewhere.fallback_to_cpu = true;
   EXPECT_FALSE(lone.queue->RunInlineIfIdle(elsewhere).has_value());
 }
@@ -530,7 +542,7 @@ TEST(AccessQueueTest, AnInlineRunTakesAWorkersPlace) {
   ProveFast(f, "cpu", "warm-up");
   std::optional<JobEnd> inline_end;
   std::thread caller([&] {
-    JobSpec spec = Work(Spec("cpu", "a"), "inline", f.gates);
+    JobSpec spec = Work(Sized(Spec("cpu", "a")), "inline", f.gates);
     inline_end = f.queue->RunInlineIfIdle(spec);
   });
   f.cpu->AwaitStarted(2);
@@ -564,13 +576,32 @@ TEST(AccessQueueTest, AnInlineRunMayTakeThePlaceOfAWorkerCallingBack) {
   ProveFast(f, "cpu", "warm-up");
   std::promise<bool> ran_inline;
   ASSERT_TRUE(f.queue
-                  ->Submit(Work(Spec("cpu", "a"), "queued", f.gates),
+                  ->Submit(Work(Sized(Spec("cpu", "a")), "queued", f.gates),
                            [&](JobEnd) {
-                             JobSpec next = Spec("cpu", "a");
+                             JobSpec next = Sized(Spec("cpu", "a"));
                              ran_inline.set_value(f.queue->RunInlineIfIdle(next).has_value());
                            })
                   .ok());
   EXPECT_TRUE(ran_inline.get_future().get());
+}
+
+// The prediction scales with the job's size: a job 100 times the size of the pool's recent
+// ones is not run inline though they were quick, and a job without a size (a solve behind a
+// front stage, whose cost its size does not say) never is.
+TEST(AccessQueueTest, InlineRunsArePredictedFromTheJobsSize) {
+  QueueOptions options;
+  options.inline_max_ms = 50;
+  Fixture f(options, 1, false);
+  JobSpec measured = Sized(Spec("cpu", "a"), 10);
+  measured.run = [](const RunContext&) { absl::SleepFor(absl::Milliseconds(1)); };
+  ASSERT_TRUE(f.queue->Submit(measured, f.outcomes.For("measured")).ok());
+  f.outcomes.AwaitCount(1);
+  JobSpec large = Sized(Spec("cpu", "a"), 1000);  // >= 100 ms predicted
+  EXPECT_FALSE(f.queue->RunInlineIfIdle(large).has_value());
+  JobSpec unsized = Spec("cpu", "a");
+  EXPECT_FALSE(f.queue->RunInlineIfIdle(unsized).has_value());
+  JobSpec alike = Sized(Spec("cpu", "a"), 10);
+  EXPECT_TRUE(f.queue->RunInlineIfIdle(alike).has_value());
 }
 
 }  // namespace

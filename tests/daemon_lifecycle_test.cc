@@ -1,6 +1,12 @@
 // neuroposed end to end, its life cycle (graceful shutdown, refused configurations): a real daemon
 // on an ephemeral loopback port, real gRPC clients (tests/daemon_harness.h).
+#include <cstring>
+#include <filesystem>
+
+#include <sys/un.h>
+
 #include "tests/daemon_harness.h"
+#include "tests/temp_path.h"
 
 namespace neuropose::server {
 namespace {
@@ -106,6 +112,43 @@ TEST(DaemonLifecycleTest, BadConfigurationsAreRefused) {
   ASSERT_NE(first, nullptr);
   taken.listen = first->address();
   EXPECT_EQ(Daemon::Start(taken).status().code(), absl::StatusCode::kUnavailable);
+}
+
+// A robot on the daemon's own machine may use a Unix socket: the daemon serves there, refuses a
+// path that a running server holds (as a TCP port), takes over a dead server's socket file, and
+// removes its own when it shuts down.
+TEST(DaemonLifecycleTest, ServesOnAUnixSocket) {
+  const std::string path = ProcessTempPath("neuroposed.sock");
+  std::filesystem::remove(path);
+  {
+    // A dead server's socket: bound, closed, left on disk.
+    const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+    ASSERT_GE(fd, 0);
+    sockaddr_un address{};
+    address.sun_family = AF_UNIX;
+    ASSERT_LT(path.size(), sizeof(address.sun_path));
+    std::memcpy(address.sun_path, path.data(), path.size());
+    ASSERT_EQ(::bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof(address)), 0);
+    ::close(fd);
+  }
+  ASSERT_TRUE(std::filesystem::exists(path));
+  DaemonConfig config = TestConfig();
+  config.listen = "unix:" + path;
+  auto daemon = StartDaemon(config);
+  ASSERT_NE(daemon, nullptr);
+  EXPECT_EQ(daemon->address(), config.listen);
+  auto stub = StubFor(*daemon);
+  v1::PoseResult result;
+  const Frame frame = SceneFrames(1, "opencv-epnp")[0];
+  ASSERT_TRUE(Solve(*stub, frame.request, &result).ok());
+  ExpectSameAsInProcess(frame.request, result);
+
+  const absl::Status taken = Daemon::Start(config).status();
+  EXPECT_EQ(taken.code(), absl::StatusCode::kUnavailable) << taken;
+  EXPECT_NE(taken.message().find("running server"), std::string::npos) << taken;
+  ASSERT_TRUE(Solve(*stub, frame.request, &result).ok()) << "the first daemon lost its socket";
+  daemon->Shutdown();
+  EXPECT_FALSE(std::filesystem::exists(path)) << "the socket file outlived the daemon";
 }
 
 }  // namespace

@@ -30,6 +30,11 @@ if [ -f "$models/builtin-relu/model.json" ]; then
     "$work/relu.json" >/dev/null || fail "no ReLU row: $(head -c 800 "$work/relu.json")"
 fi
 
+# Without an occlusion no stack is hidden, not even one spanning the middle of a sequence.
+run --model builtin --compare "" --methods opencv-epnp --stride 3 --json "$work/whole.json" \
+  >/dev/null 2>"$work/err" || fail "eval pipeline --stride 3: $(cat "$work/err")"
+jq -e '.occluded_stacks == 0 and .stacks >= 8' "$work/whole.json" >/dev/null ||
+  fail "stacks hidden without an occlusion: $(jq -c '{stacks, occluded_stacks}' "$work/whole.json")"
 # An occlusion mid-sequence: the hidden stacks are counted apart, and each tracked solver (and
 # only those) has one re-acquisition figure per sequence.
 run --model builtin --compare "" --methods opencv-epnp --sequence_ms 600 --track \

@@ -223,6 +223,15 @@ TEST(TrackingStreamTest, EventStacksAreTracked) {
   for (const events::CdEvent& e : SceneEvents()) {
     events.push_back({.t_us = e.t_us, .x = e.x, .y = e.y, .on = e.polarity != 0});
   }
+  // The scene again after a second without events: the stacks between are empty, and the
+  // track hears of them after the stacks before them, which are still being solved.
+  const int64_t gap_us = events.back().t_us - events.front().t_us + 1'000'000;
+  const size_t scene_events = events.size();
+  for (size_t i = 0; i < scene_events; ++i) {
+    Event again = events[i];
+    again.t_us += gap_us;
+    events.push_back(again);
+  }
   auto stream =
       *client->OpenStream({.solve = {.backend = "cpu", .track = true}, .model = "testnet"});
   std::thread writer([&] {
@@ -234,12 +243,15 @@ TEST(TrackingStreamTest, EventStacksAreTracked) {
   writer.join();
   EXPECT_TRUE(stream->Finish().ok());
   ASSERT_FALSE(answers.empty());
+  int empty = 0;
   for (const Result& answer : answers) {
     // The test model is untrained: what matters is that every stack says where its pose
     // came from, and that only a stack without a pose is LOST.
     EXPECT_NE(answer.track, v1::TRACK_STATE_UNSPECIFIED);
     EXPECT_EQ(answer.track == v1::LOST, !answer.status.ok()) << answer.status;
+    empty += answer.status.message().find("had no events") != absl::string_view::npos;
   }
+  EXPECT_GE(empty, 1) << "the second without events gave no empty stack";
   std::filesystem::remove_all(models);
 }
 
