@@ -111,6 +111,7 @@ TrackState PoseTracker::Update(std::optional<int64_t> t_us,
     if (filter_ && SecondsSince(*filter_, t_us) > options_.coast_s) filter_.reset();
     return TrackState::kLost;
   }
+  if (filter_ && t_us && filter_->t_us && *t_us < *filter_->t_us) return posed;  // late
   geometry::Matrix6d measured = geometry::Matrix6d::Zero();
   if (uncertainty && uncertainty->covariance.allFinite()) {
     measured = uncertainty->covariance;
@@ -121,7 +122,6 @@ TrackState PoseTracker::Update(std::optional<int64_t> t_us,
   }
   // A singular measurement (exact data) would make S singular when the filter is certain too.
   measured += 1e-12 * geometry::Matrix6d::Identity();
-  if (filter_ && t_us && filter_->t_us && *t_us < *filter_->t_us) return posed;  // late
   const double dt = filter_ ? SecondsSince(*filter_, t_us) : 0;
   // After coast_s the motion model says nothing (Predict gave no prediction): start over.
   if (!filter_ || !t_us || !filter_->t_us || dt > options_.coast_s) {
