@@ -17,6 +17,21 @@ TEST(DaemonLifecycleTest, GracefulShutdownFinishesAcceptedWork) {
   auto daemon = StartDaemon(SlowCpuConfig());
   ASSERT_NE(daemon, nullptr);
   const std::vector<Frame> frames = SceneFrames(1, "cpu");
+  // An open, idle stream: it must be ended by the daemon, not left hanging. One answered frame
+  // shows that the daemon holds it: a stream gRPC has not yet handed to the service when the
+  // drain starts is failed CANCELLED by gRPC itself (grpc/grpc#41785), not by the daemon.
+  auto stream_stub = StubFor(*daemon);
+  grpc::ClientContext stream_context;
+  SetDeadline(stream_context, 60000);
+  auto stream = stream_stub->StreamPoses(&stream_context);
+  {
+    v1::PoseFrame frame;
+    *frame.mutable_request() = frames[0].request;
+    ASSERT_TRUE(stream->Write(frame));
+    v1::PoseResult answer;
+    ASSERT_TRUE(stream->Read(&answer));
+    ASSERT_EQ(answer.status().code(), 0) << answer.status().message();
+  }
   constexpr int kCalls = 4;
   std::vector<grpc::Status> statuses(kCalls);
   std::vector<std::thread> calls;
@@ -27,11 +42,6 @@ TEST(DaemonLifecycleTest, GracefulShutdownFinishesAcceptedWork) {
       statuses[i] = Solve(*stub, frames[0].request, &result, "r" + std::to_string(i));
     });
   }
-  // An open, idle stream: it must be ended by the daemon, not left hanging.
-  auto stream_stub = StubFor(*daemon);
-  grpc::ClientContext stream_context;
-  SetDeadline(stream_context, 60000);
-  auto stream = stream_stub->StreamPoses(&stream_context);
   // Every call must have reached the daemon before the drain starts (one running, the rest
   // queued): on a loaded machine the client threads can take seconds to get there, and a call
   // that arrives after the listener closed is rightly refused, which is not what this tests.
@@ -78,7 +88,10 @@ TEST(DaemonLifecycleTest, GracefulShutdownFinishesAcceptedWork) {
         << late_status.error_code() << " " << late_status.error_message();
   }
   for (auto& t : calls) t.join();
-  for (int i = 0; i < kCalls; ++i) EXPECT_TRUE(statuses[i].ok()) << statuses[i].error_message();
+  for (int i = 0; i < kCalls; ++i) {
+    EXPECT_TRUE(statuses[i].ok()) << "call " << i << ": " << statuses[i].error_code() << " "
+                                  << statuses[i].error_message();
+  }
   v1::PoseResult ignored;
   EXPECT_FALSE(stream->Read(&ignored));
   EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::UNAVAILABLE);
