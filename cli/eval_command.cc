@@ -42,6 +42,9 @@ ABSL_FLAG(std::string, compare, "auto",
           "eval pipeline: other models of the same object run on the same stacks, comma-separated "
           "(auto: MODEL-relu, the ReLU comparison network, when there is one; \"\": none)");
 ABSL_FLAG(int, sequences, 20, "eval pipeline: held-out simulated sequences");
+ABSL_FLAG(std::string, envelope, "",
+          "eval pipeline: the operating envelope the held-out sequences are drawn from "
+          "(sim/object_catalog.h, e.g. any-attitude; default: the model's own)");
 ABSL_FLAG(int, sequence_ms, 300, "eval pipeline: the length of each sequence (10..60000 ms)");
 ABSL_DECLARE_FLAG(bool, track);
 ABSL_FLAG(int, occlusion_ms, 0,
@@ -182,7 +185,11 @@ int RunEvalPipeline(const backends::BackendConfig& config) {
   std::vector<const pipeline::PoseModel*> models = {&*model};
   for (const pipeline::PoseModel& other : others) models.push_back(&other);
   // The held-out sequences are the model's object moving as its training data did.
-  absl::StatusOr<sim::SimObject> object = sim::LoadSimObject(model->scene, model->dataset);
+  // By default the model's own envelope (its object's default for a model that records none).
+  const std::string envelope =
+      absl::GetFlag(FLAGS_envelope).empty() ? model->envelope : absl::GetFlag(FLAGS_envelope);
+  absl::StatusOr<sim::SimObject> object =
+      sim::LoadSimObject(model->scene, model->dataset, envelope);
   if (!object.ok()) return Fail(std::string(object.status().message()));
   eval::PipelineExperimentOptions options;
   options.solvers =

@@ -107,6 +107,17 @@ absl::Status CheckRecordingFitsModel(const std::string& path, const pipeline::Po
   return absl::OkStatus();
 }
 
+// On stderr: where the model was trained to hold (sim/object_catalog.h's envelopes), so that
+// poses of a recording outside it are read as such.
+void ReportEnvelope(const pipeline::PoseModel& model) {
+  if (model.envelope.empty()) return;
+  const nlohmann::json& envelope =
+      model.spose.metadata.at("envelope");  // an object (LoadPoseModel)
+  std::fprintf(stderr, "neuropose pose: model %s was trained in its envelope %s: %s\n",
+               model.name.c_str(), model.envelope.c_str(),
+               envelope.value("description", std::string()).c_str());
+}
+
 // On stderr: the modeled chip SPose runs on, when it runs on loihi2.
 void ReportSPoseChip(const spose::SPoseExecutor& executor) {
   const auto* loihi = dynamic_cast<const backends::loihi2::SPoseLoihi2Executor*>(&executor);
@@ -217,6 +228,7 @@ int RunPose(const std::vector<std::string>& args) {
   if (!made.ok()) return Fail(std::string(made.status().message()));
   std::unique_ptr<spose::SPoseExecutor> executor = *std::move(made);
   ReportSPoseChip(*executor);
+  ReportEnvelope(*model);
 
   pipeline::StackPoseOptions options;
   options.threshold_px = absl::GetFlag(FLAGS_threshold);

@@ -14,6 +14,7 @@
 #include "eval/report_util.h"
 #include "geometry/metrics.h"
 #include "geometry/pose_covariance.h"
+#include "objects/symmetry.h"
 #include "pipeline/stack_pose.h"
 #include "sim/event_simulator.h"
 #include "sim/random_trajectory.h"
@@ -63,19 +64,24 @@ absl::Status CheckModelsFitObject(const std::vector<const pipeline::PoseModel*>&
 
 // One model's executor and what its stacks gave, per solver.
 struct ModelTally {
-  ModelTally(const pipeline::PoseModel& pose_model, size_t solvers)
+  ModelTally(const pipeline::PoseModel& pose_model, const objects::ObjectSymmetry& object_symmetry,
+             size_t solvers)
       : model(&pose_model),
+        symmetry(&object_symmetry),
         executor(std::make_unique<backends::cpu::SPoseCpuExecutor>(pose_model.spose.network)),
         rotation(solvers),
         translation(solvers),
         relative(solvers),
+        symmetric_rotation(solvers),
+        symmetric_relative(solvers),
         mahalanobis2(solvers),
         confidence(solvers),
         solved(solvers, 0),
         awaiting(solvers, false),
         awaiting_answer(solvers, false),
         reacquired_after(solvers),
-        answered_after(solvers) {}
+        answered_after(solvers),
+        labels(object_symmetry, pose_model.points3d) {}
 
   // SPose on the stack, its landmarks against the truth, then every solver on them. `example`,
   // when given, receives the stack's image and both landmark sets.
@@ -87,15 +93,17 @@ struct ModelTally {
     const backends::Stopwatch watch;
     ASSIGN_OR_RETURN(spose::SPoseOutput out, executor->Run(stack));
     ms += watch.ElapsedMs();
-    for (size_t l = 0; l < truth.points2d.size(); ++l) {
-      const Eigen::Vector2d& p = truth.points2d[l];
+    // A symmetric object's model finds the landmarks of the view's canonical copy.
+    const std::vector<Eigen::Vector2d> truth_points = labels.Of(truth.pose.R, truth.points2d);
+    for (size_t l = 0; l < truth_points.size(); ++l) {
+      const Eigen::Vector2d& p = truth_points[l];
       if (p.x() < 0 || p.y() < 0 || p.x() >= stack.width || p.y() >= stack.height) continue;
       landmark_errors.push_back((out.landmarks[l].point - p).norm());
     }
     if (example != nullptr) {
       example->image = SumImage(stack);
-      for (size_t l = 0; l < truth.points2d.size(); ++l) {
-        example->truth.emplace_back(truth.points2d[l].x(), truth.points2d[l].y());
+      for (size_t l = 0; l < truth_points.size(); ++l) {
+        example->truth.emplace_back(truth_points[l].x(), truth_points[l].y());
         example->predicted.emplace_back(out.landmarks[l].point.x(), out.landmarks[l].point.y());
       }
     }
@@ -114,22 +122,30 @@ struct ModelTally {
           Solve(m, *solvers[m], problem->problem, seed, truth.t_us, state);
       if (!result.ok()) continue;
       ++solved[m];
-      const double rotation_deg = geometry::RotationErrorDeg(result->pose.R, truth.pose.R);
+      // A pose is right or wrong up to the object's symmetry: nothing can tell its copies apart.
+      const geometry::Pose symmetric_truth =
+          objects::ClosestSymmetricTruth(*symmetry, result->pose, truth.pose);
+      const double symmetric_rotation_deg =
+          geometry::RotationErrorDeg(result->pose.R, symmetric_truth.R);
       if (awaiting_answer[m] && state != tracking::TrackState::kLost) {
         answered_after[m].push_back(stacks_since_occlusion);
         awaiting_answer[m] = false;
       }
-      if (awaiting[m] && state != tracking::TrackState::kLost && rotation_deg <= kWrongPoseDeg) {
+      if (awaiting[m] && state != tracking::TrackState::kLost &&
+          symmetric_rotation_deg <= kWrongPoseDeg) {
         reacquired_after[m].push_back(stacks_since_occlusion);
         awaiting[m] = false;
       }
-      rotation[m].push_back(rotation_deg);
+      rotation[m].push_back(geometry::RotationErrorDeg(result->pose.R, truth.pose.R));
+      symmetric_rotation[m].push_back(symmetric_rotation_deg);
+      symmetric_relative[m].push_back(
+          geometry::RelativeTranslationError(result->pose.t, symmetric_truth.t));
       translation[m].push_back(geometry::TranslationError(result->pose.t, truth.pose.t));
       relative[m].push_back(geometry::RelativeTranslationError(result->pose.t, truth.pose.t));
       confidence[m].push_back(result->uncertainty ? result->uncertainty->confidence : 0.0);
       if (result->uncertainty) {
         mahalanobis2[m].push_back(geometry::SquaredMahalanobis(
-            geometry::PoseError(truth.pose, result->pose), result->uncertainty->covariance));
+            geometry::PoseError(symmetric_truth, result->pose), result->uncertainty->covariance));
       }
     }
     return absl::OkStatus();
@@ -158,6 +174,10 @@ struct ModelTally {
       solver.relative_translation = Summarize(relative[m]);
       solver.median_rotation_deg = Median(rotation[m]);
       solver.median_relative_translation = Median(relative[m]);
+      solver.symmetric_rotation_deg = Summarize(symmetric_rotation[m]);
+      solver.median_symmetric_rotation_deg = Median(symmetric_rotation[m]);
+      solver.symmetric_relative_translation = Summarize(symmetric_relative[m]);
+      solver.median_symmetric_relative_translation = Median(symmetric_relative[m]);
       SummarizeUncertainty(m, solver);
       solver.reacquired_after = reacquired_after[m];
       solver.answered_after = answered_after[m];
@@ -207,6 +227,7 @@ struct ModelTally {
   }
 
   const pipeline::PoseModel* model;
+  const objects::ObjectSymmetry* symmetry;
   std::vector<std::unique_ptr<tracking::PoseTracker>> trackers;  // per solver; null: untracked
   std::unique_ptr<backends::cpu::SPoseCpuExecutor> executor;
   std::vector<double> landmark_errors;
@@ -222,7 +243,7 @@ struct ModelTally {
     int wrong = 0, wrong_flagged = 0, good = 0, good_lost = 0;
     for (size_t k = 0; k < rotation[m].size(); ++k) {
       const bool low = confidence[m][k] < kLowConfidence;
-      if (rotation[m][k] > kWrongPoseDeg) {
+      if (symmetric_rotation[m][k] > kWrongPoseDeg) {
         ++wrong;
         wrong_flagged += low;
       } else {
@@ -236,6 +257,8 @@ struct ModelTally {
   }
 
   std::vector<std::vector<double>> rotation, translation, relative;
+  // The same up to the object's symmetry (equal to the plain ones for an asymmetric object).
+  std::vector<std::vector<double>> symmetric_rotation, symmetric_relative;
   // Per solver, one entry per solved stack (confidence 0 without a covariance), and the
   // squared Mahalanobis errors of those with one.
   std::vector<std::vector<double>> mahalanobis2, confidence;
@@ -243,6 +266,7 @@ struct ModelTally {
   // The occlusion's account, per solver: waiting to re-acquire, and each sequence's figure.
   std::vector<bool> awaiting, awaiting_answer;
   std::vector<std::vector<int>> reacquired_after, answered_after;
+  objects::CanonicalLabels labels;
   int stacks_since_occlusion = 0;
   double ms = 0;
 };
@@ -272,7 +296,9 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
   }
   std::vector<ModelTally> tallies;
   tallies.reserve(models.size());
-  for (const pipeline::PoseModel* model : models) tallies.emplace_back(*model, solvers.size());
+  for (const pipeline::PoseModel* model : models) {
+    tallies.emplace_back(*model, object.symmetry, solvers.size());
+  }
   pipeline::StackPoseOptions pose_options;
   pose_options.threshold_px = options.threshold_px;
   pose_options.min_confidence = options.min_confidence;
@@ -281,6 +307,10 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
   PipelineReport report;
   report.sequences = options.sequences;
   report.occlusion_us = options.occlusion_us;
+  report.envelope = object.envelope.name;
+  report.envelope_description = object.envelope.description;
+  report.model_envelope = models.front()->envelope;
+  report.symmetry = objects::SymmetryKindName(object.symmetry.kind);
   std::vector<double> distances;
   std::mt19937_64 rng(options.seed);
   std::uniform_real_distribution<double> unit(0, 1);
@@ -338,12 +368,28 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
 }
 
 std::string PipelineTable(const PipelineReport& r) {
+  const bool symmetric = r.symmetry != "none";
   std::vector<std::vector<std::string>> rows = {{"pipeline", "solved", "rotation (deg)", "median",
                                                  "translation", "rel. transl.", "median", "cov95",
                                                  "wrong", "flagged", "good lost"}};
+  if (symmetric) {
+    rows[0].insert(rows[0].begin() + 4, {"rot. up to sym.", "median"});
+    rows[0].insert(rows[0].begin() + 10, {"rel. up to sym."});
+  }
   std::string header = absl::StrCat(r.stacks, " held-out stacks from ", r.sequences,
                                     " simulated sequences (mean distance ",
                                     absl::StrFormat("%.2f", r.mean_distance), ")\n");
+  absl::StrAppend(&header, "envelope ", r.envelope, ": ", r.envelope_description,
+                  r.model_envelope.empty() ? " (the model records none)"
+                  : r.model_envelope == r.envelope
+                      ? " (the model's own)"
+                      : absl::StrCat(" (OUTSIDE the model's envelope, ", r.model_envelope, ")"),
+                  "\n");
+  if (symmetric) {
+    absl::StrAppend(&header, "the object is symmetric (", r.symmetry,
+                    "): errors plain and up to its symmetry; wrong poses and coverage count "
+                    "the latter\n");
+  }
   for (const ModelSummary& model : r.models) {
     const std::string network = model.neuron == "relu" ? "ReLU" : "SPose";
     absl::StrAppend(
@@ -368,6 +414,14 @@ std::string PipelineTable(const PipelineReport& r) {
                       absl::StrFormat("%.0f%%", 100 * s.coverage95), absl::StrCat(s.wrong),
                       absl::StrFormat("%.0f%%", 100 * s.wrong_flagged),
                       absl::StrFormat("%.0f%%", 100 * s.good_lost)});
+      if (symmetric) {
+        std::vector<std::string>& row = rows.back();
+        row.insert(row.begin() + 4, {absl::StrFormat("%.2f ± %.2f", s.symmetric_rotation_deg.mean,
+                                                     s.symmetric_rotation_deg.std),
+                                     absl::StrFormat("%.2f", s.median_symmetric_rotation_deg)});
+        row.insert(row.begin() + 10,
+                   absl::StrFormat("%.1f%%", 100 * s.symmetric_relative_translation.mean));
+      }
     }
   }
   std::string occlusion;
@@ -415,6 +469,14 @@ nlohmann::json PipelineJson(const PipelineReport& r) {
             {{"mean", s.rotation_deg.mean},
              {"std", s.rotation_deg.std},
              {"median", s.median_rotation_deg}}},
+           {"symmetric_rotation_deg",
+            {{"mean", s.symmetric_rotation_deg.mean},
+             {"std", s.symmetric_rotation_deg.std},
+             {"median", s.median_symmetric_rotation_deg}}},
+           {"symmetric_relative_translation",
+            {{"mean", s.symmetric_relative_translation.mean},
+             {"std", s.symmetric_relative_translation.std},
+             {"median", s.median_symmetric_relative_translation}}},
            {"translation", {{"mean", s.translation.mean}, {"std", s.translation.std}}},
            {"relative_translation",
             {{"mean", s.relative_translation.mean},
@@ -438,9 +500,15 @@ nlohmann::json PipelineJson(const PipelineReport& r) {
                       {"ms_per_stack", model.spose_ms},
                       {"solvers", solvers}});
   }
-  return {{"sequences", r.sequences},         {"stacks", r.stacks},
-          {"occlusion_us", r.occlusion_us},   {"occluded_stacks", r.occluded_stacks},
-          {"mean_distance", r.mean_distance}, {"models", models}};
+  return {{"sequences", r.sequences},
+          {"stacks", r.stacks},
+          {"envelope", r.envelope},
+          {"model_envelope", r.model_envelope},
+          {"symmetry", r.symmetry},
+          {"occlusion_us", r.occlusion_us},
+          {"occluded_stacks", r.occluded_stacks},
+          {"mean_distance", r.mean_distance},
+          {"models", models}};
 }
 
 cv::Mat PipelinePlot(const PipelineReport& r) {

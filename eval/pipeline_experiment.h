@@ -51,6 +51,11 @@ struct SolverSummary {
   MeanStd rotation_deg, translation, relative_translation;  // over the solved stacks
   double median_rotation_deg = 0;
   double median_relative_translation = 0;
+  // The same up to the object's symmetry (objects::ClosestSymmetricTruth: the copy of the
+  // truth nearest the pose), equal to the plain figures for an asymmetric object. The wrong-pose
+  // and re-acquisition counts below use these: no camera can tell the copies apart.
+  MeanStd symmetric_rotation_deg, symmetric_relative_translation;
+  double median_symmetric_rotation_deg = 0, median_symmetric_relative_translation = 0;
   // How far the poses' uncertainty can be trusted (geometry/pose_covariance.h), over the
   // solved stacks: the share whose error is inside the covariance's χ²(6) 95% region (of those
   // with one), and how the confidence separates wrong poses (rotation error over
@@ -92,7 +97,11 @@ struct ModelSummary {
 struct PipelineReport {
   int sequences = 0, stacks = 0;
   int64_t occlusion_us = 0;
-  int occluded_stacks = 0;             // hidden by the occlusion, not among `stacks`
+  int occluded_stacks = 0;  // hidden by the occlusion, not among `stacks`
+  // Where the sequences were drawn from (sim::OperatingEnvelope), and the first model's own
+  // envelope ("" for a model that predates envelopes).
+  std::string envelope, envelope_description, model_envelope;
+  std::string symmetry;                // the object's: none, discrete or continuous
   double mean_distance = 0;            // object distance, mean over stacks (translation's scale)
   std::vector<ModelSummary> models;    // in the order given
   std::vector<ExampleStack> examples;  // the first model's landmarks

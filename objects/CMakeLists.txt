@@ -1,6 +1,6 @@
 # The objects the project knows: meshes, cameras and landmark files, and the catalog of objects by
 # name. Below both the simulator and the served models, so that the daemon needs no simulator.
-add_library(neuropose_objects triangle_mesh.cc object_files.cc object_catalog.cc)
+add_library(neuropose_objects triangle_mesh.cc object_files.cc object_catalog.cc symmetry.cc)
 target_link_libraries(neuropose_objects
   PUBLIC neuropose_build_flags neuropose_geometry Eigen3::Eigen nlohmann_json::nlohmann_json
     absl::status absl::statusor

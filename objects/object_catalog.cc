@@ -17,7 +17,7 @@
 namespace neuropose::objects {
 namespace {
 
-constexpr int kMustardLandmarks = 25;
+constexpr int kMustardLandmarks = 24;  // 12 pairs under its turn by 180°
 
 // The nearest rotation (the annotations store float poses).
 Eigen::Matrix3d Orthonormalized(const Eigen::Matrix3d& m) {
@@ -73,6 +73,7 @@ absl::StatusOr<ReferenceObject> LoadFresh(const std::string& path) {
   object.mesh = *std::move(mesh);
   object.landmarks = *std::move(landmarks);
   object.camera = *parsed;
+  object.symmetry = SymmetryOf("fresh", object.mesh);
   return object;
 }
 
@@ -88,7 +89,8 @@ absl::StatusOr<ReferenceObject> LoadMustard(const std::string& path) {
   // ../shared/data/README.md (E-POSE's calibration).
   object.camera.intrinsics.K << 292.52, 0, 172.61, 0, 293.19, 130.125, 0, 0, 1;
   object.camera.intrinsics.distortion = {-0.362, 0.115, 0.00096, 4.6e-6, 0.130};
-  object.landmarks = FarthestPointLandmarks(*mesh, kMustardLandmarks);
+  object.symmetry = SymmetryOf("mustard", *mesh);
+  object.landmarks = SymmetricFarthestPointLandmarks(*mesh, kMustardLandmarks, object.symmetry);
   object.mesh = *std::move(mesh);
   return object;
 }
@@ -129,6 +131,34 @@ absl::StatusOr<ReferenceObject> LoadReferenceObject(const std::string& name,
                                             "--dataset PATH or set NEUROPOSE_SHARED_DATA"));
   }
   return name == "fresh" ? LoadFresh(path) : LoadMustard(path);
+}
+
+ObjectSymmetry SymmetryOf(const std::string& name, const TriangleMesh& mesh) {
+  ObjectSymmetry symmetry;
+  if (name == "mustard") {
+    // Measured on the google_16k mesh (tests/object_symmetry_test.cc): turned by 180° about the
+    // vertical axis through the vertex centroid, no vertex lies farther than 5.3 mm from one of
+    // the unturned mesh (2.5% of its 208 mm diameter; a turn by 10° gives 5.9 mm, the vertex
+    // spacing), while 90° gives 24 mm and 180° about a horizontal axis 29 mm.
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& v : mesh.vertices) centroid += v;
+    centroid /= static_cast<double>(std::max<size_t>(mesh.vertices.size(), 1));
+    symmetry.kind = ObjectSymmetry::Kind::kDiscrete;
+    symmetry.order = 2;
+    symmetry.axis = Eigen::Vector3d::UnitZ();
+    symmetry.centre = Eigen::Vector3d(centroid.x(), centroid.y(), 0);
+    symmetry.reason =
+        "found from the mesh: a turn by 180 deg about the long axis moves no vertex more than "
+        "2.5% of the diameter from the surface (the label that tells front from back is "
+        "texture, which the simulator does not render)";
+  } else if (name == "fresh") {
+    symmetry.reason =
+        "none: every turn by 180 deg about a principal axis moves vertices by more than 10% of "
+        "the diameter (tests/object_symmetry_test.cc)";
+  } else {
+    symmetry.reason = "none: the built-in spacecraft's antenna breaks its panels' symmetry";
+  }
+  return symmetry;
 }
 
 std::vector<Eigen::Vector3d> FarthestPointLandmarks(const TriangleMesh& mesh, int count) {

@@ -5,7 +5,8 @@
 //   fresh    FRESH's spacecraft mock-up (millimetres): mesh, 18 landmarks, camera (800 x 720)
 //            and annotated attitudes from its annotation file
 //   mustard  the YCB mustard bottle (.obj, metres) seen by E-POSE's DAVIS346 (with its
-//            distortion); 25 landmarks by farthest-point sampling of the mesh's vertices
+//            distortion); two-fold symmetric about its long axis in shape, so 24 landmarks
+//            by farthest-point sampling closed under that symmetry (objects/symmetry.h)
 // The motion each is simulated with lives with the simulator (sim/object_catalog.h).
 #pragma once
 
@@ -16,6 +17,7 @@
 
 #include "absl/status/statusor.h"
 #include "objects/camera.h"
+#include "objects/symmetry.h"
 #include "objects/triangle_mesh.h"
 
 namespace neuropose::objects {
@@ -39,7 +41,12 @@ struct ReferenceObject {
   Camera camera;
   // The attitudes (object to camera) the file annotates: FRESH's; empty for mustard.
   std::vector<Eigen::Matrix3d> annotated_attitudes;
+  ObjectSymmetry symmetry;  // of the shape; the landmarks are closed under it
 };
+
+// The symmetry of `name`'s shape as the catalog declares it (kNone with its reason for builtin
+// and fresh). The mesh is needed for the centre of mustard's axis.
+ObjectSymmetry SymmetryOf(const std::string& name, const TriangleMesh& mesh);
 
 // `dataset` "" means SharedDataDirectory() / DatasetFileOf(name). INVALID_ARGUMENT for a name
 // not read from reference data; NOT_FOUND naming the file and how to pass another when the

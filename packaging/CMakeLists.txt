@@ -14,7 +14,9 @@ install(FILES ${NEUROPOSE_GENERATED_DIR}/neuropose/v1/pose_service.pb.h
 install(FILES ${PROJECT_SOURCE_DIR}/proto/neuropose/v1/pose_service.proto
   DESTINATION ${CMAKE_INSTALL_DATADIR}/neuropose/proto/neuropose/v1)
 # Installed binaries find these under PREFIX/share/neuropose (base/install_layout.h).
-install(DIRECTORY ${PROJECT_SOURCE_DIR}/models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/neuropose/models)
+# A training run's checkpoint (training/) is not part of a model.
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/neuropose/models
+  PATTERN checkpoint EXCLUDE)
 # The default config: PREFIX/etc/neuropose, except that a /usr install (the Debian package)
 # puts it in /etc, as Debian's policy and the systemd unit expect. Decided when installing,
 # since cpack installs this build with the prefix /usr.

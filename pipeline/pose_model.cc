@@ -63,6 +63,13 @@ absl::StatusOr<PoseModel> LoadPoseModel(const std::string& directory, std::strin
     }
     model.scene = *it;
   }
+  if (auto it = meta.find("envelope"); it != meta.end()) {
+    const auto envelope_name = it->is_object() ? it->find("name") : it->end();
+    if (envelope_name == it->end() || !envelope_name->is_string()) {
+      return Invalid(directory, "\"envelope\" must be an object with a string \"name\"");
+    }
+    model.envelope = *envelope_name;
+  }
 
   if (auto it = meta.find("frame_us"); it != meta.end()) {
     if (!it->is_number_integer() || it->get<int64_t>() <= 0) {

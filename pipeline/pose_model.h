@@ -28,6 +28,9 @@ struct PoseModel {
   std::string object;             // the metadata's "object", or empty
   std::string scene = "builtin";  // objects/object_catalog.h's name of the object
   std::string dataset;            // the reference file the landmarks were read from, or empty
+  // The operating envelope it was trained on (sim/object_catalog.h), the metadata's
+  // "envelope"."name"; empty for a model that predates envelopes.
+  std::string envelope;
   spose::SPoseModel spose;
   geometry::CameraIntrinsics camera;
   int sensor_width = 0, sensor_height = 0;

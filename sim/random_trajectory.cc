@@ -13,7 +13,17 @@ PoseTrajectory RandomTrajectory(const objects::Camera& camera, const RandomMotio
   std::uniform_real_distribution<double> unit(0, 1);
   std::normal_distribution<double> normal;
   geometry::Pose start;
-  if (o.start_attitudes.empty()) {
+  if (o.start_attitudes.empty() && o.upright_axis) {
+    const Eigen::Vector3d up = o.upright_axis->normalized();
+    const Eigen::Matrix3d stand =
+        Eigen::Quaterniond::FromTwoVectors(up, -Eigen::Vector3d::UnitY()).toRotationMatrix();
+    const double yaw = 2 * M_PI * unit(rng);
+    const double heading = 2 * M_PI * unit(rng);
+    const double tilt = o.max_tilt_deg * M_PI / 180 * unit(rng);
+    const Eigen::Vector3d tilt_axis(std::cos(heading), 0, std::sin(heading));
+    start.R = Eigen::AngleAxisd(tilt, tilt_axis).toRotationMatrix() * stand *
+              Eigen::AngleAxisd(yaw, up).toRotationMatrix();
+  } else if (o.start_attitudes.empty()) {
     const Eigen::Quaterniond q(normal(rng), normal(rng), normal(rng), normal(rng));
     start.R = q.normalized().toRotationMatrix();
   } else {
@@ -31,7 +41,8 @@ PoseTrajectory RandomTrajectory(const objects::Camera& camera, const RandomMotio
   geometry::Vector6d twist;
   Eigen::Vector3d axis(normal(rng), normal(rng), normal(rng));
   const double seconds = static_cast<double>(o.duration_us) * 1e-6;
-  twist.head<3>() = axis.normalized() * o.max_angular_rate * unit(rng) * seconds;
+  const double rate = o.min_angular_rate + (o.max_angular_rate - o.min_angular_rate) * unit(rng);
+  twist.head<3>() = axis.normalized() * rate * seconds;
   twist.tail<3>() = Eigen::Vector3d(normal(rng), normal(rng), 0.3 * normal(rng)).normalized() *
                     o.max_speed * unit(rng) * seconds;
   std::vector<PoseKeyframe> keyframes = {

@@ -13,10 +13,12 @@
 // SEW blocks (Fang et al., NeurIPS 2021): out = g(main(s), shortcut(s)), main a chain of spiking
 // convolutions, shortcut the block's input spikes or a spiking 1x1 downsample convolution when
 // the shape changes; g = ADD (a + b: payloads 0, 1, 2, graded spikes on Loihi 2) or IAND
-// ((1 - a) AND b, binary). Convolutions have biases (batch norm folded in by the trainer).
+// ((1 - a) AND b, binary). Convolutions have biases; there is no batch normalization (the
+// trainer uses none, so nothing is folded into them).
 // Heads: integrators, not spiking: the x (y) logits after frame j are the sum over frames 1..j
-// of W_x s_j + b_x, s_j the landmark channel's flattened h·w spikes; the last frame's logits are
-// the prediction (the paper takes the last frame's output).
+// of W_x s_j + b_x, s_j the landmark channel's flattened h·w spikes, and the prediction is the
+// logits after the last frame, i.e. summed over all J frames. The paper reads the last frame's
+// output alone: a deviation, listed with the others in the README ("SPose and the paper").
 // Input: each stack frame's [2][H][W] counts (OFF, ON) sum-pooled by input_pool x input_pool
 // and multiplied by input_scale. Layout of every tensor here: channels-last [y][x][c].
 //

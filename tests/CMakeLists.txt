@@ -66,6 +66,8 @@ target_link_libraries(stream_hardening_test PRIVATE neuropose_server neuropose_s
 # Objects by name and models whose landmarks stay in the reference data.
 neuropose_test(object_catalog_test object_catalog_test.cc)
 target_link_libraries(object_catalog_test PRIVATE neuropose_server neuropose_sim)
+neuropose_test(object_symmetry_test object_symmetry_test.cc)
+target_link_libraries(object_symmetry_test PRIVATE neuropose_sim)
 # neuroposed end to end, by concern; tests/daemon_harness.h is what they share.
 foreach(daemon_test daemon_api_test daemon_scheduling_test daemon_security_test
     daemon_lifecycle_test)

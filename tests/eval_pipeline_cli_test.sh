@@ -22,6 +22,16 @@ jq -e '.stacks > 0 and (.models | length) == 2 and
   (.models[0].landmark_error_px.mean > 0) and .models[0].neuron == "iaf"' \
   "$work/self.json" >/dev/null || fail "unexpected report: $(head -c 800 "$work/self.json")"
 
+# The sequences come from the model's envelope, named in the report; builtin's model predates
+# envelopes and gets its object's default. An unknown envelope names the known ones.
+grep -q "^envelope any-attitude: .*(the model records none)" "$work/self.txt" ||
+  fail "no envelope line: $(head -3 "$work/self.txt")"
+jq -e '.envelope == "any-attitude" and .model_envelope == "" and .symmetry == "none" and
+  (.models[0].solvers[0].symmetric_rotation_deg == .models[0].solvers[0].rotation_deg)' \
+  "$work/self.json" >/dev/null || fail "envelope report: $(jq -c '{envelope, symmetry}' "$work/self.json")"
+expect_exit 1 run --model builtin --envelope upright
+grep -q "no envelope 'upright' (any-attitude)" "$work/err" || fail "$(cat "$work/err")"
+
 if [ -f "$models/builtin-relu/model.json" ]; then
   run --model builtin --json "$work/relu.json" >/dev/null 2>"$work/err" ||
     fail "eval pipeline with the ReLU model: $(cat "$work/err")"
@@ -74,5 +84,24 @@ if [ -f "$models/fresh/model.json" ]; then
   else
     echo "eval_pipeline_cli_test: FRESH data absent, its accuracy check skipped"
   fi
+fi
+mustard_file="$shared/meshes/mustard_bottle.obj"
+if [ -f "$models/mustard/model.json" ] && [ -n "$shared" ] && [ -f "$mustard_file" ]; then
+  # The bottle is symmetric: its report adds the errors up to the symmetry, which can only be
+  # smaller, and is drawn from the model's own envelope unless told otherwise.
+  run --model mustard --dataset "$mustard_file" --compare "" --json "$work/mustard.json" \
+    >"$work/mustard.txt" 2>"$work/err" || fail "eval pipeline --model mustard: $(cat "$work/err")"
+  grep -q "^envelope epose-like: .*(the model's own)" "$work/mustard.txt" ||
+    fail "$(head -3 "$work/mustard.txt")"
+  grep -q "rot. up to sym." "$work/mustard.txt" || fail "$(cat "$work/mustard.txt")"
+  jq -e '.symmetry == "discrete" and .model_envelope == "epose-like" and
+    ([.models[0].solvers[] | .symmetric_rotation_deg.mean <= .rotation_deg.mean + 1e-9] | all)' \
+    "$work/mustard.json" >/dev/null || fail "mustard: $(jq -c '.models[0].solvers' "$work/mustard.json")"
+  run --model mustard --dataset "$mustard_file" --compare "" --envelope any-attitude \
+    >"$work/outside.txt" 2>"$work/err" || fail "--envelope any-attitude: $(cat "$work/err")"
+  grep -q "^envelope any-attitude: .*OUTSIDE the model's envelope, epose-like" "$work/outside.txt" ||
+    fail "$(head -3 "$work/outside.txt")"
+else
+  echo "eval_pipeline_cli_test: mustard data absent, its envelope check skipped"
 fi
 echo "eval_pipeline_cli_test: ok"

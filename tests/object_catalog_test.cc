@@ -174,10 +174,10 @@ TEST(ObjectCatalog, RealReferenceFiles) {
   }
   absl::StatusOr<sim::SimObject> mustard = sim::LoadSimObject("mustard");
   ASSERT_TRUE(mustard.ok()) << mustard.status();
-  ASSERT_EQ(mustard->landmarks.size(), 25u);
+  ASSERT_EQ(mustard->landmarks.size(), 24u);
   EXPECT_EQ(mustard->camera.intrinsics.distortion.size(), 5u);
   // Spread over the bottle (about 0.1 x 0.07 x 0.19 m): no two closer than 1.5 cm.
-  for (size_t i = 0; i < 25; ++i) {
+  for (size_t i = 0; i < mustard->landmarks.size(); ++i) {
     for (size_t j = 0; j < i; ++j) {
       EXPECT_GT((mustard->landmarks[i] - mustard->landmarks[j]).norm(), 0.015) << i << ", " << j;
     }

@@ -54,6 +54,15 @@ jq -e -s 'length == 10 and all(.[]; .backend == "loihi2" and .spose.chip.source 
 # Bad input: exit 1 with one line.
 expect_exit 1 "$cli" pose --model "$model"
 grep -q -- "--events is required" "$work/err" || fail "$(cat "$work/err")"
+# A model that records its envelope says where it was trained to hold (the built-in one
+# predates envelopes); the mustard model needs the reference mesh.
+if "$cli" pose --events "$work/a.raw" --model mustard --stride 10 >/dev/null 2>"$work/err"; then
+  grep -q "model mustard was trained in its envelope epose-like: standing upright" "$work/err" ||
+    fail "no envelope line: $(cat "$work/err")"
+else
+  grep -q "meshes/mustard_bottle.obj" "$work/err" || fail "$(cat "$work/err")"
+  echo "pose_cli_test: mustard mesh absent, its envelope line not checked"
+fi
 expect_exit 1 "$cli" pose --events "$work/a.raw" --model no-such-model
 grep -q "no model 'no-such-model'" "$work/err" || fail "$(cat "$work/err")"
 expect_exit 1 "$cli" pose --events "$work/absent.raw" --model "$model"

@@ -5,6 +5,7 @@
 #include <random>
 
 #include "events/event_stack.h"
+#include "objects/symmetry.h"
 #include "sim/event_simulator.h"
 #include "sim/random_trajectory.h"
 #include "spose/input_frames.h"
@@ -23,6 +24,8 @@ Dataset SimulateDataset(const sim::SimObject& object, const spose::SPoseNetwork&
   std::uniform_real_distribution<double> unit(0, 1);
   const spose::SimccGeometry geometry{network.heads.split_ratio, network.input_pool};
   std::vector<float> hwc;
+  // A symmetric object's views are labelled in their canonical copy (objects/symmetry.h).
+  const objects::CanonicalLabels labels(object.symmetry, object.landmarks);
   for (int s = 0; s < o.sequences; ++s) {
     const sim::Scene sequence =
         object.Along(sim::RandomTrajectory(object.camera, object.motion, rng));
@@ -48,7 +51,7 @@ Dataset SimulateDataset(const sim::SimObject& object, const spose::SPoseNetwork&
           }
           std::vector<int64_t> xb, yb;
           std::vector<float> points;
-          for (const Eigen::Vector2d& p : truth.points2d) {
+          for (const Eigen::Vector2d& p : labels.Of(truth.pose.R, truth.points2d)) {
             points.push_back(static_cast<float>(p.x()));
             points.push_back(static_cast<float>(p.y()));
             const int bx = spose::SensorToBin(p.x(), geometry);

@@ -2,12 +2,17 @@
 // (spose/model_file.h) with its training command, data seeds, validation figures and a check
 // set (stacks with the trainer's own logits, which the executors must reproduce).
 //   neuropose_train_spose --out models/builtin [--sequences 400] [--epochs 20] [--seed 1]
+// A run leaves a checkpoint after every epoch (OUT/checkpoint/: weights, optimizer, the data
+// order's random state and the history) and --resume continues it, in another session if need
+// be: the data is simulated again from the same seed, and the result is the uninterrupted run's.
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <numeric>
 #include <random>
+#include <sstream>
 #include <string>
 
 #include <torch/torch.h>
@@ -17,6 +22,7 @@
 #include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
 #include "io/json_numbers.h"
+#include "io/text_file.h"
 #include "objects/object_catalog.h"
 #include "sim/event_simulator.h"
 #include "sim/object_catalog.h"
@@ -32,9 +38,16 @@ ABSL_FLAG(std::string, scene, "builtin",
           "the object (objects/object_catalog.h): builtin, fresh or mustard");
 ABSL_FLAG(std::string, dataset, "",
           "the file fresh or mustard is read from (default: its file under ../shared/data)");
+ABSL_FLAG(std::string, envelope, "",
+          "the operating envelope the trajectories are drawn from (sim/object_catalog.h; default: "
+          "the object's first)");
 ABSL_FLAG(int, sequences, 400, "random training trajectories of 0.3 s");
 ABSL_FLAG(int, validation_sequences, 40, "random validation trajectories (another seed)");
 ABSL_FLAG(int, epochs, 20, "passes over the training stacks");
+ABSL_FLAG(int, epochs_this_run, 0,
+          "stop after this many epochs (0: all), leaving OUT/checkpoint for --resume");
+ABSL_FLAG(bool, resume, false,
+          "continue the run whose checkpoint is in OUT/checkpoint (every other flag as then)");
 ABSL_FLAG(int, batch, 16, "stacks per optimizer step");
 ABSL_FLAG(double, lr, 2e-3, "Adam's learning rate");
 ABSL_FLAG(int, width, 16, "the small architecture's base width");
@@ -168,6 +181,9 @@ absl::Status WriteModel(SPoseModule& module, const sim::SimObject& object,
     // shared data directory) and is loaded with it (pipeline/pose_model.h).
     model.metadata["dataset"] = objects::DatasetFileOf(object.name);
   }
+  model.metadata["envelope"] = sim::EnvelopeToJson(object.envelope);
+  model.metadata["symmetry"] = {{"kind", objects::SymmetryKindName(object.symmetry.kind)},
+                                {"reason", object.symmetry.reason}};
   model.metadata["frame_us"] = sim::SimulationOptions{}.frame_us;  // γ of the training stacks
   model.metadata["training"] = training;
   nlohmann::json check = nlohmann::json::array();
@@ -246,6 +262,94 @@ double TrainEpoch(SPoseModule& module, torch::optim::AdamW& optimizer, const Ten
   return total / std::max<int64_t>(steps, 1);
 }
 
+// OUT/validation.csv: every epoch so far, the kept one or not (model.json's history stops at
+// the epoch kept).
+absl::Status WriteValidationCurve(const nlohmann::json& history, const std::string& out) {
+  std::ofstream file(std::filesystem::path(out) / "validation.csv");
+  file << "epoch,train_loss,validation_loss,mean_error_px,median_error_px,within_5px,elapsed_s\n";
+  for (const nlohmann::json& e : history) {
+    file << e["epoch"] << ',' << e["train_loss"] << ',' << e["validation_loss"] << ','
+         << e["validation_landmark_error_px"] << ',' << e["validation_median_error_px"] << ','
+         << e["validation_within_5px"] << ',' << e["elapsed_s"] << '\n';
+  }
+  if (!file) return absl::InternalError(absl::StrCat("cannot write ", out, "/validation.csv"));
+  return absl::OkStatus();
+}
+
+// What a checkpoint holds beside the weights and the optimizer's state.
+struct CheckpointState {
+  std::string flags;  // RunFlags, to refuse resuming with others
+  int epoch = 0;      // the last epoch done
+  double best_error = std::numeric_limits<double>::infinity();
+  nlohmann::json history = nlohmann::json::array();
+  std::string rng;  // std::mt19937_64's state, as its operator<< writes it
+  std::vector<int64_t> order;
+};
+
+// The flags that define a run's result: every one given but those that only stop and resume it
+// (the thread count stays: it changes the order of float sums).
+std::string RunFlags(int argc, char** argv) {
+  std::string flags;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg.starts_with("--resume") || arg.starts_with("--noresume")) continue;
+    if (arg.starts_with("--epochs_this_run")) {
+      if (arg.find('=') == std::string::npos) ++i;  // its value is the next argument
+      continue;
+    }
+    absl::StrAppend(&flags, flags.empty() ? "" : " ", arg);
+  }
+  return flags;
+}
+
+absl::Status SaveCheckpoint(SPoseModule& module, torch::optim::AdamW& optimizer,
+                            const CheckpointState& state, const std::string& out) {
+  const std::filesystem::path dir = std::filesystem::path(out) / "checkpoint";
+  std::error_code error;
+  std::filesystem::create_directories(dir, error);
+  if (error) return absl::InternalError(absl::StrCat("cannot create ", dir.string()));
+  // Written beside, then renamed: a run stopped mid-write leaves the previous checkpoint whole.
+  torch::save(module, (dir / "module.pt.new").string());
+  torch::save(optimizer, (dir / "optimizer.pt.new").string());
+  const nlohmann::json json = {
+      {"flags", state.flags},     {"epoch", state.epoch}, {"best_error_px", state.best_error},
+      {"history", state.history}, {"rng", state.rng},     {"order", state.order}};
+  {
+    std::ofstream file(dir / "state.json.new");
+    file << json.dump() << '\n';
+    if (!file) return absl::InternalError(absl::StrCat("cannot write ", dir.string()));
+  }
+  for (const char* name : {"module.pt", "optimizer.pt", "state.json"}) {
+    std::filesystem::rename(dir / (std::string(name) + ".new"), dir / name, error);
+    if (error) return absl::InternalError(absl::StrCat("cannot write ", (dir / name).string()));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<CheckpointState> LoadCheckpoint(SPoseModule& module, torch::optim::AdamW& optimizer,
+                                               const std::string& out) {
+  const std::filesystem::path dir = std::filesystem::path(out) / "checkpoint";
+  ASSIGN_OR_RETURN(std::string text, io::ReadTextFile((dir / "state.json").string()));
+  const nlohmann::json json = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (json.is_discarded() || !json.is_object()) {
+    return absl::InvalidArgumentError(absl::StrCat(dir.string(), "/state.json is not JSON"));
+  }
+  CheckpointState state;
+  try {
+    state.flags = json.at("flags").get<std::string>();
+    state.epoch = json.at("epoch").get<int>();
+    state.best_error = json.at("best_error_px").get<double>();
+    state.history = json.at("history");
+    state.rng = json.at("rng").get<std::string>();
+    state.order = json.at("order").get<std::vector<int64_t>>();
+    torch::load(module, (dir / "module.pt").string());
+    torch::load(optimizer, (dir / "optimizer.pt").string());
+  } catch (const std::exception& e) {
+    return absl::InvalidArgumentError(absl::StrCat(dir.string(), ": ", e.what()));
+  }
+  return state;
+}
+
 int Main(int argc, char** argv) {
   const std::vector<char*> args = absl::ParseCommandLine(argc, argv);
   const std::string out = absl::GetFlag(FLAGS_out);
@@ -256,8 +360,8 @@ int Main(int argc, char** argv) {
                  "[--dataset FILE] [--output_stride 4|8] [flags]\n");
     return 1;
   }
-  absl::StatusOr<sim::SimObject> object =
-      sim::LoadSimObject(absl::GetFlag(FLAGS_scene), absl::GetFlag(FLAGS_dataset));
+  absl::StatusOr<sim::SimObject> object = sim::LoadSimObject(
+      absl::GetFlag(FLAGS_scene), absl::GetFlag(FLAGS_dataset), absl::GetFlag(FLAGS_envelope));
   if (!object.ok()) {
     std::fprintf(stderr, "neuropose_train_spose: %s\n",
                  std::string(object.status().message()).c_str());
@@ -286,9 +390,10 @@ int Main(int argc, char** argv) {
   DatasetOptions validation_options = train_options;
   validation_options.sequences = absl::GetFlag(FLAGS_validation_sequences);
   validation_options.seed = seed + 1'000'000;
-  std::printf("object: %s (%s), %dx%d pooled by %d, %zu landmarks\n", object->name.c_str(),
-              object->dataset.empty() ? "built in" : object->dataset.c_str(), object->camera.width,
-              object->camera.height, pool, object->landmarks.size());
+  std::printf("object: %s (%s), %dx%d pooled by %d, %zu landmarks, envelope %s, symmetry %s\n",
+              object->name.c_str(), object->dataset.empty() ? "built in" : object->dataset.c_str(),
+              object->camera.width, object->camera.height, pool, object->landmarks.size(),
+              object->envelope.name.c_str(), objects::SymmetryKindName(object->symmetry.kind));
   const Dataset train_data = SimulateDataset(*object, architecture, train_options);
   const Dataset validation_data = SimulateDataset(*object, architecture, validation_options);
   const Tensors train = ToTensors(train_data), validation = ToTensors(validation_data);
@@ -310,11 +415,33 @@ int Main(int argc, char** argv) {
   std::mt19937_64 rng(seed);
   std::vector<int64_t> order(static_cast<size_t>(n));
   std::iota(order.begin(), order.end(), 0);
-  std::string command = "neuropose_train_spose";
-  for (int i = 1; i < argc; ++i) absl::StrAppend(&command, " ", argv[i]);
-  nlohmann::json history = nlohmann::json::array();
-  double best_error = std::numeric_limits<double>::infinity();
-  for (int epoch = 1; epoch <= epochs; ++epoch) {
+  const std::string command = absl::StrCat("neuropose_train_spose ", RunFlags(argc, argv));
+  CheckpointState state;
+  state.flags = RunFlags(argc, argv);
+  if (absl::GetFlag(FLAGS_resume)) {
+    absl::StatusOr<CheckpointState> loaded = LoadCheckpoint(module, optimizer, out);
+    if (!loaded.ok()) {
+      std::fprintf(stderr, "neuropose_train_spose: --resume: %s\n",
+                   std::string(loaded.status().message()).c_str());
+      return 1;
+    }
+    if (loaded->flags != state.flags || loaded->order.size() != order.size()) {
+      std::fprintf(stderr,
+                   "neuropose_train_spose: --resume: the checkpoint's run had other flags (%s)\n",
+                   loaded->flags.c_str());
+      return 1;
+    }
+    state = *std::move(loaded);
+    order = state.order;
+    std::istringstream(state.rng) >> rng;
+    std::printf("resumed after epoch %d (best %.2f px)\n", state.epoch, state.best_error);
+  }
+  const int last_epoch = absl::GetFlag(FLAGS_epochs_this_run) > 0
+                             ? std::min(epochs, state.epoch + absl::GetFlag(FLAGS_epochs_this_run))
+                             : epochs;
+  nlohmann::json& history = state.history;
+  double& best_error = state.best_error;
+  for (int epoch = state.epoch + 1; epoch <= last_epoch; ++epoch) {
     // Cosine decay from lr to 0 over the run.
     const double epoch_lr = lr * 0.5 * (1 + std::cos(M_PI * (epoch - 1) / epochs));
     for (auto& group : optimizer.param_groups()) {
@@ -352,6 +479,22 @@ int Main(int argc, char** argv) {
       }
       std::printf("model: %s (epoch %d)\n", out.c_str(), epoch);
     }
+    if (absl::Status status = WriteValidationCurve(history, out); !status.ok()) {
+      std::fprintf(stderr, "neuropose_train_spose: %s\n", std::string(status.message()).c_str());
+      return 1;
+    }
+    state.epoch = epoch;
+    state.order = order;
+    std::ostringstream rng_state;
+    rng_state << rng;
+    state.rng = rng_state.str();
+    if (absl::Status status = SaveCheckpoint(module, optimizer, state, out); !status.ok()) {
+      std::fprintf(stderr, "neuropose_train_spose: %s\n", std::string(status.message()).c_str());
+      return 1;
+    }
+  }
+  if (last_epoch < epochs) {
+    std::printf("stopped after epoch %d of %d: continue with --resume\n", last_epoch, epochs);
   }
   return 0;
 }
