@@ -22,13 +22,21 @@ jq -e '.stacks > 0 and (.models | length) == 2 and
   (.models[0].landmark_error_px.mean > 0) and .models[0].neuron == "iaf"' \
   "$work/self.json" >/dev/null || fail "unexpected report: $(head -c 800 "$work/self.json")"
 
-# The sequences come from the model's envelope, named in the report; builtin's model predates
-# envelopes and gets its object's default. An unknown envelope names the known ones.
-grep -q "^envelope any-attitude: .*(the model records none)" "$work/self.txt" ||
+# The sequences come from the model's envelope, named in the report; a model that records none
+# gets its object's default. An unknown envelope names the known ones.
+grep -q "^envelope any-attitude: .*(the model's own)" "$work/self.txt" ||
   fail "no envelope line: $(head -3 "$work/self.txt")"
-jq -e '.envelope == "any-attitude" and .model_envelope == "" and .symmetry == "none" and
+jq -e '.envelope == "any-attitude" and .model_envelope == "any-attitude" and
+  .symmetry == "none" and
   (.models[0].solvers[0].symmetric_rotation_deg == .models[0].solvers[0].rotation_deg)' \
   "$work/self.json" >/dev/null || fail "envelope report: $(jq -c '{envelope, symmetry}' "$work/self.json")"
+mkdir "$work/no-envelope"
+cp "$models/builtin/weights.bin" "$models/builtin/check.json" "$work/no-envelope/"
+jq 'del(.metadata.envelope)' "$models/builtin/model.json" >"$work/no-envelope/model.json"
+run --model "$work/no-envelope" --compare "" --methods opencv-epnp >"$work/old.txt" 2>"$work/err" ||
+  fail "a model without an envelope: $(cat "$work/err")"
+grep -q "^envelope any-attitude: .*(the model records none)" "$work/old.txt" ||
+  fail "$(head -3 "$work/old.txt")"
 expect_exit 1 run --model builtin --envelope upright
 grep -q "no envelope 'upright' (any-attitude)" "$work/err" || fail "$(cat "$work/err")"
 

@@ -72,7 +72,9 @@ expect_exit 1 "$cli" pose --events "$work/a.raw" --model "$model" --backend open
 expect_exit 1 "$cli" pose --events "$work/a.raw" --model "$model" --solver nope
 head -c 1000 "$work/a.raw" >"$work/cut.raw"
 expect_exit 0 "$cli" pose --events "$work/cut.raw" --model "$model"  # too short for a stack
-[ "$(wc -l <"$work/err")" -eq 1 ] || fail "expected a one-line summary: $(cat "$work/err")"
+# Besides the model's envelope, only the summary.
+[ "$(grep -vc "trained in its envelope" "$work/err")" -eq 1 ] ||
+  fail "expected a one-line summary: $(cat "$work/err")"
 
 # The same recording through the daemon: the same landmarks and poses.
 "$daemon_bin" --listen 127.0.0.1:0 --metrics-listen off >"$work/daemon.out" 2>"$work/daemon.err" &
