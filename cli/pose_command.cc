@@ -111,11 +111,8 @@ absl::Status CheckRecordingFitsModel(const std::string& path, const pipeline::Po
 // poses of a recording outside it are read as such.
 void ReportEnvelope(const pipeline::PoseModel& model) {
   if (model.envelope.empty()) return;
-  const nlohmann::json& envelope =
-      model.spose.metadata.at("envelope");  // an object (LoadPoseModel)
   std::fprintf(stderr, "neuropose pose: model %s was trained in its envelope %s: %s\n",
-               model.name.c_str(), model.envelope.c_str(),
-               envelope.value("description", std::string()).c_str());
+               model.name.c_str(), model.envelope.c_str(), model.envelope_description.c_str());
 }
 
 // On stderr: the modeled chip SPose runs on, when it runs on loihi2.

@@ -140,9 +140,7 @@ ObjectSymmetry SymmetryOf(const std::string& name, const TriangleMesh& mesh) {
     // vertical axis through the vertex centroid, no vertex lies farther than 5.3 mm from one of
     // the unturned mesh (2.5% of its 208 mm diameter; a turn by 10° gives 5.9 mm, the vertex
     // spacing), while 90° gives 24 mm and 180° about a horizontal axis 29 mm.
-    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-    for (const Eigen::Vector3d& v : mesh.vertices) centroid += v;
-    centroid /= static_cast<double>(std::max<size_t>(mesh.vertices.size(), 1));
+    const Eigen::Vector3d centroid = VertexCentroid(mesh);
     symmetry.kind = ObjectSymmetry::Kind::kDiscrete;
     symmetry.order = 2;
     symmetry.axis = Eigen::Vector3d::UnitZ();
@@ -165,13 +163,7 @@ std::vector<Eigen::Vector3d> FarthestPointLandmarks(const TriangleMesh& mesh, in
   const std::vector<Eigen::Vector3d>& v = mesh.vertices;
   std::vector<Eigen::Vector3d> chosen;
   if (v.empty() || count <= 0) return chosen;
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const Eigen::Vector3d& p : v) centroid += p;
-  centroid /= static_cast<double>(v.size());
-  size_t first = 0;
-  for (size_t i = 1; i < v.size(); ++i) {
-    if ((v[i] - centroid).squaredNorm() > (v[first] - centroid).squaredNorm()) first = i;
-  }
+  const size_t first = FarthestVertexFrom(mesh, VertexCentroid(mesh));
   // distance[i]: vertex i's squared distance to the nearest chosen vertex.
   std::vector<double> distance(v.size(), std::numeric_limits<double>::infinity());
   for (size_t next = first; static_cast<int>(chosen.size()) < count;) {

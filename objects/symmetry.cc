@@ -155,13 +155,7 @@ std::vector<Eigen::Vector3d> SymmetricFarthestPointLandmarks(const TriangleMesh&
   const std::vector<geometry::Pose> transforms = symmetry.Transforms();
   const auto [low, high] = Bounds(mesh);
   const double same = 1e-6 * (high - low).norm();  // copies closer than this are one point
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const Eigen::Vector3d& p : v) centroid += p;
-  centroid /= static_cast<double>(v.size());
-  size_t next = 0;
-  for (size_t i = 1; i < v.size(); ++i) {
-    if ((v[i] - centroid).squaredNorm() > (v[next] - centroid).squaredNorm()) next = i;
-  }
+  size_t next = FarthestVertexFrom(mesh, VertexCentroid(mesh));
   std::vector<double> distance(v.size(), std::numeric_limits<double>::infinity());
   while (true) {
     std::vector<Eigen::Vector3d> orbit;

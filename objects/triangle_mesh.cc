@@ -159,4 +159,20 @@ std::array<Eigen::Vector3d, 2> Bounds(const TriangleMesh& mesh) {
   return {lo, hi};
 }
 
+Eigen::Vector3d VertexCentroid(const TriangleMesh& mesh) {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  if (mesh.vertices.empty()) return centroid;
+  for (const Eigen::Vector3d& v : mesh.vertices) centroid += v;
+  return centroid / static_cast<double>(mesh.vertices.size());
+}
+
+size_t FarthestVertexFrom(const TriangleMesh& mesh, const Eigen::Vector3d& point) {
+  const std::vector<Eigen::Vector3d>& v = mesh.vertices;
+  size_t farthest = 0;
+  for (size_t i = 1; i < v.size(); ++i) {
+    if ((v[i] - point).squaredNorm() > (v[farthest] - point).squaredNorm()) farthest = i;
+  }
+  return farthest;
+}
+
 }  // namespace neuropose::objects

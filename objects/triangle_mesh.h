@@ -38,4 +38,9 @@ absl::StatusOr<TriangleMesh> LoadMesh(const std::string& path);
 // Axis-aligned bounds, [min, max].
 std::array<Eigen::Vector3d, 2> Bounds(const TriangleMesh& mesh);
 
+// The mean of the vertices (zero for none).
+Eigen::Vector3d VertexCentroid(const TriangleMesh& mesh);
+// The index of the vertex farthest from `point`, ties to the lower index; 0 for no vertices.
+size_t FarthestVertexFrom(const TriangleMesh& mesh, const Eigen::Vector3d& point);
+
 }  // namespace neuropose::objects

@@ -69,6 +69,12 @@ absl::StatusOr<PoseModel> LoadPoseModel(const std::string& directory, std::strin
       return Invalid(directory, "\"envelope\" must be an object with a string \"name\"");
     }
     model.envelope = *envelope_name;
+    if (auto description = it->find("description"); description != it->end()) {
+      if (!description->is_string()) {
+        return Invalid(directory, "\"envelope\".\"description\" must be a string");
+      }
+      model.envelope_description = *description;
+    }
   }
 
   if (auto it = meta.find("frame_us"); it != meta.end()) {

@@ -31,6 +31,7 @@ struct PoseModel {
   // The operating envelope it was trained on (sim/object_catalog.h), the metadata's
   // "envelope"."name"; empty for a model that predates envelopes.
   std::string envelope;
+  std::string envelope_description;  // its "description", or empty
   spose::SPoseModel spose;
   geometry::CameraIntrinsics camera;
   int sensor_width = 0, sensor_height = 0;

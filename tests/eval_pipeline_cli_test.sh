@@ -37,6 +37,9 @@ run --model "$work/no-envelope" --compare "" --methods opencv-epnp >"$work/old.t
   fail "a model without an envelope: $(cat "$work/err")"
 grep -q "^envelope any-attitude: .*(the model records none)" "$work/old.txt" ||
   fail "$(head -3 "$work/old.txt")"
+jq '.metadata.envelope.description = 5' "$models/builtin/model.json" >"$work/no-envelope/model.json"
+expect_exit 1 run --model "$work/no-envelope"
+grep -q '"description" must be a string' "$work/err" || fail "$(cat "$work/err")"
 expect_exit 1 run --model builtin --envelope upright
 grep -q "no envelope 'upright' (any-attitude)" "$work/err" || fail "$(cat "$work/err")"
 

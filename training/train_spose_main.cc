@@ -433,7 +433,12 @@ int Main(int argc, char** argv) {
     }
     state = *std::move(loaded);
     order = state.order;
-    std::istringstream(state.rng) >> rng;
+    if (std::istringstream rng_state(state.rng); !(rng_state >> rng)) {
+      std::fprintf(stderr,
+                   "neuropose_train_spose: --resume: the checkpoint's random state is "
+                   "unreadable\n");
+      return 1;
+    }
     std::printf("resumed after epoch %d (best %.2f px)\n", state.epoch, state.best_error);
   }
   const int last_epoch = absl::GetFlag(FLAGS_epochs_this_run) > 0
