@@ -4,6 +4,9 @@
 //               less that of the same chunk with the events 1 s apart
 //   tiny chunks four streams, each chunk 33 events one frame apart (every chunk completes 33
 //               stacks): the daemon's RSS growth at its peak and after
+//   spread      one client opens its 32 streams (streams.max_streams_per_client), each sending
+//               2·J frames with an event on every page of the stacker's frame buffer, and keeps
+//               them open: how many were admitted (the frame budgets), the RSS peak
 //   health      the slowest grpc.health.v1 answer while the attacks run
 // Not a Google Benchmark: the figures are about another process.
 #include <algorithm>
@@ -49,6 +52,30 @@ double RssMiB(int pid) {
   }
   return 0;
 }
+
+// The highest VmRSS of `pid`, sampled every 5 ms from construction to Stop.
+class RssPeak {
+ public:
+  explicit RssPeak(int pid) : pid_(pid), peak_(RssMiB(pid)), sampler_([this] { Sample(); }) {}
+  ~RssPeak() { Stop(); }
+  double Stop() {
+    sampling_ = false;
+    if (sampler_.joinable()) sampler_.join();
+    return peak_;
+  }
+
+ private:
+  void Sample() {
+    while (sampling_) {
+      peak_ = std::max(peak_.load(), RssMiB(pid_));
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  }
+  const int pid_;
+  std::atomic<double> peak_;
+  std::atomic<bool> sampling_{true};
+  std::thread sampler_;
+};
 
 neuropose::v1::PoseFrame Packed(uint64_t sequence, const std::string& model,
                                 const std::vector<int64_t>& times) {
@@ -119,14 +146,7 @@ void MeasureTimeJump(neuropose::v1::PoseService::Stub& stub, int pid, const std:
 void MeasureTinyChunks(neuropose::v1::PoseService::Stub& stub, int pid, const std::string& model) {
   for (int round = 1; round <= 2; ++round) {
     const double rss_before = RssMiB(pid);
-    std::atomic<double> rss_peak{rss_before};
-    std::atomic<bool> sampling{true};
-    std::thread sampler([&] {
-      while (sampling) {
-        rss_peak = std::max(rss_peak.load(), RssMiB(pid));
-        std::this_thread::sleep_for(std::chrono::milliseconds(5));
-      }
-    });
+    RssPeak rss_peak(pid);
     std::vector<std::thread> streams;
     std::atomic<int> tiny_answers{0};
     for (int s = 0; s < 4; ++s) {
@@ -142,15 +162,83 @@ void MeasureTinyChunks(neuropose::v1::PoseService::Stub& stub, int pid, const st
       });
     }
     for (std::thread& t : streams) t.join();
-    sampling = false;
-    sampler.join();
+    const double peak = rss_peak.Stop();
     std::this_thread::sleep_for(std::chrono::seconds(1));
     const double rss_after = RssMiB(pid);
     std::printf(
         "tiny chunks, round %d: %d answers over 4 streams; daemon RSS %.1f MiB before, "
         "peak +%.1f MiB, %+.1f MiB after\n",
-        round, tiny_answers.load(), rss_before, rss_peak - rss_before, rss_after - rss_before);
+        round, tiny_answers.load(), rss_before, peak - rss_before, rss_after - rss_before);
   }
+}
+
+// Spread: one client's 32 streams, each touching every page of its frames (2·J frames, one
+// event per 1024 floats of each), held open together. Before the frame budgets every stream
+// was admitted and held 2·J·2·H·W floats (74 MB at 1280 x 720).
+void MeasureSpreadStreams(neuropose::v1::PoseService::Stub& stub, int pid,
+                          const std::string& model) {
+  grpc::ClientContext list_context;
+  neuropose::v1::ListModelsRequest list_request;
+  neuropose::v1::ListModelsResponse models;
+  if (!stub.ListModels(&list_context, list_request, &models).ok()) return;
+  const auto found = std::find_if(models.models().begin(), models.models().end(),
+                                  [&](const auto& m) { return m.name() == model; });
+  if (found == models.models().end()) return;
+  const int64_t width = found->sensor_width(), height = found->sensor_height();
+  const int64_t frame_us = found->frame_us(), frames = 2 * int64_t{found->frames()};
+  neuropose::v1::PoseFrame spread = Packed(1, model, {});
+  neuropose::v1::PackedEvents& p = *spread.mutable_events()->mutable_packed();
+  for (int64_t f = 0; f < frames + 1; ++f) {
+    for (int64_t cell = 0; cell < 2 * width * height; cell += 1024) {
+      p.add_t_us(f * frame_us);
+      p.add_x(static_cast<uint32_t>(cell % (width * height) % width));
+      p.add_y(static_cast<uint32_t>(cell % (width * height) / width));
+      p.add_on(cell >= width * height);
+    }
+  }
+  constexpr int kStreams = 32;
+  const double rss_before = RssMiB(pid);
+  RssPeak rss_peak(pid);
+  struct Open {
+    grpc::ClientContext context;
+    std::unique_ptr<grpc::ClientReaderWriter<neuropose::v1::PoseFrame, neuropose::v1::PoseResult>>
+        stream;
+  };
+  std::vector<std::unique_ptr<Open>> open;
+  for (int s = 0; s < kStreams; ++s) {
+    auto o = std::make_unique<Open>();
+    o->context.AddMetadata("x-neuropose-client", "spread");
+    o->context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(300));
+    o->stream = stub.StreamPoses(&o->context);
+    o->stream->Write(spread);
+    open.push_back(std::move(o));
+  }
+  // Every stream answers its chunk: stacks with poses, or its refusal.
+  int admitted = 0, refused = 0;
+  for (auto& o : open) {
+    neuropose::v1::PoseResult result;
+    if (!o->stream->Read(&result)) continue;
+    if (result.status().message().find("max_frame_mib") != std::string::npos) {
+      ++refused;
+    } else {
+      ++admitted;
+    }
+  }
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  const double rss_held = RssMiB(pid);
+  for (auto& o : open) {
+    o->stream->WritesDone();
+    neuropose::v1::PoseResult ignored;
+    while (o->stream->Read(&ignored)) {
+    }
+    o->stream->Finish();
+  }
+  const double peak = rss_peak.Stop();
+  std::printf(
+      "spread: %d streams of one client, %lld events each; %d admitted, %d refused by a frame "
+      "budget; daemon RSS %.1f MiB before, +%.1f MiB with all open, peak +%.1f MiB\n",
+      kStreams, static_cast<long long>(p.t_us_size()), admitted, refused, rss_before,
+      rss_held - rss_before, peak - rss_before);
 }
 
 }  // namespace
@@ -165,7 +253,12 @@ int main(int argc, char** argv) {
   const std::string model = argc > 3 ? argv[3] : "builtin";
   auto channel = grpc::CreateChannel(address, grpc::InsecureChannelCredentials());
   auto stub = neuropose::v1::PoseService::NewStub(channel);
-  auto health = grpc::health::v1::Health::NewStub(channel);
+  // Health on a connection of its own, as a prober's would be (the attacks' streams share
+  // theirs, whose reads a chunk's work holds up).
+  grpc::ChannelArguments own_connection;
+  own_connection.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+  auto health = grpc::health::v1::Health::NewStub(
+      grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), own_connection));
 
   std::atomic<bool> done{false};
   std::atomic<double> slowest_ms{0};
@@ -184,11 +277,21 @@ int main(int argc, char** argv) {
     }
   });
 
+  // The slowest health answer during each attack, then over all.
+  double slowest_all = 0;
+  const auto report = [&](const char* attack) {
+    std::printf("health during %s: slowest answer %.1f ms\n", attack, slowest_ms.load());
+    slowest_all = std::max(slowest_all, slowest_ms.exchange(0));
+  };
   MeasureTimeJump(*stub, pid, model);
+  report("time jump");
   MeasureTinyChunks(*stub, pid, model);
+  report("tiny chunks");
+  MeasureSpreadStreams(*stub, pid, model);
+  report("spread");
   done = true;
   prober.join();
-  std::printf("health: slowest answer %.1f ms, %d failed\n", slowest_ms.load(),
-              health_failures.load());
+  std::printf("health: slowest answer %.1f ms, %d failed\n",
+              std::max(slowest_all, slowest_ms.load()), health_failures.load());
   return 0;
 }

@@ -187,7 +187,11 @@ void EventStacker::OnEvents(std::span<const CdEvent> events) {
     }
     const size_t at = (e.polarity != 0 ? plane : 0) + static_cast<size_t>(e.y) * width + e.x;
     float& cell = frame[at];
-    if (cell == 0.0f) cells->push_back(static_cast<uint32_t>(at));
+    if (cell == 0.0f) {
+      if (cells->size() == cells->capacity()) [[unlikely]]
+        GrowCells(*cells);
+      cells->push_back(static_cast<uint32_t>(at));
+    }
     cell = std::min(cell + 1.0f, cap);
     ++count;
   }
@@ -271,6 +275,10 @@ void EventStacker::ClearSlot(size_t slot) {
   }
   cells.clear();
   slot_events_[slot] = 0;
+}
+
+void EventStacker::GrowCells(std::vector<uint32_t>& cells) const {
+  cells.reserve(std::min(std::max<size_t>(2 * cells.capacity(), 64), frame_floats_));
 }
 
 void EventStacker::CopySlot(size_t from, size_t to) {

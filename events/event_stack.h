@@ -169,6 +169,13 @@ class EventStacker : public EventSink {
   const absl::Status& status() const { return status_; }
   // The origin (start of frame 0), once known.
   std::optional<int64_t> origin_us() const;
+  // The most memory the stacker can come to hold, whatever its events: every page of its 2·J
+  // frames touched and their cell lists full (one 32-bit index per cell; lists never grow past
+  // that). 0 until the sensor is known. Its memory at a time is what its events touched.
+  int64_t max_memory_bytes() const {
+    return static_cast<int64_t>(static_cast<size_t>(capacity_) * frame_floats_ *
+                                (sizeof(float) + sizeof(uint32_t)));
+  }
 
  private:
   void Start(int64_t origin_us);
@@ -191,6 +198,9 @@ class EventStacker : public EventSink {
   // Zeroes a slot's frame (by its cell list when that is cheaper than a memset).
   void ClearSlot(size_t slot);
   void CopySlot(size_t from, size_t to);
+  // Makes room for one more cell in a full list, never past a frame's cells (doubling would
+  // give a list up to twice that).
+  void GrowCells(std::vector<uint32_t>& cells) const;
 
   StackOptions options_;
   StackConsumer consumer_;

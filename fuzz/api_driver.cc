@@ -91,6 +91,8 @@ class StreamCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::
       record_.answers.push_back(BytesOf(read_));
       record_.max_stack_bytes =
           std::max(record_.max_stack_bytes, daemon_.stack_memory().total_bytes());
+      record_.max_frame_bytes =
+          std::max(record_.max_frame_bytes, daemon_.frame_memory().total_bytes());
     }
     StartRead(&read_);
   }
@@ -175,6 +177,8 @@ ServiceUnderFuzz::ServiceUnderFuzz() {
   config.default_timeout_ms = (kHangSeconds + 60) * 1000;
   config.max_stack_mib_per_stream = kStreamBudgetMib;
   config.max_stack_mib_per_client = kClientBudgetMib;
+  config.max_frame_mib_per_client = kFrameClientBudgetMib;
+  config.max_frame_mib = kFrameTotalBudgetMib;
   absl::StatusOr<std::unique_ptr<server::Daemon>> daemon = server::Daemon::Start(
       config, [](std::string_view name, const backends::BackendConfig& backend_config) {
         return backends::MakeBackend(name, Small(backend_config));
@@ -233,7 +237,7 @@ bool ServiceUnderFuzz::WaitUntilIdle(double seconds) {
   const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
   while (true) {
     bool idle = daemon_->open_streams() == 0 && daemon_->stack_memory().total_bytes() == 0 &&
-                daemon_->queue().queued() == 0;
+                daemon_->frame_memory().total_bytes() == 0 && daemon_->queue().queued() == 0;
     for (const scheduler::PoolState& pool : daemon_->queue().Pools()) {
       idle = idle && pool.running == 0;
     }

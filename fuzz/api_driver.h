@@ -24,6 +24,7 @@ struct CallRecord {
   int frames_written = 0;            // StreamPoses: frames whose write completed
   bool cancelled_by_client = false;  // the script cancelled the call (TryCancel)
   int64_t max_stack_bytes = 0;       // the daemon's stack memory, sampled at each answer
+  int64_t max_frame_bytes = 0;       // and its frame reservations
 };
 
 class ServiceUnderFuzz {
@@ -31,6 +32,9 @@ class ServiceUnderFuzz {
   // Stack-memory budgets of the fuzzed daemon (the config takes MiB).
   static constexpr int kStreamBudgetMib = 1;
   static constexpr int kClientBudgetMib = 2;
+  // Frame budgets: room for one stream of the fuzzed model (64 x 48: 0.5 MiB at its worst).
+  static constexpr int kFrameClientBudgetMib = 1;
+  static constexpr int kFrameTotalBudgetMib = 2;
   static constexpr int kStreamWindow = 4;
   // A call that takes longer than this is a hang.
   static constexpr int kHangSeconds = 60;

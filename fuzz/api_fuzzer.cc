@@ -22,6 +22,7 @@ NEUROPOSE_FUZZ_TARGET(FuzzApi) {
       service.WaitUntilIdle(ServiceUnderFuzz::kHangSeconds),
       absl::StrCat("the daemon still holds work ", ServiceUnderFuzz::kHangSeconds,
                    " s after the script: ", service.daemon().open_streams(), " streams, ",
-                   service.daemon().stack_memory().total_bytes(), " stack bytes"));
+                   service.daemon().stack_memory().total_bytes(), " stack bytes, ",
+                   service.daemon().frame_memory().total_bytes(), " frame bytes"));
   return 0;
 }

@@ -16,9 +16,6 @@ namespace neuropose::scheduler {
 
 namespace {
 
-// The niceness of worker threads, relative to the daemon's RPC threads (0).
-constexpr int kWorkerNice = 5;
-
 double Ms(absl::Duration d) { return absl::ToDoubleMilliseconds(d); }
 
 // The end of a job that never ran.

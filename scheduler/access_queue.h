@@ -41,6 +41,8 @@ namespace neuropose::scheduler {
 
 inline constexpr char kAnyBackend[] = "any";
 inline constexpr char kFallbackBackend[] = "cpu";
+// The niceness of worker threads, relative to the daemon's RPC threads (0).
+inline constexpr int kWorkerNice = 5;
 
 struct JobSpec;
 

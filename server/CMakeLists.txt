@@ -4,6 +4,7 @@ add_library(neuropose_server
   daemon.cc
   daemon_config.cc
   event_stream.cc
+  feed_threads.cc
   pose_service.cc
   proto_convert.cc
   service_metrics.cc

@@ -63,6 +63,7 @@ class Daemon {
   scheduler::AccessQueue& queue() { return *queue_; }
   // The event-stack bytes the streams hold, against their budgets.
   const StackMemoryLedger& stack_memory() const { return *service_->stack_memory(); }
+  const StackMemoryLedger& frame_memory() const { return *service_->frame_memory(); }
   int open_streams() const { return service_->open_streams(); }
   // A channel to the pose service inside this process, without a socket: for drivers that
   // run the daemon in-process (the API fuzzer, fuzz/api_fuzzer.cc).

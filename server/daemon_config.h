@@ -62,6 +62,10 @@ struct DaemonConfig {
   // Event stacks waiting for a backend (sparse copies: bytes follow the events).
   int max_stack_mib_per_stream = 64;
   int max_stack_mib_per_client = 256;
+  // Open event streams' frame buffers, each reserved at its worst case (every page touched:
+  // 88 MiB for fresh's 800 x 720, 14 MiB for 346 x 260) when its first chunk names the model.
+  int max_frame_mib_per_client = 1024;
+  int max_frame_mib = 8192;
   // Limits on input.
   int max_message_bytes = 4 << 20;
   int max_points = 4096;

@@ -71,9 +71,11 @@ void EventStream::OnStack(const events::EventStack& stack) {
       {std::move(copy), stack.index, stack.index, stack.start_t_us, stack.end_t_us});
 }
 
-absl::StatusOr<std::unique_ptr<EventStream>> EventStream::Create(
-    const v1::EventChunk& first, const ServedModels& models,
-    std::shared_ptr<StackMemoryLedger> ledger, std::string client) {
+absl::StatusOr<std::unique_ptr<EventStream>> EventStream::Create(const v1::EventChunk& first,
+                                                                 const ServedModels& models,
+                                                                 EventMemory memory,
+                                                                 std::string client,
+                                                                 const char** refused_by) {
   const auto found = models.find(first.model());
   if (found == models.end()) {
     std::vector<std::string> names;
@@ -85,8 +87,8 @@ absl::StatusOr<std::unique_ptr<EventStream>> EventStream::Create(
   }
   std::unique_ptr<EventStream> stream(new EventStream());
   stream->served_ = found->second;
-  stream->held_ = ledger->NewStream();
-  stream->ledger_ = std::move(ledger);
+  stream->held_ = memory.stacks->NewStream();
+  stream->ledger_ = std::move(memory.stacks);
   stream->client_ = std::move(client);
   const pipeline::PoseModel& model = stream->model();
   events::StackOptions options;
@@ -99,6 +101,16 @@ absl::StatusOr<std::unique_ptr<EventStream>> EventStream::Create(
   stream->stacker_ = std::make_unique<events::EventStacker>(
       options, [raw](const events::EventStack& stack) { raw->OnStack(stack); },
       [raw](const events::QuietStacks& run) { raw->OnQuiet(run); });
+  RETURN_IF_ERROR(stream->stacker_->status());
+  absl::StatusOr<std::unique_ptr<StackMemoryLedger::Charge>> frames =
+      memory.frames->Take(stream->client_, memory.frames->NewStream(),
+                          stream->stacker_->max_memory_bytes(), refused_by);
+  if (!frames.ok()) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "events: no room for this stream's frames (model '", model.name, "', ", model.sensor_width,
+        "x", model.sensor_height, "): ", frames.status().message()));
+  }
+  stream->frames_charge_ = *std::move(frames);
   return stream;
 }
 

@@ -35,11 +35,15 @@ absl::StatusOr<ServedModels> LoadServedModels(const std::string& directory,
 class EventStream {
  public:
   // From a stream's first chunk: INVALID_ARGUMENT for a model not served (naming those that
-  // are), or a stride of 0 after the default. The stacks the stream copies are charged to
-  // `client` in `ledger`.
-  static absl::StatusOr<std::unique_ptr<EventStream>> Create(
-      const v1::EventChunk& first, const ServedModels& models,
-      std::shared_ptr<StackMemoryLedger> ledger, std::string client);
+  // are), or a stride of 0 after the default; RESOURCE_EXHAUSTED when the stream's frame buffer
+  // at its worst case (EventStacker::max_memory_bytes: a hostile stream can touch every page)
+  // would pass the client's or the daemon's frame budget, with that budget's key in
+  // `refused_by`. The stacks the stream copies are charged to `client` in memory.stacks, its
+  // frame buffer in memory.frames until the stream is destroyed.
+  static absl::StatusOr<std::unique_ptr<EventStream>> Create(const v1::EventChunk& first,
+                                                             const ServedModels& models,
+                                                             EventMemory memory, std::string client,
+                                                             const char** refused_by = nullptr);
 
   // Decodes one chunk and returns what it completed, oldest first: each stack with events (a
   // sparse copy, charged to the stream's budgets), at most kMaxStacksPerChunk of them (the rest
@@ -82,6 +86,7 @@ class EventStream {
   std::string client_;
   std::unique_ptr<events::EventDecoder> decoder_;  // RAW input, from the first RAW chunk
   std::unique_ptr<events::EventStacker> stacker_;
+  std::unique_ptr<StackMemoryLedger::Charge> frames_charge_;  // the stacker's worst case
   Fed completed_;
   int copies_ = 0;
   std::vector<events::CdEvent> packed_;

@@ -275,7 +275,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
       absl::Status admitted = AdmitFrame(index, slot);
       if (!admitted.ok()) FailSlot(slot, admitted);
     }
-    if (!cancelled_ && !draining_ && in_flight_ < service_.stream_window()) StartReading();
+    ReadIfRoom();
     TryWrite();
   }
 
@@ -287,10 +287,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
       // The client went away: nothing more can be delivered.
       CancelQueued();
     }
-    if (!reading_ && !reads_done_ && !cancelled_ && !draining_ && !finished_ &&
-        in_flight_ < service_.stream_window()) {
-      StartReading();
-    }
+    ReadIfRoom();
     TryWrite();
     MaybeFinish();
   }
@@ -302,6 +299,10 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
   }
 
   void OnDone() override {
+    {
+      base::MutexLock lock(&mu_);
+      events_.reset();  // its frame buffer goes back to the budgets before the slot does
+    }
     service_.StreamEnded(this);
     delete this;
   }
@@ -405,19 +406,54 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
             absl::StrCat("this stream has no model: its first event chunk was refused (",
                          events_refused_.message(), ")"));
       } else {
+        const char* refused_by = nullptr;
         absl::StatusOr<std::unique_ptr<EventStream>> created = EventStream::Create(
-            chunk, service_.models(), service_.stack_memory(), identity_.client);
+            chunk, service_.models(), {service_.stack_memory(), service_.frame_memory()},
+            identity_.client, &refused_by);
         if (created.ok()) {
           events_ = *std::move(created);
           event_options_ = chunk.options();
           StartEventTracking();
         } else {
           status = events_refused_ = created.status();
+          if (refused_by != nullptr) service_.metrics().BudgetRefused(refused_by);
         }
+        service_.metrics().SetFrameMemory(service_.frame_memory()->total_bytes());
       }
     }
-    absl::StatusOr<EventStream::Fed> fed =
-        status.ok() ? events_->Feed(chunk) : absl::StatusOr<EventStream::Fed>(status);
+    if (!status.ok()) return AnswerChunk(chunk, frame_.sequence(), status);
+    // Fed on a feed thread, so that this callback thread stays free for other calls (see
+    // FeedThreads); the stream reads its next frame once this one is fed.
+    feeding_ = true;
+    auto fed_chunk = std::make_shared<v1::EventChunk>(std::move(*frame_.mutable_events()));
+    service_.feed_threads().Post(
+        [this, stream = events_.get(), fed_chunk, sequence = frame_.sequence()] {
+          OnChunkFed(*fed_chunk, sequence, stream->Feed(*fed_chunk));
+        });
+  }
+
+  // On a feed thread (not a gRPC reaction): Finish is called after mu_ is released, as in
+  // OnJobDone. The stream's EventStream stays while feeding_ holds its Finish off.
+  void OnChunkFed(const v1::EventChunk& chunk, uint64_t sequence,
+                  absl::StatusOr<EventStream::Fed> fed) {
+    std::optional<grpc::Status> finish;
+    {
+      base::MutexLock lock(&mu_);
+      feeding_ = false;
+      // A cancelled stream queues nothing more; its stacks go back to the budgets here.
+      if (cancelled_) fed = absl::CancelledError("the stream was cancelled");
+      AnswerChunk(chunk, sequence, std::move(fed));
+      ReadIfRoom();
+      TryWrite();
+      finish = TakeFinish();
+    }
+    if (finish) Finish(*finish);
+  }
+
+  // A fed chunk's answers: one slot per stack it completed, or one with its error.
+  void AnswerChunk(const v1::EventChunk& chunk, uint64_t sequence,
+                   absl::StatusOr<EventStream::Fed> fed) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    absl::Status status;
     if (fed.ok() && fed->dropped > 0) {
       status = absl::ResourceExhaustedError(absl::StrCat(
           "this chunk completed more than ", EventStream::kMaxStacksPerChunk,
@@ -437,7 +473,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
       const uint64_t index = next_index_++;
       ++in_flight_;
       Slot& slot = slots_[index];
-      slot.result.set_sequence(frame_.sequence());
+      slot.result.set_sequence(sequence);
       slot.result.set_requested_backend(chunk.options().backend());
       FailSlot(slot, fed.ok() ? status : fed.status());
       if (!fed.ok()) return;
@@ -447,7 +483,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
       ++in_flight_;
       Slot& slot = slots_[index];
       slot.start = absl::Now();
-      slot.result.set_sequence(frame_.sequence());
+      slot.result.set_sequence(sequence);
       slot.result.set_id(absl::StrCat(events_->model().name, "/", done.first_index));
       slot.result.set_requested_backend(event_options_.backend());
       v1::StackInfo& info = *slot.result.mutable_stack();
@@ -634,6 +670,15 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
     StartRead(&read_buffer_);
   }
 
+  // Reads the next frame when the window has room and nothing else holds the read back: one
+  // read at a time, and none while a chunk is fed (its answers are not yet counted).
+  void ReadIfRoom() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (!reading_ && !feeding_ && !reads_done_ && !cancelled_ && !draining_ && !finished_ &&
+        in_flight_ < service_.stream_window()) {
+      StartReading();
+    }
+  }
+
   void TryWrite() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     if (writing_ || finished_ || cancelled_) return;
     auto it = slots_.find(next_write_);
@@ -665,7 +710,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
   // the call finished so that nobody else finishes it.
   // A read may still be outstanding: gRPC completes it with ok = false after Finish.
   std::optional<grpc::Status> TakeFinish() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
-    if (finished_ || writing_ || outstanding_jobs_ > 0) return std::nullopt;
+    if (finished_ || writing_ || feeding_ || outstanding_jobs_ > 0) return std::nullopt;
     std::optional<grpc::Status> status;
     if (cancelled_) {
       status = grpc::Status::CANCELLED;
@@ -702,6 +747,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
   v1::PoseFrame frame_ ABSL_GUARDED_BY(mu_);  // read_buffer_, parsed
   grpc::ByteBuffer write_buffer_ ABSL_GUARDED_BY(mu_);
   std::unique_ptr<EventStream> events_ ABSL_GUARDED_BY(mu_);  // from the first event chunk
+  bool feeding_ ABSL_GUARDED_BY(mu_) = false;  // a chunk is on a feed thread (OnChunkFed)
   v1::SolveOptions event_options_ ABSL_GUARDED_BY(mu_);
   absl::Status events_refused_
       ABSL_GUARDED_BY(mu_);  // why the stream's first event chunk was refused
@@ -739,8 +785,12 @@ PoseServiceImpl::PoseServiceImpl(const DaemonConfig& config, scheduler::AccessQu
       solve_jobs_(solve_jobs),
       metrics_(metrics),
       models_(std::move(models)),
-      stack_memory_(StackMemoryLedger::Create(int64_t{config.max_stack_mib_per_stream} << 20,
-                                              int64_t{config.max_stack_mib_per_client} << 20)) {
+      stack_memory_(StackMemoryLedger::ForStacks(int64_t{config.max_stack_mib_per_stream} << 20,
+                                                 int64_t{config.max_stack_mib_per_client} << 20)),
+      frame_memory_(StackMemoryLedger::ForFrames(int64_t{config.max_frame_mib_per_client} << 20,
+                                                 int64_t{config.max_frame_mib} << 20)),
+      // One per core, up to 4: feeding is the only work on them.
+      feed_threads_(static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 4u))) {
   if (config_.stream_idle_timeout_ms > 0) {
     // Checks a few times per timeout, at most once a second.
     const absl::Duration period =
@@ -893,6 +943,7 @@ void PoseServiceImpl::StreamEnded(PoseStreamReactor* stream) {
   }
   open_streams_.fetch_sub(1);
   metrics_->StreamClosed();
+  metrics_->SetFrameMemory(frame_memory_->total_bytes());
 }
 
 void PoseServiceImpl::ReapIdleStreams() {

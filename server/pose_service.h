@@ -15,6 +15,7 @@
 #include "server/client_identity.h"
 #include "server/daemon_config.h"
 #include "server/event_stream.h"
+#include "server/feed_threads.h"
 #include "server/proto_convert.h"
 #include "server/service_metrics.h"
 #include "server/solve_jobs.h"
@@ -88,6 +89,8 @@ class PoseServiceImpl final : public PoseServiceBase {
   int stream_window() const { return config_.stream_max_in_flight; }
   bool draining() const { return draining_.load(); }
   const std::shared_ptr<StackMemoryLedger>& stack_memory() const { return stack_memory_; }
+  const std::shared_ptr<StackMemoryLedger>& frame_memory() const { return frame_memory_; }
+  FeedThreads& feed_threads() { return feed_threads_; }
   void StreamEnded(PoseStreamReactor* stream);
 
  private:
@@ -103,7 +106,9 @@ class PoseServiceImpl final : public PoseServiceBase {
   // Ends streams idle for longer than streams.idle_timeout_ms.
   void ReapIdleStreams();
 
-  const std::shared_ptr<StackMemoryLedger> stack_memory_;
+  const std::shared_ptr<StackMemoryLedger> stack_memory_;  // stacks waiting for a backend
+  const std::shared_ptr<StackMemoryLedger> frame_memory_;  // open event streams' frame buffers
+  FeedThreads feed_threads_;
   std::atomic<bool> draining_{false};
   std::atomic<int> open_streams_{0};
   base::Mutex streams_mu_;

@@ -164,13 +164,21 @@ ServiceMetrics::ServiceMetrics(const scheduler::AccessQueue* queue)
                           .Name("neuropose_budget_refusals_total")
                           .Help("streams and event stacks refused by a budget (the config key)")
                           .Register(*registry_);
-  for (const char* budget : {"max_streams", "max_streams_per_client", "idle_timeout_ms",
-                             "max_stack_mib_per_stream", "max_stack_mib_per_client"}) {
+  for (const char* budget :
+       {"max_streams", "max_streams_per_client", "idle_timeout_ms", "max_stack_mib_per_stream",
+        "max_stack_mib_per_client", "max_frame_mib_per_client", "max_frame_mib"}) {
     budget_refusals_->Add({{"budget", budget}});  // every series exists from the start
   }
   stack_memory_ = &prometheus::BuildGauge()
                        .Name("neuropose_stack_memory_bytes")
                        .Help("bytes of event stacks held for queued jobs (sparse copies)")
+                       .Register(*registry_)
+                       .Add({});
+  frame_memory_ = &prometheus::BuildGauge()
+                       .Name("neuropose_frame_memory_bytes")
+                       .Help(
+                           "bytes reserved for open event streams' frame buffers, each at its "
+                           "worst case (every page touched); resident memory is what events touch")
                        .Register(*registry_)
                        .Add({});
   pools_ = std::make_shared<PoolCollector>(queue, draining_);

@@ -44,6 +44,7 @@ class ServiceMetrics {
   void BudgetRefused(const std::string& budget);
   // Bytes of event stacks held for queued jobs, over every stream.
   void SetStackMemory(int64_t bytes) { stack_memory_->Set(static_cast<double>(bytes)); }
+  void SetFrameMemory(int64_t bytes) { frame_memory_->Set(static_cast<double>(bytes)); }
   // From SIGTERM (Daemon::Shutdown) on: neuropose_draining 1, every backend_up 0.
   void SetDraining() { draining_->store(true); }
 
@@ -59,6 +60,7 @@ class ServiceMetrics {
   prometheus::Gauge* active_streams_;
   prometheus::Family<prometheus::Counter>* budget_refusals_;
   prometheus::Gauge* stack_memory_;
+  prometheus::Gauge* frame_memory_;
   std::shared_ptr<std::atomic<bool>> draining_ = std::make_shared<std::atomic<bool>>(false);
   std::shared_ptr<prometheus::Collectable> pools_;
 };

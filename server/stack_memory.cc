@@ -11,10 +11,18 @@ double MiB(int64_t bytes) { return static_cast<double>(bytes) / (1 << 20); }
 
 }  // namespace
 
-std::shared_ptr<StackMemoryLedger> StackMemoryLedger::Create(int64_t per_stream_bytes,
-                                                             int64_t per_client_bytes) {
-  return std::shared_ptr<StackMemoryLedger>(
-      new StackMemoryLedger(per_stream_bytes, per_client_bytes));
+std::shared_ptr<StackMemoryLedger> StackMemoryLedger::ForStacks(int64_t per_stream_bytes,
+                                                                int64_t per_client_bytes) {
+  return std::shared_ptr<StackMemoryLedger>(new StackMemoryLedger(
+      "event stacks waiting for a backend", "send events no faster than they are solved",
+      {per_stream_bytes, kStreamBudget}, {per_client_bytes, kClientBudget}, {}));
+}
+
+std::shared_ptr<StackMemoryLedger> StackMemoryLedger::ForFrames(int64_t per_client_bytes,
+                                                                int64_t total_bytes) {
+  return std::shared_ptr<StackMemoryLedger>(new StackMemoryLedger(
+      "frame buffers of open event streams", "", {}, {per_client_bytes, kFrameClientBudget},
+      {total_bytes, kFrameTotalBudget}));
 }
 
 StackMemoryLedger::Charge::~Charge() {
@@ -24,23 +32,35 @@ StackMemoryLedger::Charge::~Charge() {
 absl::StatusOr<std::unique_ptr<StackMemoryLedger::Charge>> StackMemoryLedger::Take(
     const std::string& client, const StreamTotal& stream, int64_t bytes, const char** refused_by) {
   base::MutexLock lock(&mu_);
-  if (*stream + bytes > per_stream_) {
-    if (refused_by != nullptr) *refused_by = kStreamBudget;
-    return absl::ResourceExhaustedError(absl::StrFormat(
-        "this stream holds %.1f MiB of event stacks waiting for a backend; %.1f MiB more would "
-        "pass its budget of %.1f MiB (streams.%s): send events no faster than they are solved",
-        MiB(*stream), MiB(bytes), MiB(per_stream_), kStreamBudget));
+  const auto refuse = [&](const Budget& budget, std::string message) {
+    if (refused_by != nullptr) *refused_by = budget.key;
+    return absl::ResourceExhaustedError(std::move(message));
+  };
+  if (per_stream_.bytes > 0 && *stream + bytes > per_stream_.bytes) {
+    return refuse(per_stream_,
+                  absl::StrFormat("this stream holds %.1f MiB of %s; %.1f MiB more would pass its "
+                                  "budget of %.1f MiB (streams.%s)%s%s",
+                                  MiB(*stream), holds_, MiB(bytes), MiB(per_stream_.bytes),
+                                  per_stream_.key, *advice_ != '\0' ? ": " : "", advice_));
   }
-  int64_t& held = clients_[client];
-  if (held + bytes > per_client_) {
-    if (held == 0) clients_.erase(client);
-    if (refused_by != nullptr) *refused_by = kClientBudget;
-    return absl::ResourceExhaustedError(absl::StrFormat(
-        "client '%s' holds %.1f MiB of event stacks waiting for a backend over all its streams; "
-        "%.1f MiB more would pass its budget of %.1f MiB (streams.%s)",
-        client.substr(0, 64), MiB(held), MiB(bytes), MiB(per_client_), kClientBudget));
+  const auto held = clients_.find(client);
+  const int64_t client_held = held == clients_.end() ? 0 : held->second;
+  if (per_client_.bytes > 0 && client_held + bytes > per_client_.bytes) {
+    return refuse(per_client_,
+                  absl::StrFormat("client '%s' holds %.1f MiB of %s over all its "
+                                  "streams; %.1f MiB more would pass its budget of "
+                                  "%.1f MiB (streams.%s)",
+                                  client.substr(0, 64), MiB(client_held), holds_, MiB(bytes),
+                                  MiB(per_client_.bytes), per_client_.key));
   }
-  held += bytes;
+  if (total_budget_.bytes > 0 && total_ + bytes > total_budget_.bytes) {
+    return refuse(total_budget_,
+                  absl::StrFormat("the daemon holds %.1f MiB of %s over all clients; %.1f MiB "
+                                  "more would pass its budget of %.1f MiB (streams.%s)",
+                                  MiB(total_), holds_, MiB(bytes), MiB(total_budget_.bytes),
+                                  total_budget_.key));
+  }
+  clients_[client] += bytes;
   *stream += bytes;
   total_ += bytes;
   return std::unique_ptr<Charge>(new Charge(shared_from_this(), client, stream, bytes));

@@ -15,9 +15,12 @@
 
 namespace neuropose::server {
 
-// Bytes held, per client and in all, against two budgets. Charges are taken by a stream as it
-// copies a stack and returned when the last reference to the copy goes (its job done or
-// withdrawn), whichever thread that is on. Thread-safe.
+// Bytes held per stream, per client and in all, each against its budget (a budget of 0 is
+// none). A daemon keeps two: the sparse copies of event stacks waiting for a backend (taken by a
+// stream as it copies a stack, returned when the last reference to the copy goes, its job done
+// or withdrawn, whichever thread that is on), and each open event stream's frame buffer at its
+// worst case (taken when the stream's first chunk names its model, returned when the stream
+// ends). Thread-safe.
 class StackMemoryLedger : public std::enable_shared_from_this<StackMemoryLedger> {
  public:
   // A stream's running total; shared with the charges it took, which may outlive the stream.
@@ -45,34 +48,59 @@ class StackMemoryLedger : public std::enable_shared_from_this<StackMemoryLedger>
     int64_t bytes_;
   };
 
-  static std::shared_ptr<StackMemoryLedger> Create(int64_t per_stream_bytes,
-                                                   int64_t per_client_bytes);
-
-  StreamTotal NewStream() { return std::make_shared<int64_t>(0); }
-  // The config keys of the two budgets.
+  // The config keys of the budgets (under "streams").
   static constexpr char kStreamBudget[] = "max_stack_mib_per_stream";
   static constexpr char kClientBudget[] = "max_stack_mib_per_client";
+  static constexpr char kFrameClientBudget[] = "max_frame_mib_per_client";
+  static constexpr char kFrameTotalBudget[] = "max_frame_mib";
 
-  // RESOURCE_EXHAUSTED naming the budget when `bytes` more would pass the stream's or the
-  // client's; `refused_by`, when given, is then set to that budget's key.
+  // Stacks waiting for a backend, within a budget per stream and one per client.
+  static std::shared_ptr<StackMemoryLedger> ForStacks(int64_t per_stream_bytes,
+                                                      int64_t per_client_bytes);
+  // Open event streams' frame buffers, within a budget per client and one for all clients.
+  static std::shared_ptr<StackMemoryLedger> ForFrames(int64_t per_client_bytes,
+                                                      int64_t total_bytes);
+
+  StreamTotal NewStream() { return std::make_shared<int64_t>(0); }
+
+  // RESOURCE_EXHAUSTED naming the budget when `bytes` more would pass the stream's, the
+  // client's or the total one; `refused_by`, when given, is then set to that budget's key.
   absl::StatusOr<std::unique_ptr<Charge>> Take(const std::string& client, const StreamTotal& stream,
                                                int64_t bytes, const char** refused_by = nullptr);
 
   int64_t total_bytes() const;
   int64_t client_bytes(const std::string& client) const;
-  int64_t per_stream_bytes() const { return per_stream_; }
-  int64_t per_client_bytes() const { return per_client_; }
 
  private:
-  StackMemoryLedger(int64_t per_stream, int64_t per_client)
-      : per_stream_(per_stream), per_client_(per_client) {}
+  struct Budget {
+    int64_t bytes = 0;  // 0: none
+    const char* key = nullptr;
+  };
+  // What the ledger holds, as its refusals say it ("event stacks waiting for a backend"), and
+  // the advice a stream's refusal adds.
+  StackMemoryLedger(const char* holds, const char* advice, Budget per_stream, Budget per_client,
+                    Budget total)
+      : holds_(holds),
+        advice_(advice),
+        per_stream_(per_stream),
+        per_client_(per_client),
+        total_budget_(total) {}
   void Return(const std::string& client, int64_t* stream, int64_t bytes);
 
-  const int64_t per_stream_;
-  const int64_t per_client_;
+  const char* const holds_;
+  const char* const advice_;
+  const Budget per_stream_;
+  const Budget per_client_;
+  const Budget total_budget_;
   mutable base::Mutex mu_;
   int64_t total_ ABSL_GUARDED_BY(mu_) = 0;
   std::unordered_map<std::string, int64_t> clients_ ABSL_GUARDED_BY(mu_);  // clients holding bytes
+};
+
+// The two ledgers of a daemon's event input (see StackMemoryLedger).
+struct EventMemory {
+  std::shared_ptr<StackMemoryLedger> stacks;
+  std::shared_ptr<StackMemoryLedger> frames;
 };
 
 // A completed stack kept for its job: its times and sizes, and per frame its nonzero cells with

@@ -120,6 +120,13 @@ TEST(DaemonLifecycleTest, BadConfigurationsAreRefused) {
   EXPECT_EQ(good->max_queued, 10);
   EXPECT_EQ(good->inline_max_ms, 0);
   EXPECT_EQ(ParseDaemonConfig("{}")->inline_max_ms, 2) << "the default";
+  absl::StatusOr<DaemonConfig> frames =
+      ParseDaemonConfig(R"({"streams": {"max_frame_mib_per_client": 100, "max_frame_mib": 300}})");
+  ASSERT_TRUE(frames.ok()) << frames.status();
+  EXPECT_EQ(frames->max_frame_mib_per_client, 100);
+  EXPECT_EQ(frames->max_frame_mib, 300);
+  const absl::Status no_frames = ParseDaemonConfig(R"({"streams": {"max_frame_mib": 0}})").status();
+  EXPECT_NE(no_frames.message().find("streams.max_frame_mib"), std::string::npos) << no_frames;
   DaemonConfig taken = TestConfig();
   auto first = StartDaemon(taken);
   ASSERT_NE(first, nullptr);

@@ -112,12 +112,13 @@ TEST_F(EventStreamFuzzTest, HostileChunkSequencesKeepEveryInvariant) {
   // Fewer under the sanitizers (their NEUROPOSE_TEST_TIME_SCALE), which run ~20x slower.
   const int trials = std::max(100, 2000 / test_support::TimeScale());
   for (int trial = 0; trial < trials; ++trial) {
-    std::shared_ptr<StackMemoryLedger> ledger = StackMemoryLedger::Create(kStreamBudget, 1 << 22);
+    std::shared_ptr<StackMemoryLedger> ledger =
+        StackMemoryLedger::ForStacks(kStreamBudget, 1 << 22);
     v1::EventChunk first;
     first.set_model("testnet");
     first.set_stride(static_cast<uint32_t>(rng() % 8));
-    absl::StatusOr<std::unique_ptr<EventStream>> stream =
-        EventStream::Create(first, *models_, ledger, "fuzz");
+    absl::StatusOr<std::unique_ptr<EventStream>> stream = EventStream::Create(
+        first, *models_, {ledger, StackMemoryLedger::ForFrames(1 << 30, 1 << 30)}, "fuzz");
     ASSERT_TRUE(stream.ok()) << stream.status();
     const bool raw = rng() % 3 == 0;
     const std::string raw_bytes = raw ? RawStream(rng) : "";

@@ -24,7 +24,9 @@
 #include <unistd.h>
 
 #include "base/status_macros.h"
+#include "events/event_stack.h"
 #include "neuropose/v1/pose_service.grpc.pb.h"
+#include "pipeline/pose_model.h"
 #include "proto/correspondences.h"
 #include "server/daemon.h"
 #include "tests/run_command.h"
@@ -397,6 +399,86 @@ TEST_F(StreamHardeningTest, IdleStreamsAreEndedToFreeTheirSlot) {
       << scrape.out;
   EXPECT_NE(scrape.out.find("neuropose_stack_memory_bytes 0"), std::string::npos);
   EXPECT_EQ(scrape.out.find("sleepy"), std::string::npos);
+}
+
+// An event stream's frame buffer is reserved at its worst case (a hostile stream can touch
+// every page) against its client's budget and the daemon's: a client that has used up its own
+// is refused in band while others are served, the daemon's total caps all clients, and a
+// stream's reservation returns when it ends. Reported in the metrics.
+TEST_F(StreamHardeningTest, FrameBuffersAreReservedWithinTheClientAndDaemonBudgets) {
+  absl::StatusOr<pipeline::PoseModel> model = pipeline::FindPoseModel("testnet", *root_);
+  ASSERT_TRUE(model.ok()) << model.status();
+  events::StackOptions options;
+  options.frames = model->spose.network.frames;
+  options.sensor = {model->sensor_width, model->sensor_height};
+  const int64_t worst = events::EventStacker(options, nullptr).max_memory_bytes();
+  ASSERT_GT(worst, 0);
+  DaemonConfig config = Config();
+  config.metrics_listen = "127.0.0.1:0";
+  // Room for one stream per client and two in all.
+  config.max_frame_mib_per_client = static_cast<int>((worst >> 20) + 1);
+  config.max_frame_mib = static_cast<int>((2 * worst >> 20) + 1);
+  ASSERT_LT(int64_t{config.max_frame_mib_per_client} << 20, 2 * worst);
+  ASSERT_LT(int64_t{config.max_frame_mib} << 20, 3 * worst);
+  Start(config);
+  // Opens a stream and sends one chunk that completes no stack: the stream then holds its frame
+  // buffer and has nothing to answer.
+  const auto open = [&](IdleStream& stream) { return stream.stream->Write(Packed(1, {0, 10})); };
+  const auto reserved_reaches = [&](int64_t bytes) {
+    for (int i = 0; i < 500 && daemon_->frame_memory().total_bytes() != bytes; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return daemon_->frame_memory().total_bytes() == bytes;
+  };
+  IdleStream a(*stub_, "robot-a");
+  ASSERT_TRUE(open(a));
+  ASSERT_TRUE(reserved_reaches(worst));
+  EXPECT_EQ(daemon_->frame_memory().client_bytes("robot-a"), worst);
+
+  // robot-a's second stream does not fit its budget: refused in band, the stream goes on.
+  IdleStream a2(*stub_, "robot-a");
+  ASSERT_TRUE(open(a2));
+  v1::PoseResult refused;
+  ASSERT_TRUE(a2.stream->Read(&refused));
+  EXPECT_EQ(refused.status().code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(refused.status().message().find("streams.max_frame_mib_per_client"), std::string::npos)
+      << refused.status().message();
+
+  // Another client still gets its stream; a third client then passes the daemon's budget.
+  IdleStream b(*stub_, "robot-b");
+  ASSERT_TRUE(open(b));
+  ASSERT_TRUE(reserved_reaches(2 * worst));
+  IdleStream c(*stub_, "robot-c");
+  ASSERT_TRUE(open(c));
+  ASSERT_TRUE(c.stream->Read(&refused));
+  EXPECT_EQ(refused.status().code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(refused.status().message().find("streams.max_frame_mib"), std::string::npos)
+      << refused.status().message();
+  EXPECT_EQ(refused.status().message().find("per_client"), std::string::npos)
+      << refused.status().message();
+
+  const test_support::CommandRun scrape = test_support::RunCommand(
+      "curl -sf --max-time 10 http://" + daemon_->metrics_address() + "/metrics");
+  EXPECT_NE(scrape.out.find(absl::StrCat("neuropose_frame_memory_bytes ", 2 * worst)),
+            std::string::npos)
+      << scrape.out;
+  EXPECT_NE(
+      scrape.out.find(R"(neuropose_budget_refusals_total{budget="max_frame_mib_per_client"} 1)"),
+      std::string::npos);
+  EXPECT_NE(scrape.out.find(R"(neuropose_budget_refusals_total{budget="max_frame_mib"} 1)"),
+            std::string::npos);
+
+  // robot-a's stream ends: its reservation returns, and its refused stream can now start.
+  a.stream->WritesDone();
+  EXPECT_TRUE(a.End().ok());
+  ASSERT_TRUE(reserved_reaches(worst));
+  ASSERT_TRUE(a2.stream->Write(Packed(2, {100'000, 100'010})));
+  ASSERT_TRUE(reserved_reaches(2 * worst));
+  for (IdleStream* stream : {&a2, &b, &c}) {
+    stream->stream->WritesDone();
+    EXPECT_TRUE(stream->End().ok());
+  }
+  EXPECT_TRUE(reserved_reaches(0));
 }
 
 // A TCP connection to `address` (HOST:PORT on loopback) that sends the start of a request and
