@@ -182,7 +182,7 @@ else
     die "installing the runtime packages failed; $cache/debootstrap.log has the whole log"
   fi
   say "apt-get upgrade and install of the runtime packages took $((SECONDS - started)) s"
-  if chroot "$cache/rootfs.tmp" dpkg-query -W -f='${Status}' libglx-mesa0 2>/dev/null | grep -qx 'install ok installed'; then
+  if grep -qx 'install ok installed' <<<"$(chroot "$cache/rootfs.tmp" dpkg-query -W -f='${Status}' libglx-mesa0 2>/dev/null)"; then
     die "libglx-mesa0 was installed despite the stub"
   fi
   mv "$cache/rootfs.tmp" "$rootfs"

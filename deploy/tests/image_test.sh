@@ -172,12 +172,14 @@ daemon_pid=""
 read -r daemon_pid _ <"/proc/$runner_pid/task/$runner_pid/children" || true
 [ -n "$daemon_pid" ] || fail "no daemon process under the runner"
 status="$(cat "/proc/$daemon_pid/status")"
-echo "$status" | grep -Eq "^Uid:[[:space:]]+${uid}[[:space:]]+${uid}[[:space:]]+${uid}[[:space:]]+${uid}$" ||
+# Here-strings, not `echo | grep -q`: under pipefail, grep -q leaving early fails such a pipeline
+# now and then (SIGPIPE in echo; 1 in 2000 here), which failed this test once on a loaded run.
+grep -Eq "^Uid:[[:space:]]+${uid}[[:space:]]+${uid}[[:space:]]+${uid}[[:space:]]+${uid}$" <<<"$status" ||
   fail "the daemon does not run as uid $uid: $(echo "$status" | grep ^Uid)"
-echo "$status" | grep -Eq '^CapEff:[[:space:]]+0+$' && echo "$status" | grep -Eq '^CapBnd:[[:space:]]+0+$' ||
+grep -Eq '^CapEff:[[:space:]]+0+$' <<<"$status" && grep -Eq '^CapBnd:[[:space:]]+0+$' <<<"$status" ||
   fail "the daemon has capabilities: $(echo "$status" | grep ^Cap | tr '\n' ' ')"
-echo "$status" | grep -Eq '^NoNewPrivs:[[:space:]]+1$' || fail "the daemon may gain privileges"
-echo "$status" | grep -Eq '^NSpid:[[:space:]]+[0-9]+[[:space:]]+1$' ||
+grep -Eq '^NoNewPrivs:[[:space:]]+1$' <<<"$status" || fail "the daemon may gain privileges"
+grep -Eq '^NSpid:[[:space:]]+[0-9]+[[:space:]]+1$' <<<"$status" ||
   fail "the daemon is not PID 1 of its namespace: $(echo "$status" | grep ^NSpid)"
 [ "$(readlink "/proc/$daemon_pid/root")" = "$root" ] || fail "the daemon is not chrooted into $root"
 ok "the daemon from the image serves on $address as uid $uid, PID 1, no capabilities"

@@ -46,7 +46,7 @@ for f in ./usr/bin/neuroposed ./usr/bin/neuropose ./usr/lib/systemd/system/neuro
     ./usr/share/neuropose/models/builtin/model.json ./usr/lib/cmake/neuropose/neuroposeConfig.cmake; do
   grep -qxF "$f" "$work/contents" || fail "the package has no $f"
 done
-dpkg-deb -I "$deb" conffiles | grep -qx /etc/neuropose/neuroposed.json || fail "the config is not a conffile"
+grep -qx /etc/neuropose/neuroposed.json <<<"$(dpkg-deb -I "$deb" conffiles)" || fail "the config is not a conffile"
 depends="$(dpkg-deb -f "$deb" Depends)"
 for lib in libgrpc++1.51 libprotobuf32 libopencv-core406 libprometheus-cpp-pull1.0; do
   [[ $depends == *"$lib"* ]] || fail "Depends lacks $lib: $depends"
