@@ -277,6 +277,12 @@ void EventStacker::ClearSlot(size_t slot) {
   slot_events_[slot] = 0;
 }
 
+int64_t EventStacker::cell_list_bytes() const {
+  size_t cells = 0;
+  for (const std::vector<uint32_t>& list : slot_cells_) cells += list.capacity();
+  return static_cast<int64_t>(cells * sizeof(uint32_t));
+}
+
 void EventStacker::GrowCells(std::vector<uint32_t>& cells) const {
   cells.reserve(std::min(std::max<size_t>(2 * cells.capacity(), 64), frame_floats_));
 }

@@ -169,13 +169,17 @@ class EventStacker : public EventSink {
   const absl::Status& status() const { return status_; }
   // The origin (start of frame 0), once known.
   std::optional<int64_t> origin_us() const;
-  // The most memory the stacker can come to hold, whatever its events: every page of its 2·J
-  // frames touched and their cell lists full (one 32-bit index per cell; lists never grow past
-  // that). 0 until the sensor is known. Its memory at a time is what its events touched.
-  int64_t max_memory_bytes() const {
-    return static_cast<int64_t>(static_cast<size_t>(capacity_) * frame_floats_ *
-                                (sizeof(float) + sizeof(uint32_t)));
+  // The most memory a stacker with these options (sensor known) can come to hold, whatever its
+  // events: every page of its 2·J frames touched and their cell lists full (one 32-bit index per
+  // cell; lists never grow past that). Its memory at a time is what its events touched.
+  static int64_t MaxMemoryBytes(const StackOptions& options) {
+    return int64_t{2} * options.frames * EventStack::kChannels * options.sensor.width *
+           options.sensor.height * static_cast<int64_t>(sizeof(float) + sizeof(uint32_t));
   }
+  // The same for this stacker; 0 until the sensor is known.
+  int64_t max_memory_bytes() const { return width_ > 0 ? MaxMemoryBytes(options_) : 0; }
+  // What its cell lists have allocated (at most half of max_memory_bytes()).
+  int64_t cell_list_bytes() const;
 
  private:
   void Start(int64_t origin_us);

@@ -185,8 +185,8 @@ void CheckStream(const ApiCall& call, const CallRecord& record, const ServiceUnd
       record.max_stack_bytes <= int64_t{ServiceUnderFuzz::kStreamBudgetMib} << 20,
       absl::StrCat(what, ": stack memory ", record.max_stack_bytes, " B over the stream budget"));
   NEUROPOSE_FUZZ_CHECK(
-      record.max_frame_bytes <= int64_t{ServiceUnderFuzz::kFrameClientBudgetMib} << 20,
-      absl::StrCat(what, ": frame memory ", record.max_frame_bytes, " B over the client budget"));
+      record.max_frame_bytes <= int64_t{ServiceUnderFuzz::kFrameTotalBudgetMib} << 20,
+      absl::StrCat(what, ": frame memory ", record.max_frame_bytes, " B over the daemon's budget"));
 
   // Walk the frames in order, taking each one's answers.
   size_t next = 0;

@@ -32,9 +32,11 @@ class ServiceUnderFuzz {
   // Stack-memory budgets of the fuzzed daemon (the config takes MiB).
   static constexpr int kStreamBudgetMib = 1;
   static constexpr int kClientBudgetMib = 2;
-  // Frame budgets: room for one stream of the fuzzed model (64 x 48: 0.5 MiB at its worst).
-  static constexpr int kFrameClientBudgetMib = 1;
-  static constexpr int kFrameTotalBudgetMib = 2;
+  // Frame budgets: room for two streams of the fuzzed model per client (64 x 48: 1.03 MiB
+  // reserved each, EventStream::ReservedBytes) and five in all; a stream whose end the daemon
+  // has not yet processed may still hold its share when the next call starts.
+  static constexpr int kFrameClientBudgetMib = 3;
+  static constexpr int kFrameTotalBudgetMib = 6;
   static constexpr int kStreamWindow = 4;
   // A call that takes longer than this is a hang.
   static constexpr int kHangSeconds = 60;

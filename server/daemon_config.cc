@@ -146,8 +146,8 @@ absl::Status ParseStreams(const json& streams, DaemonConfig& config) {
   RETURN_IF_ERROR(
       OnlyKeys(streams, "streams",
                {"max_in_flight", "max_streams", "max_streams_per_client", "idle_timeout_ms",
-                "max_stack_mib_per_stream", "max_stack_mib_per_client", "max_frame_mib_per_client",
-                "max_frame_mib"}));
+                "max_stack_mib_per_stream", "max_stack_mib_per_client", "max_stack_mib",
+                "max_frame_mib_per_client", "max_frame_mib"}));
   RETURN_IF_ERROR(
       ReadInt(streams, "max_in_flight", "streams.", 1, 1024, config.stream_max_in_flight));
   RETURN_IF_ERROR(ReadInt(streams, "max_streams", "streams.", 1, 1 << 16, config.max_streams));
@@ -159,6 +159,7 @@ absl::Status ParseStreams(const json& streams, DaemonConfig& config) {
                           config.max_stack_mib_per_stream));
   RETURN_IF_ERROR(ReadInt(streams, "max_stack_mib_per_client", "streams.", 1, 1 << 20,
                           config.max_stack_mib_per_client));
+  RETURN_IF_ERROR(ReadInt(streams, "max_stack_mib", "streams.", 1, 1 << 20, config.max_stack_mib));
   RETURN_IF_ERROR(ReadInt(streams, "max_frame_mib_per_client", "streams.", 1, 1 << 20,
                           config.max_frame_mib_per_client));
   RETURN_IF_ERROR(ReadInt(streams, "max_frame_mib", "streams.", 1, 1 << 20, config.max_frame_mib));

@@ -62,6 +62,7 @@ struct DaemonConfig {
   // Event stacks waiting for a backend (sparse copies: bytes follow the events).
   int max_stack_mib_per_stream = 64;
   int max_stack_mib_per_client = 256;
+  int max_stack_mib = 1024;  // all clients'
   // Open event streams' frame buffers, each reserved at its worst case (every page touched:
   // 88 MiB for fresh's 800 x 720, 14 MiB for 346 x 260) when its first chunk names the model.
   int max_frame_mib_per_client = 1024;

@@ -97,21 +97,26 @@ absl::StatusOr<std::unique_ptr<EventStream>> EventStream::Create(const v1::Event
   options.stride = first.stride() == 0 ? 1 : static_cast<int>(std::min(first.stride(), 1000u));
   options.sensor = {model.sensor_width, model.sensor_height};
   RETURN_IF_ERROR(events::ValidateStackOptions(options));
-  EventStream* raw = stream.get();
-  stream->stacker_ = std::make_unique<events::EventStacker>(
-      options, [raw](const events::EventStack& stack) { raw->OnStack(stack); },
-      [raw](const events::QuietStacks& run) { raw->OnQuiet(run); });
-  RETURN_IF_ERROR(stream->stacker_->status());
-  absl::StatusOr<std::unique_ptr<StackMemoryLedger::Charge>> frames =
-      memory.frames->Take(stream->client_, memory.frames->NewStream(),
-                          stream->stacker_->max_memory_bytes(), refused_by);
+  // Reserved before the stacker maps its frames: a refused chunk costs no mapping.
+  absl::StatusOr<std::unique_ptr<StackMemoryLedger::Charge>> frames = memory.frames->Take(
+      stream->client_, memory.frames->NewStream(), ReservedBytes(options), refused_by);
   if (!frames.ok()) {
     return absl::ResourceExhaustedError(absl::StrCat(
         "events: no room for this stream's frames (model '", model.name, "', ", model.sensor_width,
         "x", model.sensor_height, "): ", frames.status().message()));
   }
   stream->frames_charge_ = *std::move(frames);
+  EventStream* raw = stream.get();
+  stream->stacker_ = std::make_unique<events::EventStacker>(
+      options, [raw](const events::EventStack& stack) { raw->OnStack(stack); },
+      [raw](const events::QuietStacks& run) { raw->OnQuiet(run); });
+  RETURN_IF_ERROR(stream->stacker_->status());
   return stream;
+}
+
+int64_t EventStream::ReservedBytes(const events::StackOptions& options) {
+  return events::EventStacker::MaxMemoryBytes(options) +
+         static_cast<int64_t>(kKeptPackedEvents * sizeof(events::CdEvent) + kMaxHeaderWait);
 }
 
 absl::StatusOr<EventStream::Fed> EventStream::Feed(const v1::EventChunk& chunk) {
@@ -143,6 +148,10 @@ absl::StatusOr<EventStream::Fed> EventStream::Feed(const v1::EventChunk& chunk) 
           .polarity = static_cast<uint8_t>(p.on(i) ? 1 : 0)};
     }
     stacker_->OnEvents(packed_);
+    if (packed_.capacity() > kKeptPackedEvents) {
+      packed_.clear();
+      packed_.shrink_to_fit();
+    }
   } else if (chunk.has_raw()) {
     std::string_view bytes = chunk.raw();
     if (decoder_ == nullptr) {
@@ -157,6 +166,7 @@ absl::StatusOr<EventStream::Fed> EventStream::Feed(const v1::EventChunk& chunk) 
         failed_ = absl::InvalidArgumentError(
             absl::StrCat("events.raw: no header line in the stream's first ", header_.size(),
                          " bytes; RAW input starts with a '% evt 2.0' or '% evt 3.0' line"));
+        header_ = std::string();  // a failed stream keeps nothing
         return failed_;
       }
       bytes = header_;
@@ -167,6 +177,7 @@ absl::StatusOr<EventStream::Fed> EventStream::Feed(const v1::EventChunk& chunk) 
             "events.raw: the stream's first RAW chunk must start with the whole format line of "
             "an EVT 2.0 or 3.0 header: ",
             format.status().message()));
+        header_ = std::string();
         return failed_;
       }
       events::DecoderOptions options;

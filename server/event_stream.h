@@ -70,6 +70,12 @@ class EventStream {
     int64_t chunk_events = 0;  // CD events the chunk carried
   };
   static constexpr int kMaxStacksPerChunk = 32;
+  // Memory a stream keeps between chunks besides its stacker: the packed events' buffer (given
+  // back past this many events) and a RAW header awaiting its first line.
+  static constexpr size_t kKeptPackedEvents = 1 << 15;
+  static constexpr size_t kMaxHeaderWait = 64 << 10;
+  // What a stream reserves against the frame budgets: its stacker's worst case and the above.
+  static int64_t ReservedBytes(const events::StackOptions& options);
   absl::StatusOr<Fed> Feed(const v1::EventChunk& chunk);
 
   const pipeline::PoseModel& model() const { return served_->model(); }
@@ -91,7 +97,6 @@ class EventStream {
   int copies_ = 0;
   std::vector<events::CdEvent> packed_;
   std::string header_;  // RAW bytes held until the header's first line is whole
-  static constexpr size_t kMaxHeaderWait = 64 << 10;
   absl::Status failed_;
 };
 

@@ -230,7 +230,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
   // marks it finished and returns the status to Finish with (as Drain does).
   std::optional<grpc::Status> TakeIdleFinish(absl::Time now, absl::Duration timeout) {
     base::MutexLock lock(&mu_);
-    if (finished_ || !reading_ || writing_ || in_flight_ > 0 || outstanding_jobs_ > 0 ||
+    if (finished_ || !reading_ || feeding_ || writing_ || in_flight_ > 0 || outstanding_jobs_ > 0 ||
         now - last_activity_ < timeout) {
       return std::nullopt;
     }
@@ -299,9 +299,19 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
   }
 
   void OnDone() override {
+    std::shared_ptr<EventStream> events;
     {
       base::MutexLock lock(&mu_);
-      events_.reset();  // its frame buffer goes back to the budgets before the slot does
+      events = std::move(events_);
+    }
+    if (events != nullptr) {
+      // Unmapping up to a sensor's worth of touched frame pages takes milliseconds: not on a
+      // callback thread. The reservation returns with it.
+      PoseServiceImpl& service = service_;
+      service.feed_threads().Post([&service, events = std::move(events)]() mutable {
+        events.reset();
+        service.metrics().SetFrameMemory(service.frame_memory()->total_bytes());
+      });
     }
     service_.StreamEnded(this);
     delete this;
@@ -428,7 +438,15 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
     auto fed_chunk = std::make_shared<v1::EventChunk>(std::move(*frame_.mutable_events()));
     service_.feed_threads().Post(
         [this, stream = events_.get(), fed_chunk, sequence = frame_.sequence()] {
-          OnChunkFed(*fed_chunk, sequence, stream->Feed(*fed_chunk));
+          bool cancelled;
+          {
+            base::MutexLock lock(&mu_);
+            cancelled = cancelled_;
+          }
+          // A stream cancelled while its chunk waited is not fed (its client is gone).
+          OnChunkFed(*fed_chunk, sequence,
+                     cancelled ? absl::CancelledError("the stream was cancelled")
+                               : stream->Feed(*fed_chunk));
         });
   }
 
@@ -440,6 +458,7 @@ class PoseStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer,
     {
       base::MutexLock lock(&mu_);
       feeding_ = false;
+      last_activity_ = absl::Now();  // the wait for a feed thread is not the client's idleness
       // A cancelled stream queues nothing more; its stacks go back to the budgets here.
       if (cancelled_) fed = absl::CancelledError("the stream was cancelled");
       AnswerChunk(chunk, sequence, std::move(fed));
@@ -786,7 +805,8 @@ PoseServiceImpl::PoseServiceImpl(const DaemonConfig& config, scheduler::AccessQu
       metrics_(metrics),
       models_(std::move(models)),
       stack_memory_(StackMemoryLedger::ForStacks(int64_t{config.max_stack_mib_per_stream} << 20,
-                                                 int64_t{config.max_stack_mib_per_client} << 20)),
+                                                 int64_t{config.max_stack_mib_per_client} << 20,
+                                                 int64_t{config.max_stack_mib} << 20)),
       frame_memory_(StackMemoryLedger::ForFrames(int64_t{config.max_frame_mib_per_client} << 20,
                                                  int64_t{config.max_frame_mib} << 20)),
       // One per core, up to 4: feeding is the only work on them.

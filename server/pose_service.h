@@ -108,7 +108,6 @@ class PoseServiceImpl final : public PoseServiceBase {
 
   const std::shared_ptr<StackMemoryLedger> stack_memory_;  // stacks waiting for a backend
   const std::shared_ptr<StackMemoryLedger> frame_memory_;  // open event streams' frame buffers
-  FeedThreads feed_threads_;
   std::atomic<bool> draining_{false};
   std::atomic<int> open_streams_{0};
   base::Mutex streams_mu_;
@@ -120,6 +119,9 @@ class PoseServiceImpl final : public PoseServiceBase {
   base::CondVar reaper_cv_;
   bool stop_reaper_ ABSL_GUARDED_BY(reaper_mu_) = false;
   std::thread reaper_;
+  // Last, so destroyed first: a task it still runs may end a stream (StreamEnded) or return
+  // bytes to the ledgers.
+  FeedThreads feed_threads_;
 };
 
 }  // namespace neuropose::server

@@ -166,7 +166,7 @@ ServiceMetrics::ServiceMetrics(const scheduler::AccessQueue* queue)
                           .Register(*registry_);
   for (const char* budget :
        {"max_streams", "max_streams_per_client", "idle_timeout_ms", "max_stack_mib_per_stream",
-        "max_stack_mib_per_client", "max_frame_mib_per_client", "max_frame_mib"}) {
+        "max_stack_mib_per_client", "max_stack_mib", "max_frame_mib_per_client", "max_frame_mib"}) {
     budget_refusals_->Add({{"budget", budget}});  // every series exists from the start
   }
   stack_memory_ = &prometheus::BuildGauge()

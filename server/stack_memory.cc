@@ -12,10 +12,12 @@ double MiB(int64_t bytes) { return static_cast<double>(bytes) / (1 << 20); }
 }  // namespace
 
 std::shared_ptr<StackMemoryLedger> StackMemoryLedger::ForStacks(int64_t per_stream_bytes,
-                                                                int64_t per_client_bytes) {
+                                                                int64_t per_client_bytes,
+                                                                int64_t total_bytes) {
   return std::shared_ptr<StackMemoryLedger>(new StackMemoryLedger(
       "event stacks waiting for a backend", "send events no faster than they are solved",
-      {per_stream_bytes, kStreamBudget}, {per_client_bytes, kClientBudget}, {}));
+      {per_stream_bytes, kStreamBudget}, {per_client_bytes, kClientBudget},
+      {total_bytes, kTotalBudget}));
 }
 
 std::shared_ptr<StackMemoryLedger> StackMemoryLedger::ForFrames(int64_t per_client_bytes,

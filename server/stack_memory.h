@@ -51,12 +51,15 @@ class StackMemoryLedger : public std::enable_shared_from_this<StackMemoryLedger>
   // The config keys of the budgets (under "streams").
   static constexpr char kStreamBudget[] = "max_stack_mib_per_stream";
   static constexpr char kClientBudget[] = "max_stack_mib_per_client";
+  static constexpr char kTotalBudget[] = "max_stack_mib";
   static constexpr char kFrameClientBudget[] = "max_frame_mib_per_client";
   static constexpr char kFrameTotalBudget[] = "max_frame_mib";
 
-  // Stacks waiting for a backend, within a budget per stream and one per client.
+  // Stacks waiting for a backend, within a budget per stream, one per client and one for all
+  // clients.
   static std::shared_ptr<StackMemoryLedger> ForStacks(int64_t per_stream_bytes,
-                                                      int64_t per_client_bytes);
+                                                      int64_t per_client_bytes,
+                                                      int64_t total_bytes);
   // Open event streams' frame buffers, within a budget per client and one for all clients.
   static std::shared_ptr<StackMemoryLedger> ForFrames(int64_t per_client_bytes,
                                                       int64_t total_bytes);

@@ -508,6 +508,30 @@ int64_t ResidentBytes() {
   return -1;
 }
 
+// A frame's cell list never grows past the frame's cells (doubling would take a list of a
+// 346 x 260 frame to 262,144 entries, not 179,920), so max_memory_bytes bounds what a stream
+// whose events cover the whole sensor holds, as the daemon's frame budgets assume.
+TEST(EventStackTest, CellListsNeverOutgrowTheirFrame) {
+  StackOptions options;
+  options.frames = 2;
+  options.sensor = {346, 260};
+  EventStacker stacker(options, [](const EventStack&) {});
+  std::vector<CdEvent> events;
+  for (int64_t frame = 0; frame < 6; ++frame) {
+    for (uint16_t y = 0; y < 260; ++y) {
+      for (uint16_t x = 0; x < 346; ++x) {
+        for (uint8_t polarity = 0; polarity < 2; ++polarity) {
+          events.push_back({frame * options.frame_us + 1, x, y, polarity});
+        }
+      }
+    }
+  }
+  stacker.OnEvents(events);
+  EXPECT_EQ(stacker.max_memory_bytes(), int64_t{2} * 2 * 2 * 346 * 260 * 8);
+  EXPECT_GT(stacker.cell_list_bytes(), 0);
+  EXPECT_LE(stacker.cell_list_bytes(), stacker.max_memory_bytes() / 2);
+}
+
 // A stream of a few events on a large sensor holds what they touch, not its frames' span: the
 // stacker's 2·J frames of 2·H·W floats (here 2 x 5 x 2 x 2560 x 1440 x 4 B = 295 MB) are
 // reserved, and only written pages take memory (issue 19: four streams of tiny chunks).

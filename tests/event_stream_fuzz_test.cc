@@ -113,7 +113,7 @@ TEST_F(EventStreamFuzzTest, HostileChunkSequencesKeepEveryInvariant) {
   const int trials = std::max(100, 2000 / test_support::TimeScale());
   for (int trial = 0; trial < trials; ++trial) {
     std::shared_ptr<StackMemoryLedger> ledger =
-        StackMemoryLedger::ForStacks(kStreamBudget, 1 << 22);
+        StackMemoryLedger::ForStacks(kStreamBudget, 1 << 22, 1 << 23);
     v1::EventChunk first;
     first.set_model("testnet");
     first.set_stride(static_cast<uint32_t>(rng() % 8));

@@ -33,6 +33,7 @@
 #include "tests/temp_path.h"
 #include "tests/test_scenes.h"
 #include "tests/test_spose_model.h"
+#include "tests/time_scale.h"
 
 namespace neuropose::server {
 namespace {
@@ -180,12 +181,9 @@ TEST_F(StreamHardeningTest, ChunkOfOnlyLateEventsSaysTimeWentBack) {
   EXPECT_TRUE(saw);
 }
 
-// A stack over the stream's memory budget is dropped with RESOURCE_EXHAUSTED in band; the
-// stream goes on.
+// A stack over the stream's memory budget, or over all clients', is dropped with
+// RESOURCE_EXHAUSTED in band naming that budget; the stream goes on.
 TEST_F(StreamHardeningTest, StacksOverTheMemoryBudgetAreRefusedInBand) {
-  DaemonConfig config = Config();
-  config.max_stack_mib_per_stream = 1;
-  Start(config);
   // One frame in which every pixel of the sensor has an event of both polarities: ~1.4 MB as
   // a sparse stack, over 1 MiB.
   const sim::Scene scene = sim::DefaultScene();
@@ -201,17 +199,24 @@ TEST_F(StreamHardeningTest, StacksOverTheMemoryBudgetAreRefusedInBand) {
       }
     }
   }
-  const StreamRun run = Stream({dense, Packed(2, {60'000, 60'001})});
-  ASSERT_TRUE(run.status.ok()) << run.status.error_message();
-  bool saw = false;
-  for (const v1::PoseResult& r : run.results) {
-    if (r.status().code() == grpc::StatusCode::RESOURCE_EXHAUSTED) {
-      EXPECT_NE(r.status().message().find("max_stack_mib_per_stream"), std::string::npos)
-          << r.status().message();
-      saw = true;
+  for (const std::string budget : {"max_stack_mib_per_stream", "max_stack_mib"}) {
+    SCOPED_TRACE(budget);
+    DaemonConfig config = Config();
+    (budget == "max_stack_mib" ? config.max_stack_mib : config.max_stack_mib_per_stream) = 1;
+    Start(config);
+    const StreamRun run = Stream({dense, Packed(2, {60'000, 60'001})});
+    ASSERT_TRUE(run.status.ok()) << run.status.error_message();
+    bool saw = false;
+    for (const v1::PoseResult& r : run.results) {
+      if (r.status().code() == grpc::StatusCode::RESOURCE_EXHAUSTED) {
+        EXPECT_NE(r.status().message().find("(streams." + budget + ")"), std::string::npos)
+            << r.status().message();
+        saw = true;
+      }
     }
+    EXPECT_TRUE(saw);
+    daemon_.reset();
   }
-  EXPECT_TRUE(saw);
 }
 
 TEST_F(StreamHardeningTest, FrameWithBothInputsIsRefusedAndTheStreamGoesOn) {
@@ -411,8 +416,12 @@ TEST_F(StreamHardeningTest, FrameBuffersAreReservedWithinTheClientAndDaemonBudge
   events::StackOptions options;
   options.frames = model->spose.network.frames;
   options.sensor = {model->sensor_width, model->sensor_height};
-  const int64_t worst = events::EventStacker(options, nullptr).max_memory_bytes();
-  ASSERT_GT(worst, 0);
+  const int64_t worst = EventStream::ReservedBytes(options);
+  // At least 2·J frames of 2·H·W floats, each cell also listed once (a 32-bit index).
+  EXPECT_GE(worst,
+            int64_t{2} * options.frames * 2 * options.sensor.width * options.sensor.height * 8);
+  EXPECT_EQ(events::EventStacker(options, nullptr).max_memory_bytes(),
+            int64_t{2} * options.frames * 2 * options.sensor.width * options.sensor.height * 8);
   DaemonConfig config = Config();
   config.metrics_listen = "127.0.0.1:0";
   // Room for one stream per client and two in all.
@@ -425,7 +434,9 @@ TEST_F(StreamHardeningTest, FrameBuffersAreReservedWithinTheClientAndDaemonBudge
   // buffer and has nothing to answer.
   const auto open = [&](IdleStream& stream) { return stream.stream->Write(Packed(1, {0, 10})); };
   const auto reserved_reaches = [&](int64_t bytes) {
-    for (int i = 0; i < 500 && daemon_->frame_memory().total_bytes() != bytes; ++i) {
+    for (int i = 0;
+         i < 500 * test_support::TimeScale() && daemon_->frame_memory().total_bytes() != bytes;
+         ++i) {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
     return daemon_->frame_memory().total_bytes() == bytes;
