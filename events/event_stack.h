@@ -176,9 +176,7 @@ class EventStacker : public EventSink {
     return int64_t{2} * options.frames * EventStack::kChannels * options.sensor.width *
            options.sensor.height * static_cast<int64_t>(sizeof(float) + sizeof(uint32_t));
   }
-  // The same for this stacker; 0 until the sensor is known.
-  int64_t max_memory_bytes() const { return width_ > 0 ? MaxMemoryBytes(options_) : 0; }
-  // What its cell lists have allocated (at most half of max_memory_bytes()).
+  // What its cell lists have allocated (at most half of MaxMemoryBytes(options())).
   int64_t cell_list_bytes() const;
 
  private:

@@ -404,12 +404,16 @@ void AccessQueue::DeadlineLoop() {
   mu_.Unlock();
 }
 
+void LowerThisThreadToWorkerPriority() {
+  constexpr int kWorkerNice = 5;
+  (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), kWorkerNice);
+}
+
 void AccessQueue::WorkerLoop(Pool* pool) {
   // Workers compute for seconds at a time; the RPC threads that admit work and answer health
   // checks need milliseconds. A lower priority for workers keeps those answers prompt when the
-  // workers saturate the cores (measured: health p100 544 -> see docs/results.md). Linux's
-  // nice is per thread; failing to set it only loses that preference.
-  (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), kWorkerNice);
+  // workers saturate the cores (measured: health p100 544 -> see docs/results.md).
+  LowerThisThreadToWorkerPriority();
   mu_.Lock();
   while (true) {
     std::vector<std::unique_ptr<Job>> batch;

@@ -41,8 +41,10 @@ namespace neuropose::scheduler {
 
 inline constexpr char kAnyBackend[] = "any";
 inline constexpr char kFallbackBackend[] = "cpu";
-// The niceness of worker threads, relative to the daemon's RPC threads (0).
-inline constexpr int kWorkerNice = 5;
+// Gives the calling thread the workers' niceness (5, against 0 for the daemon's RPC threads):
+// for threads that compute for a while, so that the RPC threads' answers stay prompt. Linux's
+// nice is per thread; failing to set it only loses that preference.
+void LowerThisThreadToWorkerPriority();
 
 struct JobSpec;
 

@@ -110,7 +110,6 @@ absl::StatusOr<std::unique_ptr<EventStream>> EventStream::Create(const v1::Event
   stream->stacker_ = std::make_unique<events::EventStacker>(
       options, [raw](const events::EventStack& stack) { raw->OnStack(stack); },
       [raw](const events::QuietStacks& run) { raw->OnQuiet(run); });
-  RETURN_IF_ERROR(stream->stacker_->status());
   return stream;
 }
 

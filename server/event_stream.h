@@ -36,7 +36,7 @@ class EventStream {
  public:
   // From a stream's first chunk: INVALID_ARGUMENT for a model not served (naming those that
   // are), or a stride of 0 after the default; RESOURCE_EXHAUSTED when the stream's frame buffer
-  // at its worst case (EventStacker::max_memory_bytes: a hostile stream can touch every page)
+  // at its worst case (EventStacker::MaxMemoryBytes: a hostile stream can touch every page)
   // would pass the client's or the daemon's frame budget, with that budget's key in
   // `refused_by`. The stacks the stream copies are charged to `client` in memory.stacks, its
   // frame buffer in memory.frames until the stream is destroyed.

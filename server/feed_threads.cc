@@ -1,9 +1,5 @@
 #include "server/feed_threads.h"
 
-#include <sys/resource.h>
-#include <sys/syscall.h>
-#include <unistd.h>
-
 #include "scheduler/access_queue.h"
 
 namespace neuropose::server {
@@ -30,9 +26,7 @@ void FeedThreads::Post(std::function<void()> task) {
 }
 
 void FeedThreads::Loop() {
-  // Failing to set the priority only loses the preference (as for the queue's workers).
-  (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)),
-                      scheduler::kWorkerNice);
+  scheduler::LowerThisThreadToWorkerPriority();
   mu_.Lock();
   while (true) {
     while (tasks_.empty() && !stopping_) ready_.Wait(&mu_);

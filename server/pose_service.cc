@@ -963,7 +963,6 @@ void PoseServiceImpl::StreamEnded(PoseStreamReactor* stream) {
   }
   open_streams_.fetch_sub(1);
   metrics_->StreamClosed();
-  metrics_->SetFrameMemory(frame_memory_->total_bytes());
 }
 
 void PoseServiceImpl::ReapIdleStreams() {

@@ -5,6 +5,8 @@
 #include <prometheus/collectable.h>
 #include <prometheus/metric_family.h>
 
+#include "server/stack_memory.h"
+
 namespace neuropose::server {
 namespace {
 
@@ -164,9 +166,10 @@ ServiceMetrics::ServiceMetrics(const scheduler::AccessQueue* queue)
                           .Name("neuropose_budget_refusals_total")
                           .Help("streams and event stacks refused by a budget (the config key)")
                           .Register(*registry_);
-  for (const char* budget :
-       {"max_streams", "max_streams_per_client", "idle_timeout_ms", "max_stack_mib_per_stream",
-        "max_stack_mib_per_client", "max_stack_mib", "max_frame_mib_per_client", "max_frame_mib"}) {
+  for (const char* budget : {"max_streams", "max_streams_per_client", "idle_timeout_ms",
+                             StackMemoryLedger::kStreamBudget, StackMemoryLedger::kClientBudget,
+                             StackMemoryLedger::kTotalBudget, StackMemoryLedger::kFrameClientBudget,
+                             StackMemoryLedger::kFrameTotalBudget}) {
     budget_refusals_->Add({{"budget", budget}});  // every series exists from the start
   }
   stack_memory_ = &prometheus::BuildGauge()

@@ -509,7 +509,7 @@ int64_t ResidentBytes() {
 }
 
 // A frame's cell list never grows past the frame's cells (doubling would take a list of a
-// 346 x 260 frame to 262,144 entries, not 179,920), so max_memory_bytes bounds what a stream
+// 346 x 260 frame to 262,144 entries, not 179,920), so MaxMemoryBytes bounds what a stream
 // whose events cover the whole sensor holds, as the daemon's frame budgets assume.
 TEST(EventStackTest, CellListsNeverOutgrowTheirFrame) {
   StackOptions options;
@@ -527,9 +527,9 @@ TEST(EventStackTest, CellListsNeverOutgrowTheirFrame) {
     }
   }
   stacker.OnEvents(events);
-  EXPECT_EQ(stacker.max_memory_bytes(), int64_t{2} * 2 * 2 * 346 * 260 * 8);
+  EXPECT_EQ(EventStacker::MaxMemoryBytes(stacker.options()), int64_t{2} * 2 * 2 * 346 * 260 * 8);
   EXPECT_GT(stacker.cell_list_bytes(), 0);
-  EXPECT_LE(stacker.cell_list_bytes(), stacker.max_memory_bytes() / 2);
+  EXPECT_LE(stacker.cell_list_bytes(), EventStacker::MaxMemoryBytes(stacker.options()) / 2);
 }
 
 // A stream of a few events on a large sensor holds what they touch, not its frames' span: the

@@ -420,7 +420,7 @@ TEST_F(StreamHardeningTest, FrameBuffersAreReservedWithinTheClientAndDaemonBudge
   // At least 2·J frames of 2·H·W floats, each cell also listed once (a 32-bit index).
   EXPECT_GE(worst,
             int64_t{2} * options.frames * 2 * options.sensor.width * options.sensor.height * 8);
-  EXPECT_EQ(events::EventStacker(options, nullptr).max_memory_bytes(),
+  EXPECT_EQ(events::EventStacker::MaxMemoryBytes(options),
             int64_t{2} * options.frames * 2 * options.sensor.width * options.sensor.height * 8);
   DaemonConfig config = Config();
   config.metrics_listen = "127.0.0.1:0";
