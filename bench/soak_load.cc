@@ -330,6 +330,24 @@ ProcessSample SampleProcess(int pid) {
   return s;
 }
 
+// "name x count, ..." of the process's threads (/proc/PID/task/*/comm), so that a change in the
+// count says whose threads came or went.
+std::string ThreadNames(int pid) {
+  std::map<std::string, int> counts;
+  std::error_code error;
+  for (std::filesystem::directory_iterator it("/proc/" + std::to_string(pid) + "/task", error), end;
+       !error && it != end; it.increment(error)) {
+    std::ifstream comm(it->path() / "comm");
+    std::string name;
+    if (std::getline(comm, name)) ++counts[name];
+  }
+  std::string out;
+  for (const auto& [name, count] : counts) {
+    absl::StrAppend(&out, out.empty() ? "" : ", ", name, " x", count);
+  }
+  return out;
+}
+
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -409,10 +427,16 @@ int Run() {
   threads.emplace_back(Vanishing, std::cref(load));
 
   std::vector<std::vector<ProcessSample>> samples(pids.size());
+  // The first pid's threads by name at the end of the warm-up (5 min, as bench/plot_soak.py's
+  // figures) and at the end.
+  constexpr int kWarmUpSeconds = 300;
+  std::string names_warm, names_end;
   for (int second = 1; load.Running(); ++second) {
     std::this_thread::sleep_until(start + std::chrono::seconds(second));
     for (size_t p = 0; p < pids.size(); ++p) samples[p].push_back(SampleProcess(pids[p]));
+    if (second == kWarmUpSeconds && !pids.empty()) names_warm = ThreadNames(pids.front());
   }
+  if (!pids.empty()) names_end = ThreadNames(pids.front());
   for (std::thread& t : threads) t.join();
 
   std::ofstream out(absl::GetFlag(FLAGS_out));
@@ -448,6 +472,11 @@ int Run() {
     return 1;
   }
   std::printf("soak_load: %zu s; %s\n", rows, ledger.Summary().c_str());
+  if (!pids.empty()) {
+    std::printf("threads of %d at %d s: %s\nthreads of %d at the end: %s\n", pids.front(),
+                kWarmUpSeconds, names_warm.empty() ? "(run shorter)" : names_warm.c_str(),
+                pids.front(), names_end.c_str());
+  }
   return 0;
 }
 

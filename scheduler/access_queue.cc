@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "absl/strings/str_cat.h"
+#include "base/thread_name.h"
 
 namespace neuropose::scheduler {
 
@@ -374,6 +375,7 @@ std::vector<std::unique_ptr<AccessQueue::Job>> AccessQueue::TakeAll() {
 }
 
 void AccessQueue::DeadlineLoop() {
+  base::NameThisThread("np-deadlines");
   mu_.Lock();
   while (!stopping_) {
     absl::Time earliest = absl::InfiniteFuture();
@@ -414,6 +416,7 @@ void AccessQueue::WorkerLoop(Pool* pool) {
   // checks need milliseconds. A lower priority for workers keeps those answers prompt when the
   // workers saturate the cores (measured: health p100 544 -> see docs/results.md).
   LowerThisThreadToWorkerPriority();
+  base::NameThisThread("np-w-" + pool->config.name);
   mu_.Lock();
   while (true) {
     std::vector<std::unique_ptr<Job>> batch;

@@ -5,6 +5,7 @@ add_library(neuropose_server
   daemon_config.cc
   event_stream.cc
   feed_threads.cc
+  memory_release.cc
   pose_service.cc
   proto_convert.cc
   service_metrics.cc

@@ -216,6 +216,11 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
                                         daemon->metrics_.get(), std::move(models));
   RETURN_IF_ERROR(daemon->ServeMetrics());
   RETURN_IF_ERROR(daemon->ServeGrpc());
+  MapLargeBlocks();
+  if (config.memory_release_interval_ms > 0) {
+    daemon->memory_release_ = std::make_unique<PeriodicMemoryRelease>(
+        absl::Milliseconds(config.memory_release_interval_ms));
+  }
   daemon->SetServing(true);
   return daemon;
 }
@@ -351,6 +356,8 @@ void Daemon::Wait() {
   base::MutexLock lock(&shutdown_mu_);
   while (!shut_down_) shutdown_cv_.Wait(&shutdown_mu_);
 }
+
+int Daemon::memory_releases() const { return memory_release_ ? memory_release_->releases() : 0; }
 
 std::shared_ptr<grpc::Channel> Daemon::InProcessChannel() const {
   grpc::ChannelArguments args;

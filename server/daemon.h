@@ -16,6 +16,7 @@
 #include "base/mutex.h"
 #include "scheduler/access_queue.h"
 #include "server/daemon_config.h"
+#include "server/memory_release.h"
 #include "server/pose_service.h"
 #include "server/service_metrics.h"
 
@@ -65,6 +66,8 @@ class Daemon {
   const StackMemoryLedger& stack_memory() const { return *service_->stack_memory(); }
   const StackMemoryLedger& frame_memory() const { return *service_->frame_memory(); }
   int open_streams() const { return service_->open_streams(); }
+  // How often the allocator's free memory has been given back (memory_release_interval_ms).
+  int memory_releases() const;
   // A channel to the pose service inside this process, without a socket: for drivers that
   // run the daemon in-process (the API fuzzer, fuzz/api_fuzzer.cc).
   std::shared_ptr<grpc::Channel> InProcessChannel() const;
@@ -86,6 +89,7 @@ class Daemon {
   std::unique_ptr<grpc::Server> server_;
   std::unique_ptr<grpc::Server> health_server_;  // plaintext grpc.health.v1 only, or null
   std::unique_ptr<prometheus::Exposer> exposer_;
+  std::unique_ptr<PeriodicMemoryRelease> memory_release_;  // null when the config turns it off
   std::string address_;
   std::string metrics_address_;
   std::vector<std::string> unavailable_models_;

@@ -213,10 +213,10 @@ absl::StatusOr<DaemonConfig> ParseDocument(const std::string& json_text,
   const json doc = json::parse(json_text, nullptr, /*allow_exceptions=*/false);
   if (doc.is_discarded()) return absl::InvalidArgumentError("config: not valid JSON");
   DaemonConfig config;
-  RETURN_IF_ERROR(OnlyKeys(
-      doc, "",
-      {"listen", "metrics_listen", "health_listen", "backends", "queue", "streams", "limits",
-       "default_threshold_px", "drain_deadline_ms", "tls", "auth", "models_dir"}));
+  RETURN_IF_ERROR(OnlyKeys(doc, "",
+                           {"listen", "metrics_listen", "health_listen", "backends", "queue",
+                            "streams", "limits", "default_threshold_px", "drain_deadline_ms",
+                            "memory_release_interval_ms", "tls", "auth", "models_dir"}));
   RETURN_IF_ERROR(ReadString(doc, "listen", "", config.listen));
   RETURN_IF_ERROR(ReadString(doc, "metrics_listen", "", config.metrics_listen));
   RETURN_IF_ERROR(ReadString(doc, "health_listen", "", config.health_listen));
@@ -238,6 +238,8 @@ absl::StatusOr<DaemonConfig> ParseDocument(const std::string& json_text,
   RETURN_IF_ERROR(
       ReadDouble(doc, "default_threshold_px", "", 1e-6, 1e6, config.default_threshold_px));
   RETURN_IF_ERROR(ReadInt(doc, "drain_deadline_ms", "", 0, 3600 * 1000, config.drain_deadline_ms));
+  RETURN_IF_ERROR(ReadInt(doc, "memory_release_interval_ms", "", 0, 3600 * 1000,
+                          config.memory_release_interval_ms));
   RETURN_IF_ERROR(ReadString(doc, "models_dir", "", config.models_dir));
   ResolvePath(base_dir, config.models_dir);
   if (auto tls = doc.find("tls"); tls != doc.end()) {

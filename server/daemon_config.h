@@ -76,6 +76,9 @@ struct DaemonConfig {
   std::string models_dir;
   // Shutdown: how long SIGTERM waits for accepted work.
   int drain_deadline_ms = 10000;
+  // How often the allocator's free pages go back to the system (server/memory_release.h);
+  // 0: never.
+  int memory_release_interval_ms = 10000;
   // TLS: both files set turns TLS on; client_ca_file additionally verifies client certificates
   // (mutual TLS) when require_client_cert is true.
   std::string tls_cert_file;

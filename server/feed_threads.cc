@@ -1,5 +1,6 @@
 #include "server/feed_threads.h"
 
+#include "base/thread_name.h"
 #include "scheduler/access_queue.h"
 
 namespace neuropose::server {
@@ -27,6 +28,7 @@ void FeedThreads::Post(std::function<void()> task) {
 
 void FeedThreads::Loop() {
   scheduler::LowerThisThreadToWorkerPriority();
+  base::NameThisThread("np-feed");
   mu_.Lock();
   while (true) {
     while (tasks_.empty() && !stopping_) ready_.Wait(&mu_);

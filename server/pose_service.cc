@@ -13,6 +13,7 @@
 #include "backends/registry.h"
 #include "base/mutex.h"
 #include "base/status_macros.h"
+#include "base/thread_name.h"
 #include "neuropose/version.h"
 
 namespace neuropose::server {
@@ -816,6 +817,7 @@ PoseServiceImpl::PoseServiceImpl(const DaemonConfig& config, scheduler::AccessQu
     const absl::Duration period =
         absl::Milliseconds(std::clamp(config_.stream_idle_timeout_ms / 4, 10, 1000));
     reaper_ = std::thread([this, period] {
+      base::NameThisThread("np-reaper");
       for (;;) {
         {
           base::MutexLock lock(&reaper_mu_);

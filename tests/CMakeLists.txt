@@ -63,6 +63,9 @@ target_link_libraries(event_stream_fuzz_test PRIVATE neuropose_server neuropose_
 # Hostile input on the stream path: time jumps, budgets, undecodable bytes, slot hogs, slow HTTP.
 neuropose_test(stream_hardening_test stream_hardening_test.cc)
 target_link_libraries(stream_hardening_test PRIVATE neuropose_server neuropose_sim neuropose_wire)
+# The daemon giving freed memory back to the system.
+neuropose_test(memory_release_test memory_release_test.cc)
+target_link_libraries(memory_release_test PRIVATE neuropose_server)
 # Objects by name and models whose landmarks stay in the reference data.
 neuropose_test(object_catalog_test object_catalog_test.cc)
 target_link_libraries(object_catalog_test PRIVATE neuropose_server neuropose_sim)

@@ -2,9 +2,12 @@
 // on an ephemeral loopback port, real gRPC clients (tests/daemon_harness.h).
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <map>
 
 #include <sys/un.h>
 
+#include "absl/time/clock.h"
 #include "tests/daemon_harness.h"
 #include "tests/temp_path.h"
 
@@ -127,11 +130,66 @@ TEST(DaemonLifecycleTest, BadConfigurationsAreRefused) {
   EXPECT_EQ(frames->max_frame_mib, 300);
   const absl::Status no_frames = ParseDaemonConfig(R"({"streams": {"max_frame_mib": 0}})").status();
   EXPECT_NE(no_frames.message().find("streams.max_frame_mib"), std::string::npos) << no_frames;
+  EXPECT_EQ(ParseDaemonConfig("{}")->memory_release_interval_ms, 10000) << "the default";
+  EXPECT_EQ(ParseDaemonConfig(R"({"memory_release_interval_ms": 0})")->memory_release_interval_ms,
+            0);
+  const absl::Status no_release =
+      ParseDaemonConfig(R"({"memory_release_interval_ms": -5})").status();
+  EXPECT_NE(no_release.message().find("memory_release_interval_ms"), std::string::npos)
+      << no_release;
   DaemonConfig taken = TestConfig();
   auto first = StartDaemon(taken);
   ASSERT_NE(first, nullptr);
   taken.listen = first->address();
   EXPECT_EQ(Daemon::Start(taken).status().code(), absl::StatusCode::kUnavailable);
+}
+
+// The daemon gives its allocator's free memory back at the configured interval, and not at all
+// when the config turns it off.
+TEST(DaemonLifecycleTest, ReleasesFreeMemoryAtTheConfiguredInterval) {
+  DaemonConfig config = TestConfig();
+  config.memory_release_interval_ms = 20;
+  auto daemon = StartDaemon(config);
+  ASSERT_NE(daemon, nullptr);
+  const absl::Time give_up = absl::Now() + absl::Seconds(20);
+  while (daemon->memory_releases() < 2 && absl::Now() < give_up) {
+    absl::SleepFor(absl::Milliseconds(10));
+  }
+  EXPECT_GE(daemon->memory_releases(), 2);
+  config.memory_release_interval_ms = 0;
+  auto off = StartDaemon(config);
+  ASSERT_NE(off, nullptr);
+  absl::SleepFor(absl::Milliseconds(100));
+  EXPECT_EQ(off->memory_releases(), 0);
+}
+
+// The daemon's own threads carry names (base/thread_name.h), so that an operator's `top -H` and
+// the soak tell them from gRPC's.
+TEST(DaemonLifecycleTest, NamesItsThreads) {
+  DaemonConfig config = TestConfig();
+  config.backends = {{.name = "cpu", .workers = 2, .settings = "v2"}};
+  auto daemon = StartDaemon(config);
+  ASSERT_NE(daemon, nullptr);
+  std::map<std::string, int> names;
+  const absl::Time give_up = absl::Now() + absl::Seconds(10);
+  while (absl::Now() < give_up) {  // the threads name themselves once they run
+    names.clear();
+    for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
+      std::ifstream comm(task.path() / "comm");
+      std::string name;
+      if (std::getline(comm, name)) ++names[name];
+    }
+    if (names["np-w-cpu"] >= 2 && names["np-deadlines"] >= 1 && names["np-feed"] >= 1 &&
+        names["np-reaper"] >= 1 && names["np-mem-release"] >= 1) {
+      break;
+    }
+    absl::SleepFor(absl::Milliseconds(10));
+  }
+  EXPECT_GE(names["np-w-cpu"], 2) << "the pool's workers";
+  EXPECT_GE(names["np-deadlines"], 1);
+  EXPECT_GE(names["np-feed"], 1);
+  EXPECT_GE(names["np-reaper"], 1);
+  EXPECT_GE(names["np-mem-release"], 1);
 }
 
 // A robot on the daemon's own machine may use a Unix socket: the daemon serves there, refuses a

@@ -12,8 +12,11 @@ command -v clang++ >/dev/null || { echo "SKIP: no clang++"; exit 77; }
 command -v jq >/dev/null || { echo "SKIP: no jq"; exit 77; }
 commands="$build_dir/compile_commands.json"
 [ -f "$commands" ] || { echo "FAIL: no $commands" >&2; exit 1; }
-mapfile -t sources < <(cd "$source_dir" && grep -rl --include='*.cc' '#include "base/mutex.h"\|#include "server/\(daemon\|pose_service\|stack_memory\).h"\|#include "scheduler/access_queue.h"' \
-  base fuzz server scheduler | sort)
+# Every source that includes base/mutex.h, or a header of these folders that does.
+pattern='#include "base/mutex.h"'
+while read -r header; do pattern+="\\|#include \"$header\""; done \
+  < <(cd "$source_dir" && grep -rl --include='*.h' '#include "base/mutex.h"' base fuzz server scheduler)
+mapfile -t sources < <(cd "$source_dir" && grep -rl --include='*.cc' "$pattern" base fuzz server scheduler | sort)
 [ ${#sources[@]} -gt 0 ] || { echo "FAIL: no annotated sources found" >&2; exit 1; }
 checked=0
 for source in "${sources[@]}"; do
