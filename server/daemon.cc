@@ -193,6 +193,7 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
 absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config,
                                                       const BackendFactory& make_backend) {
   RETURN_IF_ERROR(ValidateDaemonConfig(config));
+  MapLargeBlocks();  // before the models and pools allocate
   std::unique_ptr<Daemon> daemon(new Daemon(config));
   ASSIGN_OR_RETURN(Pools pools, MakePools(config, make_backend));
   const backends::loihi2::HardwareProfile& profile = backends::loihi2::DefaultLoihi2Profile();
@@ -216,7 +217,6 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
                                         daemon->metrics_.get(), std::move(models));
   RETURN_IF_ERROR(daemon->ServeMetrics());
   RETURN_IF_ERROR(daemon->ServeGrpc());
-  MapLargeBlocks();
   if (config.memory_release_interval_ms > 0) {
     daemon->memory_release_ = std::make_unique<PeriodicMemoryRelease>(
         absl::Milliseconds(config.memory_release_interval_ms));
@@ -357,7 +357,7 @@ void Daemon::Wait() {
   while (!shut_down_) shutdown_cv_.Wait(&shutdown_mu_);
 }
 
-int Daemon::memory_releases() const { return memory_release_ ? memory_release_->releases() : 0; }
+int Daemon::memory_release_runs() const { return memory_release_ ? memory_release_->runs() : 0; }
 
 std::shared_ptr<grpc::Channel> Daemon::InProcessChannel() const {
   grpc::ChannelArguments args;

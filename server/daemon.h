@@ -66,8 +66,9 @@ class Daemon {
   const StackMemoryLedger& stack_memory() const { return *service_->stack_memory(); }
   const StackMemoryLedger& frame_memory() const { return *service_->frame_memory(); }
   int open_streams() const { return service_->open_streams(); }
-  // How often the allocator's free memory has been given back (memory_release_interval_ms).
-  int memory_releases() const;
+  // How often the allocator's free memory was given back so far (memory_release_interval_ms;
+  // whether or not there was any); 0 when that is off.
+  int memory_release_runs() const;
   // A channel to the pose service inside this process, without a socket: for drivers that
   // run the daemon in-process (the API fuzzer, fuzz/api_fuzzer.cc).
   std::shared_ptr<grpc::Channel> InProcessChannel() const;

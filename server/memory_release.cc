@@ -11,7 +11,10 @@ namespace neuropose::server {
 
 void MapLargeBlocks() {
 #if defined(__GLIBC__)
+  // Setting either turns off the dynamic adjustment of both; each is set, so that neither keeps a
+  // value that startup's frees raised.
   mallopt(M_MMAP_THRESHOLD, static_cast<int>(kMappedBlockBytes));
+  mallopt(M_TRIM_THRESHOLD, static_cast<int>(kMappedBlockBytes));
 #endif
 }
 
@@ -35,9 +38,9 @@ PeriodicMemoryRelease::~PeriodicMemoryRelease() {
   thread_.join();
 }
 
-int PeriodicMemoryRelease::releases() const {
+int PeriodicMemoryRelease::runs() const {
   base::MutexLock lock(&mu_);
-  return releases_;
+  return runs_;
 }
 
 void PeriodicMemoryRelease::Loop(absl::Duration interval) {
@@ -51,7 +54,7 @@ void PeriodicMemoryRelease::Loop(absl::Duration interval) {
     }
     ReleaseFreeMemory();
     base::MutexLock lock(&mu_);
-    ++releases_;
+    ++runs_;
   }
 }
 

@@ -1,9 +1,11 @@
 // Giving freed memory back to the system, so that a long-running daemon's RSS follows what it
 // holds rather than the most it ever held. glibc's malloc (Debian 12: 2.36) keeps freed memory
-// in its arenas, one per thread up to 8 per core, and only trims the top of each; and after a
-// large mapped block is freed it raises its mmap threshold to that block's size (up to 32 MiB,
-// mallopt(3)), so that later buffers of that size (event frames, gRPC messages) come from the
-// arenas and fragment them. Both made the soak's RSS creep (docs/results.md, "Soak and chaos").
+// in its arenas, one per thread up to 8 per core, and trims only the top of each, past its trim
+// threshold. And each time a mapped block is freed, it raises its mmap threshold to that block's
+// size (up to 32 MiB) and the trim threshold to twice that (mallopt(3)), so that later buffers of
+// that size (gRPC messages, stack copies) come from the arenas and stay there once freed. Both
+// made the soak's RSS creep (docs/results.md, "Soak and chaos"). Event frames are mapped by
+// their own code (events/zeroed_floats.h) and are not concerned.
 #pragma once
 
 #include <thread>
@@ -13,11 +15,12 @@
 
 namespace neuropose::server {
 
-// Fixes glibc's mmap threshold at kMappedBlockBytes: blocks at least that large are always
-// mapped, and unmapped when freed. Fixing it also stops the dynamic adjustment of the trim
-// threshold (mallopt(3)). Process-wide and idempotent; a no-op without glibc's allocator (the
-// sanitizers bring their own).
-inline constexpr size_t kMappedBlockBytes = size_t{1} << 20;
+// Keeps glibc's mmap and trim thresholds where glibc starts them (128 KiB each), so that they no
+// longer rise: a block of at least kMappedBlockBytes is mapped unless an arena holds a free chunk
+// that fits, and unmapped when freed. Process-wide and idempotent; to be called before the
+// daemon allocates much (a threshold already raised is reset, but what it let into the arenas
+// stays there). A no-op without glibc's allocator (the sanitizers bring their own).
+inline constexpr size_t kMappedBlockBytes = size_t{128} << 10;
 void MapLargeBlocks();
 
 // Returns the arenas' free pages to the system (glibc's malloc_trim(0): the top of every arena
@@ -25,8 +28,7 @@ void MapLargeBlocks();
 bool ReleaseFreeMemory();
 
 // A thread that calls ReleaseFreeMemory every `interval`. malloc_trim locks one arena at a time,
-// so allocating threads wait at most for one arena's walk (well under a millisecond for the
-// daemon's tens of MiB).
+// so an allocating thread waits at most for the walk of its own arena.
 class PeriodicMemoryRelease {
  public:
   explicit PeriodicMemoryRelease(absl::Duration interval);  // interval > 0
@@ -35,8 +37,8 @@ class PeriodicMemoryRelease {
   PeriodicMemoryRelease(const PeriodicMemoryRelease&) = delete;
   PeriodicMemoryRelease& operator=(const PeriodicMemoryRelease&) = delete;
 
-  // Releases done so far.
-  int releases() const;
+  // Calls of ReleaseFreeMemory so far (whether or not there was anything to give back).
+  int runs() const;
 
  private:
   void Loop(absl::Duration interval);
@@ -44,7 +46,7 @@ class PeriodicMemoryRelease {
   mutable base::Mutex mu_;
   base::CondVar wake_;
   bool stopping_ ABSL_GUARDED_BY(mu_) = false;
-  int releases_ ABSL_GUARDED_BY(mu_) = 0;
+  int runs_ ABSL_GUARDED_BY(mu_) = 0;
   std::thread thread_;
 };
 

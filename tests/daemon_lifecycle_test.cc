@@ -144,23 +144,35 @@ TEST(DaemonLifecycleTest, BadConfigurationsAreRefused) {
   EXPECT_EQ(Daemon::Start(taken).status().code(), absl::StatusCode::kUnavailable);
 }
 
-// The daemon gives its allocator's free memory back at the configured interval, and not at all
-// when the config turns it off.
+// This process's threads by name (/proc/self/task/*/comm).
+std::map<std::string, int> ThreadNames() {
+  std::map<std::string, int> names;
+  for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
+    std::ifstream comm(task.path() / "comm");
+    std::string name;
+    if (std::getline(comm, name)) ++names[name];
+  }
+  return names;
+}
+
+// The daemon gives its allocator's free memory back at the configured interval, and runs no
+// thread for it when the config turns it off.
 TEST(DaemonLifecycleTest, ReleasesFreeMemoryAtTheConfiguredInterval) {
   DaemonConfig config = TestConfig();
   config.memory_release_interval_ms = 20;
-  auto daemon = StartDaemon(config);
-  ASSERT_NE(daemon, nullptr);
-  const absl::Time give_up = absl::Now() + absl::Seconds(20);
-  while (daemon->memory_releases() < 2 && absl::Now() < give_up) {
-    absl::SleepFor(absl::Milliseconds(10));
+  {
+    auto daemon = StartDaemon(config);
+    ASSERT_NE(daemon, nullptr);
+    const absl::Time give_up = absl::Now() + absl::Milliseconds(Scaled(20000));
+    while (daemon->memory_release_runs() < 2 && absl::Now() < give_up) {
+      absl::SleepFor(absl::Milliseconds(10));
+    }
+    EXPECT_GE(daemon->memory_release_runs(), 2);
   }
-  EXPECT_GE(daemon->memory_releases(), 2);
   config.memory_release_interval_ms = 0;
   auto off = StartDaemon(config);
   ASSERT_NE(off, nullptr);
-  absl::SleepFor(absl::Milliseconds(100));
-  EXPECT_EQ(off->memory_releases(), 0);
+  EXPECT_EQ(ThreadNames()["np-mem-release"], 0) << "a release thread although the config is 0";
 }
 
 // The daemon's own threads carry names (base/thread_name.h), so that an operator's `top -H` and
@@ -171,14 +183,9 @@ TEST(DaemonLifecycleTest, NamesItsThreads) {
   auto daemon = StartDaemon(config);
   ASSERT_NE(daemon, nullptr);
   std::map<std::string, int> names;
-  const absl::Time give_up = absl::Now() + absl::Seconds(10);
+  const absl::Time give_up = absl::Now() + absl::Milliseconds(Scaled(10000));
   while (absl::Now() < give_up) {  // the threads name themselves once they run
-    names.clear();
-    for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
-      std::ifstream comm(task.path() / "comm");
-      std::string name;
-      if (std::getline(comm, name)) ++names[name];
-    }
+    names = ThreadNames();
     if (names["np-w-cpu"] >= 2 && names["np-deadlines"] >= 1 && names["np-feed"] >= 1 &&
         names["np-reaper"] >= 1 && names["np-mem-release"] >= 1) {
       break;

@@ -92,8 +92,8 @@ TEST(MemoryReleaseTest, ReleasesAtItsIntervalAndStopsWithinAWakeUp) {
   {
     PeriodicMemoryRelease release(absl::Milliseconds(10));
     const absl::Time give_up = absl::Now() + absl::Seconds(10);
-    while (release.releases() < 3 && absl::Now() < give_up) absl::SleepFor(absl::Milliseconds(5));
-    EXPECT_GE(release.releases(), 3);
+    while (release.runs() < 3 && absl::Now() < give_up) absl::SleepFor(absl::Milliseconds(5));
+    EXPECT_GE(release.runs(), 3);
   }
   const absl::Time start = absl::Now();
   { PeriodicMemoryRelease release(absl::Hours(1)); }
