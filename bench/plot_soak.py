@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """plot_soak.py SOAK.csv OUT.svg PID KILL_S TERM_S: the soak's figures against issue 19's targets
-(RSS growth after the first 5 minutes < 5%, threads and fds flat, no lost answer, p99 within 2x
+(RSS growth after the first 5 minutes < 5%, per-minute highest against per-minute highest; threads and fds flat, no lost answer, p99 within 2x
 of the first 5 minutes) for the replica that served throughout (PID), and an SVG of RSS,
 threads, fds and p99 per second with the chaos events marked. Standard library only."""
 import csv
@@ -72,6 +72,21 @@ def main():
     rss_at_warm = rss[warm[-1]]
     rss_growth = (max(rss[i] for i in after) - rss_at_warm) / rss_at_warm * 100
     rss_end = (rss[-1] - rss_at_warm) / rss_at_warm * 100
+    # RSS swings within each minute with the load's working set (event stacks, streams' buffers;
+    # the daemon gives freed memory back every 10 s), so one sample against the highest after it
+    # mixes that swing with growth. Growth compares like with like: the 5th minute's highest
+    # (and lowest) sample against the highest per-minute highest (lowest) after it.
+    rss_minutes = {}
+    for i, s in enumerate(second):
+        rss_minutes.setdefault((s - 1) // 60, []).append(rss[i])
+    warm_minute = (WARMUP_S - 1) // 60
+    peak_warm = max(rss_minutes[warm_minute])
+    floor_warm = min(rss_minutes[warm_minute])
+    later = [v for m, v in rss_minutes.items() if m > warm_minute]
+    peak_after = max(max(v) for v in later)
+    floor_after = max(min(v) for v in later)
+    peak_growth = (peak_after - peak_warm) / peak_warm * 100
+    floor_growth = (floor_after - floor_warm) / floor_warm * 100
     # p99 per minute, against the first five minutes' per-second p99s.
     warm_p99 = percentile([p99[i] for i in warm if p99[i] > 0], 0.5)
     minutes = {}
@@ -81,9 +96,14 @@ def main():
     worst_minute, worst = max(((m, percentile(v, 0.5)) for m, v in minutes.items()),
                               key=lambda mv: mv[1])
     print(f"answers: {ok} ok, {errors} with an error status, {lost} lost")
-    print(f"replica 1 RSS: {rss_at_warm:.1f} MiB at 5 min, peak after {max(rss[i] for i in after):.1f} "
-          f"MiB ({rss_growth:+.1f}%), end {rss[-1]:.1f} MiB ({rss_end:+.1f}%)  [target < 5%: "
-          f"{'met' if rss_growth < 5 else 'NOT met'}]")
+    print(f"replica 1 RSS, per-minute highest: {peak_warm:.1f} MiB in minute 5, highest after "
+          f"{peak_after:.1f} MiB ({peak_growth:+.1f}%)  [target < 5%: "
+          f"{'met' if peak_growth < 5 else 'NOT met'}]")
+    print(f"replica 1 RSS, per-minute lowest: {floor_warm:.1f} MiB in minute 5, highest after "
+          f"{floor_after:.1f} MiB ({floor_growth:+.1f}%)")
+    print(f"replica 1 RSS, single samples: {rss_at_warm:.1f} MiB at 5 min, peak after "
+          f"{max(rss[i] for i in after):.1f} MiB ({rss_growth:+.1f}%), end {rss[-1]:.1f} MiB "
+          f"({rss_end:+.1f}%) (includes the swing within a minute)")
     print(f"replica 1 threads: {threads[warm[-1]]} at 5 min, {min(threads[i] for i in after)}.."
           f"{max(threads[i] for i in after)} after, {threads[-1]} at the end")
     print(f"replica 1 fds: {fds[warm[-1]]} at 5 min, {min(fds[i] for i in after)}.."
