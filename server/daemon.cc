@@ -22,6 +22,7 @@
 #include "base/mutex.h"
 #include "base/status_macros.h"
 #include "io/text_file.h"
+#include "server/memory_release.h"
 
 namespace neuropose::server {
 namespace {
@@ -218,8 +219,9 @@ absl::StatusOr<std::unique_ptr<Daemon>> Daemon::Start(const DaemonConfig& config
   RETURN_IF_ERROR(daemon->ServeMetrics());
   RETURN_IF_ERROR(daemon->ServeGrpc());
   if (config.memory_release_interval_ms > 0) {
-    daemon->memory_release_ = std::make_unique<PeriodicMemoryRelease>(
-        absl::Milliseconds(config.memory_release_interval_ms));
+    daemon->memory_release_ = std::make_unique<base::PeriodicThread>(
+        "np-mem-release", absl::Milliseconds(config.memory_release_interval_ms),
+        [] { ReleaseFreeMemory(); });
   }
   daemon->SetServing(true);
   return daemon;

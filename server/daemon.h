@@ -14,9 +14,9 @@
 #include "absl/status/statusor.h"
 #include "backends/registry.h"
 #include "base/mutex.h"
+#include "base/periodic_thread.h"
 #include "scheduler/access_queue.h"
 #include "server/daemon_config.h"
-#include "server/memory_release.h"
 #include "server/pose_service.h"
 #include "server/service_metrics.h"
 
@@ -90,7 +90,9 @@ class Daemon {
   std::unique_ptr<grpc::Server> server_;
   std::unique_ptr<grpc::Server> health_server_;  // plaintext grpc.health.v1 only, or null
   std::unique_ptr<prometheus::Exposer> exposer_;
-  std::unique_ptr<PeriodicMemoryRelease> memory_release_;  // null when the config turns it off
+  // Gives the allocator's free memory back (server/memory_release.h); null when the config
+  // turns it off.
+  std::unique_ptr<base::PeriodicThread> memory_release_;
   std::string address_;
   std::string metrics_address_;
   std::vector<std::string> unavailable_models_;

@@ -8,10 +8,7 @@
 // their own code (events/zeroed_floats.h) and are not concerned.
 #pragma once
 
-#include <thread>
-
-#include "absl/time/time.h"
-#include "base/mutex.h"
+#include <cstddef>
 
 namespace neuropose::server {
 
@@ -26,28 +23,5 @@ void MapLargeBlocks();
 // Returns the arenas' free pages to the system (glibc's malloc_trim(0): the top of every arena
 // and every whole free page inside them). True when the allocator reports it released memory.
 bool ReleaseFreeMemory();
-
-// A thread that calls ReleaseFreeMemory every `interval`. malloc_trim locks one arena at a time,
-// so an allocating thread waits at most for the walk of its own arena.
-class PeriodicMemoryRelease {
- public:
-  explicit PeriodicMemoryRelease(absl::Duration interval);  // interval > 0
-  // Stops and joins the thread (within one wake-up, not one interval).
-  ~PeriodicMemoryRelease();
-  PeriodicMemoryRelease(const PeriodicMemoryRelease&) = delete;
-  PeriodicMemoryRelease& operator=(const PeriodicMemoryRelease&) = delete;
-
-  // Calls of ReleaseFreeMemory so far (whether or not there was anything to give back).
-  int runs() const;
-
- private:
-  void Loop(absl::Duration interval);
-
-  mutable base::Mutex mu_;
-  base::CondVar wake_;
-  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
-  int runs_ ABSL_GUARDED_BY(mu_) = 0;
-  std::thread thread_;
-};
 
 }  // namespace neuropose::server

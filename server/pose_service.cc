@@ -13,7 +13,6 @@
 #include "backends/registry.h"
 #include "base/mutex.h"
 #include "base/status_macros.h"
-#include "base/thread_name.h"
 #include "neuropose/version.h"
 
 namespace neuropose::server {
@@ -816,29 +815,13 @@ PoseServiceImpl::PoseServiceImpl(const DaemonConfig& config, scheduler::AccessQu
     // Checks a few times per timeout, at most once a second.
     const absl::Duration period =
         absl::Milliseconds(std::clamp(config_.stream_idle_timeout_ms / 4, 10, 1000));
-    reaper_ = std::thread([this, period] {
-      base::NameThisThread("np-reaper");
-      for (;;) {
-        {
-          base::MutexLock lock(&reaper_mu_);
-          const absl::Time wake = absl::Now() + period;
-          while (!stop_reaper_ && !reaper_cv_.WaitWithDeadline(&reaper_mu_, wake)) {
-          }
-          if (stop_reaper_) return;
-        }
-        ReapIdleStreams();
-      }
-    });
+    reaper_ =
+        std::make_unique<base::PeriodicThread>("np-reaper", period, [this] { ReapIdleStreams(); });
   }
 }
 
 PoseServiceImpl::~PoseServiceImpl() {
-  {
-    base::MutexLock lock(&reaper_mu_);
-    stop_reaper_ = true;
-  }
-  reaper_cv_.SignalAll();
-  if (reaper_.joinable()) reaper_.join();
+  reaper_.reset();  // before the members ReapIdleStreams reads
 }
 
 absl::StatusOr<ClientIdentity> PoseServiceImpl::Authenticate(

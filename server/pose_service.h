@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "base/mutex.h"
+#include "base/periodic_thread.h"
 #include "neuropose/v1/pose_service.grpc.pb.h"
 #include "scheduler/access_queue.h"
 #include "server/client_identity.h"
@@ -115,10 +116,7 @@ class PoseServiceImpl final : public PoseServiceBase {
   // Admitted streams and their client, and admitted streams per client.
   std::map<PoseStreamReactor*, std::string> admitted_ ABSL_GUARDED_BY(streams_mu_);
   std::map<std::string, int> client_streams_ ABSL_GUARDED_BY(streams_mu_);
-  base::Mutex reaper_mu_;
-  base::CondVar reaper_cv_;
-  bool stop_reaper_ ABSL_GUARDED_BY(reaper_mu_) = false;
-  std::thread reaper_;
+  std::unique_ptr<base::PeriodicThread> reaper_;  // null without streams.idle_timeout_ms
   // Last, so destroyed first: a task it still runs may end a stream (StreamEnded) or return
   // bytes to the ledgers.
   FeedThreads feed_threads_;

@@ -1,5 +1,6 @@
 // The daemon's memory release (server/memory_release.h): what glibc keeps after a free goes back
-// to the system, large blocks stay mapped, and the periodic release runs and stops on time.
+// to the system, large blocks stay mapped, and the periodic release (base/periodic_thread.h) runs
+// and stops on time.
 #include "server/memory_release.h"
 
 #include <cstdlib>
@@ -14,6 +15,7 @@
 #include <unistd.h>
 
 #include "absl/time/clock.h"
+#include "base/periodic_thread.h"
 
 namespace neuropose::server {
 namespace {
@@ -90,13 +92,16 @@ TEST(MemoryReleaseTest, LargeBlocksStayMappedAfterALargerOneIsFreed) {
 
 TEST(MemoryReleaseTest, ReleasesAtItsIntervalAndStopsWithinAWakeUp) {
   {
-    PeriodicMemoryRelease release(absl::Milliseconds(10));
+    base::PeriodicThread release("np-mem-release", absl::Milliseconds(10),
+                                 [] { ReleaseFreeMemory(); });
     const absl::Time give_up = absl::Now() + absl::Seconds(10);
     while (release.runs() < 3 && absl::Now() < give_up) absl::SleepFor(absl::Milliseconds(5));
     EXPECT_GE(release.runs(), 3);
   }
   const absl::Time start = absl::Now();
-  { PeriodicMemoryRelease release(absl::Hours(1)); }
+  {
+    base::PeriodicThread release("np-mem-release", absl::Hours(1), [] { ReleaseFreeMemory(); });
+  }
   EXPECT_LT(absl::Now() - start, absl::Seconds(5)) << "the destructor waited for the interval";
 }
 
