@@ -31,6 +31,10 @@ ABSL_FLAG(bool, spectral_step, false,
 ABSL_FLAG(std::string, verification, "",
           "NeuroPnP verification: algebraic or reprojection; empty = the network's own "
           "(paper: algebraic, v2: reprojection)");
+ABSL_FLAG(std::string, depth_weight, "",
+          "NeuroPnP algebraic verification: how the pixel threshold is converted, constant (3/7, "
+          "the paper network's) or estimated (from the problem's points); empty = the network's "
+          "own (paper: constant, v2: estimated)");
 ABSL_FLAG(
     std::string, network, "",
     "NeuroPnP network: paper (the source paper's, bit for bit) or v2 (exact-size samples, "
@@ -117,6 +121,14 @@ absl::Status ApplyFlags(neuropnp::NeuroPnPOptions& o, const neuropnp::NeuroPnPOp
     o.verification = neuropnp::Verification::kAlgebraic;
   } else if (!verification.empty()) {
     return absl::InvalidArgumentError("--verification must be algebraic or reprojection");
+  }
+  const std::string depth_weight = absl::GetFlag(FLAGS_depth_weight);
+  if (depth_weight == "constant") {
+    o.depth_weight = neuropnp::DepthWeight::kConstant;
+  } else if (depth_weight == "estimated") {
+    o.depth_weight = neuropnp::DepthWeight::kEstimated;
+  } else if (!depth_weight.empty()) {
+    return absl::InvalidArgumentError("--depth_weight must be constant or estimated");
   }
   if (!(o.confidence > 0 && o.confidence < 1)) {
     return absl::InvalidArgumentError("--confidence must be in (0, 1)");

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
+
+#include <Eigen/LU>
 
 #include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
@@ -31,6 +34,42 @@ HeavyBallConstants HeavyBallFor(double gap) {
 }
 
 }  // namespace
+
+double EstimateDepthWeightSq(const geometry::NormalizedCorrespondences& data) {
+  const size_t n = data.image.size();
+  std::vector<double> weights(n, 1.0), residuals(n);
+  Eigen::Matrix<double, 2, 3> M = Eigen::Matrix<double, 2, 3>::Zero();
+  bool fitted = false;
+  constexpr int kRounds = 6;
+  for (int round = 0; round < kRounds; ++round) {
+    Eigen::Matrix<double, 2, 3> xX = Eigen::Matrix<double, 2, 3>::Zero();
+    Eigen::Matrix3d XX = Eigen::Matrix3d::Zero();
+    int kept = 0;
+    for (size_t i = 0; i < n; ++i) {
+      if (weights[i] <= 0) continue;
+      ++kept;
+      xX += weights[i] * data.image[i] * data.object[i].transpose();
+      XX += weights[i] * data.object[i] * data.object[i].transpose();
+    }
+    if (kept < 4) break;
+    const Eigen::FullPivLU<Eigen::Matrix3d> lu(XX);
+    if (!lu.isInvertible()) break;
+    M = xX * lu.inverse();
+    fitted = true;
+    for (size_t i = 0; i < n; ++i) residuals[i] = (data.image[i] - M * data.object[i]).norm();
+    // Tukey's biweight at 4.685 robust standard deviations (1.4826 MAD about zero).
+    std::vector<double> sorted = residuals;
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(n / 2), sorted.end());
+    const double cut = 4.685 * 1.4826 * sorted[n / 2];
+    if (!(cut > 0)) break;  // an exact affine fit: nothing to reweight
+    for (size_t i = 0; i < n; ++i) {
+      const double u = residuals[i] / cut;
+      weights[i] = u < 1 ? (1 - u * u) * (1 - u * u) : 0;
+    }
+  }
+  if (!fitted) return kTypicalDepthWeightSq;
+  return 1.0 / (1.0 + M.squaredNorm());
+}
 
 absl::StatusOr<NeuroPnPNetwork> BuildNetwork(const geometry::PnPProblem& problem,
                                              const NeuroPnPOptions& options) {
@@ -104,8 +143,11 @@ absl::StatusOr<NeuroPnPNetwork> BuildNetwork(const geometry::PnPProblem& problem
   const double threshold = problem.threshold_px / network.data.pixels_per_unit;
   network.reprojection_threshold_sq = threshold * threshold;
   // r_i scales with ||p||^2 = M^2.
+  const double depth_weight_sq = options.depth_weight == DepthWeight::kEstimated
+                                     ? EstimateDepthWeightSq(network.data)
+                                     : kTypicalDepthWeightSq;
   network.algebraic_threshold_sq =
-      kTypicalDepthWeightSq * threshold * threshold * options.norm * options.norm;
+      depth_weight_sq * threshold * threshold * options.norm * options.norm;
   return network;
 }
 

@@ -68,10 +68,22 @@
 namespace neuropose::neuropnp {
 
 // Converting a pixel threshold into the paper's constant algebraic threshold needs the depth
-// weight w = (P3 . X) / ||P|| of a typical point. Under isotropic preconditioning of both point
-// sets an object far from the camera has w^2 -> 3/7 whatever its size and distance, since the
-// image scale factor approaches sqrt(2/3) times the normalized centroid depth.
+// weight w = (P3 . X) / ||P|| of a typical point: for a reprojection error e_i (preconditioned
+// units) r_i = e_i^2 w_i^2 ||p||^2. Both point sets are centred, so far from the camera
+// P ~ c [M 0; 0 0 0 1] with M the affine camera x' ~ M X', and w^2 = 1 / (1 + ||M||_F^2).
+//  - kTypicalDepthWeightSq: 3/7, which holds when the projection keeps the points' spread
+//    (||M||_F^2 = 2 * 2/3: a flat fronto-parallel set). A solid shrinks in projection: an
+//    isotropic cloud keeps pi/4 of its mean distance, so ||M||_F^2 ~ 2.16 and w^2 ~ 0.32, and
+//    3/7 admits ~1.16x the stated pixels. The paper leaves the conversion out; its network
+//    here keeps 3/7 so that its figures reproduce.
+//  - EstimateDepthWeightSq: the problem's own w^2, from M fitted to its points (DepthWeight).
 inline constexpr double kTypicalDepthWeightSq = 3.0 / 7.0;
+
+// 1 / (1 + ||M||_F^2) for the affine camera M fitted to the preconditioned correspondences by
+// least squares, reweighted (Tukey's biweight on the fit's residuals, a few rounds) so that
+// outliers, which do not follow M, neither shrink nor inflate it. Falls back to
+// kTypicalDepthWeightSq when the fit is degenerate (fewer than 4 points keep a weight).
+double EstimateDepthWeightSq(const geometry::NormalizedCorrespondences& data);
 
 // One problem's instance of the network.
 struct NeuroPnPNetwork {

@@ -30,6 +30,10 @@ enum class Verification {
   kReprojection,
 };
 
+// How the algebraic rule converts the pixel threshold (network.h): the constant 3/7, or the
+// problem's own depth weight. Only Verification::kAlgebraic uses it.
+enum class DepthWeight { kConstant, kEstimated };
+
 struct NeuroPnPOptions {
   NetworkVersion network = NetworkVersion::kPaper;
   // Step size of the theta neurons (alpha).
@@ -49,6 +53,7 @@ struct NeuroPnPOptions {
   // Each sampling neuron z_i fires with probability min(1, expected_sample_size / N).
   double expected_sample_size = 6.0;
   Verification verification = Verification::kAlgebraic;
+  DepthWeight depth_weight = DepthWeight::kConstant;
   // The paper's last step: EPnP (OpenCV) on the best hypothesis' inliers.
   bool refine_with_epnp = true;
   // Seeds the sampling layer; the same seed gives the same result.
@@ -113,6 +118,7 @@ inline NeuroPnPOptions V2Options() {
   NeuroPnPOptions options;
   options.network = NetworkVersion::kV2;
   options.verification = Verification::kReprojection;
+  options.depth_weight = DepthWeight::kEstimated;  // for --verification algebraic
   options.inverse_iterations = 24;
   options.gradient_steps = 16;
   options.halt_on_convergence = true;

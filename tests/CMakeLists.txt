@@ -20,6 +20,7 @@ neuropose_test(pose_covariance_test pose_covariance_test.cc)
 neuropose_test(tracking_test tracking_test.cc)
 neuropose_test(neuropnp_test neuropnp_test.cc)
 neuropose_test(neuropnp_v2_test neuropnp_v2_test.cc)
+neuropose_test(depth_weight_test depth_weight_test.cc)
 neuropose_test(classical_backends_test classical_backends_test.cc)
 neuropose_test(topology_test topology_test.cc)
 

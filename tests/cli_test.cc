@@ -131,6 +131,10 @@ TEST(Cli, UsageErrorsAreOneLineAndExitOne) {
   EXPECT_EQ(run.exit_code, 1);
   run = RunCli("solve --verification=fuzzy", "");
   EXPECT_EQ(run.exit_code, 1);
+  run = RunCli("solve --depth_weight=guessed", "");
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.out.find("--depth_weight must be constant or estimated"), std::string::npos)
+      << run.out;
   run = RunCli("solve --network v3", "");
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.out.find("--network must be paper or v2"), std::string::npos) << run.out;
