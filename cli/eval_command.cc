@@ -36,6 +36,9 @@ ABSL_FLAG(
     "an object; pose, eval pipeline: the reference file of a model trained on one (default: "
     "its file under ../shared/data)");
 ABSL_FLAG(std::string, json, "", "Write the table as JSON to this file");
+ABSL_FLAG(std::string, poses, "",
+          "eval pipeline: write every solved stack's errors, confidence and landmark "
+          "confidences as CSV to this file");
 ABSL_FLAG(std::string, plot, "",
           "Draw AUC, rotation and translation error vs outliers to this PNG");
 ABSL_FLAG(std::string, compare, "auto",
@@ -80,6 +83,12 @@ namespace {
 absl::Status WriteJson(const std::string& path, const nlohmann::json& doc) {
   ASSIGN_OR_RETURN(std::unique_ptr<io::OutputFile> out, io::OutputFile::Open(path, false));
   out->stream() << doc.dump(2) << "\n";
+  return out->Commit();
+}
+
+absl::Status WriteText(const std::string& path, const std::string& text) {
+  ASSIGN_OR_RETURN(std::unique_ptr<io::OutputFile> out, io::OutputFile::Open(path, false));
+  out->stream() << text;
   return out->Commit();
 }
 
@@ -162,6 +171,13 @@ int RunEvalLoihi(const backends::BackendConfig& config) {
 
 // neuropose eval pipeline: SPose, then each PnP solver, on held-out simulated sequences.
 int RunEvalPipeline(const backends::BackendConfig& config) {
+  if (absl::Status distinct =
+          io::CheckOutputsAreDistinct({}, {{"--json", absl::GetFlag(FLAGS_json)},
+                                           {"--plot", absl::GetFlag(FLAGS_plot)},
+                                           {"--poses", absl::GetFlag(FLAGS_poses)}});
+      !distinct.ok()) {
+    return Fail(std::string(distinct.message()));
+  }
   std::string models_dir = absl::GetFlag(FLAGS_models_dir);
   if (models_dir.empty()) models_dir = pipeline::DefaultModelsDirectory();
   absl::StatusOr<pipeline::PoseModel> model =
@@ -198,6 +214,8 @@ int RunEvalPipeline(const backends::BackendConfig& config) {
   options.sequence_us = int64_t{absl::GetFlag(FLAGS_sequence_ms)} * 1000;
   options.track = absl::GetFlag(FLAGS_track);
   options.occlusion_us = int64_t{absl::GetFlag(FLAGS_occlusion_ms)} * 1000;
+  // --seed draws another set of held-out sequences (e.g. to choose a cut on one, report another).
+  options.seed += absl::GetFlag(FLAGS_seed);
   options.stride = absl::GetFlag(FLAGS_stride);
   options.threshold_px = absl::GetFlag(FLAGS_threshold);
   options.min_confidence = absl::GetFlag(FLAGS_min_confidence);
@@ -219,6 +237,11 @@ int RunEvalPipeline(const backends::BackendConfig& config) {
   std::fputs(eval::PipelineTable(*report).c_str(), stdout);
   if (const std::string path = absl::GetFlag(FLAGS_json); !path.empty()) {
     if (absl::Status written = WriteJson(path, eval::PipelineJson(*report)); !written.ok()) {
+      return Fail(std::string(written.message()));
+    }
+  }
+  if (const std::string path = absl::GetFlag(FLAGS_poses); !path.empty()) {
+    if (absl::Status written = WriteText(path, eval::PipelinePosesCsv(*report)); !written.ok()) {
       return Fail(std::string(written.message()));
     }
   }

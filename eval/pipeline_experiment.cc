@@ -76,6 +76,7 @@ struct ModelTally {
         symmetric_relative(solvers),
         mahalanobis2(solvers),
         confidence(solvers),
+        poses(solvers),
         solved(solvers, 0),
         awaiting(solvers, false),
         awaiting_answer(solvers, false),
@@ -143,6 +144,14 @@ struct ModelTally {
       translation[m].push_back(geometry::TranslationError(result->pose.t, truth.pose.t));
       relative[m].push_back(geometry::RelativeTranslationError(result->pose.t, truth.pose.t));
       confidence[m].push_back(result->uncertainty ? result->uncertainty->confidence : 0.0);
+      PoseRecord record = Describe(*result, *problem, out.landmarks);
+      record.sequence = sequence;
+      record.stack = static_cast<int>(seed);  // the caller seeds each stack with its number
+      record.rotation_deg = rotation[m].back();
+      record.symmetric_rotation_deg = symmetric_rotation_deg;
+      record.symmetric_relative_translation = symmetric_relative[m].back();
+      if (trackers[m] != nullptr) record.track = tracking::TrackStateName(state);
+      poses[m].push_back(std::move(record));
       if (result->uncertainty) {
         mahalanobis2[m].push_back(geometry::SquaredMahalanobis(
             geometry::PoseError(symmetric_truth, result->pose), result->uncertainty->covariance));
@@ -181,9 +190,38 @@ struct ModelTally {
       SummarizeUncertainty(m, solver);
       solver.reacquired_after = reacquired_after[m];
       solver.answered_after = answered_after[m];
+      solver.poses = poses[m];
       summary.solvers.push_back(solver);
     }
     return summary;
+  }
+
+  // What a pose and the landmarks it was solved from say about it; Score adds the errors.
+  static PoseRecord Describe(const backends::SolveResult& result,
+                             const pipeline::LandmarkProblem& problem,
+                             const std::vector<spose::DecodedLandmark>& landmarks) {
+    PoseRecord record;
+    record.landmarks_used = static_cast<int>(problem.used.size());
+    record.inliers = static_cast<int>(result.inliers.size());
+    if (result.uncertainty) {
+      record.confidence = result.uncertainty->confidence;
+      record.sigma_px = result.uncertainty->sigma_px;
+      record.sigma_rotation_deg =
+          std::sqrt(result.uncertainty->covariance.topLeftCorner<3, 3>().trace()) * 180.0 / M_PI;
+    }
+    double used_sum = 0, inlier_sum = 0;
+    for (int l : problem.used) used_sum += landmarks[static_cast<size_t>(l)].confidence;
+    for (int i : result.inliers) {  // inliers index the problem's points
+      if (i >= 0 && static_cast<size_t>(i) < problem.used.size()) {
+        inlier_sum +=
+            landmarks[static_cast<size_t>(problem.used[static_cast<size_t>(i)])].confidence;
+      }
+    }
+    if (!problem.used.empty()) record.landmark_confidence = used_sum / problem.used.size();
+    if (!result.inliers.empty()) {
+      record.inlier_landmark_confidence = inlier_sum / result.inliers.size();
+    }
+    return record;
   }
 
   // Solver m on a stack's problem: independently, or from its tracker's prediction (`state`
@@ -202,6 +240,7 @@ struct ModelTally {
   // re-acquisition (it never came) counts as 0.
   void StartSequence(const std::vector<bool>& tracked) {
     EndSequence();
+    ++sequence;
     trackers.clear();
     for (bool t : tracked) {
       trackers.push_back(t ? std::make_unique<tracking::PoseTracker>() : nullptr);
@@ -262,12 +301,14 @@ struct ModelTally {
   // Per solver, one entry per solved stack (confidence 0 without a covariance), and the
   // squared Mahalanobis errors of those with one.
   std::vector<std::vector<double>> mahalanobis2, confidence;
+  std::vector<std::vector<PoseRecord>> poses;
   std::vector<int> solved;
   // The occlusion's account, per solver: waiting to re-acquire, and each sequence's figure.
   std::vector<bool> awaiting, awaiting_answer;
   std::vector<std::vector<int>> reacquired_after, answered_after;
   objects::CanonicalLabels labels;
   int stacks_since_occlusion = 0;
+  int sequence = -1;  // the one being scored, from 0
   double ms = 0;
 };
 
@@ -509,6 +550,28 @@ nlohmann::json PipelineJson(const PipelineReport& r) {
           {"occluded_stacks", r.occluded_stacks},
           {"mean_distance", r.mean_distance},
           {"models", models}};
+}
+
+std::string PipelinePosesCsv(const PipelineReport& r) {
+  std::string csv =
+      "model,solver,sequence,stack,rotation_deg,symmetric_rotation_deg,"
+      "symmetric_relative_translation,confidence,sigma_px,sigma_rotation_deg,landmarks_used,"
+      "inliers,landmark_confidence,inlier_landmark_confidence,track\n";
+  for (const ModelSummary& model : r.models) {
+    for (const SolverSummary& s : model.solvers) {
+      for (const PoseRecord& p : s.poses) {
+        absl::StrAppend(
+            &csv, model.model, ",", s.solver, ",", p.sequence, ",", p.stack, ",",
+            absl::StrFormat("%.4f,%.4f,%.5f,%.5f,%.4f,%.4f,", p.rotation_deg,
+                            p.symmetric_rotation_deg, p.symmetric_relative_translation,
+                            p.confidence, p.sigma_px, p.sigma_rotation_deg),
+            p.landmarks_used, ",", p.inliers, ",",
+            absl::StrFormat("%.5f,%.5f,", p.landmark_confidence, p.inlier_landmark_confidence),
+            p.track, "\n");
+      }
+    }
+  }
+  return csv;
 }
 
 cv::Mat PipelinePlot(const PipelineReport& r) {

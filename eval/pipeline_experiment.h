@@ -45,6 +45,21 @@ struct PipelineExperimentOptions {
   int example_stacks = 4;  // stacks kept for the plot
 };
 
+// One solved stack, for studying what tells a wrong pose from a right one (`eval pipeline
+// --poses FILE` writes them as CSV).
+struct PoseRecord {
+  int sequence = 0, stack = 0;
+  double rotation_deg = 0, symmetric_rotation_deg = 0, symmetric_relative_translation = 0;
+  // geometry::PoseUncertainty's figures (0 without one): its confidence, noise estimate and the
+  // rotation's standard deviation √tr(Σ_δδ).
+  double confidence = 0, sigma_px = 0, sigma_rotation_deg = 0;
+  int landmarks_used = 0, inliers = 0;
+  // SPose's landmark confidences (spose::DecodedLandmark), mean over the landmarks given to PnP
+  // and over the pose's inliers.
+  double landmark_confidence = 0, inlier_landmark_confidence = 0;
+  std::string track;  // tracked solvers: TRACKING, ACQUIRED or LOST; else empty
+};
+
 struct SolverSummary {
   std::string solver;
   int stacks = 0, solved = 0;
@@ -71,12 +86,16 @@ struct SolverSummary {
   // none of the sequence's remaining stacks was; `answered_after` the same for the first pose
   // that is not LOST, right or wrong.
   std::vector<int> reacquired_after, answered_after;
+  std::vector<PoseRecord> poses;  // one per solved stack
 };
 
 // A pose this far off is wrong for a robot (issue 16's events-path target).
 inline constexpr double kWrongPoseDeg = 20.0;
-// The documented confidence cut: poses under it are to be treated as lost.
-inline constexpr double kLowConfidence = 0.5;
+// The documented confidence cut (README): poses under it are to be treated as lost. Chosen on
+// validation sequences (--seed 1) of the FRESH model, in its envelope and over 3 s, where it
+// maximizes flagged wrong poses minus lost good ones (0.35-0.40 tie; 0.5, the first cut, lost
+// 19-33% of good poses there). docs/results.md reports it on the held-out sequences.
+inline constexpr double kLowConfidence = 0.35;
 
 struct ExampleStack {
   cv::Mat image;  // the stack's events summed over its frames, 8-bit gray
@@ -119,6 +138,9 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
 std::string PipelineTable(const PipelineReport& report);
 nlohmann::json PipelineJson(const PipelineReport& report);
 // Predicted (red crosses) against true (green circles) landmarks on the example stacks.
+// Every solved stack of every model and solver, one CSV row each (PoseRecord's fields).
+std::string PipelinePosesCsv(const PipelineReport& report);
+
 cv::Mat PipelinePlot(const PipelineReport& report);
 
 }  // namespace neuropose::eval

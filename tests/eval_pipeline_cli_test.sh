@@ -22,6 +22,31 @@ jq -e '.stacks > 0 and (.models | length) == 2 and
   (.models[0].landmark_error_px.mean > 0) and .models[0].neuron == "iaf"' \
   "$work/self.json" >/dev/null || fail "unexpected report: $(head -c 800 "$work/self.json")"
 
+# --poses: one CSV row per solved stack and solver, whose errors are the report's; --seed draws
+# other sequences; two outputs naming one file are refused before anything is written.
+run --model builtin --compare "" --json "$work/poses.json" --poses "$work/poses.csv" \
+  >/dev/null 2>"$work/err" || fail "eval pipeline --poses: $(cat "$work/err")"
+head -1 "$work/poses.csv" | grep -q "^model,solver,sequence,stack,rotation_deg,.*,confidence," ||
+  fail "poses header: $(head -1 "$work/poses.csv")"
+solved=$(jq '[.models[0].solvers[].solved] | add' "$work/poses.json")
+[ "$(($(wc -l <"$work/poses.csv") - 1))" -eq "$solved" ] ||
+  fail "$(wc -l <"$work/poses.csv") lines for $solved solved stacks"
+csv_mean=$(awk -F, '$2 == "cpu" { s += $5; n++ } END { printf "%.3f", s / n }' "$work/poses.csv")
+json_mean=$(jq -r '.models[0].solvers[0].rotation_deg.mean * 1000 | round / 1000 | tostring' \
+  "$work/poses.json")
+awk -v a="$csv_mean" -v b="$json_mean" 'BEGIN { exit !((a - b) ^ 2 < 1e-4) }' ||
+  fail "the CSV's mean rotation $csv_mean, the report's $json_mean"
+awk -F, 'NR > 1 && ($8 < 0 || $8 > 1 || $11 < 4 || $12 > $11) { bad = 1 } END { exit bad }' \
+  "$work/poses.csv" || fail "a row out of range: $(head -3 "$work/poses.csv")"
+run --model builtin --compare "" --methods opencv-epnp --seed 1 --json "$work/seed1.json" \
+  >/dev/null 2>"$work/err" || fail "eval pipeline --seed 1: $(cat "$work/err")"
+[ "$(jq -c '.models[0].solvers[0].rotation_deg' "$work/seed1.json")" != \
+  "$(jq -c '.models[0].solvers[1].rotation_deg' "$work/poses.json")" ] ||
+  fail "--seed 1 drew the same sequences"
+expect_exit 1 run --model builtin --json "$work/same" --poses "$work/same"
+grep -q -- "--poses.*--json\|--json.*--poses" "$work/err" || fail "$(cat "$work/err")"
+[ ! -e "$work/same" ] || fail "a refused run wrote its output"
+
 # The sequences come from the model's envelope, named in the report; a model that records none
 # gets its object's default. An unknown envelope names the known ones.
 grep -q "^envelope any-attitude: .*(the model's own)" "$work/self.txt" ||
