@@ -210,17 +210,17 @@ struct ModelTally {
           std::sqrt(result.uncertainty->covariance.topLeftCorner<3, 3>().trace()) * 180.0 / M_PI;
     }
     double used_sum = 0, inlier_sum = 0;
+    int inliers_summed = 0;
     for (int l : problem.used) used_sum += landmarks[static_cast<size_t>(l)].confidence;
     for (int i : result.inliers) {  // inliers index the problem's points
       if (i >= 0 && static_cast<size_t>(i) < problem.used.size()) {
         inlier_sum +=
             landmarks[static_cast<size_t>(problem.used[static_cast<size_t>(i)])].confidence;
+        ++inliers_summed;
       }
     }
     if (!problem.used.empty()) record.landmark_confidence = used_sum / problem.used.size();
-    if (!result.inliers.empty()) {
-      record.inlier_landmark_confidence = inlier_sum / result.inliers.size();
-    }
+    if (inliers_summed > 0) record.inlier_landmark_confidence = inlier_sum / inliers_summed;
     return record;
   }
 

@@ -48,6 +48,8 @@ struct PipelineExperimentOptions {
 // One solved stack, for studying what tells a wrong pose from a right one (`eval pipeline
 // --poses FILE` writes them as CSV).
 struct PoseRecord {
+  // The sequence (from 0) and the stack's number among all scored stacks of the run (stacks
+  // without events and occluded ones are not scored).
   int sequence = 0, stack = 0;
   double rotation_deg = 0, symmetric_rotation_deg = 0, symmetric_relative_translation = 0;
   // geometry::PoseUncertainty's figures (0 without one): its confidence, noise estimate and the
@@ -92,9 +94,10 @@ struct SolverSummary {
 // A pose this far off is wrong for a robot (issue 16's events-path target).
 inline constexpr double kWrongPoseDeg = 20.0;
 // The documented confidence cut (README): poses under it are to be treated as lost. Chosen on
-// validation sequences (--seed 1) of the FRESH model, in its envelope and over 3 s, where it
-// maximizes flagged wrong poses minus lost good ones (0.35-0.40 tie; 0.5, the first cut, lost
-// 19-33% of good poses there). docs/results.md reports it on the held-out sequences.
+// other sequences than the reported ones (eval pipeline --seed 1, i.e. seed 5,000,001, apart
+// from the trainer's too) of the FRESH model, in its envelope and over 3 s: flagged wrong poses
+// minus lost good ones is within 0.003 of its best over 0.35-0.40, and 0.35 loses the fewest
+// good ones of those (0.5, the first cut, lost 19-33%). docs/results.md reports it held out.
 inline constexpr double kLowConfidence = 0.35;
 
 struct ExampleStack {
@@ -137,10 +140,9 @@ absl::StatusOr<PipelineReport> RunPipelineExperiment(std::vector<const pipeline:
 
 std::string PipelineTable(const PipelineReport& report);
 nlohmann::json PipelineJson(const PipelineReport& report);
-// Predicted (red crosses) against true (green circles) landmarks on the example stacks.
 // Every solved stack of every model and solver, one CSV row each (PoseRecord's fields).
 std::string PipelinePosesCsv(const PipelineReport& report);
-
+// Predicted (red crosses) against true (green circles) landmarks on the example stacks.
 cv::Mat PipelinePlot(const PipelineReport& report);
 
 }  // namespace neuropose::eval

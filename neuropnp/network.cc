@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <optional>
+#include <random>
 #include <vector>
 
 #include <Eigen/LU>
@@ -35,39 +38,89 @@ HeavyBallConstants HeavyBallFor(double gap) {
 
 }  // namespace
 
+namespace {
+
+// The affine camera of the weighted points (x' ~ M X'), or nothing when their X' do not span 3D.
+std::optional<AffineCamera> FitAffine(const geometry::NormalizedCorrespondences& data,
+                                      const std::vector<double>& weights) {
+  Eigen::Matrix<double, 2, 3> xX = Eigen::Matrix<double, 2, 3>::Zero();
+  Eigen::Matrix3d XX = Eigen::Matrix3d::Zero();
+  for (size_t i = 0; i < weights.size(); ++i) {
+    if (weights[i] <= 0) continue;
+    xX += weights[i] * data.image[i] * data.object[i].transpose();
+    XX += weights[i] * data.object[i] * data.object[i].transpose();
+  }
+  const Eigen::FullPivLU<Eigen::Matrix3d> lu(XX);
+  if (!lu.isInvertible()) return std::nullopt;
+  const AffineCamera M = xX * lu.inverse();
+  if (!M.allFinite()) return std::nullopt;
+  return M;
+}
+
+// The median residual norm of the points under M (+inf when one is not finite).
+double MedianResidual(const geometry::NormalizedCorrespondences& data, const AffineCamera& M,
+                      std::vector<double>& residuals) {
+  for (size_t i = 0; i < residuals.size(); ++i) {
+    residuals[i] = (data.image[i] - M * data.object[i]).norm();
+    if (!std::isfinite(residuals[i])) return std::numeric_limits<double>::infinity();
+  }
+  std::vector<double> sorted = residuals;
+  const auto middle = sorted.begin() + static_cast<long>(sorted.size() / 2);
+  std::nth_element(sorted.begin(), middle, sorted.end());
+  return *middle;
+}
+
+}  // namespace
+
 double EstimateDepthWeightSq(const geometry::NormalizedCorrespondences& data) {
   const size_t n = data.image.size();
-  std::vector<double> weights(n, 1.0), residuals(n);
-  Eigen::Matrix<double, 2, 3> M = Eigen::Matrix<double, 2, 3>::Zero();
-  bool fitted = false;
-  constexpr int kRounds = 6;
-  for (int round = 0; round < kRounds; ++round) {
-    Eigen::Matrix<double, 2, 3> xX = Eigen::Matrix<double, 2, 3>::Zero();
-    Eigen::Matrix3d XX = Eigen::Matrix3d::Zero();
-    int kept = 0;
-    for (size_t i = 0; i < n; ++i) {
-      if (weights[i] <= 0) continue;
-      ++kept;
-      xX += weights[i] * data.image[i] * data.object[i].transpose();
-      XX += weights[i] * data.object[i] * data.object[i].transpose();
+  if (n < 4 || data.object.size() != n) return kTypicalDepthWeightSq;
+  std::vector<double> residuals(n);
+  // Start: least median of squares over affine fits to 3-point samples (3 is the minimum: M has
+  // 6 entries), so that outliers of any size, in up to half of the points, cannot steer it.
+  std::optional<AffineCamera> best;
+  double best_median = std::numeric_limits<double>::infinity();
+  std::mt19937 rng(static_cast<uint32_t>(n));  // deterministic per problem size
+  std::uniform_int_distribution<size_t> pick(0, n - 1);
+  constexpr int kSamples = 256;
+  for (int s = 0; s < kSamples; ++s) {
+    std::vector<double> weights(n, 0.0);
+    for (int drawn = 0; drawn < 3;) {
+      double& w = weights[pick(rng)];
+      if (w == 0) {
+        w = 1;
+        ++drawn;
+      }
     }
-    if (kept < 4) break;
-    const Eigen::FullPivLU<Eigen::Matrix3d> lu(XX);
-    if (!lu.isInvertible()) break;
-    M = xX * lu.inverse();
-    fitted = true;
-    for (size_t i = 0; i < n; ++i) residuals[i] = (data.image[i] - M * data.object[i]).norm();
-    // Tukey's biweight at 4.685 robust standard deviations (1.4826 MAD about zero).
-    std::vector<double> sorted = residuals;
-    std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(n / 2), sorted.end());
-    const double cut = 4.685 * 1.4826 * sorted[n / 2];
-    if (!(cut > 0)) break;  // an exact affine fit: nothing to reweight
+    const std::optional<AffineCamera> M = FitAffine(data, weights);
+    if (!M) continue;
+    const double median = MedianResidual(data, *M, residuals);
+    if (median < best_median) {
+      best_median = median;
+      best = M;
+    }
+  }
+  if (!best) return kTypicalDepthWeightSq;
+  // Then Tukey's biweight at 4.685 robust standard deviations: the residuals are 2D norms, whose
+  // median is sqrt(2 ln 2) = 1.1774 sigma for Gaussian errors.
+  AffineCamera M = *best;
+  double median = best_median;
+  constexpr int kRounds = 6;
+  for (int round = 0; round < kRounds && median > 0 && std::isfinite(median); ++round) {
+    const double cut = 4.685 * median / 1.1774;
+    std::vector<double> weights(n);
+    int kept = 0;
     for (size_t i = 0; i < n; ++i) {
       const double u = residuals[i] / cut;
       weights[i] = u < 1 ? (1 - u * u) * (1 - u * u) : 0;
+      kept += weights[i] > 0 ? 1 : 0;
     }
+    if (kept < 4) break;
+    const std::optional<AffineCamera> refit = FitAffine(data, weights);
+    if (!refit) break;
+    M = *refit;
+    median = MedianResidual(data, M, residuals);
   }
-  if (!fitted) return kTypicalDepthWeightSq;
   return 1.0 / (1.0 + M.squaredNorm());
 }
 
@@ -143,7 +196,8 @@ absl::StatusOr<NeuroPnPNetwork> BuildNetwork(const geometry::PnPProblem& problem
   const double threshold = problem.threshold_px / network.data.pixels_per_unit;
   network.reprojection_threshold_sq = threshold * threshold;
   // r_i scales with ||p||^2 = M^2.
-  const double depth_weight_sq = options.depth_weight == DepthWeight::kEstimated
+  const double depth_weight_sq = options.verification == Verification::kAlgebraic &&
+                                         options.depth_weight == DepthWeight::kEstimated
                                      ? EstimateDepthWeightSq(network.data)
                                      : kTypicalDepthWeightSq;
   network.algebraic_threshold_sq =

@@ -57,6 +57,8 @@
 
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "absl/status/statusor.h"
 #include "cost/work_counts.h"
 #include "geometry/dlt.h"
@@ -79,10 +81,13 @@ namespace neuropose::neuropnp {
 //  - EstimateDepthWeightSq: the problem's own w^2, from M fitted to its points (DepthWeight).
 inline constexpr double kTypicalDepthWeightSq = 3.0 / 7.0;
 
-// 1 / (1 + ||M||_F^2) for the affine camera M fitted to the preconditioned correspondences by
-// least squares, reweighted (Tukey's biweight on the fit's residuals, a few rounds) so that
-// outliers, which do not follow M, neither shrink nor inflate it. Falls back to
-// kTypicalDepthWeightSq when the fit is degenerate (fewer than 4 points keep a weight).
+// 1 / (1 + ||M||_F^2) for the affine camera M of the preconditioned correspondences: the least
+// median of squares over 3-point fits, then least squares reweighted by Tukey's biweight on its
+// residuals, so that outliers (which do not follow M) in fewer than half of the points neither
+// shrink nor inflate it. kTypicalDepthWeightSq for fewer than 4 points or when no 3-point sample
+// spans 3D; a reweighting round that would leave fewer than 4 points keeps the previous M.
+// Deterministic. Ignores PnPProblem::weights.
+using AffineCamera = Eigen::Matrix<double, 2, 3>;
 double EstimateDepthWeightSq(const geometry::NormalizedCorrespondences& data);
 
 // One problem's instance of the network.

@@ -3,6 +3,7 @@
 // admits instead.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -182,6 +183,44 @@ TEST(DepthWeight, NetworksConvertTheThresholdAsConfigured) {
   EXPECT_LT(estimated->algebraic_threshold_sq, 0.9 * paper->algebraic_threshold_sq);
 }
 
+// A problem's preconditioned data under its true pose, and that pose's mean w^2.
+struct Preconditioned {
+  geometry::NormalizedCorrespondences data;
+  double truth = 0;
+};
+Preconditioned CleanCloud(int n, uint64_t seed) {
+  geometry::CameraIntrinsics camera;
+  camera.K << 800, 0, 320, 0, 800, 240, 0, 0, 1;
+  std::mt19937_64 rng(seed);
+  std::vector<Eigen::Vector3d> points = Shapes().front().points;
+  points.resize(static_cast<size_t>(n));
+  const geometry::Pose pose = eval::RandomViewingPose(camera, 640, 480, Radius(points), rng);
+  geometry::PnPProblem problem;
+  problem.camera = camera;
+  problem.points3d = points;
+  problem.points2d = geometry::ProjectToPixels(camera, pose, points);
+  Preconditioned out;
+  out.data = *geometry::NormalizeCorrespondences(problem);
+  out.truth = TrueDepthWeightSq(out.data, pose);
+  return out;
+}
+
+// One outlier of any size among few points, or outliers in nearly half of them, do not move the
+// estimate: its start is a least-median fit, not least squares.
+TEST(DepthWeight, GrossAndManyOutliersDoNotSteerTheEstimate) {
+  for (const double size : {10.0, 1e3, 1e6}) {
+    Preconditioned p = CleanCloud(8, 21);
+    p.data.image[3] += Eigen::Vector2d(size, -size);
+    EXPECT_NEAR(neuropnp::EstimateDepthWeightSq(p.data) / p.truth, 1.0, 0.1) << size;
+  }
+  Preconditioned p = CleanCloud(20, 23);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> anywhere(-1.5, 1.5);
+  for (int i = 0; i < 9; ++i)
+    p.data.image[static_cast<size_t>(2 * i)] = {anywhere(rng), anywhere(rng)};
+  EXPECT_NEAR(neuropnp::EstimateDepthWeightSq(p.data) / p.truth, 1.0, 0.1);
+}
+
 TEST(DepthWeight, DegenerateDataFallsBackToTheConstant) {
   geometry::NormalizedCorrespondences data;
   for (int i = 0; i < 3; ++i) {
@@ -189,6 +228,16 @@ TEST(DepthWeight, DegenerateDataFallsBackToTheConstant) {
     data.object.emplace_back(i, 0, 0);
   }
   EXPECT_EQ(neuropnp::EstimateDepthWeightSq(data), neuropnp::kTypicalDepthWeightSq);
+  // Collinear object points: no 3-point sample spans 3D, whatever their number.
+  for (int i = 3; i < 12; ++i) {
+    data.image.emplace_back(i, 0);
+    data.object.emplace_back(i, 0, 0);
+  }
+  EXPECT_EQ(neuropnp::EstimateDepthWeightSq(data), neuropnp::kTypicalDepthWeightSq);
+  // Not finite: the constant, not NaN.
+  Preconditioned p = CleanCloud(10, 3);
+  for (Eigen::Vector2d& x : p.data.image) x.x() = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(neuropnp::EstimateDepthWeightSq(p.data), neuropnp::kTypicalDepthWeightSq);
 }
 
 }  // namespace

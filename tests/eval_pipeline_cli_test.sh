@@ -31,7 +31,8 @@ head -1 "$work/poses.csv" | grep -q "^model,solver,sequence,stack,rotation_deg,.
 solved=$(jq '[.models[0].solvers[].solved] | add' "$work/poses.json")
 [ "$(($(wc -l <"$work/poses.csv") - 1))" -eq "$solved" ] ||
   fail "$(wc -l <"$work/poses.csv") lines for $solved solved stacks"
-csv_mean=$(awk -F, '$2 == "cpu" { s += $5; n++ } END { printf "%.3f", s / n }' "$work/poses.csv")
+csv_mean=$(awk -F, '$2 == "cpu" { s += $5; n++ } END { printf "%.3f", n ? s / n : -1 }' \
+  "$work/poses.csv")
 json_mean=$(jq -r '.models[0].solvers[0].rotation_deg.mean * 1000 | round / 1000 | tostring' \
   "$work/poses.json")
 awk -v a="$csv_mean" -v b="$json_mean" 'BEGIN { exit !((a - b) ^ 2 < 1e-4) }' ||
