@@ -80,16 +80,14 @@ namespace neuropose::cli {
 namespace {
 
 // A report as JSON, through a temporary file (io/output_file.h).
-absl::Status WriteJson(const std::string& path, const nlohmann::json& doc) {
-  ASSIGN_OR_RETURN(std::unique_ptr<io::OutputFile> out, io::OutputFile::Open(path, false));
-  out->stream() << doc.dump(2) << "\n";
-  return out->Commit();
-}
-
 absl::Status WriteText(const std::string& path, const std::string& text) {
   ASSIGN_OR_RETURN(std::unique_ptr<io::OutputFile> out, io::OutputFile::Open(path, false));
   out->stream() << text;
   return out->Commit();
+}
+
+absl::Status WriteJson(const std::string& path, const nlohmann::json& doc) {
+  return WriteText(path, doc.dump(2) + "\n");
 }
 
 // Counts past this would run for days and hold their results in memory: the paper's are 10-30.

@@ -75,7 +75,6 @@ struct ModelTally {
         symmetric_rotation(solvers),
         symmetric_relative(solvers),
         mahalanobis2(solvers),
-        confidence(solvers),
         poses(solvers),
         solved(solvers, 0),
         awaiting(solvers, false),
@@ -143,7 +142,6 @@ struct ModelTally {
           geometry::RelativeTranslationError(result->pose.t, symmetric_truth.t));
       translation[m].push_back(geometry::TranslationError(result->pose.t, truth.pose.t));
       relative[m].push_back(geometry::RelativeTranslationError(result->pose.t, truth.pose.t));
-      confidence[m].push_back(result->uncertainty ? result->uncertainty->confidence : 0.0);
       PoseRecord record = Describe(*result, *problem, out.landmarks);
       record.sequence = sequence;
       record.stack = static_cast<int>(seed);  // the caller seeds each stack with its number
@@ -281,7 +279,7 @@ struct ModelTally {
                                   static_cast<double>(d2.size());
     int wrong = 0, wrong_flagged = 0, good = 0, good_lost = 0;
     for (size_t k = 0; k < rotation[m].size(); ++k) {
-      const bool low = confidence[m][k] < kLowConfidence;
+      const bool low = poses[m][k].confidence < kLowConfidence;
       if (symmetric_rotation[m][k] > kWrongPoseDeg) {
         ++wrong;
         wrong_flagged += low;
@@ -298,9 +296,9 @@ struct ModelTally {
   std::vector<std::vector<double>> rotation, translation, relative;
   // The same up to the object's symmetry (equal to the plain ones for an asymmetric object).
   std::vector<std::vector<double>> symmetric_rotation, symmetric_relative;
-  // Per solver, one entry per solved stack (confidence 0 without a covariance), and the
-  // squared Mahalanobis errors of those with one.
-  std::vector<std::vector<double>> mahalanobis2, confidence;
+  // Per solver, the squared Mahalanobis errors of the solved stacks with a covariance, and one
+  // record per solved stack (confidence 0 without a covariance).
+  std::vector<std::vector<double>> mahalanobis2;
   std::vector<std::vector<PoseRecord>> poses;
   std::vector<int> solved;
   // The occlusion's account, per solver: waiting to re-acquire, and each sequence's figure.

@@ -36,10 +36,6 @@ HeavyBallConstants HeavyBallFor(double gap) {
   return {b, (1 + std::sqrt(std::max(0.0, 1 - 4 * b))) / 2};
 }
 
-}  // namespace
-
-namespace {
-
 // The affine camera of the weighted points (x' ~ M X'), or nothing when their X' do not span 3D.
 std::optional<AffineCamera> FitAffine(const geometry::NormalizedCorrespondences& data,
                                       const std::vector<double>& weights) {
@@ -57,14 +53,15 @@ std::optional<AffineCamera> FitAffine(const geometry::NormalizedCorrespondences&
   return M;
 }
 
-// The median residual norm of the points under M (+inf when one is not finite).
+// The median residual norm of the points under M (+inf when one is not finite); `sorted` is
+// scratch of the same size.
 double MedianResidual(const geometry::NormalizedCorrespondences& data, const AffineCamera& M,
-                      std::vector<double>& residuals) {
+                      std::vector<double>& residuals, std::vector<double>& sorted) {
   for (size_t i = 0; i < residuals.size(); ++i) {
     residuals[i] = (data.image[i] - M * data.object[i]).norm();
     if (!std::isfinite(residuals[i])) return std::numeric_limits<double>::infinity();
   }
-  std::vector<double> sorted = residuals;
+  sorted = residuals;
   const auto middle = sorted.begin() + static_cast<long>(sorted.size() / 2);
   std::nth_element(sorted.begin(), middle, sorted.end());
   return *middle;
@@ -75,7 +72,7 @@ double MedianResidual(const geometry::NormalizedCorrespondences& data, const Aff
 double EstimateDepthWeightSq(const geometry::NormalizedCorrespondences& data) {
   const size_t n = data.image.size();
   if (n < 4 || data.object.size() != n) return kTypicalDepthWeightSq;
-  std::vector<double> residuals(n);
+  std::vector<double> residuals(n), sorted(n), weights(n, 0.0);
   // Start: least median of squares over affine fits to 3-point samples (3 is the minimum: M has
   // 6 entries), so that outliers of any size, in up to half of the points, cannot steer it.
   std::optional<AffineCamera> best;
@@ -84,17 +81,18 @@ double EstimateDepthWeightSq(const geometry::NormalizedCorrespondences& data) {
   std::uniform_int_distribution<size_t> pick(0, n - 1);
   constexpr int kSamples = 256;
   for (int s = 0; s < kSamples; ++s) {
-    std::vector<double> weights(n, 0.0);
+    size_t sample[3];
     for (int drawn = 0; drawn < 3;) {
-      double& w = weights[pick(rng)];
-      if (w == 0) {
-        w = 1;
-        ++drawn;
+      const size_t i = pick(rng);
+      if (weights[i] == 0) {
+        weights[i] = 1;
+        sample[drawn++] = i;
       }
     }
     const std::optional<AffineCamera> M = FitAffine(data, weights);
+    for (size_t i : sample) weights[i] = 0;
     if (!M) continue;
-    const double median = MedianResidual(data, *M, residuals);
+    const double median = MedianResidual(data, *M, residuals, sorted);
     if (median < best_median) {
       best_median = median;
       best = M;
@@ -108,7 +106,6 @@ double EstimateDepthWeightSq(const geometry::NormalizedCorrespondences& data) {
   constexpr int kRounds = 6;
   for (int round = 0; round < kRounds && median > 0 && std::isfinite(median); ++round) {
     const double cut = 4.685 * median / 1.1774;
-    std::vector<double> weights(n);
     int kept = 0;
     for (size_t i = 0; i < n; ++i) {
       const double u = residuals[i] / cut;
@@ -119,7 +116,7 @@ double EstimateDepthWeightSq(const geometry::NormalizedCorrespondences& data) {
     const std::optional<AffineCamera> refit = FitAffine(data, weights);
     if (!refit) break;
     M = *refit;
-    median = MedianResidual(data, M, residuals);
+    median = MedianResidual(data, M, residuals, sorted);
   }
   return 1.0 / (1.0 + M.squaredNorm());
 }

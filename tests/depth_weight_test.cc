@@ -50,6 +50,13 @@ std::vector<Shape> Shapes() {
           Shape{"bottle", eval::BuiltinScene("epose-bottle", 1, 1).landmarks}};
 }
 
+// The views' camera: 640 x 480, f 800 px.
+geometry::CameraIntrinsics ViewingCamera() {
+  geometry::CameraIntrinsics camera;
+  camera.K << 800, 0, 320, 0, 800, 240, 0, 0, 1;
+  return camera;
+}
+
 double Radius(const std::vector<Eigen::Vector3d>& points) {
   double r = 0;
   for (const Eigen::Vector3d& p : points) r = std::max(r, p.norm());
@@ -78,8 +85,7 @@ struct Ratios {
 // Over random viewing poses of a 640 x 480, f 800 px camera, with 1 px noise and `outliers` of
 // the points displaced by 10-50 px: estimate / truth and 3/7 / truth.
 Ratios Measure(const Shape& shape, double outliers, uint64_t seed) {
-  geometry::CameraIntrinsics camera;
-  camera.K << 800, 0, 320, 0, 800, 240, 0, 0, 1;
+  const geometry::CameraIntrinsics camera = ViewingCamera();
   std::mt19937_64 rng(seed);
   const eval::NoiseSetting setting{"test", 1.0, 10.0, 50.0, 3.0};
   std::vector<double> estimated, constant;
@@ -189,8 +195,7 @@ struct Preconditioned {
   double truth = 0;
 };
 Preconditioned CleanCloud(int n, uint64_t seed) {
-  geometry::CameraIntrinsics camera;
-  camera.K << 800, 0, 320, 0, 800, 240, 0, 0, 1;
+  const geometry::CameraIntrinsics camera = ViewingCamera();
   std::mt19937_64 rng(seed);
   std::vector<Eigen::Vector3d> points = Shapes().front().points;
   points.resize(static_cast<size_t>(n));
